@@ -1,0 +1,27 @@
+# Primary config of every stage (stages/*.py).  Groups mirror the library's subpackages.
+# The profile (smoke | default | full) is chosen in params.yaml, the one place it is set; the
+# stage scripts pass it on (ddtp.cli).  Run a stage by hand with e.g.
+#   python stages/train.py profile=smoke train.epochs=3
+defaults:
+  - paths
+  - tracking: mlflow
+  - plant: stage_twin
+  - geometry: default
+  - excitation: default
+  - experiments: default
+  - sysid: n4sid
+  - model: nl2
+  - train: default
+  - profile: ???
+  - _self_
+  - override hydra/job_logging: stdout
+
+hydra:
+  run:
+    dir: .
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  output_subdir: null
+  job:
+    chdir: false

@@ -1,0 +1,5 @@
+# Running input sets on the stage twin (ddtp.experiments).
+set: gen1                     # reads <inputs_dir>/<set>.parquet, writes <logs_dir>/<set>.parquet
+seed: 3
+batch_size: 256
+sample_figure_count: 6        # trajectories drawn in the Fig. 2.5 sample

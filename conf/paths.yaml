@@ -1,0 +1,14 @@
+# Every file path the pipeline reads or writes, relative to the project root.  dvc.yaml reads
+# this file too (vars), so a path is written once.
+paths:
+  airfoil_dat: data/raw/airfoils/e344.dat
+  thesis_results: data/raw/reference/thesis_results.yaml
+  geometry: data/processed/geometry/contours.parquet
+  inputs_dir: data/processed/inputs
+  logs_dir: data/raw/experiments
+  linear_model: models/linear/lti.json
+  ann_dir: models/ann
+  figures_dir: reports/figures
+  tables_dir: reports/tables
+  metrics_dir: reports/metrics
+  reports_dir: reports

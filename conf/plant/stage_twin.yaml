@@ -1,0 +1,52 @@
+# The stage twin (ddtp.plant.twin.StageTwin): a two-axis linear-motor stage under its built-in
+# controller, standing in for the ETEL DXL-LM325 of Sec. 1.2 / Table 1.1.  SI units.
+control_rate_hz: 10000        # low-level control loop (Table 1.1: 10 kHz)
+input_rate_hz: 400            # the reference trajectory r is given at 400 Hz
+log_rate_hz: 400              # logged output rate (a multiple of 400 dividing 10 kHz on request)
+encoder_resolution_m: 1.0e-7  # quadrature encoder, 0.1 um
+velocity_filter_hz: 800.0     # first-order filter of the differentiated encoder signal (D term)
+workspace: {x_min_m: 0.0, x_max_m: 0.3, y_min_m: 0.0, y_max_m: 0.25}
+limits:
+  a_abs_max_m_s2: 40.0        # refused above (Table 1.1)
+  a_recommended_m_s2: 3.0     # warns above
+  v_recommended_m_s: 1.5      # warns above
+noise:                        # repeatability: band-limited force disturbance
+  force_sigma_x_n: 0.11
+  force_sigma_y_n: 0.17
+  force_bandwidth_hz: 30.0
+x:                            # X carriage
+  mass_kg: 2.5
+  nominal_mass_kg: 2.5
+  force_max_n: 15.0           # peak force; F = F_max tanh(u / F_max)
+  bandwidth_hz: 9.0
+  coulomb_n: 1.0
+  stiction_n: 1.4
+  stribeck_velocity_m_s: 0.002
+  viscous_n_s_m: 4.0
+  drag_n_s2_m2: 0.0
+  friction_smoothing_velocity_m_s: 1.0e-4
+  cogging_amplitude_n: 0.08
+  cogging_pitch_m: 0.024
+  cogging_phase_rad: 0.0
+y:                            # Y carriage: carries the X axis, so heavier
+  mass_kg: 7.0
+  nominal_mass_kg: 7.0
+  force_max_n: 35.0
+  bandwidth_hz: 6.5
+  coulomb_n: 2.5
+  stiction_n: 3.5
+  stribeck_velocity_m_s: 0.002
+  viscous_n_s_m: 9.0
+  drag_n_s2_m2: 0.0
+  friction_smoothing_velocity_m_s: 1.0e-4
+  cogging_amplitude_n: 0.15
+  cogging_pitch_m: 0.024
+  cogging_phase_rad: 1.0
+calibration:                  # targets checked by the twin_calibration stage
+  letter: letter_r
+  duration_s: 0.783           # thesis Sec. 3.6 / Fig. 3.11: letter r in 0.783 s, 305.6 um rms
+  slow_factor: 8.0
+  rms_range_um: [150.0, 600.0]
+  slow_rms_max_um: 40.0
+  repeat_runs: 8
+  settle_s: 0.0

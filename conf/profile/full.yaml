@@ -1,0 +1,13 @@
+# @package _global_
+# full: thesis-scale data (6e6 points for the linear fit) and training; for a GPU box.
+profile_name: full
+excitation:
+  random: {count: 2000}
+  regular: {speeds_per_shape: 16}
+sysid:
+  max_points: 6000000
+train:
+  epochs: 300
+  lr_decay: 0.985
+  max_windows: 20000000
+  eval_windows: 1000000

@@ -1,0 +1,13 @@
+# @package _global_
+# smoke: the whole DAG in a few minutes (tests and CI).
+profile_name: smoke
+excitation:
+  random: {count: 12}
+  regular: {speeds_per_shape: 1}
+sysid:
+  max_points: 200000
+train:
+  epochs: 2
+  lr_decay: 0.9
+  max_windows: 40000
+  eval_windows: 20000
