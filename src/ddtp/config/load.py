@@ -1,0 +1,146 @@
+"""Compose and validate configurations.
+
+:func:`validate` turns a composed Hydra ``DictConfig`` into a typed :class:`Config`: unknown
+keys and wrong types fail with the key's full name; range checks declared in the schema's field
+metadata follow.  :func:`compose` builds a config with Hydra's compose API (tests, notebooks).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from ddtp.config.schema import Config
+from ddtp.errors import ConfigError
+
+
+def _one_line(exc: Exception) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
+
+
+def validate(cfg: DictConfig | dict[str, Any]) -> Config:
+    """Check a composed config against the schema and return it as typed dataclasses.
+
+    Raises
+    ------
+    ConfigError
+        Naming the first offending key: unknown, missing, of the wrong type, or out of range.
+    """
+    raw = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(cfg)
+    raw = OmegaConf.masked_copy(raw, [k for k in raw.keys() if k != "hydra"]) if "hydra" in raw else raw
+    schema = OmegaConf.structured(Config)
+    try:
+        merged = OmegaConf.merge(schema, raw)
+        missing = sorted(_missing_keys(merged))
+        if missing:
+            raise ConfigError(missing[0], "is required but has no value (set it in conf/ or a profile)")
+        obj = OmegaConf.to_object(merged)
+    except ConfigError:
+        raise
+    except OmegaConfBaseException as exc:
+        key = getattr(exc, "full_key", None) or "?"
+        raise ConfigError(str(key), _one_line(exc)) from exc
+    assert isinstance(obj, Config)
+    _check_ranges(obj, "")
+    return obj
+
+
+def _missing_keys(cfg: DictConfig, prefix: str = "") -> list[str]:
+    out: list[str] = []
+    for key in cfg.keys():
+        full = f"{prefix}{key}"
+        if OmegaConf.is_missing(cfg, key):
+            out.append(full)
+            continue
+        node = cfg._get_node(key)  # noqa: SLF001 - OmegaConf has no public node accessor
+        if isinstance(node, DictConfig):
+            out.extend(_missing_keys(node, full + "."))
+    return out
+
+
+def _check_ranges(obj: Any, prefix: str) -> None:
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        key = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(value):
+            _check_ranges(value, key + ".")
+            continue
+        meta = f.metadata
+        if not meta or value is None:
+            continue
+        items = list(value) if isinstance(value, list | tuple) else [value]
+        for item in items:
+            if "gt" in meta and not item > meta["gt"]:
+                raise ConfigError(key, f"must be > {meta['gt']}, got {item}")
+            if "ge" in meta and not item >= meta["ge"]:
+                raise ConfigError(key, f"must be >= {meta['ge']}, got {item}")
+            if "lt" in meta and not item < meta["lt"]:
+                raise ConfigError(key, f"must be < {meta['lt']}, got {item}")
+            if "le" in meta and not item <= meta["le"]:
+                raise ConfigError(key, f"must be <= {meta['le']}, got {item}")
+            if "choices" in meta and item not in meta["choices"]:
+                raise ConfigError(key, f"must be one of {list(meta['choices'])}, got {item!r}")
+        if meta.get("increasing"):
+            if len(items) != 2 or items[0] > items[1]:
+                raise ConfigError(key, f"must be a range [lo, hi] with lo <= hi, got {items}")
+
+
+def conf_dir(root: Path) -> Path:
+    """The ``conf/`` directory of a project root."""
+    return Path(root).resolve() / "conf"
+
+
+def read_profile(root: Path) -> str:
+    """The profile chosen in ``params.yaml`` (the one place the pipeline's profile is set)."""
+    params = Path(root) / "params.yaml"
+    if not params.is_file():
+        raise ConfigError("profile", f"no params.yaml at {params}; expected 'profile: <smoke|default|full>'")
+    data = OmegaConf.load(params)
+    if "profile" not in data:
+        raise ConfigError("profile", f"{params} has no 'profile' key")
+    return str(data.profile)
+
+
+def compose(root: Path, overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
+    """Compose ``conf/<config_name>.yaml`` with Hydra's compose API (no working-dir change).
+
+    If no ``profile=`` override is given, the profile of ``params.yaml`` is used.
+    """
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    ov = list(overrides)
+    if not any(o.lstrip("+~").startswith("profile=") for o in ov):
+        ov.append(f"profile={read_profile(root)}")
+    if GlobalHydra.instance().is_initialized():
+        GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(conf_dir(root)), version_base="1.3"):
+        return hydra_compose(config_name=config_name, overrides=ov)
+
+
+def load(root: Path, overrides: Sequence[str] = ()) -> Config:
+    """Compose and validate in one call."""
+    try:
+        cfg = compose(root, overrides)
+    except ConfigError:
+        raise
+    except Exception as exc:  # Hydra raises several types for bad overrides
+        raise ConfigError(_override_key(exc), _one_line(exc)) from exc
+    return validate(cfg)
+
+
+def _override_key(exc: Exception) -> str:
+    key = getattr(exc, "full_key", None)
+    if key:
+        return str(key)
+    msg = str(exc)
+    if "'" in msg:
+        return msg.split("'")[1]
+    return "?"

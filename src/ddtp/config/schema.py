@@ -1,0 +1,260 @@
+"""Structured configs: one dataclass per config group under ``conf/``.
+
+The schemas hold types and valid ranges only, never values: every value lives in exactly one
+YAML file under ``conf/`` (sizes in ``conf/profile/*.yaml``), so a schema default can never
+shadow a YAML value.  Range checks are declared as field metadata and enforced by
+:func:`ddtp.config.load.validate`:
+
+- ``gt`` / ``ge`` / ``le``: numeric bounds (applied to every element of a list);
+- ``choices``: allowed values;
+- ``increasing``: a two-element ``[lo, hi]`` range with lo <= hi.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from omegaconf import MISSING
+
+
+def _f(**meta: Any) -> Any:
+    return field(default=MISSING, metadata=meta)
+
+
+POS = {"gt": 0.0}
+NONNEG = {"ge": 0.0}
+
+
+# ---------------------------------------------------------------------------------- plant ----
+@dataclass
+class WorkspaceConfig:
+    x_min_m: float = _f()
+    x_max_m: float = _f()
+    y_min_m: float = _f()
+    y_max_m: float = _f()
+
+
+@dataclass
+class LimitsConfig:
+    a_abs_max_m_s2: float = _f(**POS)
+    a_recommended_m_s2: float = _f(**POS)
+    v_recommended_m_s: float = _f(**POS)
+
+
+@dataclass
+class NoiseConfig:
+    force_sigma_x_n: float = _f(**NONNEG)
+    force_sigma_y_n: float = _f(**NONNEG)
+    force_bandwidth_hz: float = _f(**POS)
+
+
+@dataclass
+class AxisConfig:
+    mass_kg: float = _f(**POS)
+    nominal_mass_kg: float = _f(**POS)
+    force_max_n: float = _f(**POS)
+    bandwidth_hz: float = _f(**POS)
+    coulomb_n: float = _f(**NONNEG)
+    stiction_n: float = _f(**NONNEG)
+    stribeck_velocity_m_s: float = _f(**POS)
+    viscous_n_s_m: float = _f(**NONNEG)
+    drag_n_s2_m2: float = _f(**NONNEG)
+    friction_smoothing_velocity_m_s: float = _f(**POS)
+    cogging_amplitude_n: float = _f(**NONNEG)
+    cogging_pitch_m: float = _f(**POS)
+    cogging_phase_rad: float = _f()
+
+
+@dataclass
+class CalibrationConfig:
+    letter: str = _f()
+    duration_s: float = _f(**POS)
+    slow_factor: float = _f(gt=1.0)
+    rms_range_um: list[float] = _f(increasing=True, **POS)
+    slow_rms_max_um: float = _f(**POS)
+    repeat_runs: int = _f(ge=2)
+    settle_s: float = _f(**NONNEG)
+
+
+@dataclass
+class PlantConfig:
+    control_rate_hz: int = _f(**POS)
+    input_rate_hz: int = _f(**POS)
+    log_rate_hz: int = _f(**POS)
+    encoder_resolution_m: float = _f(**POS)
+    velocity_filter_hz: float = _f(**POS)
+    workspace: WorkspaceConfig = field(default_factory=WorkspaceConfig)
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    x: AxisConfig = field(default_factory=AxisConfig)
+    y: AxisConfig = field(default_factory=AxisConfig)
+    calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
+
+
+# ------------------------------------------------------------------------------- geometry ----
+@dataclass
+class LettersConfig:
+    chars: str = _f()
+    font_size_m: float = _f(**POS)
+    origin_m: list[float] = _f()
+    advance_m: float = _f(**POS)
+
+
+@dataclass
+class SparCutConfig:
+    x_cut: float = _f(**POS)
+    y_lo: float = _f()
+    y_hi: float = _f()
+
+
+@dataclass
+class AirfoilConfig:
+    chord_m: float = _f(**POS)
+    leading_edge_m: list[float] = _f()
+    max_spacing_m: float = _f(**POS)
+    spar_cut: SparCutConfig = field(default_factory=SparCutConfig)
+
+
+@dataclass
+class TrainingShapesConfig:
+    circle_radii_m: list[float] = _f(**POS)
+    polygon_sides: list[int] = _f(ge=3)
+    polygon_radii_m: list[float] = _f(**POS)
+    spiral_turns: list[float] = _f(**POS)
+    spiral_radii_m: list[float] = _f(**POS)
+    margin_m: float = _f(**NONNEG)
+    seed: int = _f(ge=0)
+
+
+@dataclass
+class KinematicsConfig:
+    a_max_m_s2: float = _f(**POS)
+    v_max_m_s: float = _f(**POS)
+    ds_m: float = _f(**POS)
+    letters_time_range_s: list[float] = _f(increasing=True, **POS)
+    airfoil_time_range_s: list[float] = _f(increasing=True, **POS)
+
+
+@dataclass
+class GeometryConfig:
+    letters: LettersConfig = field(default_factory=LettersConfig)
+    airfoil: AirfoilConfig = field(default_factory=AirfoilConfig)
+    training: TrainingShapesConfig = field(default_factory=TrainingShapesConfig)
+    kinematics: KinematicsConfig = field(default_factory=KinematicsConfig)
+
+
+# ----------------------------------------------------------------------------- excitation ----
+@dataclass
+class RandomMotionConfig:
+    count: int = _f(ge=0)
+    duration_s: list[float] = _f(increasing=True, **POS)
+    v_max_m_s: list[float] = _f(increasing=True, **POS)
+    a_max_m_s2: list[float] = _f(increasing=True, **POS)
+    j_max_m_s3: list[float] = _f(increasing=True, **POS)
+    retarget_s: list[float] = _f(increasing=True, **POS)
+    margin_m: float = _f(**NONNEG)
+
+
+@dataclass
+class RegularMotionConfig:
+    speeds_per_shape: int = _f(ge=0)
+    speed_m_s: list[float] = _f(increasing=True, **POS)
+    a_cap_m_s2: float = _f(**POS)
+    max_duration_s: float = _f(**POS)
+    laps: int = _f(ge=1)
+
+
+@dataclass
+class ExcitationConfig:
+    seed: int = _f(ge=0)
+    hold_s: float = _f(**NONNEG)
+    random: RandomMotionConfig = field(default_factory=RandomMotionConfig)
+    regular: RegularMotionConfig = field(default_factory=RegularMotionConfig)
+
+
+@dataclass
+class ExperimentsConfig:
+    set: str = _f()
+    seed: int = _f(ge=0)
+    batch_size: int = _f(ge=1)
+    sample_figure_count: int = _f(ge=1)
+
+
+# ---------------------------------------------------------------------------------- sysid ----
+@dataclass
+class SysidConfig:
+    order: int = _f(ge=1)
+    block_rows: int = _f(ge=2)
+    focus: str = _f(choices=("simulation", "prediction"))
+    max_points: int = _f(ge=100)
+    max_order_shown: int = _f(ge=1)
+    validation_fraction: float = _f(gt=0.0, le=0.5)
+    seed: int = _f(ge=0)
+
+
+# ---------------------------------------------------------------------------------- model ----
+@dataclass
+class ModelConfig:
+    name: str = _f()
+    history: int = _f(ge=1)
+    hidden: list[int] = _f(ge=1)
+    negative_slope: float = _f(ge=0.0)
+    rate_hz: int = _f(**POS)
+
+
+@dataclass
+class TrainConfig:
+    generation: int = _f(ge=1)
+    datasets: list[str] = _f()
+    init_from: str | None = None
+    epochs: int = _f(ge=1)
+    batch_size: int = _f(ge=1)
+    learning_rate: float = _f(**POS)
+    lr_decay: float = _f(gt=0.0, le=1.0)
+    validation_fraction: float = _f(gt=0.0, lt=1.0)
+    max_windows: int = _f(ge=1)
+    eval_windows: int = _f(ge=1)
+    seed: int = _f(ge=0)
+    device: str = _f(choices=("auto", "cpu", "cuda"))
+    threads: int = _f(ge=0)
+
+
+# ------------------------------------------------------------------------------ tracking -----
+@dataclass
+class TrackingConfig:
+    enabled: bool = _f()
+    experiment: str = _f()
+    db_file: str = _f()
+    artifact_dir: str = _f()
+
+
+@dataclass
+class PathsConfig:
+    airfoil_dat: str = _f()
+    thesis_results: str = _f()
+    geometry: str = _f()
+    inputs_dir: str = _f()
+    logs_dir: str = _f()
+    linear_model: str = _f()
+    ann_dir: str = _f()
+    figures_dir: str = _f()
+    tables_dir: str = _f()
+    metrics_dir: str = _f()
+    reports_dir: str = _f()
+
+
+@dataclass
+class Config:
+    """The composed configuration of every stage (``conf/config.yaml``)."""
+
+    profile_name: str = _f(choices=("smoke", "default", "full"))
+    paths: PathsConfig = field(default_factory=PathsConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    geometry: GeometryConfig = field(default_factory=GeometryConfig)
+    excitation: ExcitationConfig = field(default_factory=ExcitationConfig)
+    experiments: ExperimentsConfig = field(default_factory=ExperimentsConfig)
+    sysid: SysidConfig = field(default_factory=SysidConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
