@@ -1,0 +1,148 @@
+"""Logged experiments as a tabular dataset (Parquet, one row per sample, long format).
+
+Columns
+-------
+traj_id : int32      trajectory identifier, unique within a file
+sample : int32       sample index i, t_i = i / rate_hz
+t_s : float64        time in seconds
+r_x_m, r_y_m         the input (reference) trajectory, metres
+gamma_x_m, gamma_y_m the measured output, metres (absent in an input-only set)
+source : str         how the input was made: ``random``, ``regular``, ``optimized``, ...
+shape : str          geometry name (``random`` for random motion)
+speed_m_s : float    constant path speed of a regular traversal (NaN otherwise)
+a_max_m_s2 : float   acceleration limit the input was designed for
+generation : int     retraining generation whose data this is (Sec. 2.3)
+seed : int           seed of the generator that made the input
+rate_hz : float      sample rate of r and gamma
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from ddtp.errors import DataError
+from ddtp.io import read_parquet, write_parquet
+
+INPUT_COLUMNS = ("r_x_m", "r_y_m")
+OUTPUT_COLUMNS = ("gamma_x_m", "gamma_y_m")
+META_COLUMNS = ("source", "shape", "speed_m_s", "a_max_m_s2", "generation", "seed", "rate_hz")
+
+
+@dataclass
+class Trajectory:
+    """One trajectory: input r (n, 2), optional output gamma (n, 2), and its metadata."""
+
+    r: NDArray[np.float64]
+    meta: dict[str, Any]
+    gamma: NDArray[np.float64] | None = None
+
+
+class TrajectorySet:
+    """A set of trajectories with a Parquet representation."""
+
+    def __init__(self, trajectories: Sequence[Trajectory]) -> None:
+        self.trajectories = list(trajectories)
+
+    def __len__(self) -> int:
+        return len(self.trajectories)
+
+    def __iter__(self) -> Iterator[Trajectory]:
+        return iter(self.trajectories)
+
+    @property
+    def has_outputs(self) -> bool:
+        return all(t.gamma is not None for t in self.trajectories)
+
+    @property
+    def total_samples(self) -> int:
+        return sum(len(t.r) for t in self.trajectories)
+
+    def select(self, **criteria: Any) -> TrajectorySet:
+        """Trajectories whose metadata equal the given values (a list/tuple means 'one of')."""
+
+        def ok(t: Trajectory) -> bool:
+            for k, v in criteria.items():
+                allowed = v if isinstance(v, list | tuple | set) else [v]
+                if t.meta.get(k) not in allowed:
+                    return False
+            return True
+
+        return TrajectorySet([t for t in self.trajectories if ok(t)])
+
+    def with_outputs(self, outputs: Sequence[NDArray[np.float64]]) -> TrajectorySet:
+        if len(outputs) != len(self.trajectories):
+            raise ValueError(f"{len(outputs)} outputs for {len(self.trajectories)} trajectories")
+        return TrajectorySet(
+            [Trajectory(t.r, dict(t.meta), np.asarray(g, dtype=float)) for t, g in zip(self.trajectories, outputs)]
+        )
+
+    def concat(self, other: TrajectorySet) -> TrajectorySet:
+        return TrajectorySet(self.trajectories + other.trajectories)
+
+    # ----------------------------------------------------------------------------------------
+    def to_frame(self) -> pd.DataFrame:
+        frames = []
+        for k, t in enumerate(self.trajectories):
+            n = len(t.r)
+            rate = float(t.meta["rate_hz"])
+            cols: dict[str, Any] = {
+                "traj_id": np.full(n, k, dtype=np.int32),
+                "sample": np.arange(n, dtype=np.int32),
+                "t_s": np.arange(n) / rate,
+                "r_x_m": t.r[:, 0],
+                "r_y_m": t.r[:, 1],
+            }
+            if t.gamma is not None:
+                if len(t.gamma) != n:
+                    raise ValueError(f"trajectory {k}: output has {len(t.gamma)} samples, input {n}")
+                cols["gamma_x_m"] = t.gamma[:, 0]
+                cols["gamma_y_m"] = t.gamma[:, 1]
+            for key in META_COLUMNS:
+                cols[key] = np.repeat(t.meta.get(key, np.nan), n)
+            frames.append(pd.DataFrame(cols))
+        frame = pd.concat(frames, ignore_index=True)
+        for key in ("source", "shape"):
+            frame[key] = frame[key].astype(str).astype("category")
+        frame["generation"] = frame["generation"].astype(np.int16)
+        frame["seed"] = frame["seed"].astype(np.int64)
+        return frame
+
+    @classmethod
+    def from_frame(cls, frame: pd.DataFrame) -> TrajectorySet:
+        out = []
+        has_gamma = all(c in frame.columns for c in OUTPUT_COLUMNS)
+        for _, g in frame.groupby("traj_id", sort=True, observed=True):
+            g = g.sort_values("sample")
+            first = g.iloc[0]
+            meta = {k: (first[k].item() if hasattr(first[k], "item") else first[k]) for k in META_COLUMNS}
+            meta["source"], meta["shape"] = str(meta["source"]), str(meta["shape"])
+            r = g[list(INPUT_COLUMNS)].to_numpy(dtype=float)
+            gamma = g[list(OUTPUT_COLUMNS)].to_numpy(dtype=float) if has_gamma else None
+            out.append(Trajectory(r, meta, gamma))
+        return cls(out)
+
+    def write(self, path: str | Path) -> None:
+        """Write atomically to Parquet."""
+        write_parquet(path, self.to_frame())
+
+    @classmethod
+    def read(cls, path: str | Path, require_outputs: bool = False) -> TrajectorySet:
+        """Read and validate a Parquet set; NaN/inf in a signal column is a :class:`DataError`."""
+        need = ["traj_id", "sample", *INPUT_COLUMNS, *META_COLUMNS]
+        finite = list(INPUT_COLUMNS)
+        if require_outputs:
+            need += list(OUTPUT_COLUMNS)
+            finite += list(OUTPUT_COLUMNS)
+        frame = read_parquet(path, required_columns=need, finite_columns=finite)
+        counts = frame.groupby("traj_id", observed=True)["sample"].agg(["min", "max", "count"])
+        broken = counts[(counts["min"] != 0) | (counts["max"] != counts["count"] - 1)]
+        if len(broken):
+            raise DataError(path, f"trajectory {int(broken.index[0])} has missing or repeated samples")
+        return cls.from_frame(frame)
