@@ -1,0 +1,205 @@
+"""Training of the per-axis ANN (Sec. 2.3): 80/20 split by trajectory, MSE, Adam, decaying LR.
+
+Windows are gathered on the fly from the concatenated input series (a batch of 16k windows is one
+indexing operation), so memory holds the series, not the (windows x history) matrix.  Training
+is resumable: a previous generation's checkpoint seeds the weights and keeps its scaling, as the
+retraining cycle (generation k -> k+1) needs.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from tqdm.auto import tqdm
+
+from ddtp.config.schema import TrainConfig
+from ddtp.model.ann import AxisANN, ModelSpec, Scaling, build_windows, inverse_input_scale, windows_at
+
+EpochCallback = Callable[[int, dict[str, float]], None]
+
+
+def split_by_trajectory(n: int, validation_fraction: float, rng: np.random.Generator) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Random split of trajectory indices into (train, validation), at least one in each."""
+    if n < 2:
+        raise ValueError(f"need at least 2 trajectories to split, got {n}")
+    perm = rng.permutation(n)
+    n_val = int(np.clip(round(validation_fraction * n), 1, n - 1))
+    return np.sort(perm[n_val:]), np.sort(perm[:n_val])
+
+
+@dataclass
+class TrainResult:
+    """A trained axis model and how training went."""
+
+    model: AxisANN
+    epochs: list[dict[str, float]] = field(default_factory=list)
+    samples_per_s: float = 0.0
+    epoch_s: float = 0.0
+    train_windows: int = 0
+    best_epoch: int = 0
+
+
+def prediction_errors(model: AxisANN, inputs: Sequence[NDArray[np.float64]], outputs: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
+    """gamma - gamma_hat over all samples of all trajectories (one axis), metres."""
+    pred = model.predict(list(inputs))
+    return np.concatenate([np.asarray(g) - p for g, p in zip(outputs, pred)])
+
+
+def train_axis(
+    spec: ModelSpec,
+    train_inputs: Sequence[NDArray[np.float64]],
+    train_outputs: Sequence[NDArray[np.float64]],
+    val_inputs: Sequence[NDArray[np.float64]],
+    val_outputs: Sequence[NDArray[np.float64]],
+    cfg: TrainConfig,
+    device: torch.device,
+    init: AxisANN | None = None,
+    on_epoch: EpochCallback | None = None,
+    progress: bool = False,
+) -> TrainResult:
+    """Train one axis's network.
+
+    Parameters
+    ----------
+    spec
+        Architecture and metadata of the model to train.
+    train_inputs, train_outputs, val_inputs, val_outputs
+        Per-trajectory arrays of this axis (metres).
+    cfg
+        Training settings.
+    device
+        Torch device.
+    init
+        A previous generation's model to continue from (its scaling is kept).
+    on_epoch
+        Called with (epoch, metrics) after every epoch (MLflow logging).
+    """
+    rng = np.random.default_rng(cfg.seed)
+    gen = torch.Generator(device="cpu").manual_seed(cfg.seed)
+    series, starts, _, targets = build_windows(train_inputs, train_outputs, spec.history)
+    assert targets is not None
+    if len(starts) > cfg.max_windows:
+        keep = np.sort(rng.choice(len(starts), cfg.max_windows, replace=False))
+        starts, targets = starts[keep], targets[keep]
+    if init is not None:
+        scaling = init.scaling
+        model = AxisANN(spec, scaling)
+        model.net.load_state_dict(init.net.state_dict())
+    else:
+        sample = rng.choice(len(starts), min(len(starts), 50_000), replace=False)
+        offs_np = np.arange(spec.history)
+        w = series[starts[sample, None] + offs_np[None, :]]
+        w = w - w[:, -1:]
+        scale = np.maximum(w.std(axis=0), 1e-9)
+        scale[-1] = max(float(scale[:-1].min()) if len(scale) > 1 else 1.0, 1e-9)  # always 0: any scale
+        scaling = Scaling(
+            input_scale_m=[float(x) for x in scale],
+            output_mean_m=float(targets.mean()),
+            output_scale_m=float(max(targets.std(), 1e-9)),
+        )
+        torch.manual_seed(cfg.seed)
+        model = AxisANN(spec, scaling)
+    model.to(device)
+
+    vs, vstarts, _, vtargets = build_windows(val_inputs, val_outputs, spec.history)
+    assert vtargets is not None
+    if len(vstarts) > cfg.eval_windows:
+        vkeep = np.sort(rng.choice(len(vstarts), cfg.eval_windows, replace=False))
+        vstarts, vtargets = vstarts[vkeep], vtargets[vkeep]
+
+    s_t = torch.as_tensor(series, device=device)
+    vs_t = torch.as_tensor(vs, device=device)
+    offs = torch.arange(spec.history, device=device)
+    inv = inverse_input_scale(scaling, device)
+    y_t = torch.as_tensor((targets - scaling.output_mean_m) / scaling.output_scale_m, dtype=torch.float32, device=device)
+    starts_t = torch.as_tensor(starts, device=device)
+    vstarts_t = torch.as_tensor(vstarts, device=device)
+
+    opt = torch.optim.Adam(model.net.parameters(), lr=cfg.learning_rate)
+    sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma=cfg.lr_decay)
+    loss_fn = torch.nn.MSELoss()
+    result = TrainResult(model=model, train_windows=len(starts))
+    best = (np.inf, None)
+    n = len(starts)
+    total_time = 0.0
+    bar = tqdm(range(1, cfg.epochs + 1), desc=f"train {spec.name} {spec.axis}", disable=not progress, leave=False)
+    for epoch in bar:
+        model.net.train()
+        t0 = time.perf_counter()
+        perm = torch.randperm(n, generator=gen).to(device)
+        running, batches = 0.0, 0
+        for lo in range(0, n, cfg.batch_size):
+            bi = perm[lo : lo + cfg.batch_size]
+            x = windows_at(s_t, starts_t[bi], offs, inv)
+            opt.zero_grad(set_to_none=True)
+            loss = loss_fn(model.net(x), y_t[bi])
+            loss.backward()
+            opt.step()
+            running += float(loss.detach())
+            batches += 1
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        dt = time.perf_counter() - t0
+        total_time += dt
+        sched.step()
+        val_err = _errors(model, vs_t, vstarts_t, offs, vtargets, scaling, inv)
+        metrics = {
+            "train_loss": running / max(batches, 1),
+            "val_mu_um": float(val_err.mean() * 1e6),
+            "val_sigma_um": float(val_err.std() * 1e6),
+            "lr": float(opt.param_groups[0]["lr"]),
+            "epoch_s": dt,
+            "samples_per_s": n / dt,
+        }
+        result.epochs.append(metrics)
+        if on_epoch is not None:
+            on_epoch(epoch, metrics)
+        bar.set_postfix(val_sigma_um=f"{metrics['val_sigma_um']:.2f}")
+        if metrics["val_sigma_um"] < best[0]:
+            best = (metrics["val_sigma_um"], {k: v.detach().clone() for k, v in model.net.state_dict().items()})
+            result.best_epoch = epoch
+    if best[1] is not None:
+        model.net.load_state_dict(best[1])
+    result.epoch_s = total_time / cfg.epochs
+    result.samples_per_s = n * cfg.epochs / total_time
+    return result
+
+
+def _errors(
+    model: AxisANN,
+    series: torch.Tensor,
+    starts: torch.Tensor,
+    offs: torch.Tensor,
+    targets: NDArray[np.float64],
+    scaling: Scaling,
+    inv: torch.Tensor,
+    batch: int = 65536,
+) -> NDArray[np.float64]:
+    model.net.eval()
+    out = np.empty(len(starts))
+    with torch.no_grad():
+        for lo in range(0, len(starts), batch):
+            x = windows_at(series, starts[lo : lo + batch], offs, inv)
+            out[lo : lo + batch] = model.net(x).double().cpu().numpy()
+    pred = out * scaling.output_scale_m + scaling.output_mean_m
+    return np.asarray(targets - pred)
+
+
+def describe(result: TrainResult) -> dict[str, Any]:
+    """Summary numbers of a training run."""
+    last = result.epochs[-1] if result.epochs else {}
+    return {
+        "epochs": len(result.epochs),
+        "best_epoch": result.best_epoch,
+        "train_windows": result.train_windows,
+        "samples_per_s": result.samples_per_s,
+        "epoch_s": result.epoch_s,
+        "final_train_loss": last.get("train_loss"),
+        "best_val_sigma_um": min((e["val_sigma_um"] for e in result.epochs), default=None),
+    }
