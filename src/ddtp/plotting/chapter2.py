@@ -1,0 +1,123 @@
+"""Figures of Chapter 2 (PNG, matplotlib, headless)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
+
+from ddtp.experiments.dataset import Trajectory  # noqa: E402
+from ddtp.geometry.contour import Contour  # noqa: E402
+from ddtp.io import atomic_path  # noqa: E402
+
+DPI = 150
+
+
+def _save(fig: plt.Figure, path: str | Path) -> None:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=DPI, bbox_inches="tight", format="png")
+    plt.close(fig)
+
+
+def _outline(ax: plt.Axes, c: Contour, **kw: object) -> None:
+    v = c.vertices
+    if c.closed:
+        v = np.vstack([v, v[:1]])
+    ax.plot(v[:, 0] * 1e3, v[:, 1] * 1e3, **kw)  # type: ignore[arg-type]
+
+
+def fig_test_cases(letters: Sequence[Contour], airfoil: Contour, times_s: Mapping[str, float], path: str | Path) -> None:
+    """Fig. 2.2: the letters and airfoil test cases, with their kinematic times at a_max = 1."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 3.6), gridspec_kw={"width_ratios": [1.3, 1]})
+    for c in letters:
+        _outline(a1, c, color="k", lw=1.2)
+        x0, x1, y0, y1 = c.bounds
+        label = c.name.removeprefix("letter_")
+        a1.text((x0 + x1) / 2 * 1e3, y0 * 1e3 - 0.9, f"{label}: {times_s.get(c.name, float('nan')):.2f} s", ha="center", va="top", fontsize=8)
+    a1.set_title("Letters test case")
+    _outline(a2, airfoil, color="k", lw=1.2)
+    le = airfoil.vertices[np.argmin(airfoil.vertices[:, 0])]
+    te = airfoil.vertices[np.argmax(airfoil.vertices[:, 0])]
+    a2.annotate("L", le * 1e3, xytext=(-12, 8), textcoords="offset points")
+    a2.annotate("T", te * 1e3, xytext=(4, 4), textcoords="offset points")
+    a2.set_title(f"Eppler e344 airfoil with spar cut-out: {times_s.get(airfoil.name, float('nan')):.2f} s")
+    for ax in (a1, a2):
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("y [mm]")
+        ax.grid(alpha=0.3)
+    fig.suptitle("Fig. 2.2: test cases (kinematic time-optimal traversal at a_max = 1 m/s²)", fontsize=10)
+    _save(fig, path)
+
+
+def fig_training_sample(
+    trajectories: Sequence[Trajectory], workspace_m: tuple[float, float, float, float], path: str | Path
+) -> None:
+    """Fig. 2.5: a sample of the training data in the workspace (inputs and outputs)."""
+    fig, ax = plt.subplots(figsize=(6.4, 5.4))
+    x0, x1, y0, y1 = workspace_m
+    ax.add_patch(plt.Rectangle((x0 * 1e3, y0 * 1e3), (x1 - x0) * 1e3, (y1 - y0) * 1e3, color="#fff3b0", zorder=0))
+    for t in trajectories:
+        label = t.meta["shape"] if t.meta["source"] != "random" else "random"
+        line = ax.plot(t.r[:, 0] * 1e3, t.r[:, 1] * 1e3, lw=0.8, label=f"{label} (input)")[0]
+        if t.gamma is not None:
+            ax.plot(t.gamma[:, 0] * 1e3, t.gamma[:, 1] * 1e3, lw=0.6, ls="--", color=line.get_color(), alpha=0.8)
+    ax.set_xlim(x0 * 1e3 - 5, x1 * 1e3 + 5)
+    ax.set_ylim(y0 * 1e3 - 5, y1 * 1e3 + 5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.legend(fontsize=7, loc="upper right")
+    ax.set_title("Fig. 2.5: sample of the logged training data (solid: input r, dashed: output γ)", fontsize=9)
+    _save(fig, path)
+
+
+def fig_singular_values(sv: NDArray[np.float64], order: int, path: str | Path) -> None:
+    """Singular values of the N4SID projection, for the choice of the model order."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.5))
+    k = np.arange(1, len(sv) + 1)
+    ax.semilogy(k, sv, "o-", ms=4)
+    ax.axvline(order + 0.5, color="r", ls="--", lw=1, label=f"order n = {order}")
+    ax.set_xlabel("index")
+    ax.set_ylabel("singular value")
+    ax.set_title("N4SID: singular values of the weighted oblique projection", fontsize=9)
+    ax.legend()
+    ax.grid(alpha=0.3, which="both")
+    _save(fig, path)
+
+
+def fig_calibration(
+    contour: Contour, runs: Mapping[str, tuple[NDArray[np.float64], NDArray[np.float64]]], path: str | Path
+) -> None:
+    """The calibration letter traced at constant speed: input and output for each duration."""
+    fig, axes = plt.subplots(1, len(runs), figsize=(5 * len(runs), 4.4))
+    axes = np.atleast_1d(axes)
+    for ax, (title, (r, g)) in zip(axes, runs.items()):
+        _outline(ax, contour, color="0.6", lw=2.5, label="target Ξ")
+        ax.plot(g[:, 0] * 1e3, g[:, 1] * 1e3, lw=1.0, label="output γ")
+        ax.set_title(title, fontsize=9)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("y [mm]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    _save(fig, path)
+
+
+def fig_training_curves(curves: Mapping[str, Sequence[float]], path: str | Path) -> None:
+    """Validation sigma per epoch for each axis."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.5))
+    for name, values in curves.items():
+        ax.semilogy(np.arange(1, len(values) + 1), values, label=name)
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("validation σ [µm]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    ax.set_title("ANN training: prediction error on validation trajectories", fontsize=9)
+    _save(fig, path)
