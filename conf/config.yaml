@@ -12,6 +12,7 @@ defaults:
   - sysid: n4sid
   - model: nl2
   - train: default
+  - benchmarks: default
   - profile: ???
   - _self_
   - override hydra/job_logging: stdout

@@ -5,7 +5,7 @@ hold_s: 0.25                  # hold at the end of each input so the output sett
 random:
   duration_s: [4.0, 12.0]
   v_max_m_s: [0.005, 0.4]     # log-uniform per trajectory (letters/airfoil stay below)
-  a_max_m_s2: [0.1, 5.0]      # thesis: linear-model training data up to 5 m/s^2
+  a_max_m_s2: [0.1, 4.0]      # thesis: training data up to about 5 m/s^2
   j_max_m_s3: [20.0, 5000.0]
   retarget_s: [0.05, 1.5]
   margin_m: 0.01

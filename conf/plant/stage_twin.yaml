@@ -17,28 +17,28 @@ noise:                        # repeatability: band-limited force disturbance
 x:                            # X carriage
   mass_kg: 2.5
   nominal_mass_kg: 2.5
-  force_max_n: 15.0           # peak force; F = F_max tanh(u / F_max)
+  force_max_n: 25.0           # peak force; F = F_max tanh(u / F_max)
   bandwidth_hz: 9.0
-  coulomb_n: 1.0
-  stiction_n: 1.4
+  coulomb_n: 1.5
+  stiction_n: 2.0
   stribeck_velocity_m_s: 0.002
   viscous_n_s_m: 4.0
-  drag_n_s2_m2: 0.0
-  friction_smoothing_velocity_m_s: 1.0e-4
+  drag_n_s2_m2: 40.0
+  friction_smoothing_velocity_m_s: 1.0e-3
   cogging_amplitude_n: 0.08
   cogging_pitch_m: 0.024
   cogging_phase_rad: 0.0
 y:                            # Y carriage: carries the X axis, so heavier
   mass_kg: 7.0
   nominal_mass_kg: 7.0
-  force_max_n: 35.0
+  force_max_n: 45.0
   bandwidth_hz: 6.5
-  coulomb_n: 2.5
-  stiction_n: 3.5
+  coulomb_n: 3.0
+  stiction_n: 4.0
   stribeck_velocity_m_s: 0.002
   viscous_n_s_m: 9.0
-  drag_n_s2_m2: 0.0
-  friction_smoothing_velocity_m_s: 1.0e-4
+  drag_n_s2_m2: 80.0
+  friction_smoothing_velocity_m_s: 1.0e-3
   cogging_amplitude_n: 0.15
   cogging_pitch_m: 0.024
   cogging_phase_rad: 1.0

@@ -88,15 +88,16 @@ class RunLogger:
         mlflow.set_tags(dict(values))
 
 
-def _experiment_id(cfg: Config, root: Path) -> str:
+def _experiment_id(cfg: Config, root: Path, user_uri: str | None) -> str:
     import mlflow
 
     name = cfg.tracking.experiment
     exp = mlflow.get_experiment_by_name(name)
     if exp is not None:
         return str(exp.experiment_id)
-    env = os.environ.get("MLFLOW_TRACKING_URI")
-    location = None if env else (Path(root) / cfg.tracking.artifact_dir).resolve().as_uri()
+    # on the project's own SQLite store the artifact folder is set explicitly (MLflow would
+    # default to ./mlruns relative to the cwd); a user's server decides its own
+    location = None if user_uri else (Path(root) / cfg.tracking.artifact_dir).resolve().as_uri()
     return str(mlflow.create_experiment(name, artifact_location=location))
 
 
@@ -109,8 +110,9 @@ def stage_run(cfg: Config, ctx: StageContext, extra_tags: Mapping[str, str] | No
     os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
     import mlflow
 
+    user_uri = os.environ.get("MLFLOW_TRACKING_URI")  # read first: set_tracking_uri exports it
     mlflow.set_tracking_uri(tracking_uri(cfg, ctx.root))
-    exp_id = _experiment_id(cfg, ctx.root)
+    exp_id = _experiment_id(cfg, ctx.root, user_uri)
     tags = {"stage": ctx.stage, "git_commit": git_commit(ctx.root), "profile": cfg.profile_name}
     tags.update(extra_tags or {})
     parent = _sweep_parent(cfg, ctx, exp_id)

@@ -178,19 +178,19 @@ class ExperimentsConfig:
     set: str = _f()
     seed: int = _f(ge=0)
     batch_size: int = _f(ge=1)
+    validation_fraction: float = _f(gt=0.0, lt=1.0)
     sample_figure_count: int = _f(ge=1)
 
 
 # ---------------------------------------------------------------------------------- sysid ----
 @dataclass
 class SysidConfig:
+    dataset: str = _f()
     order: int = _f(ge=1)
     block_rows: int = _f(ge=2)
     focus: str = _f(choices=("simulation", "prediction"))
     max_points: int = _f(ge=100)
     max_order_shown: int = _f(ge=1)
-    validation_fraction: float = _f(gt=0.0, le=0.5)
-    seed: int = _f(ge=0)
 
 
 # ---------------------------------------------------------------------------------- model ----
@@ -208,16 +208,22 @@ class TrainConfig:
     generation: int = _f(ge=1)
     datasets: list[str] = _f()
     init_from: str | None = None
+    init: str = _f(choices=("linear_fir", "random"))
     epochs: int = _f(ge=1)
     batch_size: int = _f(ge=1)
     learning_rate: float = _f(**POS)
     lr_decay: float = _f(gt=0.0, le=1.0)
-    validation_fraction: float = _f(gt=0.0, lt=1.0)
     max_windows: int = _f(ge=1)
     eval_windows: int = _f(ge=1)
     seed: int = _f(ge=0)
     device: str = _f(choices=("auto", "cpu", "cuda"))
     threads: int = _f(ge=0)
+
+
+@dataclass
+class BenchmarksConfig:
+    twin_batch_sizes: list[int] = _f(ge=1)
+    seed: int = _f(ge=0)
 
 
 # ------------------------------------------------------------------------------ tracking -----
@@ -258,3 +264,4 @@ class Config:
     sysid: SysidConfig = field(default_factory=SysidConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
+    benchmarks: BenchmarksConfig = field(default_factory=BenchmarksConfig)

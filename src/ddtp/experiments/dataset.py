@@ -14,6 +14,7 @@ a_max_m_s2 : float   acceleration limit the input was designed for
 generation : int     retraining generation whose data this is (Sec. 2.3)
 seed : int           seed of the generator that made the input
 rate_hz : float      sample rate of r and gamma
+split : str          ``train`` or ``validation`` (80/20 by trajectory, assigned when logged)
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from ddtp.io import read_parquet, write_parquet
 
 INPUT_COLUMNS = ("r_x_m", "r_y_m")
 OUTPUT_COLUMNS = ("gamma_x_m", "gamma_y_m")
-META_COLUMNS = ("source", "shape", "speed_m_s", "a_max_m_s2", "generation", "seed", "rate_hz")
+META_COLUMNS = ("source", "shape", "speed_m_s", "a_max_m_s2", "generation", "seed", "rate_hz", "split")
 
 
 @dataclass
@@ -76,6 +77,20 @@ class TrajectorySet:
 
         return TrajectorySet([t for t in self.trajectories if ok(t)])
 
+    def assign_split(self, validation_fraction: float, seed: int) -> TrajectorySet:
+        """Mark each trajectory ``train`` or ``validation``: a seeded split by trajectory, done
+        per ``source`` so both random and regular motion appear in each part."""
+        rng = np.random.default_rng(seed)
+        split = ["train"] * len(self.trajectories)
+        for source in sorted({str(t.meta["source"]) for t in self.trajectories}):
+            idx = [k for k, t in enumerate(self.trajectories) if str(t.meta["source"]) == source]
+            if len(idx) < 2:
+                continue
+            n_val = int(np.clip(round(validation_fraction * len(idx)), 1, len(idx) - 1))
+            for k in rng.permutation(idx)[:n_val]:
+                split[int(k)] = "validation"
+        return TrajectorySet([Trajectory(t.r, {**t.meta, "split": s}, t.gamma) for t, s in zip(self.trajectories, split)])
+
     def with_outputs(self, outputs: Sequence[NDArray[np.float64]]) -> TrajectorySet:
         if len(outputs) != len(self.trajectories):
             raise ValueError(f"{len(outputs)} outputs for {len(self.trajectories)} trajectories")
@@ -105,10 +120,10 @@ class TrajectorySet:
                 cols["gamma_x_m"] = t.gamma[:, 0]
                 cols["gamma_y_m"] = t.gamma[:, 1]
             for key in META_COLUMNS:
-                cols[key] = np.repeat(t.meta.get(key, np.nan), n)
+                cols[key] = np.repeat(t.meta.get(key, "unassigned" if key == "split" else np.nan), n)
             frames.append(pd.DataFrame(cols))
         frame = pd.concat(frames, ignore_index=True)
-        for key in ("source", "shape"):
+        for key in ("source", "shape", "split"):
             frame[key] = frame[key].astype(str).astype("category")
         frame["generation"] = frame["generation"].astype(np.int16)
         frame["seed"] = frame["seed"].astype(np.int64)
@@ -122,7 +137,7 @@ class TrajectorySet:
             g = g.sort_values("sample")
             first = g.iloc[0]
             meta = {k: (first[k].item() if hasattr(first[k], "item") else first[k]) for k in META_COLUMNS}
-            meta["source"], meta["shape"] = str(meta["source"]), str(meta["shape"])
+            meta["source"], meta["shape"], meta["split"] = str(meta["source"]), str(meta["shape"]), str(meta["split"])
             r = g[list(INPUT_COLUMNS)].to_numpy(dtype=float)
             gamma = g[list(OUTPUT_COLUMNS)].to_numpy(dtype=float) if has_gamma else None
             out.append(Trajectory(r, meta, gamma))

@@ -24,15 +24,6 @@ from ddtp.model.ann import AxisANN, ModelSpec, Scaling, build_windows, inverse_i
 EpochCallback = Callable[[int, dict[str, float]], None]
 
 
-def split_by_trajectory(n: int, validation_fraction: float, rng: np.random.Generator) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Random split of trajectory indices into (train, validation), at least one in each."""
-    if n < 2:
-        raise ValueError(f"need at least 2 trajectories to split, got {n}")
-    perm = rng.permutation(n)
-    n_val = int(np.clip(round(validation_fraction * n), 1, n - 1))
-    return np.sort(perm[n_val:]), np.sort(perm[:n_val])
-
-
 @dataclass
 class TrainResult:
     """A trained axis model and how training went."""
@@ -49,6 +40,48 @@ def prediction_errors(model: AxisANN, inputs: Sequence[NDArray[np.float64]], out
     """gamma - gamma_hat over all samples of all trajectories (one axis), metres."""
     pred = model.predict(list(inputs))
     return np.concatenate([np.asarray(g) - p for g, p in zip(outputs, pred)])
+
+
+def fir_warm_start(model: AxisANN, series: NDArray[np.float64], starts: NDArray[np.int64], targets: NDArray[np.float64]) -> float:
+    """Initialise the network so that it starts as the least-squares linear FIR predictor.
+
+    The windows are linear in r, and most of the stage's response is linear: a randomly
+    initialised deep LeakyReLU net spends many epochs rediscovering that linear part.  Instead
+    one channel of every hidden layer is set up as an identity path (unit 0 of each layer,
+    biased by +c so that LeakyReLU passes it unchanged, the bias removed again in the output
+    layer), carrying the least-squares FIR fit  y ~ w^T x + b  of the scaled windows x to the
+    output; the other units keep their random initialisation and their output weights are
+    shrunk by 0.01.  The architecture and weight count of Fig. 2.4 are unchanged; training then
+    learns the nonlinear remainder.  (Written by hand: it is an initialisation, not a library
+    feature.)  Returns the RMS of the FIR fit in scaled units.
+    """
+    h = model.spec.history
+    sc = model.scaling
+    inv = 1.0 / np.asarray(sc.input_scale_m)
+    w = series[starts[:, None] + np.arange(h)[None, :]]
+    x = (w - w[:, -1:]) * inv
+    y = (targets - sc.output_mean_m) / sc.output_scale_m
+    a = np.column_stack([x[:, :-1], np.ones(len(x))])  # the last position is always 0
+    sol = np.linalg.lstsq(a, y, rcond=None)[0]
+    coef = np.append(sol[:-1], 0.0)
+    intercept = float(sol[-1])
+    fit = x @ coef + intercept
+    c = 4.0 * float(np.max(np.abs(fit))) + 1.0
+    linears = [m for m in model.net.modules() if isinstance(m, torch.nn.Linear)]
+    with torch.no_grad():
+        first = linears[0]
+        first.weight[0] = torch.as_tensor(coef, dtype=first.weight.dtype)
+        first.bias[0] = intercept + c
+        for layer in linears[1:-1]:
+            layer.weight[0] = 0.0
+            layer.weight[0, 0] = 1.0
+            layer.weight[1:, 0] = 0.0
+            layer.bias[0] = 0.0
+        last = linears[-1]
+        last.weight.mul_(0.01)
+        last.weight[0, 0] = 1.0
+        last.bias[0] = -c
+    return float(np.sqrt(np.mean((fit - y) ** 2)))
 
 
 def train_axis(
@@ -105,6 +138,8 @@ def train_axis(
         )
         torch.manual_seed(cfg.seed)
         model = AxisANN(spec, scaling)
+        if cfg.init == "linear_fir":
+            fir_warm_start(model, series, starts[sample], targets[sample])
     model.to(device)
 
     vs, vstarts, _, vtargets = build_windows(val_inputs, val_outputs, spec.history)

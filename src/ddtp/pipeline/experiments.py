@@ -30,7 +30,8 @@ def run_on_twin(inputs: TrajectorySet, cfg: Config, progress: bool = False) -> t
         )
     for w in caught:
         print(f"warning: {w.message}")
-    return inputs.with_outputs(outputs), time.perf_counter() - t0
+    logs = inputs.with_outputs(outputs).assign_split(cfg.experiments.validation_fraction, cfg.experiments.seed)
+    return logs, time.perf_counter() - t0
 
 
 def pick_sample(logs: TrajectorySet, count: int) -> list[Any]:

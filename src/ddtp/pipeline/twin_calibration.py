@@ -81,7 +81,7 @@ def report(values: dict[str, Any], cfg: Config) -> str:
     lines = [
         "# Stage twin calibration",
         "",
-        f"Measured by the `twin_calibration` stage (profile `{cfg.profile_name}`) on `{cal.letter}` traced at constant",
+        f"Measured by the `twin_calibration` stage on `{cal.letter}` traced at constant",
         f"speed, r(t) = Ξ(tS/T). Parameters: `conf/plant/stage_twin.yaml`.",
         "",
         markdown_table(rows, list(rows[0].keys())),

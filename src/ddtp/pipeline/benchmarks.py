@@ -1,0 +1,106 @@
+"""Stage ``benchmarks``: ``reports/benchmarks.md`` from measured numbers only.
+
+- the stage twin's speed (trajectory-seconds simulated per wall-second) over batch sizes,
+  timed here on random excitation inputs, and as measured by the ``experiments`` stage;
+- the N4SID fit time (``sysid`` stage);
+- ANN training throughput (windows per second) and epoch time (``train`` stage).
+
+Rerun with ``python stages/benchmarks.py`` (or ``dvc repro benchmarks``).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+import warnings
+from typing import Any
+
+import numpy as np
+import torch
+
+from ddtp.cli import StageContext
+from ddtp.config.schema import Config
+from ddtp.errors import DataError
+from ddtp.experiments.dataset import TrajectorySet
+from ddtp.io import read_json, write_json, write_text
+from ddtp.pipeline.train import checkpoint_dir
+from ddtp.plant import StageTwin
+from ddtp.reports import markdown_table
+from ddtp.tracking import stage_run
+
+
+def time_twin(cfg: Config, inputs: TrajectorySet) -> list[dict[str, Any]]:
+    """Trajectory-seconds per wall-second for each batch size."""
+    rate = cfg.plant.input_rate_hz
+    pool = [t.r for t in inputs.select(source="random")]
+    if not pool:
+        raise DataError("benchmarks", "the input set has no random trajectories to time the twin on")
+    twin = StageTwin(cfg.plant)
+    rows = []
+    for b in cfg.benchmarks.twin_batch_sizes:
+        batch = [pool[k % len(pool)] for k in range(b)]
+        n = sum(len(r) for r in batch) / b
+        rng = np.random.default_rng(cfg.benchmarks.seed)
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            twin.run(batch, rng, batch_size=b)
+        wall = time.perf_counter() - t0
+        sim = b * n / rate
+        rows.append({"batch size": b, "trajectory-s simulated": sim, "wall s": wall, "trajectory-s per s": sim / wall,
+                     "µs per control step": wall / (n * twin.substeps) * 1e6})
+    return rows
+
+
+def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    mdir = ctx.inp(cfg.paths.metrics_dir)
+    exp = read_json(mdir / f"experiments_{cfg.experiments.set}.json")
+    sysid = read_json(mdir / "sysid.json")
+    name = checkpoint_dir(cfg).rsplit("/", 1)[-1]
+    train = read_json(mdir / f"train_{name}.json")
+    inputs = TrajectorySet.read(ctx.inp(cfg.paths.inputs_dir) / f"{cfg.experiments.set}.parquet")
+    twin_rows = time_twin(cfg, inputs)
+    machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs, torch {torch.__version__} ({torch.get_num_threads()} threads)"
+    train_rows = [{"axis": ax, "device": train["device"], "windows per epoch": train[ax]["train_windows"],
+                   "epochs": train[ax]["epochs"], "samples per s": train[ax]["samples_per_s"], "s per epoch": train[ax]["epoch_s"],
+                   "best validation σ [µm]": train[ax]["best_val_sigma_um"]} for ax in ("x", "y")]
+    lines = [
+        "# Benchmarks",
+        "",
+        f"Written by the `benchmarks` stage (`python stages/benchmarks.py`), profile `{cfg.profile_name}`, on {machine}.",
+        "Every number below was measured by a run; the stage timings are those of the last `dvc repro`.",
+        "",
+        "## Stage twin",
+        "",
+        "Timed here: the random excitation inputs (reused cyclically for large batches), simulated at "
+        f"{cfg.plant.control_rate_hz} Hz (numpy, batches vectorised).",
+        "",
+        markdown_table(twin_rows, list(twin_rows[0].keys()), digits=2),
+        f"In the `experiments` stage: {exp['trajectories']} trajectories, {exp['simulated_s']:.0f} trajectory-s in "
+        f"{exp['wall_s']:.1f} s = **{exp['twin_speed_traj_s_per_s']:.0f} trajectory-s per s** (batch {exp['batch_size']}).",
+        "",
+        "## N4SID (sysid stage)",
+        "",
+        f"{sysid['training_points']} points (2 inputs, 2 outputs, order 4): **{sysid['n4sid_s']:.2f} s** "
+        f"({sysid['points_per_s']:.0f} points per s), including the least-squares fit of B, D.",
+        "",
+        f"## ANN training ({name})",
+        "",
+        markdown_table(train_rows, list(train_rows[0].keys()), digits=2),
+    ]
+    out = ctx.out(cfg.paths.reports_dir) / "benchmarks.md"
+    write_text(out, "\n".join(lines) + "\n")
+    metrics = {"twin": twin_rows, "twin_speed_experiments": exp["twin_speed_traj_s_per_s"], "n4sid_s": sysid["n4sid_s"],
+               "train_samples_per_s": {ax: train[ax]["samples_per_s"] for ax in ("x", "y")},
+               "train_epoch_s": {ax: train[ax]["epoch_s"] for ax in ("x", "y")}}
+    metrics_file = ctx.out(cfg.paths.metrics_dir) / "benchmarks.json"
+    write_json(metrics_file, metrics)
+    with stage_run(cfg, ctx) as log:
+        log.metrics({f"twin_traj_s_per_s_batch{r['batch size']}": r["trajectory-s per s"] for r in twin_rows})
+        log.metrics({"n4sid_s": sysid["n4sid_s"], "train_samples_per_s_x": train["x"]["samples_per_s"]})
+        log.artifact(out)
+    best = max(twin_rows, key=lambda r: r["trajectory-s per s"])
+    print(f"benchmarks: twin {best['trajectory-s per s']:.0f} trajectory-s per s (batch {best['batch size']}), "
+          f"n4sid {sysid['n4sid_s']:.2f} s, training {train['x']['samples_per_s']:.0f} samples/s -> {out.relative_to(ctx.out_root)}")
+    return metrics

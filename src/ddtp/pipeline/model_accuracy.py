@@ -1,0 +1,136 @@
+"""Stage ``model_accuracy``: Table 2.1 (first part), prediction error of the two models.
+
+The prediction error is e_i = gamma_i - gamma_hat_i (measured minus predicted output) per axis,
+in micrometres; the table gives its mean mu and standard deviation sigma
+
+- for the linear model (2.3) on its training data (random trajectories, train split) and on the
+  validation trajectories,
+- for the ANN (2.4) on its training and validation trajectories,
+
+beside the thesis's values (Table 2.1: linear on its training set, ANN on its validation set).
+The letters-after-optimisation columns are filled once the optimiser exists (Sec. 2.4).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ddtp.cli import StageContext
+from ddtp.config.schema import Config
+from ddtp.experiments.dataset import TrajectorySet
+from ddtp.io import atomic_path, write_json, write_text
+from ddtp.model.ann import AxisANN
+from ddtp.pipeline.train import AXES, checkpoint_dir
+from ddtp.reports import fmt, load_thesis_results
+from ddtp.sysid import LTIModel
+from ddtp.tracking import stage_run
+
+TABLE = "table_2_1"
+
+
+def linear_errors(model: LTIModel, logs: TrajectorySet, dt: float) -> np.ndarray:
+    return np.concatenate([t.gamma - model.predict(t.r, dt) for t in logs])  # type: ignore[operator]
+
+
+def ann_errors(models: dict[str, AxisANN], logs: TrajectorySet) -> np.ndarray:
+    cols = []
+    for k, ax in enumerate(AXES):
+        pred = models[ax].predict([t.r[:, k] for t in logs])
+        cols.append(np.concatenate([t.gamma[:, k] - p for t, p in zip(logs, pred)]))  # type: ignore[index]
+    return np.stack(cols, axis=1)
+
+
+def stats(err: np.ndarray) -> dict[str, list[float]]:
+    return {"mu_um": [float(v * 1e6) for v in err.mean(axis=0)], "sigma_um": [float(v * 1e6) for v in err.std(axis=0)]}
+
+
+def build_rows(ours: dict[str, dict[str, dict[str, list[float]]]], thesis: dict[str, Any]) -> list[dict[str, Any]]:
+    rows = []
+    ref = {(r["model"], r["axis"]): r for r in thesis["table_2_1"]["rows"]}
+    for model in ("linear", "nonlinear"):
+        for k, ax in enumerate(AXES):
+            t = ref[(model, ax)]
+            rows.append({
+                "model": model, "axis": ax,
+                "train_mu": ours[model]["train"]["mu_um"][k], "train_sigma": ours[model]["train"]["sigma_um"][k],
+                "val_mu": ours[model]["validation"]["mu_um"][k], "val_sigma": ours[model]["validation"]["sigma_um"][k],
+                "thesis_train_val_mu": t["train_val_mu"], "thesis_train_val_sigma": t["train_val_sigma"],
+                "amax1_mu": None, "amax1_sigma": None, "amax3_mu": None, "amax3_sigma": None,
+                "thesis_amax1_mu": t["amax1_mu"], "thesis_amax1_sigma": t["amax1_sigma"],
+                "thesis_amax3_mu": t["amax3_mu"], "thesis_amax3_sigma": t["amax3_sigma"],
+            })
+    return rows
+
+
+def markdown(rows: list[dict[str, Any]], ratio: list[float], cfg: Config, counts: dict[str, int]) -> str:
+    head = ("| model | axis | train μ | train σ | validation μ | validation σ | thesis μ | thesis σ "
+            "| a_max 1: μ | σ | thesis μ | σ | a_max 3: μ | σ | thesis μ | σ |")
+    lines = [
+        "# Table 2.1: prediction error of the linear and non-linear models [µm]",
+        "",
+        f"Measured by the `model_accuracy` stage, profile `{cfg.profile_name}`: e = γ − γ̂ (twin output minus model",
+        "prediction) per axis. *Train*: the data each model was fitted on (linear: the random trajectories of the",
+        "train split; ANN: all train-split trajectories). *Validation*: the same held-out trajectories (20 %, split",
+        "by trajectory) for both models. The thesis reports the linear model on its training set and the ANN on its",
+        "validation set (its “train/val” column). The a_max columns (letters after optimisation) come with the",
+        "optimiser (Sec. 2.4); until then they show –.",
+        "",
+        head,
+        "|" + "---|" * 16,
+    ]
+    for r in rows:
+        cells = [r["model"], r["axis"]] + [fmt(r[c], 1) for c in (
+            "train_mu", "train_sigma", "val_mu", "val_sigma", "thesis_train_val_mu", "thesis_train_val_sigma",
+            "amax1_mu", "amax1_sigma", "thesis_amax1_mu", "thesis_amax1_sigma",
+            "amax3_mu", "amax3_sigma", "thesis_amax3_mu", "thesis_amax3_sigma")]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        f"Validation data: {counts['val_trajectories']} trajectories, {counts['val_samples']} samples; ANN training data:",
+        f"{counts['train_trajectories']} trajectories; linear model: {counts['linear_train_trajectories']} random trajectories.",
+        "",
+        f"Linear σ / ANN σ on the same validation data: x {ratio[0]:.1f}×, y {ratio[1]:.1f}× "
+        "(thesis, linear train vs ANN validation: x 15.0×, y 26.1×; calibration target ≥ 5×).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    thesis = load_thesis_results(ctx.inp(cfg.paths.thesis_results))
+    path = ctx.inp(cfg.paths.logs_dir) / f"{cfg.sysid.dataset}.parquet"
+    logs = TrajectorySet.read(path, require_outputs=True)
+    linear = LTIModel.load(ctx.inp(cfg.paths.linear_model))
+    expect = {"history": cfg.model.history, "rate_hz": float(cfg.model.rate_hz)}
+    ann = {ax: AxisANN.load(ctx.inp(checkpoint_dir(cfg)) / f"{ax}.pt", expect={**expect, "axis": ax}) for ax in AXES}
+    dt = 1.0 / cfg.plant.log_rate_hz
+    train, val = logs.select(split="train"), logs.select(split="validation")
+    lin_train = train.select(source="random")
+    ours = {
+        "linear": {"train": stats(linear_errors(linear, lin_train, dt)), "validation": stats(linear_errors(linear, val, dt))},
+        "nonlinear": {"train": stats(ann_errors(ann, train)), "validation": stats(ann_errors(ann, val))},
+    }
+    ratio = [ours["linear"]["validation"]["sigma_um"][k] / ours["nonlinear"]["validation"]["sigma_um"][k] for k in range(2)]
+    rows = build_rows(ours, thesis)
+    counts = {"val_trajectories": len(val), "val_samples": val.total_samples, "train_trajectories": len(train),
+              "linear_train_trajectories": len(lin_train)}
+    tables = ctx.out(cfg.paths.tables_dir)
+    with atomic_path(tables / f"{TABLE}.csv") as tmp:
+        pd.DataFrame(rows).to_csv(tmp, index=False, float_format="%.3f")
+    write_text(tables / f"{TABLE}.md", markdown(rows, ratio, cfg, counts))
+    metrics = {**ours, "sigma_ratio_linear_over_ann": ratio, "ratio_at_least_5": bool(min(ratio) >= 5.0), **counts}
+    metrics_file = ctx.out(cfg.paths.metrics_dir) / "model_accuracy.json"
+    write_json(metrics_file, metrics)
+    with stage_run(cfg, ctx) as log:
+        log.metrics({f"{m}_{part}_{s}_{ax}": ours[m][part][s][k] for m in ours for part in ours[m]
+                     for s in ("mu_um", "sigma_um") for k, ax in enumerate(AXES)})
+        log.metrics({f"sigma_ratio_{ax}": ratio[k] for k, ax in enumerate(AXES)})
+        log.artifact(tables / f"{TABLE}.md", "tables")
+        log.artifact(tables / f"{TABLE}.csv", "tables")
+    print(f"model_accuracy: validation sigma linear x {ours['linear']['validation']['sigma_um'][0]:.1f} y "
+          f"{ours['linear']['validation']['sigma_um'][1]:.1f} um, ANN x {ours['nonlinear']['validation']['sigma_um'][0]:.2f} "
+          f"y {ours['nonlinear']['validation']['sigma_um'][1]:.2f} um (ratio {ratio[0]:.1f}x / {ratio[1]:.1f}x)")
+    return metrics

@@ -1,0 +1,102 @@
+"""Stage ``sysid``: the 4-state LTI model (2.3) by N4SID on the random trajectories (Sec. 2.3).
+
+    z' = A z + B r,   gamma = C z + D r          (2.3), r, gamma in R^2, z in R^4
+
+Identified in discrete time at the logging rate from the random trajectories of the training
+split (offset-free: each trajectory relative to its first input, the stage at rest there) and
+returned in continuous time by the exact inverse of the zero-order hold.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from ddtp.cli import StageContext
+from ddtp.config.schema import Config
+from ddtp.errors import DataError
+from ddtp.experiments.dataset import TrajectorySet
+from ddtp.io import write_json
+from ddtp.plotting.chapter2 import fig_singular_values
+from ddtp.sysid import LTIModel, N4SID
+from ddtp.tracking import stage_run
+
+FIGURE = "sysid_singular_values.png"
+
+
+def offset_free(logs: TrajectorySet) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(r - r_0, gamma - r_0) per trajectory."""
+    return [(t.r - t.r[0], t.gamma - t.r[0]) for t in logs]  # type: ignore[operator]
+
+
+def take_points(logs: TrajectorySet, max_points: int) -> TrajectorySet:
+    """Whole trajectories, in order, until ``max_points`` samples are reached."""
+    out, total = [], 0
+    for t in logs:
+        if total >= max_points:
+            break
+        out.append(t)
+        total += len(t.r)
+    return TrajectorySet(out)
+
+
+def fit_errors(model: LTIModel, logs: TrajectorySet, dt: float) -> np.ndarray:
+    """gamma - gamma_hat over all samples, (N, 2), metres."""
+    return np.concatenate([t.gamma - model.predict(t.r, dt) for t in logs])  # type: ignore[operator]
+
+
+def fit_percent(err: np.ndarray, logs: TrajectorySet) -> list[float]:
+    """MATLAB-style fit 100 (1 - ||e|| / ||gamma - mean||) per axis, offset-free data."""
+    g = np.concatenate([t.gamma - t.r[0] for t in logs])  # type: ignore[operator]
+    return [float(100.0 * (1.0 - np.linalg.norm(err[:, k]) / np.linalg.norm(g[:, k] - g[:, k].mean()))) for k in range(2)]
+
+
+def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    path = ctx.inp(cfg.paths.logs_dir) / f"{cfg.sysid.dataset}.parquet"
+    logs = TrajectorySet.read(path, require_outputs=True).select(source="random")
+    train, val = logs.select(split="train"), logs.select(split="validation")
+    if len(train) == 0 or len(val) == 0:
+        raise DataError(path, "needs random trajectories in both the train and validation splits")
+    train = take_points(train, cfg.sysid.max_points)
+    dt = 1.0 / cfg.plant.log_rate_hz
+    t0 = time.perf_counter()
+    est = N4SID(cfg.sysid.order, cfg.sysid.block_rows, cfg.sysid.focus, dt).fit(offset_free(train))
+    fit_s = time.perf_counter() - t0
+    err_tr = fit_errors(LTIModel.from_discrete(est.model_), train, dt)
+    err_va = fit_errors(LTIModel.from_discrete(est.model_), val, dt)
+    info = {
+        "method": f"N4SID (MOESP weighting, focus={cfg.sysid.focus}), block rows {cfg.sysid.block_rows}",
+        "sample_rate_hz": cfg.plant.log_rate_hz,
+        "training_points": est.n_samples_,
+        "training_trajectories": len(train),
+        "singular_values": est.singular_values_[: cfg.sysid.max_order_shown].tolist(),
+        "discrete_stable": est.model_.is_stable(),
+    }
+    model = LTIModel.from_discrete(est.model_, info)
+    metrics = {
+        "n4sid_s": fit_s,
+        "training_points": est.n_samples_,
+        "points_per_s": est.n_samples_ / fit_s,
+        "stable": model.is_stable(),
+        "poles_hz": sorted(float(abs(p) / (2 * np.pi)) for p in model.poles()),
+        "train_sigma_um": [float(s * 1e6) for s in err_tr.std(axis=0)],
+        "val_sigma_um": [float(s * 1e6) for s in err_va.std(axis=0)],
+        "val_mu_um": [float(s * 1e6) for s in err_va.mean(axis=0)],
+        "val_fit_percent": fit_percent(err_va, val),
+    }
+    model.save(ctx.out(cfg.paths.linear_model))
+    fig = ctx.out(cfg.paths.figures_dir) / FIGURE
+    fig_singular_values(est.singular_values_[: cfg.sysid.max_order_shown], cfg.sysid.order, fig)
+    metrics_file = ctx.out(cfg.paths.metrics_dir) / "sysid.json"
+    write_json(metrics_file, metrics)
+    with stage_run(cfg, ctx) as log:
+        log.metrics({"n4sid_s": fit_s, "training_points": est.n_samples_, "stable": float(model.is_stable())})
+        log.metrics({f"{k}_{ax}": v[i] for k in ("train_sigma_um", "val_sigma_um", "val_fit_percent") for i, ax in enumerate("xy") for v in [metrics[k]]})
+        log.artifact(fig, "figures")
+        log.artifact(ctx.out(cfg.paths.linear_model), "model")
+    print(f"sysid: order {cfg.sysid.order} from {est.n_samples_} points in {fit_s:.1f} s, "
+          f"{'stable' if model.is_stable() else 'UNSTABLE'}; validation sigma x {metrics['val_sigma_um'][0]:.1f} "
+          f"y {metrics['val_sigma_um'][1]:.1f} um, fit {metrics['val_fit_percent'][0]:.2f} / {metrics['val_fit_percent'][1]:.2f} %")
+    return metrics

@@ -1,0 +1,98 @@
+"""Stage ``train``: one causal ANN (2.4) per axis on the logged experiments (Sec. 2.3).
+
+Trains on the ``train`` split of the log sets in ``train.datasets``, validates on their
+``validation`` split, and writes one checkpoint per axis to
+``<ann_dir>/<model.name>_gen<generation>/``.  With ``train.init_from`` set to a previous
+generation's folder, training continues from its weights (the retraining cycle 1 -> 2 -> 3).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from ddtp.cli import StageContext
+from ddtp.config.schema import Config
+from ddtp.errors import DataError
+from ddtp.experiments.dataset import TrajectorySet
+from ddtp.io import write_json
+from ddtp.model.ann import AxisANN, ModelSpec, count_weights, select_device
+from ddtp.model.train import describe, train_axis
+from ddtp.plotting.chapter2 import fig_training_curves
+from ddtp.tracking import stage_run
+
+AXES = ("x", "y")
+
+
+def checkpoint_dir(cfg: Config, generation: int | None = None) -> str:
+    """``<ann_dir>/<name>_gen<k>`` relative to the project root."""
+    k = cfg.train.generation if generation is None else generation
+    return f"{cfg.paths.ann_dir}/{cfg.model.name}_gen{k}"
+
+
+def model_spec(cfg: Config, axis: str) -> ModelSpec:
+    m = cfg.model
+    return ModelSpec(m.name, axis, m.history, list(m.hidden), m.negative_slope, float(m.rate_hz), cfg.train.generation)
+
+
+def load_logs(cfg: Config, ctx: StageContext) -> TrajectorySet:
+    logs = TrajectorySet([])
+    for name in cfg.train.datasets:
+        path = ctx.inp(cfg.paths.logs_dir) / f"{name}.parquet"
+        part = TrajectorySet.read(path, require_outputs=True)
+        rates = {float(t.meta["rate_hz"]) for t in part}
+        if rates != {float(cfg.model.rate_hz)}:
+            raise DataError(path, f"logged at {sorted(rates)} Hz, model.rate_hz expects {cfg.model.rate_hz}")
+        logs = logs.concat(part)
+    return logs
+
+
+def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    logs = load_logs(cfg, ctx)
+    train, val = logs.select(split="train"), logs.select(split="validation")
+    if len(train) == 0 or len(val) == 0:
+        raise DataError(ctx.inp(cfg.paths.logs_dir), "the training data need trajectories in both the train and validation splits")
+    init: dict[str, AxisANN | None] = {ax: None for ax in AXES}
+    if cfg.train.init_from:
+        expect = {"history": cfg.model.history, "rate_hz": float(cfg.model.rate_hz), "hidden": list(cfg.model.hidden)}
+        for ax in AXES:
+            init[ax] = AxisANN.load(ctx.inp(cfg.train.init_from) / f"{ax}.pt", expect={**expect, "axis": ax})
+    if cfg.train.threads:
+        torch.set_num_threads(cfg.train.threads)
+    device = select_device(cfg.train.device)
+    out_dir = ctx.out(checkpoint_dir(cfg))
+    summary: dict[str, Any] = {"device": str(device), "train_trajectories": len(train), "val_trajectories": len(val)}
+    curves: dict[str, list[float]] = {}
+    with stage_run(cfg, ctx, {"model": cfg.model.name, "generation": str(cfg.train.generation)}) as log:
+        results = {}
+        for k, ax in enumerate(AXES):
+            spec = model_spec(cfg, ax)
+
+            def on_epoch(epoch: int, m: dict[str, float], ax: str = ax) -> None:
+                log.metrics({f"{ax}_{key}": v for key, v in m.items()}, step=epoch)
+
+            res = train_axis(
+                spec, [t.r[:, k] for t in train], [t.gamma[:, k] for t in train],  # type: ignore[index]
+                [t.r[:, k] for t in val], [t.gamma[:, k] for t in val],  # type: ignore[index]
+                cfg.train, device, init=init[ax], on_epoch=on_epoch, progress=True,
+            )
+            results[ax] = res
+            curves[f"{ax}: validation σ"] = [e["val_sigma_um"] for e in res.epochs]
+            summary[ax] = {**describe(res), "weights": count_weights(res.model.net)}
+        for ax, res in results.items():
+            res.model.to(torch.device("cpu")).save(out_dir / f"{ax}.pt", extra={"training": summary[ax]})
+        fig = ctx.out(cfg.paths.figures_dir) / f"train_{cfg.model.name}_gen{cfg.train.generation}.png"
+        fig_training_curves(curves, fig)
+        metrics_file = ctx.out(cfg.paths.metrics_dir) / f"train_{cfg.model.name}_gen{cfg.train.generation}.json"
+        write_json(metrics_file, summary)
+        log.metrics({f"{ax}_{key}": v for ax in AXES for key, v in summary[ax].items() if isinstance(v, int | float)})
+        log.artifact(fig, "figures")
+        log.artifact(metrics_file)
+        for ax in AXES:
+            log.artifact(out_dir / f"{ax}.pt", "model")
+    print(f"train[{cfg.model.name} gen{cfg.train.generation}]: validation sigma x {summary['x']['best_val_sigma_um']:.2f} "
+          f"y {summary['y']['best_val_sigma_um']:.2f} um; {summary['x']['samples_per_s']:.0f} samples/s, "
+          f"{summary['x']['epoch_s']:.1f} s/epoch on {device} -> {Path(checkpoint_dir(cfg))}")
+    return summary
