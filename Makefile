@@ -1,0 +1,30 @@
+# The two commands of the README:
+#   make repro   create .venv if needed, install, and run the whole pipeline (dvc repro)
+#   make test    install if needed and run the test suite (what CI runs, via .ci/run)
+PYTHON ?= python3.11
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+export MLFLOW_DISABLE_TELEMETRY := true
+
+.PHONY: install repro test ui clean-multirun
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+repro: install
+	PATH="$(CURDIR)/$(BIN):$$PATH" dvc repro
+
+test: install
+	PATH="$(CURDIR)/$(BIN):$$PATH" MLFLOW_SUPPRESS_PRINTING_URL_TO_STDOUT=true python -m pytest -q
+
+ui: install
+	$(BIN)/mlflow ui --backend-store-uri sqlite:///mlflow.db --port 5000
+
+clean-multirun:
+	rm -rf multirun

@@ -1,0 +1,184 @@
+# The DAG of Chapter 2's foundation.  Every stage is a Hydra app (stages/<name>.py) reading
+# conf/; the conf files (or the keys of them a stage reads) are declared as params, so a changed
+# value reruns exactly the stages that read it and shows in `dvc params diff`.  The profile is
+# chosen once, in params.yaml; its sizes are read from conf/profile/<profile>.yaml.
+vars:
+  - conf/paths.yaml
+
+stages:
+  geometry:
+    cmd: python stages/geometry.py
+    deps:
+      - stages/geometry.py
+      - src/ddtp/pipeline/geometry.py
+      - src/ddtp/geometry
+      - ${paths.airfoil_dat}
+    params:
+      - conf/config.yaml:
+      - conf/geometry/default.yaml:
+      - conf/plant/stage_twin.yaml: [workspace]
+    outs:
+      - ${paths.geometry}
+    plots:
+      - ${paths.figures_dir}/fig_2_2_test_cases.png:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/geometry.json:
+          cache: false
+
+  excitation:
+    cmd: python stages/excitation.py
+    deps:
+      - stages/excitation.py
+      - src/ddtp/pipeline/excitation.py
+      - src/ddtp/excitation
+      - src/ddtp/geometry
+      - ${paths.geometry}
+    params:
+      - conf/config.yaml:
+      - conf/excitation/default.yaml:
+      - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
+      - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [excitation]
+    outs:
+      - ${paths.inputs_dir}/gen1.parquet
+    metrics:
+      - ${paths.metrics_dir}/excitation.json:
+          cache: false
+
+  experiments:
+    cmd: python stages/experiments.py experiments.set=gen1
+    deps:
+      - stages/experiments.py
+      - src/ddtp/pipeline/experiments.py
+      - src/ddtp/plant
+      - src/ddtp/experiments
+      - ${paths.inputs_dir}/gen1.parquet
+    params:
+      - conf/config.yaml:
+      - conf/experiments/default.yaml: [seed, batch_size, validation_fraction, sample_figure_count]
+      - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
+          velocity_filter_hz, workspace, limits, noise, x, y]
+    outs:
+      - ${paths.logs_dir}/gen1.parquet
+    plots:
+      - ${paths.figures_dir}/fig_2_5_training_data_gen1.png:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/experiments_gen1.json:
+          cache: false
+
+  twin_calibration:
+    cmd: python stages/twin_calibration.py
+    deps:
+      - stages/twin_calibration.py
+      - src/ddtp/pipeline/twin_calibration.py
+      - src/ddtp/plant
+      - src/ddtp/geometry
+      - ${paths.geometry}
+    params:
+      - conf/config.yaml:
+      - conf/plant/stage_twin.yaml:
+    outs:
+      - ${paths.reports_dir}/twin_calibration.md:
+          cache: false
+    plots:
+      - ${paths.figures_dir}/twin_calibration.png:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/twin_calibration.json:
+          cache: false
+
+  sysid:
+    cmd: python stages/sysid.py
+    deps:
+      - stages/sysid.py
+      - src/ddtp/pipeline/sysid.py
+      - src/ddtp/sysid
+      - ${paths.logs_dir}/gen1.parquet
+    params:
+      - conf/config.yaml:
+      - conf/sysid/n4sid.yaml:
+      - conf/plant/stage_twin.yaml: [log_rate_hz]
+      - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [sysid]
+    outs:
+      - ${paths.linear_model}
+    plots:
+      - ${paths.figures_dir}/sysid_singular_values.png:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/sysid.json:
+          cache: false
+
+  train_gen1:
+    cmd: python stages/train.py
+    deps:
+      - stages/train.py
+      - src/ddtp/pipeline/train.py
+      - src/ddtp/model
+      - ${paths.logs_dir}/gen1.parquet
+    params:
+      - conf/config.yaml:
+      - conf/model/nl2.yaml:
+      - conf/train/default.yaml:
+      - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [train]
+    outs:
+      - ${paths.ann_dir}/nl2_gen1
+    plots:
+      - ${paths.figures_dir}/train_nl2_gen1.png:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/train_nl2_gen1.json:
+          cache: false
+
+  model_accuracy:
+    cmd: python stages/model_accuracy.py
+    deps:
+      - stages/model_accuracy.py
+      - src/ddtp/pipeline/model_accuracy.py
+      - src/ddtp/model
+      - src/ddtp/sysid
+      - ${paths.thesis_results}
+      - ${paths.logs_dir}/gen1.parquet
+      - ${paths.linear_model}
+      - ${paths.ann_dir}/nl2_gen1
+    params:
+      - conf/config.yaml:
+      - conf/plant/stage_twin.yaml: [log_rate_hz]
+      - conf/sysid/n4sid.yaml: [dataset]
+      - conf/model/nl2.yaml: [name, history, rate_hz]
+      - conf/train/default.yaml: [generation]
+      - params.yaml: [profile]
+    outs:
+      - ${paths.tables_dir}/table_2_1.md:
+          cache: false
+      - ${paths.tables_dir}/table_2_1.csv:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/model_accuracy.json:
+          cache: false
+
+  benchmarks:
+    cmd: python stages/benchmarks.py
+    deps:
+      - stages/benchmarks.py
+      - src/ddtp/pipeline/benchmarks.py
+      - src/ddtp/plant
+      - ${paths.inputs_dir}/gen1.parquet
+      - ${paths.metrics_dir}/experiments_gen1.json
+      - ${paths.metrics_dir}/sysid.json
+      - ${paths.metrics_dir}/train_nl2_gen1.json
+    params:
+      - conf/config.yaml:
+      - conf/benchmarks/default.yaml:
+      - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
+          velocity_filter_hz, workspace, limits, noise, x, y]
+      - params.yaml: [profile]
+    outs:
+      - ${paths.reports_dir}/benchmarks.md:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/benchmarks.json:
+          cache: false
