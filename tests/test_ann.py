@@ -1,0 +1,95 @@
+"""The ANN of Fig. 2.4: structure, offset-freedom, warm start, training, checkpoints."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.signal
+import torch
+
+from ddtp.errors import ModelFileError
+from ddtp.model.ann import AxisANN, CausalMLP, ModelSpec, Scaling, count_weights
+from ddtp.model.train import train_axis
+
+HIDDEN = [200, 200, 100, 100, 50, 25, 12, 6]
+
+
+def spec(history=200, generation=1):
+    return ModelSpec("nl2" if history == 200 else "nl1", "x", history, HIDDEN, 0.01, 400.0, generation)
+
+
+def test_weight_counts_match_fig_2_4():
+    assert count_weights(CausalMLP(200, HIDDEN)) == 117_322
+    assert count_weights(CausalMLP(80, HIDDEN)) == 93_322
+    acts = [m for m in CausalMLP(200, HIDDEN).modules() if isinstance(m, torch.nn.LeakyReLU)]
+    assert len(acts) == 8 and all(a.negative_slope == 0.01 for a in acts)
+
+
+def test_prediction_is_offset_free():
+    torch.manual_seed(0)
+    m = AxisANN(spec(), Scaling([1e-3] * 200, 0.0, 1e-4))
+    r = 0.1 + 0.01 * np.sin(np.linspace(0, 6, 600))
+    a = m.predict(r)[0]
+    b = m.predict(r + 0.05)[0]
+    np.testing.assert_allclose(b - a, 0.05, atol=1e-9)
+
+
+def plant(r, nonlinear):
+    """A toy 'stage': low-pass response, plus a velocity-dependent (friction-like) lag."""
+    y = scipy.signal.lfilter([0.1], [1, -0.9], r - r[0]) + r[0]
+    if nonlinear:
+        v = np.gradient(r) * 400
+        y = y - 20e-6 * np.tanh(v / 0.01)
+    return y
+
+
+def toy_data(count, nonlinear, seed):
+    rng = np.random.default_rng(seed)
+    ins, outs = [], []
+    for _ in range(count):
+        r = np.cumsum(scipy.signal.lfilter([0.02], [1, -0.98], rng.standard_normal(1500))) * 2e-4 + 0.1
+        ins.append(r)
+        outs.append(plant(r, nonlinear))
+    return ins, outs
+
+
+def train_cfg(cfg, **kw):
+    return dataclasses.replace(cfg.train, **{"epochs": 3, "max_windows": 20_000, "eval_windows": 5_000, **kw})
+
+
+def test_fir_warm_start_is_the_linear_least_squares_fit(cfg):
+    ins, outs = toy_data(12, nonlinear=False, seed=1)
+    res = train_axis(spec(), ins[:10], outs[:10], ins[10:], outs[10:], train_cfg(cfg, epochs=1, learning_rate=1e-9), torch.device("cpu"))
+    # a linear plant: the warm start alone predicts it almost exactly (sub-micrometre)
+    assert res.epochs[0]["val_sigma_um"] < 0.5
+    rand = train_axis(spec(), ins[:10], outs[:10], ins[10:], outs[10:], train_cfg(cfg, epochs=1, learning_rate=1e-9, init="random"), torch.device("cpu"))
+    assert rand.epochs[0]["val_sigma_um"] > 10 * res.epochs[0]["val_sigma_um"]
+
+
+def test_training_learns_the_nonlinearity_and_resumes(cfg, tmp_path):
+    ins, outs = toy_data(14, nonlinear=True, seed=2)
+    tr, va = (ins[:11], outs[:11]), (ins[11:], outs[11:])
+    first = train_axis(spec(), *tr, *va, train_cfg(cfg, epochs=1, learning_rate=1e-9), torch.device("cpu"))
+    trained = train_axis(spec(), *tr, *va, train_cfg(cfg, epochs=8, batch_size=1024, learning_rate=3e-4), torch.device("cpu"))
+    # the warm start is the best linear FIR; training must beat it on held-out data
+    assert min(e["val_sigma_um"] for e in trained.epochs) < 0.85 * first.epochs[0]["val_sigma_um"]
+    path = tmp_path / "x.pt"
+    trained.model.save(path)
+    loaded = AxisANN.load(path, expect={"history": 200, "rate_hz": 400.0})
+    np.testing.assert_allclose(loaded.predict(va[0])[0], trained.model.predict(va[0])[0], atol=1e-12)
+    resumed = train_axis(spec(generation=2), *tr, *va, train_cfg(cfg, epochs=1, learning_rate=1e-9), torch.device("cpu"), init=loaded)
+    assert resumed.epochs[0]["val_sigma_um"] == pytest.approx(min(e["val_sigma_um"] for e in trained.epochs), rel=1e-3)
+
+
+def test_missing_or_mismatched_checkpoint_is_refused(tmp_path):
+    with pytest.raises(ModelFileError, match="missing"):
+        AxisANN.load(tmp_path / "nope.pt")
+    m = AxisANN(spec(history=80), Scaling([1.0] * 80, 0.0, 1.0))
+    m.save(tmp_path / "nl1.pt")
+    with pytest.raises(ModelFileError, match="history=80"):
+        AxisANN.load(tmp_path / "nl1.pt", expect={"history": 200})
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ModelFileError, match="not a readable"):
+        AxisANN.load(tmp_path / "junk.pt")

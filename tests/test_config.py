@@ -1,0 +1,59 @@
+"""Config validation and the stage CLI's one-line errors (bad input)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT, smoke_config
+from ddtp.errors import ConfigError
+
+
+def test_smoke_profile_composes(cfg):
+    assert cfg.profile_name == "smoke"
+    assert cfg.model.history == 200
+    assert cfg.excitation.random.count < 50
+
+
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("+plant.x.friction=1", "plant.x.friction"),          # unknown key
+        ("plant.x.mass_kg=heavy", "plant.x.mass_kg"),         # wrong type
+        ("plant.limits.a_abs_max_m_s2=-1", "plant.limits.a_abs_max_m_s2"),  # negative limit
+        ("plant.x.force_max_n=0", "plant.x.force_max_n"),     # zero limit
+        ("excitation.random.a_max_m_s2=[3.0,1.0]", "excitation.random.a_max_m_s2"),  # decreasing range
+        ("sysid.focus=both", "sysid.focus"),                  # not a choice
+    ],
+)
+def test_bad_config_values_are_refused_with_the_key(override, key):
+    with pytest.raises(ConfigError) as err:
+        smoke_config(override)
+    assert key in str(err.value)
+
+
+def run_stage(*args: str, cwd=ROOT):
+    return subprocess.run([sys.executable, str(ROOT / "stages" / "geometry.py"), *args],
+                          cwd=cwd, capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize(
+    "override, key",
+    [("plant.workspace.x_max_m=abc", "plant.workspace.x_max_m"), ("geometry.letters.font_size_m=0", "geometry.letters.font_size_m"),
+     ("+geometry.colour=red", "geometry.colour"), ("geometry.nope=1", "geometry.nope")],
+)
+def test_stage_cli_prints_one_error_line_and_exits_nonzero(override, key, tmp_path):
+    res = run_stage("profile=smoke", "tracking.enabled=false", override)
+    assert res.returncode == 2
+    lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith("error: ") and key in lines[0]
+    assert res.stdout == ""
+
+
+def test_profile_comes_from_params_yaml():
+    from ddtp.config import read_profile
+
+    assert read_profile(ROOT) in ("smoke", "default", "full")

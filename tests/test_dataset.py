@@ -1,0 +1,59 @@
+"""Logged experiments in Parquet: round trip, split, and bad files (bad input)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ddtp.errors import DataError
+from ddtp.experiments.dataset import Trajectory, TrajectorySet
+
+
+def make_set(n=10, outputs=True):
+    rng = np.random.default_rng(0)
+    trajs = []
+    for k in range(n):
+        r = 0.1 + 0.001 * rng.standard_normal((50 + k, 2))
+        meta = {"source": "random" if k % 2 else "regular", "shape": "random" if k % 2 else "circle_r2mm",
+                "speed_m_s": np.nan, "a_max_m_s2": 1.0, "generation": 1, "seed": k, "rate_hz": 400.0}
+        trajs.append(Trajectory(r, meta, r + 1e-6 if outputs else None))
+    return TrajectorySet(trajs)
+
+
+def test_round_trip_and_split(tmp_path):
+    s = make_set().assign_split(0.2, seed=3)
+    s.write(tmp_path / "a.parquet")
+    back = TrajectorySet.read(tmp_path / "a.parquet", require_outputs=True)
+    assert len(back) == 10
+    np.testing.assert_array_equal(back.trajectories[3].gamma, s.trajectories[3].gamma)
+    splits = [t.meta["split"] for t in back]
+    assert splits.count("validation") == 2  # one per source
+    assert {t.meta["source"] for t in back.select(split="validation")} == {"random", "regular"}
+
+
+def test_nan_in_a_log_is_refused(tmp_path):
+    s = make_set()
+    s.trajectories[2].gamma[5, 1] = np.nan
+    s.write(tmp_path / "nan.parquet")
+    with pytest.raises(DataError, match="gamma_y_m.*NaN"):
+        TrajectorySet.read(tmp_path / "nan.parquet", require_outputs=True)
+
+
+def test_empty_truncated_and_missing_files_are_refused(tmp_path):
+    (tmp_path / "empty.parquet").write_bytes(b"")
+    with pytest.raises(DataError, match="empty"):
+        TrajectorySet.read(tmp_path / "empty.parquet")
+    make_set().write(tmp_path / "full.parquet")
+    data = (tmp_path / "full.parquet").read_bytes()
+    (tmp_path / "cut.parquet").write_bytes(data[: len(data) // 2])
+    with pytest.raises(DataError, match="truncated"):
+        TrajectorySet.read(tmp_path / "cut.parquet")
+    with pytest.raises(DataError, match="missing"):
+        TrajectorySet.read(tmp_path / "none.parquet")
+
+
+def test_inputs_without_outputs_are_refused_where_outputs_are_needed(tmp_path):
+    make_set(outputs=False).write(tmp_path / "in.parquet")
+    assert len(TrajectorySet.read(tmp_path / "in.parquet")) == 10
+    with pytest.raises(DataError, match="gamma_x_m"):
+        TrajectorySet.read(tmp_path / "in.parquet", require_outputs=True)

@@ -1,0 +1,140 @@
+"""The DVC DAG on the smoke profile, in a temporary copy of the project.
+
+`dvc repro` runs every stage; a second `dvc repro` runs none; a changed conf value reruns only the
+stages that read it and shows in `dvc params diff`; a stage is a Hydra app that sweeps with `-m`
+and logs MLflow child runs; a missing input stops a stage before it writes anything.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+
+pytestmark = pytest.mark.slow
+
+STAGES = {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train_gen1", "model_accuracy", "benchmarks"}
+
+
+def sh(args, cwd, check=True, timeout=900):
+    env = dict(os.environ)
+    env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
+    env.update(GIT_AUTHOR_NAME="t", GIT_AUTHOR_EMAIL="t@t", GIT_COMMITTER_NAME="t", GIT_COMMITTER_EMAIL="t@t")
+    env.pop("MLFLOW_TRACKING_URI", None)
+    res = subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    if check and res.returncode != 0:
+        raise AssertionError(f"{args} failed ({res.returncode}):\n{res.stdout[-3000:]}\n{res.stderr[-3000:]}")
+    return res
+
+
+def ran(output: str) -> set[str]:
+    return set(re.findall(r"Running stage '([^']+)'", output))
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory):
+    dst = tmp_path_factory.mktemp("project")
+    files = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
+                           capture_output=True, text=True, check=True).stdout.split()
+    generated = ("data/processed/", "data/raw/experiments/", "models/", "multirun/", "mlflow.db", "mlartifacts/")
+    for rel in files:
+        src = ROOT / rel
+        if src.is_file() and not rel.startswith(generated):
+            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dst / rel)
+    (dst / "params.yaml").write_text("profile: smoke\n")
+    sh(["git", "init", "-q"], dst)
+    sh(["git", "add", "-A"], dst)
+    sh(["git", "commit", "-qm", "copy"], dst)
+    first = sh([sys.executable, "-m", "dvc", "repro"], dst)
+    return dst, first.stdout
+
+
+def test_repro_runs_every_stage_and_writes_the_reports(project):
+    root, out = project
+    assert ran(out) == STAGES
+    table = (root / "reports/tables/table_2_1.md").read_text()
+    rows = [ln for ln in table.splitlines() if ln.startswith("| linear") or ln.startswith("| nonlinear")]
+    assert len(rows) == 4
+    for ln in rows:  # measured train and validation sigma present, positive
+        cells = [c.strip() for c in ln.strip("|").split("|")]
+        assert float(cells[3]) > 0 and float(cells[5]) > 0
+    bench = (root / "reports/benchmarks.md").read_text()
+    assert "trajectory-s per s" in bench and "samples per s" in bench
+    for f in ("models/ann/nl2_gen1/x.pt", "models/ann/nl2_gen1/y.pt", "models/linear/lti.json",
+              "data/raw/experiments/gen1.parquet", "reports/figures/fig_2_5_training_data_gen1.png"):
+        assert (root / f).is_file(), f
+
+
+def test_every_stage_logged_an_mlflow_run(project):
+    root, _ = project
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=f"sqlite:///{root / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("ddtp")
+    assert exp.artifact_location.startswith((root / "mlartifacts").as_uri())
+    runs = client.search_runs([exp.experiment_id])
+    stages = {r.data.tags["stage"] for r in runs}
+    assert {"geometry", "sysid", "train", "model_accuracy"} <= stages
+    train = next(r for r in runs if r.data.tags["stage"] == "train")
+    assert train.data.tags["git_commit"] and train.data.params["model.history"] == "200"
+    assert "x_best_val_sigma_um" in train.data.metrics
+    assert len(client.get_metric_history(train.info.run_id, "x_val_sigma_um")) == 2  # smoke: 2 epochs
+
+
+def test_second_repro_does_nothing(project):
+    root, _ = project
+    res = sh([sys.executable, "-m", "dvc", "repro"], root)
+    assert ran(res.stdout) == set()
+
+
+def test_changed_value_reruns_only_its_readers(project):
+    root, _ = project
+    f = root / "conf/sysid/n4sid.yaml"
+    f.write_text(f.read_text().replace("block_rows: 20", "block_rows: 16"))
+    diff = json.loads(sh([sys.executable, "-m", "dvc", "params", "diff", "--json"], root).stdout)
+    change = diff["conf/sysid/n4sid.yaml"]["block_rows"]
+    assert (change["old"], change["new"]) == (20, 16)
+    res = sh([sys.executable, "-m", "dvc", "repro"], root)
+    assert "sysid" in ran(res.stdout)
+    assert ran(res.stdout) <= {"sysid", "model_accuracy", "benchmarks"}
+
+    f = root / "conf/plant/stage_twin.yaml"
+    f.write_text(f.read_text().replace("slow_factor: 8.0", "slow_factor: 7.0"))
+    res = sh([sys.executable, "-m", "dvc", "repro"], root)
+    assert ran(res.stdout) == {"twin_calibration"}
+
+
+def test_missing_model_stops_before_writing(project):
+    root, _ = project
+    table = root / "reports/tables/table_2_1.md"
+    before = table.stat().st_mtime_ns
+    res = sh([sys.executable, "stages/model_accuracy.py", "paths.ann_dir=models/none"], root, check=False)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "models/none/nl2_gen1/x.pt" in lines[0] and "missing" in lines[0]
+    assert table.stat().st_mtime_ns == before
+
+
+def test_stage_sweeps_with_hydra_multirun(project):
+    root, _ = project
+    sh([sys.executable, "stages/sysid.py", "-m", "sysid.block_rows=10,12"], root)
+    models = sorted(root.glob("multirun/*/*/*/models/linear/lti.json"))
+    assert len(models) == 2
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=f"sqlite:///{root / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("ddtp")
+    runs = client.search_runs([exp.experiment_id], "tags.stage = 'sysid'")
+    parents = [r for r in runs if r.info.run_name == "sysid-sweep"]
+    assert len(parents) == 1
+    children = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parents[0].info.run_id]
+    assert sorted(r.data.params["sysid.block_rows"] for r in children) == ["10", "12"]

@@ -1,0 +1,82 @@
+"""N4SID: a known 4-state system recovered from noisy data; agreement with nfoursid; ZOH."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from ddtp.sysid import N4SID, DiscreteLTI, LTIModel
+
+DT = 1 / 400
+
+
+def known_system() -> LTIModel:
+    """Two decoupled second-order axes (9 and 6 Hz, damping 0.7), unit DC gain: 4 states."""
+    blocks = []
+    for f in (9.0, 6.0):
+        w = 2 * np.pi * f
+        blocks.append(np.array([[0.0, 1.0], [-w * w, -2 * 0.7 * w]]))
+    a = np.zeros((4, 4))
+    a[:2, :2], a[2:, 2:] = blocks
+    b = np.zeros((4, 2))
+    b[1, 0] = (2 * np.pi * 9) ** 2
+    b[3, 1] = (2 * np.pi * 6) ** 2
+    c = np.zeros((2, 4))
+    c[0, 0] = c[1, 2] = 1.0
+    return LTIModel(a, b, c, np.zeros((2, 2)), {})
+
+
+def experiments(model: LTIModel, count: int, n: int, noise: float, seed: int):
+    rng = np.random.default_rng(seed)
+    d = model.discretize(DT)
+    out = []
+    for _ in range(count):
+        u = scipy.signal.lfilter([0.05], [1, -0.95], rng.standard_normal((n, 2)), axis=0)
+        y = d.simulate(u) + noise * rng.standard_normal((n, 2))
+        out.append((u, y))
+    return out
+
+
+def test_zoh_round_trip_is_exact():
+    m = known_system()
+    back = LTIModel.from_discrete(m.discretize(DT))
+    np.testing.assert_allclose(back.A, m.A, atol=1e-6 * np.abs(m.A).max())
+    np.testing.assert_allclose(back.B, m.B, atol=1e-6 * np.abs(m.B).max())
+
+
+def test_recovers_frequency_response_from_noisy_data():
+    true = known_system()
+    data = experiments(true, count=8, n=3000, noise=1e-3, seed=1)
+    est = N4SID(order=4, block_rows=15, focus="simulation", dt=DT).fit(data)
+    freqs = np.array([0.5, 2.0, 6.0, 9.0, 20.0, 50.0])
+    h_true = true.discretize(DT).frequency_response(freqs)
+    h_est = est.model_.frequency_response(freqs)
+    err = np.abs(h_est - h_true).max(axis=(1, 2)) / np.abs(h_true).max(axis=(1, 2))
+    assert err.max() < 0.02
+    assert est.model_.is_stable()
+    # a clear gap after the 4th singular value guides the order
+    sv = est.singular_values_
+    assert sv[3] / sv[4] > 10
+
+
+def test_agrees_with_nfoursid():
+    nfoursid = pytest.importorskip("nfoursid.nfoursid")
+    import pandas as pd
+
+    true = known_system()
+    (u, y), = experiments(true, count=1, n=4000, noise=1e-4, seed=2)
+    frame = pd.DataFrame({"u0": u[:, 0], "u1": u[:, 1], "y0": y[:, 0], "y1": y[:, 1]})
+    ref = nfoursid.NFourSID(frame, output_columns=["y0", "y1"], input_columns=["u0", "u1"], num_block_rows=10)
+    ref.subspace_identification()
+    ss, _ = ref.system_identification(rank=4)
+    ours = N4SID(order=4, block_rows=10, focus="prediction", dt=DT).fit([(u, y)]).model_
+    theirs = DiscreteLTI(ss.a, ss.b, ss.c, ss.d, DT)
+    freqs = np.array([1.0, 5.0, 10.0, 30.0])
+    np.testing.assert_allclose(np.abs(ours.frequency_response(freqs)), np.abs(theirs.frequency_response(freqs)), atol=0.02)
+    np.testing.assert_allclose(np.sort(np.abs(ours.poles())), np.sort(np.abs(theirs.poles())), atol=2e-3)
+
+
+def test_rejects_too_short_data():
+    with pytest.raises(ValueError, match="longer than"):
+        N4SID(order=4, block_rows=20).fit([(np.zeros((10, 2)), np.zeros((10, 2)))])
