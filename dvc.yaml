@@ -2,6 +2,9 @@
 # conf/; the conf files (or the keys of them a stage reads) are declared as params, so a changed
 # value reruns exactly the stages that read it and shows in `dvc params diff`.  The profile is
 # chosen once, in params.yaml; its sizes are read from conf/profile/<profile>.yaml.
+# deps list the library subpackages each stage imports for its results; the plumbing every
+# stage shares (ddtp.cli, ddtp.config, ddtp.tracking, ddtp.io, ddtp.errors) is left out so that
+# a logging or error-message change does not retrain the models (use `dvc repro -f` if needed).
 vars:
   - conf/paths.yaml
 
@@ -12,6 +15,7 @@ stages:
       - stages/geometry.py
       - src/ddtp/pipeline/geometry.py
       - src/ddtp/geometry
+      - src/ddtp/plotting
       - ${paths.airfoil_dat}
     params:
       - conf/config.yaml:
@@ -32,7 +36,9 @@ stages:
       - stages/excitation.py
       - src/ddtp/pipeline/excitation.py
       - src/ddtp/excitation
+      - src/ddtp/experiments
       - src/ddtp/geometry
+      - src/ddtp/plant
       - ${paths.geometry}
     params:
       - conf/config.yaml:
@@ -53,6 +59,7 @@ stages:
       - src/ddtp/pipeline/experiments.py
       - src/ddtp/plant
       - src/ddtp/experiments
+      - src/ddtp/plotting
       - ${paths.inputs_dir}/gen1.parquet
     params:
       - conf/config.yaml:
@@ -75,6 +82,8 @@ stages:
       - src/ddtp/pipeline/twin_calibration.py
       - src/ddtp/plant
       - src/ddtp/geometry
+      - src/ddtp/plotting
+      - src/ddtp/reports.py
       - ${paths.geometry}
     params:
       - conf/config.yaml:
@@ -95,6 +104,8 @@ stages:
       - stages/sysid.py
       - src/ddtp/pipeline/sysid.py
       - src/ddtp/sysid
+      - src/ddtp/experiments
+      - src/ddtp/plotting
       - ${paths.logs_dir}/gen1.parquet
     params:
       - conf/config.yaml:
@@ -117,6 +128,8 @@ stages:
       - stages/train.py
       - src/ddtp/pipeline/train.py
       - src/ddtp/model
+      - src/ddtp/experiments
+      - src/ddtp/plotting
       - ${paths.logs_dir}/gen1.parquet
     params:
       - conf/config.yaml:
@@ -140,6 +153,9 @@ stages:
       - src/ddtp/pipeline/model_accuracy.py
       - src/ddtp/model
       - src/ddtp/sysid
+      - src/ddtp/experiments
+      - src/ddtp/pipeline/train.py
+      - src/ddtp/reports.py
       - ${paths.thesis_results}
       - ${paths.logs_dir}/gen1.parquet
       - ${paths.linear_model}
@@ -166,6 +182,9 @@ stages:
       - stages/benchmarks.py
       - src/ddtp/pipeline/benchmarks.py
       - src/ddtp/plant
+      - src/ddtp/experiments
+      - src/ddtp/pipeline/train.py
+      - src/ddtp/reports.py
       - ${paths.inputs_dir}/gen1.parquet
       - ${paths.metrics_dir}/experiments_gen1.json
       - ${paths.metrics_dir}/sysid.json

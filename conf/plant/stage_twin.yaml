@@ -25,13 +25,13 @@ x:                            # X carriage
   viscous_n_s_m: 4.0
   drag_n_s2_m2: 40.0
   friction_smoothing_velocity_m_s: 1.0e-3
-  cogging_amplitude_n: 0.08
+  cogging_amplitude_n: 0.04
   cogging_pitch_m: 0.024
   cogging_phase_rad: 0.0
 y:                            # Y carriage: carries the X axis, so heavier
   mass_kg: 7.0
   nominal_mass_kg: 7.0
-  force_max_n: 45.0
+  force_max_n: 70.0
   bandwidth_hz: 6.5
   coulomb_n: 3.0
   stiction_n: 4.0
@@ -39,7 +39,7 @@ y:                            # Y carriage: carries the X axis, so heavier
   viscous_n_s_m: 9.0
   drag_n_s2_m2: 80.0
   friction_smoothing_velocity_m_s: 1.0e-3
-  cogging_amplitude_n: 0.15
+  cogging_amplitude_n: 0.06
   cogging_pitch_m: 0.024
   cogging_phase_rad: 1.0
 calibration:                  # targets checked by the twin_calibration stage

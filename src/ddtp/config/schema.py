@@ -213,6 +213,7 @@ class TrainConfig:
     batch_size: int = _f(ge=1)
     learning_rate: float = _f(**POS)
     lr_decay: float = _f(gt=0.0, le=1.0)
+    grad_clip: float = _f(ge=0.0)
     max_windows: int = _f(ge=1)
     eval_windows: int = _f(ge=1)
     seed: int = _f(ge=0)

@@ -47,13 +47,13 @@ def fir_warm_start(model: AxisANN, series: NDArray[np.float64], starts: NDArray[
 
     The windows are linear in r, and most of the stage's response is linear: a randomly
     initialised deep LeakyReLU net spends many epochs rediscovering that linear part.  Instead
-    one channel of every hidden layer is set up as an identity path (unit 0 of each layer,
-    biased by +c so that LeakyReLU passes it unchanged, the bias removed again in the output
-    layer), carrying the least-squares FIR fit  y ~ w^T x + b  of the scaled windows x to the
-    output; the other units keep their random initialisation and their output weights are
-    shrunk by 0.01.  The architecture and weight count of Fig. 2.4 are unchanged; training then
-    learns the nonlinear remainder.  (Written by hand: it is an initialisation, not a library
-    feature.)  Returns the RMS of the FIR fit in scaled units.
+    two units of every hidden layer carry the least-squares FIR fit z = w^T x + b of the scaled
+    window x and its negative: with LeakyReLU slope a, phi(z) - phi(-z) = (1 + a) z exactly, so
+    the pair passes z through every layer linearly, with values of order one.  The other units
+    keep their random initialisation, cut off from the pair, and their output weights are shrunk
+    by 0.01.  The architecture and weight count of Fig. 2.4 are unchanged; training then learns
+    the nonlinear remainder.  (Written by hand: it is an initialisation, not a library feature.)
+    Returns the RMS of the FIR fit in scaled output units.
     """
     h = model.spec.history
     sc = model.scaling
@@ -66,21 +66,23 @@ def fir_warm_start(model: AxisANN, series: NDArray[np.float64], starts: NDArray[
     coef = np.append(sol[:-1], 0.0)
     intercept = float(sol[-1])
     fit = x @ coef + intercept
-    c = 4.0 * float(np.max(np.abs(fit))) + 1.0
+    g = 1.0 / (1.0 + model.spec.negative_slope)
     linears = [m for m in model.net.modules() if isinstance(m, torch.nn.Linear)]
     with torch.no_grad():
         first = linears[0]
         first.weight[0] = torch.as_tensor(coef, dtype=first.weight.dtype)
-        first.bias[0] = intercept + c
+        first.weight[1] = -first.weight[0]
+        first.bias[0], first.bias[1] = intercept, -intercept
         for layer in linears[1:-1]:
-            layer.weight[0] = 0.0
-            layer.weight[0, 0] = 1.0
-            layer.weight[1:, 0] = 0.0
-            layer.bias[0] = 0.0
+            layer.weight[:, :2] = 0.0
+            layer.weight[:2] = 0.0
+            layer.weight[0, 0], layer.weight[0, 1] = g, -g
+            layer.weight[1, 0], layer.weight[1, 1] = -g, g
+            layer.bias[:2] = 0.0
         last = linears[-1]
         last.weight.mul_(0.01)
-        last.weight[0, 0] = 1.0
-        last.bias[0] = -c
+        last.weight[0, 0], last.weight[0, 1] = g, -g
+        last.bias[0] = 0.0
     return float(np.sqrt(np.mean((fit - y) ** 2)))
 
 
@@ -136,8 +138,9 @@ def train_axis(
             output_mean_m=float(targets.mean()),
             output_scale_m=float(max(targets.std(), 1e-9)),
         )
-        torch.manual_seed(cfg.seed)
-        model = AxisANN(spec, scaling)
+        with torch.random.fork_rng(devices=[]):  # seeded initial weights, global RNG untouched
+            torch.manual_seed(cfg.seed)
+            model = AxisANN(spec, scaling)
         if cfg.init == "linear_fir":
             fir_warm_start(model, series, starts[sample], targets[sample])
     model.to(device)
@@ -175,6 +178,8 @@ def train_axis(
             opt.zero_grad(set_to_none=True)
             loss = loss_fn(model.net(x), y_t[bi])
             loss.backward()
+            if cfg.grad_clip > 0:
+                torch.nn.utils.clip_grad_norm_(model.net.parameters(), cfg.grad_clip)
             opt.step()
             running += float(loss.detach())
             batches += 1
