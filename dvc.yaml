@@ -106,6 +106,7 @@ stages:
       - src/ddtp/sysid
       - src/ddtp/experiments
       - src/ddtp/plotting
+      - src/ddtp/reports.py
       - ${paths.logs_dir}/gen1.parquet
     params:
       - conf/config.yaml:
@@ -115,6 +116,8 @@ stages:
       - conf/profile/${profile}.yaml: [sysid]
     outs:
       - ${paths.linear_model}
+      - ${paths.reports_dir}/sysid.md:
+          cache: false
     plots:
       - ${paths.figures_dir}/sysid_singular_values.png:
           cache: false

@@ -42,6 +42,17 @@ y:                            # Y carriage: carries the X axis, so heavier
   cogging_amplitude_n: 0.06
   cogging_pitch_m: 0.024
   cogging_phase_rad: 1.0
+# Calibration (measured by the twin_calibration and model_accuracy stages, default profile, with the
+# values in this file; see reports/twin_calibration.md and reports/tables/table_2_1.md):
+#   letter r at constant speed in 0.783 s: L2 264.2 um (target 150-600; thesis, experimental 305.6)
+#   8x slower (6.26 s): L2 29.6 um (target < 40); Y errs more than X (sigma 472.8 vs 247.4 um)
+#   repeatability over 8 runs: x 2.15, y 2.10 um (Table 1.1: about 2 um)
+#   4-state LTI vs ANN on the same validation data: x 19.4 vs 3.70 um (5.2x), y 32.0 vs 5.04 um (6.4x)
+# How the values were found: with Y's peak force at 45 N (6.4 m/s^2 with 7 kg) and cogging 0.08 /
+# 0.15 N, 40 epochs left the Y ANN at 12.9 um (X 4.9 um) on validation, its training curve erratic:
+# saturation dominated.  At 70 N (10 m/s^2, as X) and cogging 0.04 / 0.06 N it reaches the values
+# above.  Cogging at 0.08 / 0.15 N moved the output by 1.1 / 1.6 um rms on validation inputs, error
+# that the offset-free (position-blind) ANN cannot learn; the force noise alone gives 2.3 / 2.2 um.
 calibration:                  # targets checked by the twin_calibration stage
   letter: letter_r
   duration_s: 0.783           # thesis Sec. 3.6 / Fig. 3.11: letter r in 0.783 s, 305.6 um rms

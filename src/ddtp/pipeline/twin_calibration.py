@@ -73,7 +73,7 @@ def report(values: dict[str, Any], cfg: Config) -> str:
     rows = []
     for label in ("nominal", "slow"):
         v = values[label]
-        rows.append({"run": label, "T [s]": v["duration_s"], "L1 [µm]": v["L1_um"], "L2 [µm]": v["L2_um"],
+        rows.append({"run": label, "T [s]": f"{v['duration_s']:.3f}", "L1 [µm]": v["L1_um"], "L2 [µm]": v["L2_um"],
                      "L∞ [µm]": v["Linf_um"], "σ_x tracking [µm]": v["tracking_sigma_x_um"],
                      "σ_y tracking [µm]": v["tracking_sigma_y_um"]})
     checks = values["checks"]
