@@ -132,7 +132,6 @@ stages:
       - src/ddtp/pipeline/train.py
       - src/ddtp/model
       - src/ddtp/experiments
-      - src/ddtp/plotting
       - ${paths.logs_dir}/gen1.parquet
     params:
       - conf/config.yaml:
@@ -142,9 +141,6 @@ stages:
       - conf/profile/${profile}.yaml: [train]
     outs:
       - ${paths.ann_dir}/nl2_gen1
-    plots:
-      - ${paths.figures_dir}/train_nl2_gen1.png:
-          cache: false
     metrics:
       - ${paths.metrics_dir}/train_nl2_gen1.json:
           cache: false
@@ -159,10 +155,12 @@ stages:
       - src/ddtp/experiments
       - src/ddtp/pipeline/train.py
       - src/ddtp/reports.py
+      - src/ddtp/plotting
       - ${paths.thesis_results}
       - ${paths.logs_dir}/gen1.parquet
       - ${paths.linear_model}
       - ${paths.ann_dir}/nl2_gen1
+      - ${paths.metrics_dir}/train_nl2_gen1.json
     params:
       - conf/config.yaml:
       - conf/plant/stage_twin.yaml: [log_rate_hz]
@@ -174,6 +172,9 @@ stages:
       - ${paths.tables_dir}/table_2_1.md:
           cache: false
       - ${paths.tables_dir}/table_2_1.csv:
+          cache: false
+    plots:
+      - ${paths.figures_dir}/train_nl2_gen1.png:
           cache: false
     metrics:
       - ${paths.metrics_dir}/model_accuracy.json:

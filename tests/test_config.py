@@ -26,6 +26,9 @@ def test_smoke_profile_composes(cfg):
         ("plant.x.force_max_n=0", "plant.x.force_max_n"),     # zero limit
         ("excitation.random.a_max_m_s2=[3.0,1.0]", "excitation.random.a_max_m_s2"),  # decreasing range
         ("sysid.focus=both", "sysid.focus"),                  # not a choice
+        ("plant.log_rate_hz=300", "plant.log_rate_hz"),       # not a multiple of the input rate
+        ("plant.workspace.x_min_m=0.5", "plant.workspace.x_min_m"),  # min above max
+        ("plant.limits.a_recommended_m_s2=50", "plant.limits.a_recommended_m_s2"),  # above the absolute limit
     ],
 )
 def test_bad_config_values_are_refused_with_the_key(override, key):
@@ -34,9 +37,11 @@ def test_bad_config_values_are_refused_with_the_key(override, key):
     assert key in str(err.value)
 
 
-def run_stage(*args: str, cwd=ROOT):
-    return subprocess.run([sys.executable, str(ROOT / "stages" / "geometry.py"), *args],
-                          cwd=cwd, capture_output=True, text=True, timeout=120)
+def run_stage(tmp_path, *args: str):
+    # outputs redirected to tmp_path, so a regression cannot overwrite the project's files
+    outs = [f"paths.geometry={tmp_path}/c.parquet", f"paths.figures_dir={tmp_path}", f"paths.metrics_dir={tmp_path}"]
+    return subprocess.run([sys.executable, str(ROOT / "stages" / "geometry.py"), *outs, *args],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
 
 
 @pytest.mark.parametrize(
@@ -45,12 +50,13 @@ def run_stage(*args: str, cwd=ROOT):
      ("+geometry.colour=red", "geometry.colour"), ("geometry.nope=1", "geometry.nope")],
 )
 def test_stage_cli_prints_one_error_line_and_exits_nonzero(override, key, tmp_path):
-    res = run_stage("profile=smoke", "tracking.enabled=false", override)
+    res = run_stage(tmp_path, "profile=smoke", "tracking.enabled=false", override)
     assert res.returncode == 2
     lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
     assert len(lines) == 1, res.stderr
     assert lines[0].startswith("error: ") and key in lines[0]
     assert res.stdout == ""
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_profile_comes_from_params_yaml():

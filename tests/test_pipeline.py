@@ -51,6 +51,7 @@ def project(tmp_path_factory):
             (dst / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dst / rel)
     (dst / "params.yaml").write_text("profile: smoke\n")
+    (dst / "dvc.lock").unlink(missing_ok=True)  # the committed lock is the default profile's: start from nothing
     sh(["git", "init", "-q"], dst)
     sh(["git", "add", "-A"], dst)
     sh(["git", "commit", "-qm", "copy"], dst)
@@ -83,7 +84,10 @@ def test_every_stage_logged_an_mlflow_run(project):
     assert exp.artifact_location.startswith((root / "mlartifacts").as_uri())
     runs = client.search_runs([exp.experiment_id])
     stages = {r.data.tags["stage"] for r in runs}
-    assert {"geometry", "sysid", "train", "model_accuracy"} <= stages
+    assert stages == {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train", "model_accuracy", "benchmarks"}
+    for r in runs:  # every run carries the config, its metrics and at least one artifact
+        assert r.data.params["profile_name"] == "smoke" and r.data.metrics, r.data.tags["stage"]
+        assert client.list_artifacts(r.info.run_id), r.data.tags["stage"]
     train = next(r for r in runs if r.data.tags["stage"] == "train")
     assert train.data.tags["git_commit"] and train.data.params["model.history"] == "200"
     assert "x_best_val_sigma_um" in train.data.metrics
@@ -122,6 +126,37 @@ def test_missing_model_stops_before_writing(project):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "models/none/nl2_gen1/x.pt" in lines[0] and "missing" in lines[0]
     assert table.stat().st_mtime_ns == before
+
+
+def test_nan_in_a_log_stops_sysid_before_writing(project):
+    import pandas as pd
+
+    root, _ = project
+    frame = pd.read_parquet(root / "data/raw/experiments/gen1.parquet")
+    frame.loc[123, "gamma_x_m"] = float("nan")
+    frame.to_parquet(root / "data/raw/experiments/broken.parquet")
+    model = root / "models/linear/lti.json"
+    before = model.stat().st_mtime_ns
+    res = sh([sys.executable, "stages/sysid.py", "sysid.dataset=broken"], root, check=False)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "broken.parquet" in lines[0] and "gamma_x_m" in lines[0]
+    assert model.stat().st_mtime_ns == before
+
+
+def test_refused_input_stops_experiments_before_writing(project):
+    import pandas as pd
+
+    root, _ = project
+    frame = pd.read_parquet(root / "data/processed/inputs/gen1.parquet")
+    frame = frame[frame["traj_id"] < 3].copy()
+    frame.loc[frame["traj_id"] == 1, "r_x_m"] += 0.5  # pushes trajectory 1 out of the workspace
+    frame.to_parquet(root / "data/processed/inputs/outside.parquet")
+    res = sh([sys.executable, "stages/experiments.py", "experiments.set=outside"], root, check=False)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "outside.parquet" in lines[0] and "workspace" in lines[0]
+    assert not (root / "data/raw/experiments/outside.parquet").exists()
 
 
 def test_stage_sweeps_with_hydra_multirun(project):

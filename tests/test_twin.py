@@ -82,3 +82,17 @@ def test_constant_speed_reference_has_the_requested_duration(cfg):
     contours = dict((c.name, c) for c, _ in build_geometries(cfg.geometry, cfg.plant, str(ROOT / cfg.paths.airfoil_dat)))
     r = constant_speed(contours["letter_r"], 0.783, 400)
     assert len(r) == pytest.approx(0.783 * 400, abs=1)
+
+
+def test_logs_at_a_higher_rate_on_request(cfg):
+    import dataclasses
+
+    fast = dataclasses.replace(cfg.plant, log_rate_hz=2000)
+    r = line([0.1, 0.1], [0.11, 0.1], 0.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        g400 = StageTwin(cfg.plant).run([r], np.random.default_rng(1))[0]
+        g2k = StageTwin(fast).run([r], np.random.default_rng(1))[0]
+    assert len(g2k) == 5 * len(g400)
+    # the same motion: every 5th fast sample is close to the 400 Hz log (noise draws align per step)
+    assert np.abs(g2k[::5] - g400).max() < 5e-6

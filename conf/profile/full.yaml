@@ -2,7 +2,7 @@
 # full: thesis-scale data (6e6 points for the linear fit) and training; for a GPU box.
 profile_name: full
 excitation:
-  random: {count: 2000}
+  random: {count: 2200}             # ~1,760 train trajectories x ~3.5k points: > 6e6 for the linear fit
   regular: {speeds_per_shape: 16}
 sysid:
   max_points: 6000000

@@ -48,7 +48,27 @@ def validate(cfg: DictConfig | dict[str, Any]) -> Config:
         raise ConfigError(str(key), _one_line(exc)) from exc
     assert isinstance(obj, Config)
     _check_ranges(obj, "")
+    _check_consistency(obj)
     return obj
+
+
+def _check_consistency(cfg: Config) -> None:
+    """Cross-field rules that single-field ranges cannot express."""
+    p = cfg.plant
+    if p.control_rate_hz % p.input_rate_hz:
+        raise ConfigError("plant.input_rate_hz", f"must divide plant.control_rate_hz ({p.control_rate_hz}), got {p.input_rate_hz}")
+    if p.control_rate_hz % p.log_rate_hz or p.log_rate_hz % p.input_rate_hz:
+        raise ConfigError("plant.log_rate_hz", f"must be a multiple of plant.input_rate_hz ({p.input_rate_hz}) that divides "
+                          f"plant.control_rate_hz ({p.control_rate_hz}), got {p.log_rate_hz}")
+    w = p.workspace
+    for axis, lo, hi in (("x", w.x_min_m, w.x_max_m), ("y", w.y_min_m, w.y_max_m)):
+        if lo >= hi:
+            raise ConfigError(f"plant.workspace.{axis}_min_m", f"must be below plant.workspace.{axis}_max_m ({hi}), got {lo}")
+    if p.limits.a_recommended_m_s2 > p.limits.a_abs_max_m_s2:
+        raise ConfigError("plant.limits.a_recommended_m_s2",
+                          f"must not exceed plant.limits.a_abs_max_m_s2 ({p.limits.a_abs_max_m_s2}), got {p.limits.a_recommended_m_s2}")
+    if cfg.model.rate_hz != p.log_rate_hz:
+        raise ConfigError("model.rate_hz", f"must equal plant.log_rate_hz ({p.log_rate_hz}): the models learn from the logs, got {cfg.model.rate_hz}")
 
 
 def _missing_keys(cfg: DictConfig, prefix: str = "") -> list[str]:

@@ -21,9 +21,10 @@ import pandas as pd
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.experiments.dataset import TrajectorySet
-from ddtp.io import atomic_path, write_json, write_text
+from ddtp.io import atomic_path, read_json, write_json, write_text
 from ddtp.model.ann import AxisANN
 from ddtp.pipeline.train import AXES, checkpoint_dir
+from ddtp.plotting.chapter2 import fig_training_curves
 from ddtp.reports import fmt, load_thesis_results
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
@@ -117,6 +118,10 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     rows = build_rows(ours, thesis)
     counts = {"val_trajectories": len(val), "val_samples": val.total_samples, "train_trajectories": len(train),
               "linear_train_trajectories": len(lin_train)}
+    name = checkpoint_dir(cfg).rsplit("/", 1)[-1]
+    training = read_json(ctx.inp(cfg.paths.metrics_dir) / f"train_{name}.json")
+    fig = ctx.out(cfg.paths.figures_dir) / f"train_{name}.png"
+    fig_training_curves({f"{ax}: validation σ": training[ax]["val_sigma_um_per_epoch"] for ax in AXES}, fig)
     tables = ctx.out(cfg.paths.tables_dir)
     with atomic_path(tables / f"{TABLE}.csv") as tmp:
         pd.DataFrame(rows).to_csv(tmp, index=False, float_format="%.3f")
@@ -130,6 +135,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.metrics({f"sigma_ratio_{ax}": ratio[k] for k, ax in enumerate(AXES)})
         log.artifact(tables / f"{TABLE}.md", "tables")
         log.artifact(tables / f"{TABLE}.csv", "tables")
+        log.artifact(fig, "figures")
     print(f"model_accuracy: validation sigma linear x {ours['linear']['validation']['sigma_um'][0]:.1f} y "
           f"{ours['linear']['validation']['sigma_um'][1]:.1f} um, ANN x {ours['nonlinear']['validation']['sigma_um'][0]:.2f} "
           f"y {ours['nonlinear']['validation']['sigma_um'][1]:.2f} um (ratio {ratio[0]:.1f}x / {ratio[1]:.1f}x)")

@@ -2,7 +2,8 @@
 
 Trains on the ``train`` split of the log sets in ``train.datasets``, validates on their
 ``validation`` split, and writes one checkpoint per axis to
-``<ann_dir>/<model.name>_gen<generation>/``.  With ``train.init_from`` set to a previous
+``<ann_dir>/<model.name>_gen<generation>/``, and its per-epoch validation curve to the metrics
+file (the ``model_accuracy`` stage draws it, so a figure change does not retrain).  With ``train.init_from`` set to a previous
 generation's folder, training continues from its weights (the retraining cycle 1 -> 2 -> 3).
 """
 
@@ -20,7 +21,6 @@ from ddtp.experiments.dataset import TrajectorySet
 from ddtp.io import write_json
 from ddtp.model.ann import AxisANN, ModelSpec, count_weights, select_device
 from ddtp.model.train import describe, train_axis
-from ddtp.plotting.chapter2 import fig_training_curves
 from ddtp.tracking import stage_run
 
 AXES = ("x", "y")
@@ -64,7 +64,6 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     device = select_device(cfg.train.device)
     out_dir = ctx.out(checkpoint_dir(cfg))
     summary: dict[str, Any] = {"device": str(device), "train_trajectories": len(train), "val_trajectories": len(val)}
-    curves: dict[str, list[float]] = {}
     with stage_run(cfg, ctx, {"model": cfg.model.name, "generation": str(cfg.train.generation)}) as log:
         results = {}
         for k, ax in enumerate(AXES):
@@ -79,16 +78,13 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                 cfg.train, device, init=init[ax], on_epoch=on_epoch, progress=True,
             )
             results[ax] = res
-            curves[f"{ax}: validation σ"] = [e["val_sigma_um"] for e in res.epochs]
-            summary[ax] = {**describe(res), "weights": count_weights(res.model.net)}
+            summary[ax] = {**describe(res), "weights": count_weights(res.model.net),
+                           "val_sigma_um_per_epoch": [e["val_sigma_um"] for e in res.epochs]}
         for ax, res in results.items():
             res.model.to(torch.device("cpu")).save(out_dir / f"{ax}.pt", extra={"training": summary[ax]})
-        fig = ctx.out(cfg.paths.figures_dir) / f"train_{cfg.model.name}_gen{cfg.train.generation}.png"
-        fig_training_curves(curves, fig)
         metrics_file = ctx.out(cfg.paths.metrics_dir) / f"train_{cfg.model.name}_gen{cfg.train.generation}.json"
         write_json(metrics_file, summary)
         log.metrics({f"{ax}_{key}": v for ax in AXES for key, v in summary[ax].items() if isinstance(v, int | float)})
-        log.artifact(fig, "figures")
         log.artifact(metrics_file)
         for ax in AXES:
             log.artifact(out_dir / f"{ax}.pt", "model")

@@ -39,8 +39,9 @@ def fig_test_cases(letters: Sequence[Contour], airfoil: Contour, times_s: Mappin
         _outline(a1, c, color="k", lw=1.2)
         x0, x1, y0, y1 = c.bounds
         label = c.name.removeprefix("letter_")
-        a1.text((x0 + x1) / 2 * 1e3, y0 * 1e3 - 0.9, f"{label}: {times_s.get(c.name, float('nan')):.2f} s", ha="center", va="top", fontsize=8)
-    a1.set_title("Letters test case")
+        a1.text((x0 + x1) / 2 * 1e3, y1 * 1e3 + 0.4, f"{label}: {times_s.get(c.name, float('nan')):.2f} s", ha="center", va="bottom", fontsize=8)
+    a1.set_title("Letters test case", pad=14)
+    a1.margins(y=0.25)
     _outline(a2, airfoil, color="k", lw=1.2)
     le = airfoil.vertices[np.argmin(airfoil.vertices[:, 0])]
     te = airfoil.vertices[np.argmax(airfoil.vertices[:, 0])]
