@@ -84,6 +84,7 @@ stages:
       - src/ddtp/geometry
       - src/ddtp/plotting
       - src/ddtp/reports.py
+      - ${paths.thesis_results}
       - ${paths.geometry}
     params:
       - conf/config.yaml:
@@ -154,6 +155,7 @@ stages:
       - src/ddtp/sysid
       - src/ddtp/experiments
       - src/ddtp/pipeline/train.py
+      - src/ddtp/pipeline/sysid.py
       - src/ddtp/reports.py
       - src/ddtp/plotting
       - ${paths.thesis_results}
@@ -163,8 +165,9 @@ stages:
       - ${paths.metrics_dir}/train_nl2_gen1.json
     params:
       - conf/config.yaml:
-      - conf/plant/stage_twin.yaml: [log_rate_hz]
+      - conf/plant/stage_twin.yaml: [log_rate_hz, calibration.lti_over_ann_min]
       - conf/sysid/n4sid.yaml: [dataset]
+      - conf/profile/${profile}.yaml: [sysid]
       - conf/model/nl2.yaml: [name, history, rate_hz]
       - conf/train/default.yaml: [generation]
       - params.yaml: [profile]

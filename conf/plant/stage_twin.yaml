@@ -59,5 +59,6 @@ calibration:                  # targets checked by the twin_calibration stage
   slow_factor: 8.0
   rms_range_um: [150.0, 600.0]
   slow_rms_max_um: 40.0
+  lti_over_ann_min: 5.0       # LTI sigma / ANN sigma on the same validation data (model_accuracy stage)
   repeat_runs: 8
   settle_s: 0.0

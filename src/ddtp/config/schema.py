@@ -73,6 +73,7 @@ class CalibrationConfig:
     slow_factor: float = _f(gt=1.0)
     rms_range_um: list[float] = _f(increasing=True, **POS)
     slow_rms_max_um: float = _f(**POS)
+    lti_over_ann_min: float = _f(gt=1.0)
     repeat_runs: int = _f(ge=2)
     settle_s: float = _f(**NONNEG)
 

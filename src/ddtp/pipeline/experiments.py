@@ -10,6 +10,7 @@ import numpy as np
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
+from ddtp.errors import ConfigError, DataError, PlantLimitError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.io import write_json
 from ddtp.plant import StageTwin
@@ -46,8 +47,16 @@ def pick_sample(logs: TrajectorySet, count: int) -> list[Any]:
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     name = cfg.experiments.set
-    inputs = TrajectorySet.read(ctx.inp(cfg.paths.inputs_dir) / f"{name}.parquet")
-    logs, wall = run_on_twin(inputs, cfg, progress=True)
+    if cfg.plant.log_rate_hz != cfg.plant.input_rate_hz:
+        raise ConfigError("plant.log_rate_hz", f"the logged dataset pairs r and gamma sample by sample: must equal "
+                          f"plant.input_rate_hz ({cfg.plant.input_rate_hz}) here, got {cfg.plant.log_rate_hz} "
+                          "(higher rates are for StageTwin used directly)")
+    path = ctx.inp(cfg.paths.inputs_dir) / f"{name}.parquet"
+    inputs = TrajectorySet.read(path)
+    try:
+        logs, wall = run_on_twin(inputs, cfg, progress=True)
+    except PlantLimitError as exc:
+        raise DataError(path, str(exc)) from exc
     seconds = logs.total_samples / cfg.plant.input_rate_hz
     metrics = {
         "trajectories": len(logs),

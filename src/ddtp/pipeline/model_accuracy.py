@@ -26,6 +26,7 @@ from ddtp.model.ann import AxisANN
 from ddtp.pipeline.train import AXES, checkpoint_dir
 from ddtp.plotting.chapter2 import fig_training_curves
 from ddtp.reports import fmt, load_thesis_results
+from ddtp.pipeline.sysid import take_points
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
@@ -66,7 +67,13 @@ def build_rows(ours: dict[str, dict[str, dict[str, list[float]]]], thesis: dict[
     return rows
 
 
-def markdown(rows: list[dict[str, Any]], ratio: list[float], cfg: Config, counts: dict[str, int]) -> str:
+def thesis_ratio(thesis: dict[str, Any]) -> list[float]:
+    """The thesis's linear sigma (training set) over its ANN sigma (validation set), per axis."""
+    ref = {(r["model"], r["axis"]): r["train_val_sigma"] for r in thesis["table_2_1"]["rows"]}
+    return [ref[("linear", ax)] / ref[("nonlinear", ax)] for ax in AXES]
+
+
+def markdown(rows: list[dict[str, Any]], ratio: list[float], cfg: Config, counts: dict[str, int], ref_ratio: list[float]) -> str:
     head = ("| model | axis | train μ | train σ | validation μ | validation σ | thesis μ | thesis σ "
             "| a_max 1: μ | σ | thesis μ | σ | a_max 3: μ | σ | thesis μ | σ |")
     lines = [
@@ -94,7 +101,8 @@ def markdown(rows: list[dict[str, Any]], ratio: list[float], cfg: Config, counts
         f"{counts['train_trajectories']} trajectories; linear model: {counts['linear_train_trajectories']} random trajectories.",
         "",
         f"Linear σ / ANN σ on the same validation data: x {ratio[0]:.1f}×, y {ratio[1]:.1f}× "
-        "(thesis, linear train vs ANN validation: x 15.0×, y 26.1×; calibration target ≥ 5×).",
+        f"(thesis, linear train vs ANN validation: x {ref_ratio[0]:.1f}×, y {ref_ratio[1]:.1f}×; calibration target "
+        f"≥ {cfg.plant.calibration.lti_over_ann_min:g}×).",
         "",
     ]
     return "\n".join(lines)
@@ -107,9 +115,11 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     linear = LTIModel.load(ctx.inp(cfg.paths.linear_model))
     expect = {"history": cfg.model.history, "rate_hz": float(cfg.model.rate_hz)}
     ann = {ax: AxisANN.load(ctx.inp(checkpoint_dir(cfg)) / f"{ax}.pt", expect={**expect, "axis": ax}) for ax in AXES}
+    name = checkpoint_dir(cfg).rsplit("/", 1)[-1]
+    training = read_json(ctx.inp(cfg.paths.metrics_dir) / f"train_{name}.json")
     dt = 1.0 / cfg.plant.log_rate_hz
     train, val = logs.select(split="train"), logs.select(split="validation")
-    lin_train = train.select(source="random")
+    lin_train = take_points(train.select(source="random"), cfg.sysid.max_points)  # what sysid fitted on
     ours = {
         "linear": {"train": stats(linear_errors(linear, lin_train, dt)), "validation": stats(linear_errors(linear, val, dt))},
         "nonlinear": {"train": stats(ann_errors(ann, train)), "validation": stats(ann_errors(ann, val))},
@@ -118,15 +128,15 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     rows = build_rows(ours, thesis)
     counts = {"val_trajectories": len(val), "val_samples": val.total_samples, "train_trajectories": len(train),
               "linear_train_trajectories": len(lin_train)}
-    name = checkpoint_dir(cfg).rsplit("/", 1)[-1]
-    training = read_json(ctx.inp(cfg.paths.metrics_dir) / f"train_{name}.json")
     fig = ctx.out(cfg.paths.figures_dir) / f"train_{name}.png"
     fig_training_curves({f"{ax}: validation σ": training[ax]["val_sigma_um_per_epoch"] for ax in AXES}, fig)
     tables = ctx.out(cfg.paths.tables_dir)
     with atomic_path(tables / f"{TABLE}.csv") as tmp:
         pd.DataFrame(rows).to_csv(tmp, index=False, float_format="%.3f")
-    write_text(tables / f"{TABLE}.md", markdown(rows, ratio, cfg, counts))
-    metrics = {**ours, "sigma_ratio_linear_over_ann": ratio, "ratio_at_least_5": bool(min(ratio) >= 5.0), **counts}
+    write_text(tables / f"{TABLE}.md", markdown(rows, ratio, cfg, counts, thesis_ratio(thesis)))
+    target = cfg.plant.calibration.lti_over_ann_min
+    metrics = {**ours, "sigma_ratio_linear_over_ann": ratio, "ratio_target": target,
+               "ratio_target_holds": bool(min(ratio) >= target), **counts}
     metrics_file = ctx.out(cfg.paths.metrics_dir) / "model_accuracy.json"
     write_json(metrics_file, metrics)
     with stage_run(cfg, ctx) as log:
@@ -136,6 +146,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.artifact(tables / f"{TABLE}.md", "tables")
         log.artifact(tables / f"{TABLE}.csv", "tables")
         log.artifact(fig, "figures")
+        log.artifact(metrics_file)
     print(f"model_accuracy: validation sigma linear x {ours['linear']['validation']['sigma_um'][0]:.1f} y "
           f"{ours['linear']['validation']['sigma_um'][1]:.1f} um, ANN x {ours['nonlinear']['validation']['sigma_um'][0]:.2f} "
           f"y {ours['nonlinear']['validation']['sigma_um'][1]:.2f} um (ratio {ratio[0]:.1f}x / {ratio[1]:.1f}x)")

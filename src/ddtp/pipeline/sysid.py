@@ -128,6 +128,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.metrics({f"{k}_{ax}": v[i] for k in ("train_sigma_um", "val_sigma_um", "val_fit_percent") for i, ax in enumerate("xy") for v in [metrics[k]]})
         log.artifact(fig, "figures")
         log.artifact(md)
+        log.artifact(metrics_file)
         log.artifact(ctx.out(cfg.paths.linear_model), "model")
     print(f"sysid: order {cfg.sysid.order} from {est.n_samples_} points in {fit_s:.1f} s, "
           f"{'stable' if model.is_stable() else 'UNSTABLE'}; validation sigma x {metrics['val_sigma_um'][0]:.1f} "

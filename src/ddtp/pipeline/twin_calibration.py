@@ -25,7 +25,7 @@ from ddtp.io import write_json, write_text
 from ddtp.plant import StageTwin
 from ddtp.plant.twin import settle_padding
 from ddtp.plotting.chapter2 import fig_calibration
-from ddtp.reports import markdown_table
+from ddtp.reports import load_thesis_results, markdown_table
 from ddtp.tracking import stage_run
 
 FIGURE = "twin_calibration.png"
@@ -67,7 +67,7 @@ def measure(cfg: Config, letter: Contour, seed: int = 0) -> tuple[dict[str, Any]
     return values, runs
 
 
-def report(values: dict[str, Any], cfg: Config) -> str:
+def report(values: dict[str, Any], cfg: Config, thesis_rms_um: float) -> str:
     cal = cfg.plant.calibration
     lo, hi = cal.rms_range_um
     rows = []
@@ -87,7 +87,7 @@ def report(values: dict[str, Any], cfg: Config) -> str:
         markdown_table(rows, list(rows[0].keys())),
         "| check | target | measured | holds |",
         "|---|---|---|---|",
-        f"| L2 at T = {cal.duration_s} s | {lo}–{hi} µm (thesis, experimental: 305.6 µm) | {values['nominal']['L2_um']:.1f} µm | {checks['nominal_rms_in_range']} |",
+        f"| L2 at T = {cal.duration_s} s | {lo}–{hi} µm (thesis, experimental: {thesis_rms_um} µm) | {values['nominal']['L2_um']:.1f} µm | {checks['nominal_rms_in_range']} |",
         f"| L2 at {cal.slow_factor:g}× slower | < {cal.slow_rms_max_um} µm | {values['slow']['L2_um']:.1f} µm | {checks['slow_rms_below_max']} |",
         f"| Y errs more than X | σ_y > σ_x | {values['nominal']['tracking_sigma_y_um']:.1f} > {values['nominal']['tracking_sigma_x_um']:.1f} µm | {checks['y_errs_more_than_x']} |",
         f"| repeatability ({cal.repeat_runs} runs of one input) | ≈ 2 µm (Table 1.1) | x {rep['x']:.2f}, y {rep['y']:.2f} µm | – |",
@@ -102,6 +102,7 @@ def report(values: dict[str, Any], cfg: Config) -> str:
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    load_thesis_results(ctx.inp(cfg.paths.thesis_results))  # fail before any output if it is missing
     contours = load_contours(ctx.inp(cfg.paths.geometry))
     name = cfg.plant.calibration.letter
     if name not in contours:
@@ -110,7 +111,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     fig = ctx.out(cfg.paths.figures_dir) / FIGURE
     fig_calibration(contours[name], runs, fig)
     md = ctx.out(cfg.paths.reports_dir) / "twin_calibration.md"
-    write_text(md, report(values, cfg))
+    thesis = load_thesis_results(ctx.inp(cfg.paths.thesis_results))
+    write_text(md, report(values, cfg, thesis["chapter_3_headlines"]["experimental_letter_r_0783s"]["non_optimized"][0]))
     metrics_file = ctx.out(cfg.paths.metrics_dir) / "twin_calibration.json"
     write_json(metrics_file, values)
     with stage_run(cfg, ctx) as log:
@@ -118,6 +120,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.metrics({f"repeatability_{k}_um": v for k, v in values["repeatability_um"].items()})
         log.artifact(md)
         log.artifact(fig, "figures")
+        log.artifact(metrics_file)
     ok = all(values["checks"].values())
     print(f"twin_calibration: L2 {values['nominal']['L2_um']:.1f} um at {cfg.plant.calibration.duration_s} s, "
           f"{values['slow']['L2_um']:.1f} um slow; repeatability x {values['repeatability_um']['x']:.2f} "
