@@ -1,0 +1,244 @@
+"""Stage 1 (2.8): time-optimal contouring with the linear model, fixed spatial discretisation.
+
+The target Xi(s) is sampled at N points equally spaced in arc length, Xi_k = Xi(s_k); the time
+steps Delta tau_k between them are decision variables, so T = sum_k Delta tau_k is one too.
+The continuous-time linear model (2.3) is marched by RK4 over each step (2.5), the input
+interpolated linearly between r_k and r_{k+1} (as the machine interpolates its reference; with
+r_k held over the step the stage, at rest at r_0, could not move in the first step, and a free
+initial jump of r would be an input the machine refuses):
+
+    min   sum_k Delta tau_k + w sum_k ||d2 r_k||^2                                   (2.8a)
+    s.t.  z_{k+1} = f_lm(z_k, r_k, Delta tau_k),  gamma_k = C z_k + D r_k          (2.8b, c)
+          Delta tau_k >= 0 (here >= tau_min > 0)                                     (2.8d)
+          gamma_k in W                                                              (2.8e)
+          nu_k = R(alpha_k) (gamma_k - Xi_k),  nu_k1 = 0,  |nu_k2| <= mu_k          (2.8f-h)
+          |gamma_{k+1} - gamma_k| <= v_max Delta tau_k                              (2.8i)
+          |gamma_{k+1} - 2 gamma_k + gamma_{k-1}| <= a_max Delta tau_k Delta tau_{k+1} (2.8j)
+
+with w = 1/(N-2) as in (2.8a) and the discrete derivatives of the thesis (2.8i, j) multiplied
+out so that no constraint divides by a decision variable.  alpha_k is the direction of the
+local frame's x^l axis (Fig. 2.7), taken from the central difference Xi_{k+1} - Xi_{k-1}, which
+stays defined at corners.  The stage waits at rest at its first input r_0 (z_0 = -A^{-1} B r_0), as on the machine.
+
+Positions are scaled to millimetres inside the NLP (IPOPT works best with variables of order
+one); the Result is in SI units.  CasADi's ``Opti`` builds the NLP with exact sparse
+derivatives, IPOPT (MUMPS) solves it, initialised with the constant-speed traversal (Sec. 2.4).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from ddtp.geometry.contour import Contour
+from ddtp.sysid import LTIModel
+
+FloatArray = NDArray[np.float64]
+MM = 1e3  # metres -> millimetres inside the NLP
+
+
+@dataclass
+class Stage1Problem:
+    """Problem (2.8) for one contour.
+
+    Attributes
+    ----------
+    contour
+        Target geometry Xi.
+    model
+        Continuous-time linear model (2.3), SI units.
+    n_points
+        N, points of the spatial discretisation.
+    a_max_m_s2, v_max_m_s
+        Per-axis output acceleration and speed limits (2.8i, j).
+    tolerance_m
+        mu, the allowed deviation (2.8h).
+    workspace_m
+        (x_min, x_max, y_min, y_max) of W (2.8e).
+    smoothness_weight
+        w in (2.8a); ``None`` gives the thesis's 1/(N-2).
+    initial_duration_s
+        T of the constant-speed initial guess.
+    tau_min_s
+        Lower bound on each step (2.8d, kept strictly positive).
+    rk4_substeps, rk4_max_h_lambda
+        RK4 steps per interval Delta tau_k, and the bound h |lambda_max(A)| <= rk4_max_h_lambda on
+        every substep h (so Delta tau_k has an upper bound): without it IPOPT can wander into step
+        lengths where RK4 is inaccurate or unstable and the "model" no longer describes the stage.
+    """
+
+    contour: Contour
+    model: LTIModel
+    n_points: int
+    a_max_m_s2: float
+    v_max_m_s: float
+    tolerance_m: float
+    workspace_m: tuple[float, float, float, float]
+    initial_duration_s: float
+    smoothness_weight: float | None = None
+    tau_min_s: float = 1e-5
+    rk4_substeps: int = 8
+    rk4_max_h_lambda: float = 0.5
+
+
+@dataclass
+class Stage1Result:
+    """Solution of (2.8), SI units, with the solver's status and statistics.
+
+    Attributes
+    ----------
+    s_m : (N,) arc length of the points Xi_k
+    t_s : (N,) time t_k at which Xi_k is to be reached, t_0 = 0
+    r_m : (N, 2) input at the times t_k, linear in between
+    gamma_m : (N, 2) model output at the points
+    deviation_m : (N,) nu_k2, signed deviation in the local frame
+    duration_s : T
+    success : whether IPOPT reported an optimal (or acceptable) solution
+    status : IPOPT's return status
+    stats : iterations, wall time, objective
+    """
+
+    s_m: FloatArray
+    t_s: FloatArray
+    r_m: FloatArray
+    gamma_m: FloatArray
+    deviation_m: FloatArray
+    duration_s: float
+    success: bool
+    status: str
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+def frame_angles(points: FloatArray, closed: bool) -> FloatArray:
+    """alpha_k: direction of the central difference Xi_{k+1} - Xi_{k-1} (one-sided at open ends)."""
+    if closed:
+        prev, nxt = np.roll(points, 1, axis=0), np.roll(points, -1, axis=0)
+        # the sampled closed contour repeats its first point at the end
+        prev[0], nxt[-1] = points[-2], points[1]
+    else:
+        prev = np.vstack([points[:1], points[:-1]])
+        nxt = np.vstack([points[1:], points[-1:]])
+    d = nxt - prev
+    return np.arctan2(d[:, 1], d[:, 0])
+
+
+def _rk4(a: ca.MX, b: ca.MX, z: ca.MX, r0: ca.MX, r1: ca.MX, tau: ca.MX, substeps: int) -> ca.MX:
+    """RK4 over one interval with the input interpolated linearly from r0 to r1."""
+    f = lambda zz, th: ca.mtimes(a, zz) + ca.mtimes(b, r0 + th * (r1 - r0))  # noqa: E731
+    h, dth = tau / substeps, 1.0 / substeps
+    for j in range(substeps):
+        th = j * dth
+        k1 = f(z, th)
+        k2 = f(z + h / 2 * k1, th + dth / 2)
+        k3 = f(z + h / 2 * k2, th + dth / 2)
+        k4 = f(z + h * k3, th + dth)
+        z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return z
+
+
+def rk4_simulate(model: LTIModel, r: FloatArray, dt: FloatArray, z0: FloatArray, substeps: int) -> tuple[FloatArray, FloatArray]:
+    """(z, gamma) of the RK4 recursion (2.5) in numpy: the initial guess and a check."""
+    a, b, c, d = model.A, model.B, model.C, model.D
+    z = np.zeros((len(r), a.shape[0]))
+    z[0] = z0
+    for k in range(len(r) - 1):
+        h, x, dth = dt[k] / substeps, z[k], 1.0 / substeps
+        f = lambda zz, th: a @ zz + b @ (r[k] + th * (r[k + 1] - r[k]))  # noqa: E731
+        for j in range(substeps):
+            th = j * dth
+            k1 = f(x, th); k2 = f(x + h / 2 * k1, th + dth / 2)  # noqa: E702
+            k3 = f(x + h / 2 * k2, th + dth / 2); k4 = f(x + h * k3, th + dth)  # noqa: E702
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        z[k + 1] = x
+    return z, z @ c.T + r @ d.T
+
+
+def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) -> Stage1Result:
+    """Solve (2.8) with IPOPT; the Result carries the status, never a silent failure."""
+    n = p.n_points
+    if n < 4:
+        raise ValueError(f"stage 1 needs at least 4 points, got {n}")
+    s, xi = p.contour.sample(n)
+    alpha = frame_angles(xi, p.contour.closed)
+    a, b, c, d = p.model.A, p.model.B, p.model.C, p.model.D
+    nz = a.shape[0]
+    z0 = -np.linalg.solve(a, b @ xi[0])  # initial guess: at rest at Xi_0
+    w = 1.0 / (n - 2) if p.smoothness_weight is None else p.smoothness_weight
+
+    opti = ca.Opti()
+    tau = opti.variable(n - 1)
+    r = opti.variable(n, 2)          # mm
+    z = opti.variable(n, nz)         # mm (the model is linear: states scale with positions)
+    am, bm = ca.DM(a), ca.DM(b)
+    rest = -np.linalg.solve(a, b)  # z at rest under a constant input r: z = -A^{-1} B r
+    opti.subject_to(z[0, :].T == ca.mtimes(ca.DM(rest), r[0, :].T))  # the stage waits at rest at r_0
+    for k in range(n - 1):
+        opti.subject_to(z[k + 1, :].T == _rk4(am, bm, z[k, :].T, r[k, :].T, r[k + 1, :].T, tau[k], p.rk4_substeps))
+    gamma = ca.mtimes(z, ca.DM(c.T)) + ca.mtimes(r, ca.DM(d.T))
+    cos, sin = np.cos(alpha), np.sin(alpha)
+    ex, ey = gamma[:, 0] - xi[:, 0] * MM, gamma[:, 1] - xi[:, 1] * MM
+    nu1 = ca.DM(cos) * ex + ca.DM(sin) * ey
+    nu2 = -ca.DM(sin) * ex + ca.DM(cos) * ey
+    mu = p.tolerance_m * MM
+    opti.subject_to(nu1 == 0)
+    opti.subject_to(opti.bounded(-mu, nu2, mu))
+    x0, x1, y0, y1 = (v * MM for v in p.workspace_m)
+    opti.subject_to(opti.bounded(x0, gamma[:, 0], x1))
+    opti.subject_to(opti.bounded(y0, gamma[:, 1], y1))
+    tau_max = p.rk4_substeps * p.rk4_max_h_lambda / float(np.max(np.abs(np.linalg.eigvals(a))))
+    opti.subject_to(opti.bounded(p.tau_min_s, tau, tau_max))
+    dg = gamma[1:, :] - gamma[:-1, :]
+    vmax = p.v_max_m_s * MM
+    for j in range(2):
+        opti.subject_to(opti.bounded(-vmax * tau, dg[:, j], vmax * tau))
+    d2g = gamma[2:, :] - 2 * gamma[1:-1, :] + gamma[:-2, :]
+    tt = tau[:-1] * tau[1:]
+    amax = p.a_max_m_s2 * MM
+    for j in range(2):
+        opti.subject_to(opti.bounded(-amax * tt, d2g[:, j], amax * tt))
+    d2r = (r[2:, :] - 2 * r[1:-1, :] + r[:-2, :]) / ca.repmat(tt, 1, 2) / MM  # m/s^2, as in (2.8a)
+    opti.minimize(ca.sum1(tau) + w * ca.sumsqr(d2r))
+
+    # initial guess: the constant-speed traversal (Sec. 2.4)
+    dt0 = np.full(n - 1, min(p.initial_duration_s / (n - 1), tau_max))
+    z_init, _ = rk4_simulate(p.model, xi, dt0, z0, p.rk4_substeps)
+    opti.set_initial(tau, dt0)
+    opti.set_initial(r, xi * MM)
+    opti.set_initial(z, z_init * MM)
+    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 3000,
+            "ipopt.tol": 1e-8, "ipopt.linear_solver": "mumps"}
+    opts.update(ipopt_options or {})
+    opti.solver("ipopt", opts)
+    t0 = time.perf_counter()
+    try:
+        sol = opti.solve()
+        ok = True
+    except RuntimeError:
+        sol = opti.debug
+        ok = False
+    wall = time.perf_counter() - t0
+    stats = opti.stats()
+    status = str(stats.get("return_status", "unknown"))
+    ok = ok and status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    tau_v = np.atleast_1d(np.asarray(sol.value(tau), dtype=float)).ravel()
+    r_v = np.asarray(sol.value(r), dtype=float) / MM
+    g_v = np.asarray(sol.value(gamma), dtype=float) / MM
+    nu2_v = np.asarray(sol.value(nu2), dtype=float).ravel() / MM
+    t = np.concatenate([[0.0], np.cumsum(tau_v)])
+    return Stage1Result(
+        s_m=s, t_s=t, r_m=r_v, gamma_m=g_v, deviation_m=nu2_v, duration_s=float(t[-1]), success=ok, status=status,
+        stats={"iterations": int(stats.get("iter_count", -1)), "solve_s": wall,
+               "objective": float(sol.value(opti.f)), "n_points": n},
+    )
+
+
+def surrogate_target(contour: Contour, result: Stage1Result, rate_hz: float) -> FloatArray:
+    """Xi_bar (2.9): the target sampled at the fixed rate along stage 1's time profile s(t)."""
+    t = np.arange(0.0, result.duration_s + 0.5 / rate_hz, 1.0 / rate_hz)
+    s = np.interp(t, result.t_s, result.s_m)
+    return contour.point_at(s)

@@ -1,0 +1,80 @@
+"""Stage 1 (2.8): time-optimal contouring with the linear model, checked independently."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from ddtp.geometry.shapes import circle
+from ddtp.optim import Stage1Problem, solve_stage1, surrogate_target
+from test_sysid import known_system
+
+WORKSPACE = (0.0, 0.3, 0.0, 0.25)
+
+
+def problem(a_max=1.0, tol=20e-6, n=40):
+    c = circle(0.005, n=400).transformed(offset=(0.1, 0.1))
+    return Stage1Problem(c, known_system(), n, a_max, 1.5, tol, WORKSPACE, initial_duration_s=1.0)
+
+
+@pytest.fixture(scope="module")
+def solved():
+    p = problem()
+    return p, solve_stage1(p)
+
+
+def test_solves_and_keeps_the_tolerance_band(solved):
+    p, res = solved
+    assert res.success, res.status
+    assert np.abs(res.deviation_m).max() <= p.tolerance_m * (1 + 1e-6)
+    # the output lies on the normal through each Xi_k (nu_k1 = 0): its distance to Xi_k is |nu_k2|
+    _, xi = p.contour.sample(p.n_points)
+    np.testing.assert_allclose(np.linalg.norm(res.gamma_m - xi, axis=1), np.abs(res.deviation_m), atol=1e-9)
+    assert res.duration_s < 1.0  # faster than the constant-speed initial guess
+    assert res.stats["iterations"] > 0 and res.stats["solve_s"] > 0
+
+
+def test_output_matches_an_exact_simulation_of_the_model(solved):
+    p, res = solved
+    m = p.model
+    z = -np.linalg.solve(m.A, m.B @ res.r_m[0])  # at rest at r_0
+    out = [m.C @ z + m.D @ res.r_m[0]]
+    nz = m.A.shape[0]
+    for k, h in enumerate(np.diff(res.t_s)):
+        # exact solution for an input linear in time: augment the state with r and dr/dt
+        block = np.zeros((nz + 4, nz + 4))
+        block[:nz, :nz], block[:nz, nz:nz + 2] = m.A, m.B
+        block[nz:nz + 2, nz + 2:] = np.eye(2)
+        e = scipy.linalg.expm(block * h)
+        rate = (res.r_m[k + 1] - res.r_m[k]) / h
+        z = e[:nz, :nz] @ z + e[:nz, nz:nz + 2] @ res.r_m[k] + e[:nz, nz + 2:] @ rate
+        out.append(m.C @ z + m.D @ res.r_m[k + 1])
+    # the RK4 discretisation error must be negligible against the band: below 1 % of mu
+    assert np.abs(np.array(out) - res.gamma_m).max() < 0.01 * p.tolerance_m
+
+
+def test_velocity_and_acceleration_limits_hold(solved):
+    p, res = solved
+    tau = np.diff(res.t_s)
+    v = np.diff(res.gamma_m, axis=0) / tau[:, None]
+    a = (res.gamma_m[2:] - 2 * res.gamma_m[1:-1] + res.gamma_m[:-2]) / (tau[:-1] * tau[1:])[:, None]
+    assert np.abs(v).max() <= p.v_max_m_s * (1 + 1e-6)
+    assert np.abs(a).max() <= p.a_max_m_s2 * (1 + 1e-6)
+
+
+def test_time_falls_with_a_looser_band_and_a_higher_acceleration_limit(solved):
+    _, base = solved
+    loose = solve_stage1(problem(tol=200e-6))
+    assert loose.success and loose.duration_s < base.duration_s
+    # with the loose band the acceleration limit binds: a lower a_max must cost time
+    slow = solve_stage1(problem(tol=200e-6, a_max=0.2))
+    assert slow.success and slow.duration_s > 1.05 * loose.duration_s
+
+
+def test_surrogate_target_follows_the_time_profile(solved):
+    p, res = solved
+    xi_bar = surrogate_target(p.contour, res, 400.0)
+    assert len(xi_bar) == int(np.floor(res.duration_s * 400 + 0.5)) + 1
+    np.testing.assert_allclose(xi_bar[0], p.contour.point_at(0.0), atol=1e-12)
+    assert np.allclose(p.contour.distance(xi_bar), 0.0, atol=1e-9)  # every sample lies on the target
