@@ -177,8 +177,12 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
     am, bm = ca.DM(a), ca.DM(b)
     rest = -np.linalg.solve(a, b)  # z at rest under a constant input r: z = -A^{-1} B r
     opti.subject_to(z[0, :].T == ca.mtimes(ca.DM(rest), r[0, :].T))  # the stage waits at rest at r_0
-    for k in range(n - 1):
-        opti.subject_to(z[k + 1, :].T == _rk4(am, bm, z[k, :].T, r[k, :].T, r[k + 1, :].T, tau[k], p.rk4_substeps))
+    # one interval as a compact SX function, mapped over all intervals (small expression graph,
+    # cheap exact derivatives)
+    zs, r0s, r1s, ts = ca.SX.sym("z", nz), ca.SX.sym("r0", 2), ca.SX.sym("r1", 2), ca.SX.sym("tau")
+    step = ca.Function("rk4_step", [zs, r0s, r1s, ts], [_rk4(ca.SX(am), ca.SX(bm), zs, r0s, r1s, ts, p.rk4_substeps)])
+    z_next = step.map(n - 1)(z[:-1, :].T, r[:-1, :].T, r[1:, :].T, tau.T)
+    opti.subject_to(z[1:, :].T == z_next)
     gamma = ca.mtimes(z, ca.DM(c.T)) + ca.mtimes(r, ca.DM(d.T))
     cos, sin = np.cos(alpha), np.sin(alpha)
     ex, ey = gamma[:, 0] - xi[:, 0] * MM, gamma[:, 1] - xi[:, 1] * MM
