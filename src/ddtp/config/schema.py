@@ -208,7 +208,7 @@ class ModelConfig:
 class TrainConfig:
     generation: int = _f(ge=1)
     datasets: list[str] = _f()
-    init_from: str | None = None
+    init_from: str | None = _f()
     init: str = _f(choices=("linear_fir", "random"))
     epochs: int = _f(ge=1)
     batch_size: int = _f(ge=1)
