@@ -12,6 +12,8 @@ defaults:
   - sysid: n4sid
   - model: nl2
   - train: default
+  - optim: default
+  - contour: user
   - benchmarks: default
   - profile: ???
   - _self_

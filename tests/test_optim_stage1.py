@@ -13,9 +13,11 @@ from test_sysid import known_system
 WORKSPACE = (0.0, 0.3, 0.0, 0.25)
 
 
-def problem(a_max=1.0, tol=20e-6, n=40):
+def problem(a_max=1.0, tol=20e-6, n=40, penalty=None):
     c = circle(0.005, n=400).transformed(offset=(0.1, 0.1))
-    return Stage1Problem(c, known_system(), n, a_max, 1.5, tol, WORKSPACE, initial_duration_s=1.0)
+    # (2.8h) as a hard constraint: the formulation exactly as the thesis writes it
+    return Stage1Problem(c, known_system(), n, a_max, 1.5, tol, WORKSPACE, initial_duration_s=1.0,
+                         smoothness_weight=0.0, tolerance_penalty=penalty)
 
 
 @pytest.fixture(scope="module")
@@ -78,3 +80,33 @@ def test_surrogate_target_follows_the_time_profile(solved):
     assert len(xi_bar) == int(np.floor(res.duration_s * 400 + 0.5)) + 1
     np.testing.assert_allclose(xi_bar[0], p.contour.point_at(0.0), atol=1e-12)
     assert np.allclose(p.contour.distance(xi_bar), 0.0, atol=1e-9)  # every sample lies on the target
+
+
+def test_input_limit_and_rest_at_the_end_hold():
+    # with w = 0 the free input accelerates at hundreds of m/s^2 (bang-bang); the machine's limit
+    # makes the hard band unreachable here, so the band is the exact L1 penalty (the default)
+    p = problem(penalty=10.0)
+    p.input_a_max_m_s2 = 4.0
+    res = solve_stage1(p)
+    assert res.success, res.status
+    tau = np.diff(res.t_s)
+    d2r = (res.r_m[2:] - 2 * res.r_m[1:-1] + res.r_m[:-2]) / (tau[:-1] * tau[1:])[:, None]
+    assert np.abs(d2r).max() <= 4.0 * (1 + 1e-6)
+    free = solve_stage1(problem(penalty=10.0))
+    tau_f = np.diff(free.t_s)
+    d2r_free = (free.r_m[2:] - 2 * free.r_m[1:-1] + free.r_m[:-2]) / (tau_f[:-1] * tau_f[1:])[:, None]
+    assert np.abs(d2r_free).max() > 4.0  # the limit binds: without it the input accelerates harder
+    # the stage ends at rest at its last input: the output there is the model's static response
+    m = p.model
+    static = (m.D - m.C @ np.linalg.solve(m.A, m.B)) @ res.r_m[-1]
+    np.testing.assert_allclose(res.gamma_m[-1], static, atol=1e-9)
+
+
+def test_penalised_band_is_feasible_where_the_hard_band_is_not():
+    # 0.5 um on a 5 mm circle at 40 points: the hard band is (numerically) out of reach, the
+    # exact L1 penalty still returns a trajectory and reports its excess
+    hard = solve_stage1(problem(tol=0.5e-6, n=20))
+    soft = solve_stage1(problem(tol=0.5e-6, n=20, penalty=10.0))
+    assert soft.success, soft.status
+    assert not hard.success or np.abs(hard.deviation_m).max() <= 0.5e-6 * (1 + 1e-6)
+    assert np.isfinite(soft.duration_s) and soft.duration_s > 0

@@ -67,6 +67,10 @@ def _check_consistency(cfg: Config) -> None:
     if p.limits.a_recommended_m_s2 > p.limits.a_abs_max_m_s2:
         raise ConfigError("plant.limits.a_recommended_m_s2",
                           f"must not exceed plant.limits.a_abs_max_m_s2 ({p.limits.a_abs_max_m_s2}), got {p.limits.a_recommended_m_s2}")
+    a = cfg.optim.a_max_m_s2
+    if not a > 0 or a > p.limits.a_abs_max_m_s2:
+        raise ConfigError("optim.a_max_m_s2", f"must be > 0 and at most the machine's absolute limit "
+                          f"plant.limits.a_abs_max_m_s2 ({p.limits.a_abs_max_m_s2} m/s^2), got {a}")
     if cfg.model.rate_hz != p.log_rate_hz:
         raise ConfigError("model.rate_hz", f"must equal plant.log_rate_hz ({p.log_rate_hz}): the models learn from the logs, got {cfg.model.rate_hz}")
 

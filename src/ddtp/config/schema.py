@@ -223,6 +223,51 @@ class TrainConfig:
 
 
 @dataclass
+class Stage1Config:
+    point_spacing_tolerances: float = _f(**POS)
+    smoothness_weight: float = _f(**NONNEG)
+    tolerance_penalty: float = _f(**POS)
+    rk4_substeps: int = _f(ge=1)
+    initial_slowdown: float = _f(ge=1.0)
+    max_iter: int = _f(ge=1)
+
+
+@dataclass
+class Stage2Config:
+    max_iterations: int = _f(ge=1)
+    tolerance_penalty: float = _f(**POS)
+    limit_penalty: float = _f(**POS)
+    trust_radius_um: float = _f(**POS)
+    osqp_eps_abs: float = _f(**POS)
+    osqp_eps_rel: float = _f(**POS)
+
+
+@dataclass
+class OptimConfig:
+    tolerance_m: float = _f(**POS)
+    a_max_m_s2: float = _f()            # > 0 and <= plant.limits.a_abs_max_m_s2, checked with a clear message
+    v_max_m_s: float = _f(**POS)
+    input_limit_margin: float = _f(gt=0.0, le=1.0)
+    settle_s: float = _f(**NONNEG)
+    stage1: Stage1Config = field(default_factory=Stage1Config)
+    stage2: Stage2Config = field(default_factory=Stage2Config)
+
+
+@dataclass
+class ContourConfig:
+    path: str | None = _f()
+    units: str | None = _f()
+    closed: bool | None = _f()
+    centre_m: list[float] | None = _f()
+    margin_m: float = _f(**NONNEG)
+    linear_model: str = _f()
+    ann: str | None = _f()
+    run_on_twin: bool = _f()
+    seed: int = _f(ge=0)
+    output_dir: str = _f()
+
+
+@dataclass
 class BenchmarksConfig:
     twin_batch_sizes: list[int] = _f(ge=1)
     seed: int = _f(ge=0)
@@ -266,4 +311,6 @@ class Config:
     sysid: SysidConfig = field(default_factory=SysidConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    contour: ContourConfig = field(default_factory=ContourConfig)
     benchmarks: BenchmarksConfig = field(default_factory=BenchmarksConfig)

@@ -33,9 +33,11 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+import scipy.linalg
 from numpy.typing import NDArray
 
 from ddtp.geometry.contour import Contour
+from ddtp.geometry.kinematics import time_optimal_profile
 from ddtp.sysid import LTIModel
 
 FloatArray = NDArray[np.float64]
@@ -70,6 +72,25 @@ class Stage1Problem:
         RK4 steps per interval Delta tau_k, and the bound h |lambda_max(A)| <= rk4_max_h_lambda on
         every substep h (so Delta tau_k has an upper bound): without it IPOPT can wander into step
         lengths where RK4 is inaccurate or unstable and the "model" no longer describes the stage.
+    input_a_max_m_s2
+        The machine's absolute limit on the input's acceleration (Table 1.1), imposed like (2.8j)
+        on r with the stage at rest before the start and after the end; ``None``: no limit.
+        Without it the optimiser may ask for inputs the machine refuses.
+    interval_checks
+        Also constrain the output inside each interval (at 1/4, 1/2, 3/4 of it) to the chord's
+        tolerance band.  Exact but slow for IPOPT; by default the step bound of
+        :func:`max_step` keeps the output near the contour between the points instead.
+    tolerance_penalty
+        rho, seconds per millimetre of deviation beyond mu summed over the points: (2.8h) as an
+        exact L1 penalty with slacks, so that the problem is feasible from any start (the
+        identified model is non-minimum phase, D = -0.44, and cannot follow every corner
+        within mu).  ``None``: (2.8h) as a hard constraint.
+    initial_slowdown, initial_settle_s, initial_smoothing
+        The initial guess (:func:`initial_guess`): the kinematic time law slowed by this factor,
+        the hold appended for the model inversion, and its input-smoothing weight.
+    rest_at_end
+        Whether the stage must be at rest at the last point (z_N = -A^{-1} B r_N).  Without it the
+        trajectory "ends" while the stage still moves, and it overshoots after the end.
     """
 
     contour: Contour
@@ -84,6 +105,13 @@ class Stage1Problem:
     tau_min_s: float = 1e-5
     rk4_substeps: int = 8
     rk4_max_h_lambda: float = 0.5
+    input_a_max_m_s2: float | None = None
+    rest_at_end: bool = True
+    interval_checks: bool = False
+    initial_slowdown: float = 1.2
+    tolerance_penalty: float | None = 10.0
+    initial_settle_s: float = 0.2
+    initial_smoothing: float = 1e-2
 
 
 @dataclass
@@ -127,10 +155,13 @@ def frame_angles(points: FloatArray, closed: bool) -> FloatArray:
     return np.arctan2(d[:, 1], d[:, 0])
 
 
-def _rk4(a: ca.MX, b: ca.MX, z: ca.MX, r0: ca.MX, r1: ca.MX, tau: ca.MX, substeps: int) -> ca.MX:
-    """RK4 over one interval with the input interpolated linearly from r0 to r1."""
+def _rk4(a: ca.SX, b: ca.SX, z: ca.SX, r0: ca.SX, r1: ca.SX, tau: ca.SX, substeps: int) -> tuple[ca.SX, list[ca.SX]]:
+    """RK4 over one interval with the input interpolated linearly from r0 to r1.
+
+    Returns the state at the end and the states after each substep (the last one included)."""
     f = lambda zz, th: ca.mtimes(a, zz) + ca.mtimes(b, r0 + th * (r1 - r0))  # noqa: E731
     h, dth = tau / substeps, 1.0 / substeps
+    states = []
     for j in range(substeps):
         th = j * dth
         k1 = f(z, th)
@@ -138,7 +169,8 @@ def _rk4(a: ca.MX, b: ca.MX, z: ca.MX, r0: ca.MX, r1: ca.MX, tau: ca.MX, substep
         k3 = f(z + h / 2 * k2, th + dth / 2)
         k4 = f(z + h * k3, th + dth)
         z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return z
+        states.append(z)
+    return z, states
 
 
 def rk4_simulate(model: LTIModel, r: FloatArray, dt: FloatArray, z0: FloatArray, substeps: int) -> tuple[FloatArray, FloatArray]:
@@ -156,6 +188,75 @@ def rk4_simulate(model: LTIModel, r: FloatArray, dt: FloatArray, z0: FloatArray,
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         z[k + 1] = x
     return z, z @ c.T + r @ d.T
+
+
+def max_step(p: Stage1Problem) -> float:
+    """Upper bound on Delta tau_k: RK4's accuracy, and the path between two points.
+
+    RK4: h |lambda_max(A)| <= rk4_max_h_lambda on every substep.  Path: only the points are
+    constrained by (2.8h), so a long step lets the output leave the contour between Xi_k and
+    Xi_{k+1} and come back (IPOPT finds that: 100 ms steps with 3 mm excursions on letter r).
+    With the acceleration bounded by a_max, an output that leaves a chord and returns within
+    Delta tau strays at most a_max Delta tau^2 / 8 from it; keeping that below mu gives
+    Delta tau <= sqrt(8 mu / a_max).  A stop at a point must stay possible, which takes up to
+    2 sqrt(2 Delta s / a_max) for the point spacing Delta s: the bound is the larger of the two,
+    and the first one governs when N is chosen from the tolerance (Delta s <= 2 mu).
+    """
+    rk4 = p.rk4_substeps * p.rk4_max_h_lambda / float(np.max(np.abs(np.linalg.eigvals(p.model.A))))
+    if p.interval_checks:
+        return float(rk4)
+    spacing = p.contour.length / (p.n_points - 1)
+    path = max(np.sqrt(8.0 * p.tolerance_m / p.a_max_m_s2), 2.0 * np.sqrt(2.0 * spacing / p.a_max_m_s2))
+    return float(min(rk4, path))
+
+
+def _inverse_input(model: LTIModel, target: FloatArray, dt: float, smoothing: float) -> FloatArray:
+    """Input r whose model output follows ``target`` (n, 2) sampled at ``dt``, from rest at its start.
+
+    Regularised least squares on the lifted (Toeplitz) model, axis by axis (the identified
+    cross-coupling is below 1e-5 and is left to the NLP):
+    min ||G (r - r_0) - (target - r_0)||^2 + smoothing ||D2 r||^2."""
+    d = model.discretize(dt)
+    n = len(target)
+    r = np.empty_like(target)
+    ad_pow = np.eye(d.Ad.shape[0])
+    markov = np.empty((n, 2, 2))
+    markov[0] = d.D
+    for k in range(1, n):
+        markov[k] = d.C @ ad_pow @ d.Bd
+        ad_pow = d.Ad @ ad_pow
+    d2 = np.diff(np.eye(n), 2, axis=0)
+    for j in range(2):
+        h = markov[:, j, j]
+        g = scipy.linalg.toeplitz(h, np.zeros(n))
+        y = target[:, j] - target[0, j]
+        lhs = g.T @ g + smoothing * d2.T @ d2
+        r[:, j] = target[0, j] + scipy.linalg.solve(lhs, g.T @ y, assume_a="pos")
+    return r
+
+
+def initial_guess(p: Stage1Problem, s: FloatArray, xi: FloatArray, tau_max: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """A near-feasible start for (2.8): (Delta tau, r, z) at the N points.
+
+    The thesis starts from the constant-speed traversal; with a 20 um band that start is far
+    outside the band (the stage lags by hundreds of um), and IPOPT spends hundreds of
+    iterations, or fails, restoring feasibility.  Here the time law is the kinematic
+    time-optimal one (no model, same limits) slowed by ``initial_slowdown``, and the input is
+    the linear model's regularised inverse along it (:func:`_inverse_input`), so the model's
+    output starts on the contour.
+    """
+    prof = time_optimal_profile(p.contour, p.a_max_m_s2, p.v_max_m_s, ds=min(2e-5, p.contour.length / (4 * len(s))))
+    t_k = p.initial_slowdown * np.interp(s, prof.s, prof.t)
+    dt0 = np.clip(np.diff(t_k), p.tau_min_s, tau_max)
+    t_k = np.concatenate([[0.0], np.cumsum(dt0)])
+    dt_f = 1e-3
+    t_f = np.arange(0.0, t_k[-1] + p.initial_settle_s, dt_f)
+    s_f = np.interp(t_f, t_k, s)
+    r_f = _inverse_input(p.model, p.contour.point_at(s_f), dt_f, p.initial_smoothing)
+    r_k = np.column_stack([np.interp(t_k, t_f, r_f[:, j]) for j in range(2)])
+    z0 = -np.linalg.solve(p.model.A, p.model.B @ r_k[0])
+    z_k, _ = rk4_simulate(p.model, r_k, dt0, z0, p.rk4_substeps)
+    return dt0, r_k, z_k
 
 
 def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) -> Stage1Result:
@@ -177,12 +278,33 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
     am, bm = ca.DM(a), ca.DM(b)
     rest = -np.linalg.solve(a, b)  # z at rest under a constant input r: z = -A^{-1} B r
     opti.subject_to(z[0, :].T == ca.mtimes(ca.DM(rest), r[0, :].T))  # the stage waits at rest at r_0
+    if p.rest_at_end:
+        opti.subject_to(z[n - 1, :].T == ca.mtimes(ca.DM(rest), r[n - 1, :].T))
     # one interval as a compact SX function, mapped over all intervals (small expression graph,
     # cheap exact derivatives)
     zs, r0s, r1s, ts = ca.SX.sym("z", nz), ca.SX.sym("r0", 2), ca.SX.sym("r1", 2), ca.SX.sym("tau")
-    step = ca.Function("rk4_step", [zs, r0s, r1s, ts], [_rk4(ca.SX(am), ca.SX(bm), zs, r0s, r1s, ts, p.rk4_substeps)])
-    z_next = step.map(n - 1)(z[:-1, :].T, r[:-1, :].T, r[1:, :].T, tau.T)
+    # the output inside the interval, at the substeps 2/8, 4/8, 6/8 (see check_fractions): only the
+    # points Xi_k are constrained by (2.8h), and without these checks IPOPT takes 100 ms steps in
+    # which the output leaves the contour by millimetres and comes back (measured on letter r)
+    z_end, states = _rk4(ca.SX(am), ca.SX(bm), zs, r0s, r1s, ts, p.rk4_substeps)
+    checks = [j for j in range(1, p.rk4_substeps) if j % max(1, p.rk4_substeps // 4) == 0]
+    g_in = [ca.mtimes(ca.SX(c), states[j - 1]) + ca.mtimes(ca.SX(d), r0s + j / p.rk4_substeps * (r1s - r0s)) for j in checks]
+    step = ca.Function("rk4_step", [zs, r0s, r1s, ts], [z_end, ca.horzcat(*g_in)])
+    z_next, g_inside = step.map(n - 1)(z[:-1, :].T, r[:-1, :].T, r[1:, :].T, tau.T)
     opti.subject_to(z[1:, :].T == z_next)
+    # chord frame of each interval: the output must stay within mu of the chord's line and
+    # between its ends (extended by mu), a linear constraint on the intermediate outputs
+    chord = xi[1:] - xi[:-1]
+    clen = np.linalg.norm(chord, axis=1)
+    cu = chord / clen[:, None]
+    for q in range(len(checks) if p.interval_checks else 0):
+        gx, gy = g_inside[0, q::len(checks)].T, g_inside[1, q::len(checks)].T
+        ex_, ey_ = gx - xi[:-1, 0] * MM, gy - xi[:-1, 1] * MM
+        along = ca.DM(cu[:, 0]) * ex_ + ca.DM(cu[:, 1]) * ey_
+        across = -ca.DM(cu[:, 1]) * ex_ + ca.DM(cu[:, 0]) * ey_
+        mu_c = p.tolerance_m * MM
+        opti.subject_to(opti.bounded(-mu_c, across, mu_c))
+        opti.subject_to(opti.bounded(-mu_c, along, ca.DM(clen * MM + mu_c)))
     gamma = ca.mtimes(z, ca.DM(c.T)) + ca.mtimes(r, ca.DM(d.T))
     cos, sin = np.cos(alpha), np.sin(alpha)
     ex, ey = gamma[:, 0] - xi[:, 0] * MM, gamma[:, 1] - xi[:, 1] * MM
@@ -190,11 +312,19 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
     nu2 = -ca.DM(sin) * ex + ca.DM(cos) * ey
     mu = p.tolerance_m * MM
     opti.subject_to(nu1 == 0)
-    opti.subject_to(opti.bounded(-mu, nu2, mu))
+    if p.tolerance_penalty is None:
+        opti.subject_to(opti.bounded(-mu, nu2, mu))
+        excess = 0
+    else:  # exact L1 penalty with slacks (as the thesis does in stage 2): always feasible
+        slack = opti.variable(n)
+        opti.subject_to(slack >= 0)
+        opti.subject_to(opti.bounded(-mu - slack, nu2, mu + slack))
+        opti.set_initial(slack, 0.0)
+        excess = p.tolerance_penalty * ca.sum1(slack)
     x0, x1, y0, y1 = (v * MM for v in p.workspace_m)
     opti.subject_to(opti.bounded(x0, gamma[:, 0], x1))
     opti.subject_to(opti.bounded(y0, gamma[:, 1], y1))
-    tau_max = p.rk4_substeps * p.rk4_max_h_lambda / float(np.max(np.abs(np.linalg.eigvals(a))))
+    tau_max = max_step(p)
     opti.subject_to(opti.bounded(p.tau_min_s, tau, tau_max))
     dg = gamma[1:, :] - gamma[:-1, :]
     vmax = p.v_max_m_s * MM
@@ -206,13 +336,20 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
     for j in range(2):
         opti.subject_to(opti.bounded(-amax * tt, d2g[:, j], amax * tt))
     d2r = (r[2:, :] - 2 * r[1:-1, :] + r[:-2, :]) / ca.repmat(tt, 1, 2) / MM  # m/s^2, as in (2.8a)
-    opti.minimize(ca.sum1(tau) + w * ca.sumsqr(d2r))
+    if p.input_a_max_m_s2 is not None:
+        ain = p.input_a_max_m_s2 * MM
+        d2r_raw = r[2:, :] - 2 * r[1:-1, :] + r[:-2, :]
+        for j in range(2):
+            opti.subject_to(opti.bounded(-ain * tt, d2r_raw[:, j], ain * tt))
+            # from rest before the start, and into rest after the end (r_{-1} = r_0, r_N = r_{N-1})
+            opti.subject_to(opti.bounded(-ain * tau[0] ** 2, r[1, j] - r[0, j], ain * tau[0] ** 2))
+            opti.subject_to(opti.bounded(-ain * tau[-1] ** 2, r[n - 1, j] - r[n - 2, j], ain * tau[-1] ** 2))
+    opti.minimize(ca.sum1(tau) + w * ca.sumsqr(d2r) + excess)
 
-    # initial guess: the constant-speed traversal (Sec. 2.4)
-    dt0 = np.full(n - 1, min(p.initial_duration_s / (n - 1), tau_max))
-    z_init, _ = rk4_simulate(p.model, xi, dt0, z0, p.rk4_substeps)
+    # initial guess: a feasible traversal (see initial_guess)
+    dt0, r_init, z_init = initial_guess(p, s, xi, tau_max)
     opti.set_initial(tau, dt0)
-    opti.set_initial(r, xi * MM)
+    opti.set_initial(r, r_init * MM)
     opti.set_initial(z, z_init * MM)
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 3000,
             "ipopt.tol": 1e-8, "ipopt.linear_solver": "mumps"}

@@ -1,0 +1,20 @@
+# The two-stage reference optimisation of Sec. 2.4 (ddtp.optim).  SI units unless stated.
+tolerance_m: 2.0e-5           # mu of (2.8h) and (2.10c): 20 um
+a_max_m_s2: 1.0               # a_max of (2.8j) and (2.10f): the accuracy/time trade-off knob
+v_max_m_s: 1.5                # v_max of (2.8i) and (2.10e)
+input_limit_margin: 0.97      # the input's acceleration limit is this times plant.limits.a_abs_max_m_s2
+settle_s: 0.25                # the input is held this long after the end; those outputs count
+stage1:
+  point_spacing_tolerances: 4.0   # N = ceil(S / (this * mu)) + 1; letter r: 2 -> 503 points, 42 s; 4 -> ~250, ~8 s
+  smoothness_weight: 0.0      # w of (2.8a) times (N - 2); the thesis's 1 makes T grow 30x here
+  tolerance_penalty: 10.0     # s per mm of excess over mu, summed over points (exact L1 penalty)
+  rk4_substeps: 8
+  initial_slowdown: 1.2       # initial guess: kinematic time law slowed by this, model inverted
+  max_iter: 3000
+stage2:
+  max_iterations: 60
+  tolerance_penalty: 100.0    # per um of excess over mu (objective in um^2)
+  limit_penalty: 100.0        # per um of violation of (2.10d-f); 1e4 makes OSQP take 15k iterations
+  trust_radius_um: 100.0
+  osqp_eps_abs: 1.0e-3
+  osqp_eps_rel: 1.0e-4

@@ -1,0 +1,390 @@
+"""Stage 2 (2.10): fixed-time refinement of the input with the ANN, by Gauss-Newton SQP + OSQP.
+
+Given the surrogate target Xi_bar (2.9) at the model's rate and stage 1's input as the start,
+
+    min_r   sum_i ||gamma_i - Xi_bar_i||^2                                            (2.10a)
+    s.t.    gamma_i = f_nlm(r_{i-h}, ..., r_{i-1})                                    (2.10b)
+            |gamma_i - Xi_bar_i| <= mu            (exact L1 penalty with slacks, Sec. 2.4) (2.10c)
+            gamma_i in W                                                              (2.10d)
+            |d gamma_i| <= v_max,  |d2 gamma_i| <= a_max                              (2.10e, f)
+
+with |.| per axis.  (2.10f) at a_max = 1 m/s^2 allows 6.25 um per sample^2 at 400 Hz, the
+size of the ANN's own sample-to-sample jitter, so it cannot hold exactly; as a penalty with the
+same weight as (2.10c) it keeps the output smooth without dominating (a weight of 10^4 made
+each QP take 15,000 OSQP iterations, measured on letter r).  Two additions keep the result runnable on the machine: (2.10e, f) are also
+exact L1 penalties (a linearisation can make them momentarily unreachable), and the input
+itself obeys the machine's absolute limits (the guard of Table 1.1 refuses anything faster),
+|d r| <= v_max and |d2 r| <= a_abs, with the stage at rest before the start.  After the last
+sample the input is held for ``tail`` samples, as on the machine, and those outputs count too:
+the stage must also come to rest on the contour.
+
+The per-axis networks make (2.10) separable: each axis is its own problem of size M.  Each is
+solved by a trust-region Gauss-Newton SQP written here (no library does SQP on a torch model):
+
+1. gamma(r) and the banded Jacobian J = dgamma/dr from one batched torch backward pass
+   (:mod:`ddtp.model.sensitivity`, ~5 ms for 400 windows);
+2. the QP in (d, e, slacks), micrometres: min ||e||^2 + rho sum s,  e = e0 + J d, the linearised
+   constraints on e, the input limits on r + d and the box |d| <= Delta, solved by OSQP with
+   warm start and a fixed sparsity pattern (only J's values change between iterations);
+3. the step is accepted if the exact penalty merit phi (the objective with the slacks at their
+   optimum) decreases by at least 10 % of the QP's predicted decrease; Delta adapts.
+
+The model's second derivatives are zero almost everywhere (LeakyReLU), so Gauss-Newton is the
+exact Hessian of (2.10a) here.  Every result carries the status and statistics; an OSQP failure
+or a non-converged solve is reported, never silently used.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from ddtp.model.ann import AxisANN
+from ddtp.model.sensitivity import output_and_jacobian, window_index
+
+FloatArray = NDArray[np.float64]
+UM = 1e6  # metres -> micrometres inside the QPs
+_OK = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+
+
+@dataclass
+class Stage2Settings:
+    """Solver settings of the Gauss-Newton SQP (units: micrometres)."""
+
+    max_iterations: int = 60
+    tolerance_penalty: float = 100.0     # rho of (2.10c), per um of excess (objective in um^2)
+    limit_penalty: float = 100.0         # rho of (2.10e, f) and the workspace
+    trust_radius_um: float = 100.0       # initial Delta
+    min_trust_radius_um: float = 1.0e-3
+    rel_tolerance: float = 1.0e-6        # stop when the predicted decrease < rel_tolerance * phi
+    accept_ratio: float = 0.1
+    osqp_eps_abs: float = 1.0e-3
+    osqp_eps_rel: float = 1.0e-4
+    osqp_max_iter: int = 10000
+    time_limit_s: float = 600.0
+
+
+@dataclass
+class Stage2Problem:
+    """Problem (2.10) for both axes.
+
+    Attributes
+    ----------
+    target_m : (M, 2) surrogate target Xi_bar at the model's rate
+    r_init_m : (M, 2) initial input (stage 1's, resampled)
+    models : the x and y networks
+    dt_s : sample period of target, input and model
+    tolerance_m : mu
+    workspace_m : (x_min, x_max, y_min, y_max)
+    v_max_m_s, a_max_m_s2 : output limits (2.10e, f)
+    input_v_max_m_s, input_a_max_m_s2 : the machine's limits on the input
+    tail : samples the input is held after the end
+    """
+
+    target_m: FloatArray
+    r_init_m: FloatArray
+    models: tuple[AxisANN, AxisANN]
+    dt_s: float
+    tolerance_m: float
+    workspace_m: tuple[float, float, float, float]
+    v_max_m_s: float
+    a_max_m_s2: float
+    input_v_max_m_s: float
+    input_a_max_m_s2: float
+    tail: int = 0
+
+
+@dataclass
+class AxisSolution:
+    """One axis's solution and the solver's record."""
+
+    r_m: FloatArray
+    gamma_m: FloatArray
+    objective: float          # phi, um^2 (the exact penalty merit)
+    success: bool
+    status: str
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class Stage2Result:
+    """Solution of (2.10): input (M, 2), predicted output (M + tail, 2), status per axis."""
+
+    r_m: FloatArray
+    gamma_m: FloatArray
+    axes: tuple[AxisSolution, AxisSolution]
+
+    @property
+    def success(self) -> bool:
+        return all(a.success for a in self.axes)
+
+    @property
+    def objective(self) -> float:
+        return float(sum(a.objective for a in self.axes))
+
+    @property
+    def status(self) -> str:
+        return "; ".join(f"{ax}: {a.status}" for ax, a in zip("xy", self.axes))
+
+    @property
+    def stats(self) -> dict[str, Any]:
+        return {
+            "objective_um2": self.objective,
+            "solve_s": float(sum(a.stats.get("solve_s", 0.0) for a in self.axes)),
+            **{f"{ax}_{k}": v for ax, a in zip("xy", self.axes) for k, v in a.stats.items() if not isinstance(v, list)},
+        }
+
+
+# --------------------------------------------------------------------------------------------
+@dataclass
+class AxisProblem:
+    """One axis of (2.10) in micrometres, as the SQP and the IPOPT reference both see it."""
+
+    model: AxisANN
+    target_um: FloatArray       # (n_out,) Xi_bar extended over the tail
+    r_init_um: FloatArray       # (n,)
+    tol_um: float
+    lo_um: float
+    hi_um: float
+    v_out_um: float             # per sample: v_max * dt
+    a_out_um: float             # per sample^2: a_max * dt^2
+    v_in_um: float
+    a_in_um: float
+    tail: int
+    rho_tol: float
+    rho_lim: float
+
+    @property
+    def n(self) -> int:
+        return len(self.r_init_um)
+
+    @property
+    def n_out(self) -> int:
+        return self.n + self.tail
+
+    def gamma(self, r_um: FloatArray, jacobian: bool = True) -> tuple[FloatArray, FloatArray | None]:
+        g, jac = output_and_jacobian(self.model, r_um / UM, self.tail, jacobian)
+        return g * UM, jac
+
+    def merit(self, gamma_um: FloatArray) -> float:
+        """phi: (2.10a) plus the exact L1 penalties of (2.10c-f)."""
+        e = gamma_um - self.target_um
+        pos = lambda x: np.maximum(x, 0.0).sum()  # noqa: E731
+        d1, d2 = np.diff(gamma_um), np.diff(gamma_um, 2)
+        return float(
+            e @ e
+            + self.rho_tol * pos(np.abs(e) - self.tol_um)
+            + self.rho_lim * (pos(np.abs(d1) - self.v_out_um) + pos(np.abs(d2) - self.a_out_um)
+                              + pos(self.lo_um - gamma_um) + pos(gamma_um - self.hi_um))
+        )
+
+
+def axis_problems(p: Stage2Problem, settings: Stage2Settings) -> list[AxisProblem]:
+    """Split (2.10) into its two axis problems, micrometres."""
+    target = np.vstack([p.target_m, np.repeat(p.target_m[-1:], p.tail, axis=0)])
+    x0, x1, y0, y1 = p.workspace_m
+    out = []
+    for j, (lo, hi) in enumerate(((x0, x1), (y0, y1))):
+        model = p.models[j]
+        if abs(model.spec.rate_hz * p.dt_s - 1.0) > 1e-9:
+            raise ValueError(f"model {model.spec.name}/{model.spec.axis} runs at {model.spec.rate_hz} Hz, the problem at {1 / p.dt_s} Hz")
+        out.append(AxisProblem(
+            model=model, target_um=target[:, j] * UM, r_init_um=p.r_init_m[:, j] * UM, tol_um=p.tolerance_m * UM,
+            lo_um=lo * UM, hi_um=hi * UM, v_out_um=p.v_max_m_s * p.dt_s * UM, a_out_um=p.a_max_m_s2 * p.dt_s**2 * UM,
+            v_in_um=p.input_v_max_m_s * p.dt_s * UM, a_in_um=p.input_a_max_m_s2 * p.dt_s**2 * UM, tail=p.tail,
+            rho_tol=settings.tolerance_penalty, rho_lim=settings.limit_penalty,
+        ))
+    return out
+
+
+def input_difference_operators(n: int) -> tuple[sp.csc_matrix, sp.csc_matrix]:
+    """D1 r = r_i - r_{i-1} (i = 1..n-1) and D2 r = r_{i+1} - 2 r_i + r_{i-1} (i = 0..n-1), with
+    r_{-1} = r_0 (at rest before the start) and r_n = r_{n-1} (held after the end): the guard's
+    finite differences (:mod:`ddtp.plant.limits`)."""
+    d1 = sp.diags([-np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n))
+    d2 = sp.diags([np.ones(n - 1), -2 * np.ones(n), np.ones(n - 1)], [-1, 0, 1], shape=(n, n)).tolil()
+    d2[0, 0] = -1.0
+    d2[n - 1, n - 1] = -1.0
+    return d1.tocsc(), d2.tocsc()
+
+
+class _AxisQP:
+    """The SQP's QP for one axis; the sparsity pattern is fixed, J's values are updated."""
+
+    def __init__(self, ap: AxisProblem, settings: Stage2Settings) -> None:
+        self.ap, n, no = ap, ap.n, ap.n_out
+        idx = window_index(n, no, ap.model.spec.history)
+        mask = np.zeros((no, n), dtype=bool)
+        mask[np.arange(no)[:, None], idx] = True
+        self.j_rows, self.j_cols = np.nonzero(mask)
+        # variables x = [d (n), e (no), s_t (no), s_v (no-1), s_a (no-2)]
+        self.sizes = (n, no, no, no - 1, no - 2)
+        self.nx = sum(self.sizes)
+        self.settings = settings
+        eye = lambda k: sp.identity(k, format="csc")  # noqa: E731
+        z = lambda r, c: sp.csc_matrix((r, c))  # noqa: E731
+        e1 = sp.diags([-np.ones(no - 1), np.ones(no - 1)], [0, 1], shape=(no - 1, no), format="csc")
+        e2 = sp.diags([np.ones(no - 2), -2 * np.ones(no - 2), np.ones(no - 2)], [0, 1, 2], shape=(no - 2, no), format="csc")
+        di1, di2 = input_difference_operators(n)
+        nt, nv, na = no, no - 1, no - 2
+        self._blocks_fixed = [
+            # e - s_t <= tol ; e + s_t >= -tol
+            sp.hstack([z(no, n), eye(no), -eye(no), z(no, nv), z(no, na)]),
+            sp.hstack([z(no, n), eye(no), eye(no), z(no, nv), z(no, na)]),
+            # D1 e -/+ s_v ; D2 e -/+ s_a
+            sp.hstack([z(nv, n), e1, z(nv, nt), -eye(nv), z(nv, na)]),
+            sp.hstack([z(nv, n), e1, z(nv, nt), eye(nv), z(nv, na)]),
+            sp.hstack([z(na, n), e2, z(na, nt), z(na, nv), -eye(na)]),
+            sp.hstack([z(na, n), e2, z(na, nt), z(na, nv), eye(na)]),
+            # workspace on e (hard), slacks >= 0
+            sp.hstack([z(no, n), eye(no), z(no, nt + nv + na)]),
+            sp.hstack([z(nt + nv + na, n + no), eye(nt + nv + na)]),
+            # input limits on r + d (hard), trust region box on d
+            sp.hstack([di1, z(n - 1, no + nt + nv + na)]),
+            sp.hstack([di2, z(n, no + nt + nv + na)]),
+            sp.hstack([eye(n), z(n, no + nt + nv + na)]),
+        ]
+        self.di1, self.di2, self.e1, self.e2 = di1, di2, e1, e2
+        p_diag = np.concatenate([np.full(n, 1e-8), np.full(no, 2.0), np.zeros(nt + nv + na)])
+        self.P = sp.diags(p_diag, format="csc")
+        self.q = np.concatenate([np.zeros(n + no), np.full(nt, ap.rho_tol), np.full(nv + na, ap.rho_lim)])
+        self.solver: osqp.OSQP | None = None
+        self._pattern: NDArray[np.int32] | None = None
+
+    def _matrix(self, jac: FloatArray) -> sp.csc_matrix:
+        n, no = self.ap.n, self.ap.n_out
+        jb = sp.csc_matrix((-jac[self.j_rows, self.j_cols], (self.j_rows, self.j_cols)), shape=(no, n))
+        top = sp.hstack([jb, sp.identity(no, format="csc"), sp.csc_matrix((no, self.nx - n - no))])
+        return sp.vstack([top, *self._blocks_fixed], format="csc")
+
+    def _bounds(self, e0: FloatArray, r_um: FloatArray, radius: float) -> tuple[FloatArray, FloatArray]:
+        ap = self.ap
+        n, no = ap.n, ap.n_out
+        nv, na, ns = no - 1, no - 2, 3 * no - 3
+        xi = ap.target_um
+        inf = np.inf
+        dxi1, dxi2 = self.e1 @ xi, self.e2 @ xi
+        dr1, dr2 = self.di1 @ r_um, self.di2 @ r_um
+        lo = np.concatenate([
+            e0, np.full(no, -inf), np.full(no, -ap.tol_um),
+            np.full(nv, -inf), -ap.v_out_um - dxi1, np.full(na, -inf), -ap.a_out_um - dxi2,
+            ap.lo_um - xi, np.zeros(ns),
+            -ap.v_in_um - dr1, -ap.a_in_um - dr2, np.full(n, -radius),
+        ])
+        hi = np.concatenate([
+            e0, np.full(no, ap.tol_um), np.full(no, inf),
+            ap.v_out_um - dxi1, np.full(nv, inf), ap.a_out_um - dxi2, np.full(na, inf),
+            ap.hi_um - xi, np.full(ns, inf),
+            ap.v_in_um - dr1, ap.a_in_um - dr2, np.full(n, radius),
+        ])
+        return lo, hi
+
+    def solve(self, jac: FloatArray, e0: FloatArray, r_um: FloatArray, radius: float) -> tuple[FloatArray | None, str, int]:
+        """Step d (um) of the QP, OSQP's status and iterations; d is None unless solved."""
+        a = self._matrix(jac)
+        lo, hi = self._bounds(e0, r_um, radius)
+        if self.solver is None or self._pattern is None or not np.array_equal(a.indices, self._pattern):
+            s = self.settings
+            self.solver = osqp.OSQP()
+            self.solver.setup(self.P, self.q, a, lo, hi, verbose=False, polishing=True, warm_starting=True,
+                              eps_abs=s.osqp_eps_abs, eps_rel=s.osqp_eps_rel, max_iter=s.osqp_max_iter)
+            self._pattern = a.indices.copy()
+        else:
+            self.solver.update(Ax=a.data, l=lo, u=hi)
+        res = self.solver.solve(raise_error=False)
+        status = res.info.status
+        if res.info.status_val not in [int(v) for v in _OK]:
+            return None, status, int(res.info.iter)
+        return np.asarray(res.x[: self.ap.n], dtype=float), status, int(res.info.iter)
+
+
+def project_inputs(ap: AxisProblem, r_um: FloatArray) -> FloatArray:
+    """The input nearest to ``r_um`` that obeys the machine's input limits (one OSQP QP)."""
+    n = ap.n
+    di1, di2 = input_difference_operators(n)
+    a = sp.vstack([di1, di2], format="csc")
+    lo = np.concatenate([np.full(n - 1, -ap.v_in_um), np.full(n, -ap.a_in_um)])
+    hi = -lo
+    if np.all(a @ r_um >= lo - 1e-9) and np.all(a @ r_um <= hi + 1e-9):
+        return r_um
+    solver = osqp.OSQP()
+    solver.setup(sp.identity(n, format="csc"), -r_um, a, lo, hi, verbose=False, polishing=True,
+                 eps_abs=1e-7, eps_rel=1e-7, max_iter=50000)
+    res = solver.solve(raise_error=False)
+    if res.info.status_val not in [int(v) for v in _OK]:
+        raise RuntimeError(f"projecting the initial input onto the machine's limits failed: OSQP {res.info.status}")
+    return np.asarray(res.x, dtype=float)
+
+
+def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisSolution:
+    """Trust-region Gauss-Newton SQP for one axis (module docstring)."""
+    s = settings or Stage2Settings()
+    t0 = time.perf_counter()
+    r = project_inputs(ap, ap.r_init_um.copy())
+    gamma, jac = ap.gamma(r)
+    phi = ap.merit(gamma)
+    qp = _AxisQP(ap, s)
+    radius = s.trust_radius_um
+    history = [(0.0, phi)]
+    phi0 = phi
+    status, success = "max_iterations", False
+    it = qp_iter = rejected = 0
+    t_jac = t_qp = 0.0
+    for it in range(1, s.max_iterations + 1):
+        e0 = gamma - ap.target_um
+        tq = time.perf_counter()
+        d, qp_status, k = qp.solve(jac, e0, r, radius)
+        t_qp += time.perf_counter() - tq
+        qp_iter += k
+        if d is None:
+            status = f"qp_failed: OSQP {qp_status} at iteration {it}"
+            break
+        pred = phi - ap.merit(gamma + jac @ d)
+        if pred <= s.rel_tolerance * max(phi, 1.0):
+            status, success = "converged", True
+            break
+        tj = time.perf_counter()
+        g_new, _ = ap.gamma(r + d, jacobian=False)
+        phi_new = ap.merit(g_new)
+        ratio = (phi - phi_new) / pred
+        step = float(np.max(np.abs(d)))
+        if ratio >= s.accept_ratio:
+            r = r + d
+            gamma, jac = ap.gamma(r)
+            phi = phi_new
+        else:
+            rejected += 1
+        t_jac += time.perf_counter() - tj
+        if ratio < 0.25:
+            radius = 0.25 * min(radius, step)
+        elif ratio > 0.75 and step >= 0.9 * radius:
+            radius *= 2.0
+        history.append((time.perf_counter() - t0, phi))
+        if radius < s.min_trust_radius_um:
+            status, success = "converged (trust region below its minimum)", True
+            break
+        if time.perf_counter() - t0 > s.time_limit_s:
+            status = "time_limit"
+            break
+    wall = time.perf_counter() - t0
+    return AxisSolution(
+        r_m=r / UM, gamma_m=gamma / UM, objective=phi, success=success, status=status,
+        stats={"iterations": it, "rejected_steps": rejected, "qp_iterations": qp_iter, "solve_s": wall,
+               "qp_s": t_qp, "model_s": t_jac, "objective_initial_um2": phi0, "objective_um2": phi,
+               "history": history},
+    )
+
+
+def solve_stage2(p: Stage2Problem, settings: Stage2Settings | None = None) -> Stage2Result:
+    """Solve (2.10) for both axes; each axis's status travels with the result."""
+    s = settings or Stage2Settings()
+    sols = tuple(solve_axis(ap, s) for ap in axis_problems(p, s))
+    r = np.column_stack([a.r_m for a in sols])
+    g = np.column_stack([a.gamma_m for a in sols])
+    return Stage2Result(r_m=r, gamma_m=g, axes=(sols[0], sols[1]))  # type: ignore[arg-type]

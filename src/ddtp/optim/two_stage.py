@@ -1,0 +1,151 @@
+"""The two-stage method of Fig. 2.3: stage 1 (2.8) with the linear model, the surrogate target
+(2.9), stage 2 (2.10) with the ANN, and the reference trajectory r handed to the machine.
+
+One function, :func:`optimise`, used by the pipeline stages and by the user-contour command.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ddtp.config.schema import OptimConfig, PlantConfig
+from ddtp.errors import ConfigError
+from ddtp.geometry.contour import Contour
+from ddtp.model.ann import AxisANN
+from ddtp.optim.stage1 import Stage1Problem, Stage1Result, solve_stage1, surrogate_target
+from ddtp.optim.stage2 import Stage2Problem, Stage2Result, Stage2Settings, solve_stage2
+from ddtp.sysid import LTIModel
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass
+class TwoStageResult:
+    """What the method hands over: the input at the machine's rate and what the models predict."""
+
+    contour: Contour
+    rate_hz: float
+    settle: int                  # samples of the held tail appended to r
+    stage1: Stage1Result
+    xi_bar_m: FloatArray         # (M, 2) surrogate target (2.9)
+    r_stage1_m: FloatArray       # (M, 2) stage 1's input resampled at the rate (stage 2's start)
+    stage2: Stage2Result | None
+
+    @property
+    def duration_s(self) -> float:
+        return (len(self.xi_bar_m) - 1) / self.rate_hz
+
+    @property
+    def r_m(self) -> FloatArray:
+        """The optimised input (stage 2's, else stage 1's) with the held tail: ready to run."""
+        r = self.stage2.r_m if self.stage2 is not None else self.r_stage1_m
+        return hold(r, self.settle)
+
+    @property
+    def success(self) -> bool:
+        return self.stage1.success and (self.stage2 is None or self.stage2.success)
+
+    def summary(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "duration_s": self.duration_s, "samples": len(self.xi_bar_m), "success": self.success,
+            "stage1_status": self.stage1.status, "stage1_iterations": self.stage1.stats["iterations"],
+            "stage1_solve_s": self.stage1.stats["solve_s"], "stage1_points": self.stage1.stats["n_points"],
+        }
+        if self.stage2 is not None:
+            out.update({"stage2_status": self.stage2.status, "stage2_solve_s": self.stage2.stats["solve_s"],
+                        "stage2_objective_um2": self.stage2.objective,
+                        "stage2_iterations": {ax: a.stats["iterations"] for ax, a in zip("xy", self.stage2.axes)}})
+        return out
+
+
+def hold(r: FloatArray, samples: int) -> FloatArray:
+    """Append ``samples`` copies of the last input (the machine holds it after the end)."""
+    return np.vstack([r, np.repeat(r[-1:], samples, axis=0)]) if samples > 0 else r
+
+
+def check_limits(cfg: OptimConfig, plant: PlantConfig) -> None:
+    """Refuse a_max <= 0 or above the machine's absolute limit, before anything runs."""
+    if not cfg.a_max_m_s2 > 0:
+        raise ConfigError("optim.a_max_m_s2", f"must be > 0, got {cfg.a_max_m_s2}")
+    if cfg.a_max_m_s2 > plant.limits.a_abs_max_m_s2:
+        raise ConfigError("optim.a_max_m_s2", f"{cfg.a_max_m_s2} m/s^2 exceeds the machine's absolute limit "
+                          f"{plant.limits.a_abs_max_m_s2} m/s^2 (plant.limits.a_abs_max_m_s2)")
+
+
+def workspace_of(plant: PlantConfig) -> tuple[float, float, float, float]:
+    w = plant.workspace
+    return (w.x_min_m, w.x_max_m, w.y_min_m, w.y_max_m)
+
+
+def stage1_problem(contour: Contour, lti: LTIModel, cfg: OptimConfig, plant: PlantConfig) -> Stage1Problem:
+    s1 = cfg.stage1
+    n = int(np.ceil(contour.length / (s1.point_spacing_tolerances * cfg.tolerance_m))) + 1
+    return Stage1Problem(
+        contour=contour, model=lti, n_points=max(n, 8), a_max_m_s2=cfg.a_max_m_s2, v_max_m_s=cfg.v_max_m_s,
+        tolerance_m=cfg.tolerance_m, workspace_m=workspace_of(plant), initial_duration_s=1.0,
+        smoothness_weight=s1.smoothness_weight / max(n - 2, 1), rk4_substeps=s1.rk4_substeps,
+        input_a_max_m_s2=cfg.input_limit_margin * plant.limits.a_abs_max_m_s2,
+        tolerance_penalty=s1.tolerance_penalty, initial_slowdown=s1.initial_slowdown,
+    )
+
+
+def stage2_settings(cfg: OptimConfig) -> Stage2Settings:
+    s2 = cfg.stage2
+    return Stage2Settings(
+        max_iterations=s2.max_iterations, tolerance_penalty=s2.tolerance_penalty, limit_penalty=s2.limit_penalty,
+        trust_radius_um=s2.trust_radius_um, osqp_eps_abs=s2.osqp_eps_abs, osqp_eps_rel=s2.osqp_eps_rel,
+    )
+
+
+def optimise(
+    contour: Contour,
+    lti: LTIModel,
+    models: tuple[AxisANN, AxisANN] | None,
+    cfg: OptimConfig,
+    plant: PlantConfig,
+) -> TwoStageResult:
+    """Stage 1, the surrogate target at the input rate, and stage 2 (skipped if ``models`` is None)."""
+    check_limits(cfg, plant)
+    rate = float(plant.input_rate_hz)
+    if models is not None:
+        for m in models:
+            if abs(m.spec.rate_hz - rate) > 1e-9:
+                raise ConfigError("model.rate_hz", f"the ANN {m.spec.name}/{m.spec.axis} runs at {m.spec.rate_hz} Hz, "
+                                  f"the machine's input at {rate} Hz")
+    res1 = solve_stage1(stage1_problem(contour, lti, cfg, plant), {"ipopt.max_iter": cfg.stage1.max_iter})
+    xi_bar = surrogate_target(contour, res1, rate)
+    t = np.arange(len(xi_bar)) / rate
+    r1 = np.column_stack([np.interp(t, res1.t_s, res1.r_m[:, j]) for j in range(2)])
+    # stage 1's input, resampled, must obey the machine's limits at the input rate too
+    r1 = _project_both(r1, rate, cfg, plant)
+    settle = int(round(cfg.settle_s * rate))
+    res2 = None
+    if models is not None:
+        p2 = Stage2Problem(
+            target_m=xi_bar, r_init_m=r1, models=models, dt_s=1.0 / rate, tolerance_m=cfg.tolerance_m,
+            workspace_m=workspace_of(plant), v_max_m_s=cfg.v_max_m_s, a_max_m_s2=cfg.a_max_m_s2,
+            input_v_max_m_s=cfg.v_max_m_s, input_a_max_m_s2=cfg.input_limit_margin * plant.limits.a_abs_max_m_s2,
+            tail=settle,
+        )
+        res2 = solve_stage2(p2, stage2_settings(cfg))
+    return TwoStageResult(contour=contour, rate_hz=rate, settle=settle, stage1=res1, xi_bar_m=xi_bar,
+                          r_stage1_m=r1, stage2=res2)
+
+
+def _project_both(r: FloatArray, rate: float, cfg: OptimConfig, plant: PlantConfig) -> FloatArray:
+    """Stage 1's resampled input projected onto the machine's input limits, per axis."""
+    from ddtp.optim.stage2 import UM, AxisProblem, project_inputs
+
+    dt = 1.0 / rate
+    out = np.empty_like(r)
+    for j in range(2):
+        ap = AxisProblem(model=None, target_um=r[:, j] * UM, r_init_um=r[:, j] * UM, tol_um=0.0, lo_um=-np.inf,  # type: ignore[arg-type]
+                         hi_um=np.inf, v_out_um=np.inf, a_out_um=np.inf, v_in_um=cfg.v_max_m_s * dt * UM,
+                         a_in_um=cfg.input_limit_margin * plant.limits.a_abs_max_m_s2 * dt**2 * UM, tail=0,
+                         rho_tol=0.0, rho_lim=0.0)
+        out[:, j] = project_inputs(ap, ap.r_init_um) / UM
+    return out

@@ -1,0 +1,61 @@
+"""Stage 2 (2.10): the ANN's banded Jacobian and the Gauss-Newton SQP's bookkeeping."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ddtp.model.sensitivity import output_and_jacobian
+from ddtp.optim.stage2 import Stage2Settings, solve_axis
+from test_optim_stage2_ipopt import H, toy_model, toy_problem
+
+
+def test_jacobian_matches_finite_differences_and_is_causal():
+    model = toy_model()
+    rng = np.random.default_rng(3)
+    r = 0.01 + np.cumsum(rng.normal(0.0, 2e-5, 60))
+    tail = 4
+    g, jac = output_and_jacobian(model, r, tail)
+    assert jac.shape == (len(r) + tail, len(r))
+    plain, _ = output_and_jacobian(model, r, tail, jacobian=False)
+    np.testing.assert_allclose(g, plain, atol=1e-12)
+    eps = 1e-7
+    fd = np.empty_like(jac)
+    for k in range(len(r)):
+        rp, rm = r.copy(), r.copy()
+        rp[k] += eps
+        rm[k] -= eps
+        fd[:, k] = (output_and_jacobian(model, rp, tail, False)[0] - output_and_jacobian(model, rm, tail, False)[0]) / (2 * eps)
+    assert np.abs(fd - jac).max() < 2e-3 * np.abs(jac).max()
+    # causal and banded: gamma_i depends on r_{i-h} .. r_{i-1} only (r_0 repeats before the start)
+    for i in range(1, len(r)):
+        assert np.all(jac[i, i:] == 0.0)
+        assert np.all(jac[i, 1 : max(1, i - H)] == 0.0)
+    # offset-free: shifting the whole input shifts every output by the same amount
+    np.testing.assert_allclose(jac.sum(axis=1), 1.0, atol=1e-6)
+
+
+def test_sqp_decreases_the_merit_and_keeps_the_input_limits():
+    ap = toy_problem()
+    sol = solve_axis(ap, Stage2Settings())
+    assert sol.success, sol.status
+    phis = [phi for _, phi in sol.stats["history"]]
+    assert all(b <= a + 1e-9 for a, b in zip(phis, phis[1:]))
+    assert sol.objective < 0.5 * sol.stats["objective_initial_um2"]
+    r = sol.r_m * 1e6
+    d1 = np.diff(r)
+    d2 = np.diff(np.concatenate([r[:1], r, r[-1:]]), 2)
+    assert np.abs(d1).max() <= ap.v_in_um * (1 + 1e-6)
+    assert np.abs(d2).max() <= ap.a_in_um * (1 + 1e-6)
+
+
+def test_an_infeasible_qp_is_reported_not_used():
+    # a workspace that the initial output already leaves: the QP (hard workspace) is infeasible
+    ap = dataclasses.replace(toy_problem(), hi_um=100.0)
+    sol = solve_axis(ap, Stage2Settings())
+    assert not sol.success
+    assert sol.status.startswith("qp_failed") and "infeasible" in sol.status
+    # nothing moved: the reported input is the (projected) start, not OSQP's garbage
+    assert sol.stats["iterations"] == 1
+    assert np.all(np.isfinite(sol.r_m))
