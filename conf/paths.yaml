@@ -7,6 +7,7 @@ paths:
   inputs_dir: data/processed/inputs
   logs_dir: data/raw/experiments
   linear_model: models/linear/lti.json
+  results_dir: data/processed/results
   ann_dir: models/ann
   figures_dir: reports/figures
   tables_dir: reports/tables

@@ -9,6 +9,8 @@ stage1:
   smoothness_weight: 0.0      # w of (2.8a) times (N - 2); the thesis's 1 makes T grow 30x here
   tolerance_penalty: 10.0     # s per mm of excess over mu, summed over points (exact L1 penalty)
   rk4_substeps: 8
+  rest_at_end: true           # exact rest at the last point (else T "ends" while the stage still moves);
+                              # its last 3 steps may be long (settling)
   initial_slowdown: 1.2       # initial guess: kinematic time law slowed by this, model inverted
   max_iter: 3000
 stage2:
@@ -18,3 +20,8 @@ stage2:
   trust_radius_um: 100.0
   osqp_eps_abs: 1.0e-3
   osqp_eps_rel: 1.0e-4
+results:                      # the ch2_results stage (Table 2.2, Sec. 2.5)
+  shapes: [letter_u, letter_r, letter_c, letter_h, airfoil]
+  ann: models/ann/nl2_gen1    # generation 1 until the retraining cycle lands (then gen 3)
+  seed: 5
+  table_a_max: [1.0, 3.0]     # the columns of Table 2.2 (dvc.yaml fans ch2_results out over the same list)

@@ -228,6 +228,7 @@ class Stage1Config:
     smoothness_weight: float = _f(**NONNEG)
     tolerance_penalty: float = _f(**POS)
     rk4_substeps: int = _f(ge=1)
+    rest_at_end: bool = _f()
     initial_slowdown: float = _f(ge=1.0)
     max_iter: int = _f(ge=1)
 
@@ -243,6 +244,14 @@ class Stage2Config:
 
 
 @dataclass
+class ResultsConfig:
+    shapes: list[str] = _f()
+    ann: str = _f()
+    seed: int = _f(ge=0)
+    table_a_max: list[float] = _f(**POS)
+
+
+@dataclass
 class OptimConfig:
     tolerance_m: float = _f(**POS)
     a_max_m_s2: float = _f()            # > 0 and <= plant.limits.a_abs_max_m_s2, checked with a clear message
@@ -251,6 +260,7 @@ class OptimConfig:
     settle_s: float = _f(**NONNEG)
     stage1: Stage1Config = field(default_factory=Stage1Config)
     stage2: Stage2Config = field(default_factory=Stage2Config)
+    results: ResultsConfig = field(default_factory=ResultsConfig)
 
 
 @dataclass
@@ -290,6 +300,7 @@ class PathsConfig:
     inputs_dir: str = _f()
     logs_dir: str = _f()
     linear_model: str = _f()
+    results_dir: str = _f()
     ann_dir: str = _f()
     figures_dir: str = _f()
     tables_dir: str = _f()

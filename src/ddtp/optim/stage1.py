@@ -225,13 +225,15 @@ def _inverse_input(model: LTIModel, target: FloatArray, dt: float, smoothing: fl
     for k in range(1, n):
         markov[k] = d.C @ ad_pow @ d.Bd
         ad_pow = d.Ad @ ad_pow
-    d2 = np.diff(np.eye(n), 2, axis=0)
+    d2 = np.diff(np.eye(n), 2, axis=0)[:, 1:]
     for j in range(2):
         h = markov[:, j, j]
-        g = scipy.linalg.toeplitz(h, np.zeros(n))
+        # r_0 = target_0 is pinned (the stage rests there), the later inputs are free
+        g = scipy.linalg.toeplitz(h, np.zeros(n))[:, 1:]
         y = target[:, j] - target[0, j]
         lhs = g.T @ g + smoothing * d2.T @ d2
-        r[:, j] = target[0, j] + scipy.linalg.solve(lhs, g.T @ y, assume_a="pos")
+        r[0, j] = target[0, j]
+        r[1:, j] = target[0, j] + scipy.linalg.solve(lhs, g.T @ y, assume_a="pos")
     return r
 
 
@@ -325,7 +327,12 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
     opti.subject_to(opti.bounded(x0, gamma[:, 0], x1))
     opti.subject_to(opti.bounded(y0, gamma[:, 1], y1))
     tau_max = max_step(p)
-    opti.subject_to(opti.bounded(p.tau_min_s, tau, tau_max))
+    # the last steps may be as long as RK4 allows: coming to rest at the end takes the stage's
+    # settling time, and there the output only closes in on the last point
+    tau_hi = np.full(n - 1, tau_max)
+    if p.rest_at_end:
+        tau_hi[-3:] = max(tau_max, p.rk4_substeps * p.rk4_max_h_lambda / float(np.max(np.abs(np.linalg.eigvals(a)))))
+    opti.subject_to(opti.bounded(p.tau_min_s, tau, ca.DM(tau_hi)))
     dg = gamma[1:, :] - gamma[:-1, :]
     vmax = p.v_max_m_s * MM
     for j in range(2):

@@ -89,7 +89,7 @@ def stage1_problem(contour: Contour, lti: LTIModel, cfg: OptimConfig, plant: Pla
         tolerance_m=cfg.tolerance_m, workspace_m=workspace_of(plant), initial_duration_s=1.0,
         smoothness_weight=s1.smoothness_weight / max(n - 2, 1), rk4_substeps=s1.rk4_substeps,
         input_a_max_m_s2=cfg.input_limit_margin * plant.limits.a_abs_max_m_s2,
-        tolerance_penalty=s1.tolerance_penalty, initial_slowdown=s1.initial_slowdown,
+        tolerance_penalty=s1.tolerance_penalty, initial_slowdown=s1.initial_slowdown, rest_at_end=s1.rest_at_end,
     )
 
 
