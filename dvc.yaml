@@ -208,3 +208,29 @@ stages:
     metrics:
       - ${paths.metrics_dir}/benchmarks.json:
           cache: false
+
+  # Stage 2 (2.10): our Gauss-Newton SQP against IPOPT (exact and limited-memory Hessian) on one
+  # instance (letter r, generation-1 ANN); writes reports/benchmarks_stage2.md.
+  bench_stage2:
+    cmd: python stages/bench_stage2.py
+    deps:
+      - stages/bench_stage2.py
+      - src/ddtp/pipeline/bench_stage2.py
+      - src/ddtp/optim
+      - src/ddtp/model
+      - src/ddtp/sysid
+      - src/ddtp/geometry
+      - ${paths.geometry}
+      - ${paths.linear_model}
+      - models/ann/nl2_gen1
+    params:
+      - conf/config.yaml:
+      - conf/optim/default.yaml: [tolerance_m, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1, stage2,
+          results.ann]
+      - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
+    outs:
+      - ${paths.reports_dir}/benchmarks_stage2.md:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/bench_stage2.json:
+          cache: false
