@@ -227,6 +227,8 @@ stages:
       - conf/config.yaml:
       - conf/optim/default.yaml: [tolerance_m, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1, stage2,
           results.ann]
+      - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [benchmarks]
       - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
     outs:
       - ${paths.reports_dir}/benchmarks_stage2.md:

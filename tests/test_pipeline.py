@@ -21,7 +21,8 @@ from conftest import ROOT
 
 pytestmark = pytest.mark.slow
 
-STAGES = {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train_gen1", "model_accuracy", "benchmarks"}
+STAGES = {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train_gen1", "model_accuracy", "benchmarks",
+          "bench_stage2"}
 
 
 def sh(args, cwd, check=True, timeout=900):
@@ -84,7 +85,8 @@ def test_every_stage_logged_an_mlflow_run(project):
     assert exp.artifact_location.startswith((root / "mlartifacts").as_uri())
     runs = client.search_runs([exp.experiment_id])
     stages = {r.data.tags["stage"] for r in runs}
-    assert stages == {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train", "model_accuracy", "benchmarks"}
+    assert stages == {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train", "model_accuracy", "benchmarks",
+                      "bench_stage2"}
     for r in runs:  # every run carries the config, its metrics and at least one artifact
         assert r.data.params["profile_name"] == "smoke" and r.data.metrics, r.data.tags["stage"]
         assert client.list_artifacts(r.info.run_id), r.data.tags["stage"]
@@ -109,7 +111,7 @@ def test_changed_value_reruns_only_its_readers(project):
     assert (change["old"], change["new"]) == (20, 16)
     res = sh([sys.executable, "-m", "dvc", "repro"], root)
     assert "sysid" in ran(res.stdout)
-    assert ran(res.stdout) <= {"sysid", "model_accuracy", "benchmarks"}
+    assert ran(res.stdout) <= {"sysid", "model_accuracy", "benchmarks", "bench_stage2"}  # the last reads the linear model
 
     f = root / "conf/plant/stage_twin.yaml"
     f.write_text(f.read_text().replace("slow_factor: 8.0", "slow_factor: 7.0"))

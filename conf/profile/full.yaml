@@ -11,3 +11,5 @@ train:
   lr_decay: 0.985
   max_windows: 20000000
   eval_windows: 1000000
+benchmarks:
+  ipopt_max_cpu_s: 300.0      # bench_stage2: IPOPT's CPU budget per solve (4 solves)

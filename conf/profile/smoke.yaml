@@ -11,3 +11,5 @@ train:
   lr_decay: 0.9
   max_windows: 40000
   eval_windows: 20000
+benchmarks:
+  ipopt_max_cpu_s: 5.0      # bench_stage2: IPOPT's CPU budget per solve (4 solves)

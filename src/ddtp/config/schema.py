@@ -281,6 +281,7 @@ class ContourConfig:
 class BenchmarksConfig:
     twin_batch_sizes: list[int] = _f(ge=1)
     seed: int = _f(ge=0)
+    ipopt_max_cpu_s: float = _f(**POS)
 
 
 # ------------------------------------------------------------------------------ tracking -----
