@@ -305,11 +305,16 @@ class _AxisQP:
 
 
 def project_inputs(ap: AxisProblem, r_um: FloatArray) -> FloatArray:
-    """The input nearest to ``r_um`` that obeys the machine's input limits (one OSQP QP)."""
-    n = ap.n
+    """The input nearest to ``r_um`` that obeys the axis problem's input limits."""
+    return project_onto_input_limits(r_um, ap.v_in_um, ap.a_in_um)
+
+
+def project_onto_input_limits(r_um: FloatArray, v_in_um: float, a_in_um: float) -> FloatArray:
+    """The input nearest to ``r_um`` with |D1 r| <= v_in_um and |D2 r| <= a_in_um (one OSQP QP)."""
+    n = len(r_um)
     di1, di2 = input_difference_operators(n)
     a = sp.vstack([di1, di2], format="csc")
-    lo = np.concatenate([np.full(n - 1, -ap.v_in_um), np.full(n, -ap.a_in_um)])
+    lo = np.concatenate([np.full(n - 1, -v_in_um), np.full(n, -a_in_um)])
     hi = -lo
     if np.all(a @ r_um >= lo - 1e-9) and np.all(a @ r_um <= hi + 1e-9):
         return r_um

@@ -17,7 +17,7 @@ from ddtp.errors import ConfigError
 from ddtp.geometry.contour import Contour
 from ddtp.model.ann import AxisANN
 from ddtp.optim.stage1 import Stage1Problem, Stage1Result, solve_stage1, surrogate_target
-from ddtp.optim.stage2 import Stage2Problem, Stage2Result, Stage2Settings, solve_stage2
+from ddtp.optim.stage2 import UM, Stage2Problem, Stage2Result, Stage2Settings, project_onto_input_limits, solve_stage2
 from ddtp.sysid import LTIModel
 
 FloatArray = NDArray[np.float64]
@@ -138,14 +138,6 @@ def optimise(
 
 def _project_both(r: FloatArray, rate: float, cfg: OptimConfig, plant: PlantConfig) -> FloatArray:
     """Stage 1's resampled input projected onto the machine's input limits, per axis."""
-    from ddtp.optim.stage2 import UM, AxisProblem, project_inputs
-
     dt = 1.0 / rate
-    out = np.empty_like(r)
-    for j in range(2):
-        ap = AxisProblem(model=None, target_um=r[:, j] * UM, r_init_um=r[:, j] * UM, tol_um=0.0, lo_um=-np.inf,  # type: ignore[arg-type]
-                         hi_um=np.inf, v_out_um=np.inf, a_out_um=np.inf, v_in_um=cfg.v_max_m_s * dt * UM,
-                         a_in_um=cfg.input_limit_margin * plant.limits.a_abs_max_m_s2 * dt**2 * UM, tail=0,
-                         rho_tol=0.0, rho_lim=0.0)
-        out[:, j] = project_inputs(ap, ap.r_init_um) / UM
-    return out
+    v_in, a_in = cfg.v_max_m_s * dt * UM, cfg.input_limit_margin * plant.limits.a_abs_max_m_s2 * dt**2 * UM
+    return np.column_stack([project_onto_input_limits(r[:, j] * UM, v_in, a_in) / UM for j in range(2)])
