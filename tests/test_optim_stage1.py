@@ -87,6 +87,7 @@ def test_input_limit_and_rest_at_the_end_hold():
     # makes the hard band unreachable here, so the band is the exact L1 penalty (the default)
     p = problem(penalty=10.0)
     p.input_a_max_m_s2 = 4.0
+    p.end_condition = "rest"
     res = solve_stage1(p)
     assert res.success, res.status
     tau = np.diff(res.t_s)
@@ -100,6 +101,36 @@ def test_input_limit_and_rest_at_the_end_hold():
     m = p.model
     static = (m.D - m.C @ np.linalg.solve(m.A, m.B)) @ res.r_m[-1]
     np.testing.assert_allclose(res.gamma_m[-1], static, atol=1e-9)
+
+
+def _held_response(p, res, times):
+    """The model's output after the end with r_N held, by an independent exact simulation."""
+    from ddtp.optim.stage1 import rk4_simulate
+
+    m = p.model
+    z0 = -np.linalg.solve(m.A, m.B @ res.r_m[0])
+    z, _ = rk4_simulate(m, res.r_m, np.diff(res.t_s), z0, p.rk4_substeps)
+    out = []
+    for t in times:
+        e = scipy.linalg.expm(m.A * t)
+        out.append(m.C @ e @ z[-1] + (m.C @ np.linalg.solve(m.A, (e - np.eye(len(m.A))) @ m.B) + m.D) @ res.r_m[-1])
+    return np.array(out)
+
+
+def test_hold_end_condition_keeps_the_held_output_in_the_band():
+    times = np.linspace(0.0, 0.25, 11)[1:]  # the default end_checks over settle_s
+    held, free = {}, {}
+    for cond, store in (("hold", held), ("free", free)):
+        p = problem()
+        p.end_condition = cond
+        res = solve_stage1(p)
+        assert res.success, res.status
+        store["dev"] = np.linalg.norm(_held_response(p, res, times) - p.contour.sample(p.n_points)[1][-1], axis=1)
+        store["T"] = res.duration_s
+    # both local coordinates within mu: the distance within sqrt(2) mu
+    assert held["dev"].max() <= np.sqrt(2) * 20e-6 * (1 + 1e-6)
+    assert free["dev"].max() > 2 * 20e-6  # without it the stage overshoots after the end
+    assert held["T"] >= free["T"] - 1e-9  # the condition costs time, never saves it
 
 
 def test_penalised_band_is_feasible_where_the_hard_band_is_not():

@@ -9,8 +9,8 @@ stage1:
   smoothness_weight: 0.0      # w of (2.8a) times (N - 2); the thesis's 1 makes T grow 30x here
   tolerance_penalty: 10.0     # s per mm of excess over mu, summed over points (exact L1 penalty)
   rk4_substeps: 8
-  rest_at_end: true           # exact rest at the last point (else T "ends" while the stage still moves);
-                              # its last 3 steps may be long (settling)
+  end_condition: hold         # after the end, the held r_N keeps the model within mu of Xi_N for settle_s
+                              # (rest: exact rest at Xi_N; free: nothing, T ends while the stage moves)
   initial_slowdown: 1.2       # initial guess: kinematic time law slowed by this, model inverted
   max_iter: 3000
 stage2:

@@ -228,7 +228,7 @@ class Stage1Config:
     smoothness_weight: float = _f(**NONNEG)
     tolerance_penalty: float = _f(**POS)
     rk4_substeps: int = _f(ge=1)
-    rest_at_end: bool = _f()
+    end_condition: str = _f(choices=("hold", "rest", "free"))
     initial_slowdown: float = _f(ge=1.0)
     max_iter: int = _f(ge=1)
 

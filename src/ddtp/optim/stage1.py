@@ -88,9 +88,15 @@ class Stage1Problem:
     initial_slowdown, initial_settle_s, initial_smoothing
         The initial guess (:func:`initial_guess`): the kinematic time law slowed by this factor,
         the hold appended for the model inversion, and its input-smoothing weight.
-    rest_at_end
-        Whether the stage must be at rest at the last point (z_N = -A^{-1} B r_N).  Without it the
-        trajectory "ends" while the stage still moves, and it overshoots after the end.
+    end_condition
+        What happens after the last point, where the machine holds the last input r_N:
+        ``"hold"`` (default): the model's free response under the held r_N stays within mu of
+        Xi_N (both local coordinates) at ``end_checks`` times over ``settle_s``: a linear
+        constraint on (z_N, r_N), penalised like (2.8h);
+        ``"rest"``: exact rest at the last point, z_N = -A^{-1} B r_N (over-demanding: with the
+        non-minimum-phase model IPOPT then ends far off the contour on letter u at a_max 3);
+        ``"free"``: nothing, as in (2.8): T then "ends" while the stage still moves, and it
+        overshoots after the end.
     """
 
     contour: Contour
@@ -106,7 +112,9 @@ class Stage1Problem:
     rk4_substeps: int = 8
     rk4_max_h_lambda: float = 0.5
     input_a_max_m_s2: float | None = None
-    rest_at_end: bool = True
+    end_condition: str = "hold"
+    settle_s: float = 0.25
+    end_checks: int = 10
     interval_checks: bool = False
     initial_slowdown: float = 1.2
     tolerance_penalty: float | None = 10.0
@@ -245,20 +253,49 @@ def initial_guess(p: Stage1Problem, s: FloatArray, xi: FloatArray, tau_max: floa
     iterations, or fails, restoring feasibility.  Here the time law is the kinematic
     time-optimal one (no model, same limits) slowed by ``initial_slowdown``, and the input is
     the linear model's regularised inverse along it (:func:`_inverse_input`), so the model's
-    output starts on the contour.
+    output starts on the contour.  The times t_k are then those at which that output crosses
+    the normal of Xi_k (nu_k1 = 0 of (2.8g)), not the kinematic ones: the identified model is
+    non-minimum phase and lags the target by up to hundreds of um at the start, and a start
+    that violates the equality (2.8g) by that much sends IPOPT's restoration phase to a
+    millimetres-off local optimum (measured: letter u at a_max 3, objective 1371 s).
     """
     prof = time_optimal_profile(p.contour, p.a_max_m_s2, p.v_max_m_s, ds=min(2e-5, p.contour.length / (4 * len(s))))
     t_k = p.initial_slowdown * np.interp(s, prof.s, prof.t)
-    dt0 = np.clip(np.diff(t_k), p.tau_min_s, tau_max)
-    t_k = np.concatenate([[0.0], np.cumsum(dt0)])
     dt_f = 1e-3
     t_f = np.arange(0.0, t_k[-1] + p.initial_settle_s, dt_f)
     s_f = np.interp(t_f, t_k, s)
     r_f = _inverse_input(p.model, p.contour.point_at(s_f), dt_f, p.initial_smoothing)
+    t_k = _crossing_times(p, t_f, r_f, xi, t_k)
+    dt0 = np.clip(np.diff(t_k), p.tau_min_s, tau_max)
+    t_k = np.concatenate([[0.0], np.cumsum(dt0)])
     r_k = np.column_stack([np.interp(t_k, t_f, r_f[:, j]) for j in range(2)])
     z0 = -np.linalg.solve(p.model.A, p.model.B @ r_k[0])
     z_k, _ = rk4_simulate(p.model, r_k, dt0, z0, p.rk4_substeps)
     return dt0, r_k, z_k
+
+
+def _crossing_times(p: Stage1Problem, t_f: FloatArray, r_f: FloatArray, xi: FloatArray, t_kin: FloatArray) -> FloatArray:
+    """t_k: the first time after t_{k-1} at which the model's output under r_f crosses the normal
+    of Xi_k (linear interpolation between samples); the kinematic time where it never does."""
+    d = p.model.discretize(float(t_f[1] - t_f[0]))
+    gain0 = p.model.D - p.model.C @ np.linalg.solve(p.model.A, p.model.B)  # static gain
+    g_f = d.simulate(r_f - r_f[0]) + gain0 @ r_f[0]  # from rest at r_f[0]
+    alpha = frame_angles(xi, p.contour.closed)
+    tang = np.column_stack([np.cos(alpha), np.sin(alpha)])
+    t_k = np.empty(len(xi))
+    t_k[0], i = 0.0, 0
+    for k in range(1, len(xi)):
+        ahead = (g_f[i:] - xi[k]) @ tang[k]
+        hit = np.flatnonzero(ahead >= 0.0)
+        if len(hit) == 0 or hit[0] == 0:
+            j = i + (hit[0] if len(hit) else len(ahead) - 1)
+            t_k[k] = max(t_f[j], t_k[k - 1])
+        else:
+            j = i + hit[0]
+            a0, a1 = (g_f[j - 1] - xi[k]) @ tang[k], (g_f[j] - xi[k]) @ tang[k]
+            t_k[k] = max(t_f[j - 1] + (t_f[j] - t_f[j - 1]) * (-a0) / (a1 - a0), t_k[k - 1])
+        i = max(j - 1, 0)
+    return t_k
 
 
 def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) -> Stage1Result:
@@ -280,7 +317,9 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
     am, bm = ca.DM(a), ca.DM(b)
     rest = -np.linalg.solve(a, b)  # z at rest under a constant input r: z = -A^{-1} B r
     opti.subject_to(z[0, :].T == ca.mtimes(ca.DM(rest), r[0, :].T))  # the stage waits at rest at r_0
-    if p.rest_at_end:
+    if p.end_condition not in ("hold", "rest", "free"):
+        raise ValueError(f"end_condition must be 'hold', 'rest' or 'free', got {p.end_condition!r}")
+    if p.end_condition == "rest":
         opti.subject_to(z[n - 1, :].T == ca.mtimes(ca.DM(rest), r[n - 1, :].T))
     # one interval as a compact SX function, mapped over all intervals (small expression graph,
     # cheap exact derivatives)
@@ -327,11 +366,18 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
     opti.subject_to(opti.bounded(x0, gamma[:, 0], x1))
     opti.subject_to(opti.bounded(y0, gamma[:, 1], y1))
     tau_max = max_step(p)
-    # the last steps may be as long as RK4 allows: coming to rest at the end takes the stage's
-    # settling time, and there the output only closes in on the last point
+    tau_rk4 = p.rk4_substeps * p.rk4_max_h_lambda / float(np.max(np.abs(np.linalg.eigvals(a))))
     tau_hi = np.full(n - 1, tau_max)
-    if p.rest_at_end:
-        tau_hi[-3:] = max(tau_max, p.rk4_substeps * p.rk4_max_h_lambda / float(np.max(np.abs(np.linalg.eigvals(a)))))
+    # the first step, from rest, may be as long as RK4 allows.  The identified model is non-minimum
+    # phase (D = -0.44): the output's response at the end of an input ramp of length tau from rest
+    # is negative for tau below ~11 ms (x) and ~15 ms (y), so with a shorter first step the stage
+    # can only move forward by moving its input backwards by millimetres first, and IPOPT ends
+    # on that branch, millimetres off the contour (letters u and h at a_max 3, where the path
+    # bound is 14.6 ms).  From rest the output moves along the chord, so the path argument of
+    # max_step does not apply to this step.
+    tau_hi[0] = max(tau_max, tau_rk4)
+    if p.end_condition == "rest":  # coming to rest takes the stage's settling time
+        tau_hi[-3:] = max(tau_max, tau_rk4)
     opti.subject_to(opti.bounded(p.tau_min_s, tau, ca.DM(tau_hi)))
     dg = gamma[1:, :] - gamma[:-1, :]
     vmax = p.v_max_m_s * MM
@@ -351,6 +397,8 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
             # from rest before the start, and into rest after the end (r_{-1} = r_0, r_N = r_{N-1})
             opti.subject_to(opti.bounded(-ain * tau[0] ** 2, r[1, j] - r[0, j], ain * tau[0] ** 2))
             opti.subject_to(opti.bounded(-ain * tau[-1] ** 2, r[n - 1, j] - r[n - 2, j], ain * tau[-1] ** 2))
+    if p.end_condition == "hold":
+        excess = excess + _hold_constraints(opti, p, z[n - 1, :].T, r[n - 1, :].T, xi[-1] * MM, alpha[-1])
     opti.minimize(ca.sum1(tau) + w * ca.sumsqr(d2r) + excess)
 
     # initial guess: a feasible traversal (see initial_guess)
@@ -383,6 +431,30 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
         stats={"iterations": int(stats.get("iter_count", -1)), "solve_s": wall,
                "objective": float(sol.value(opti.f)), "n_points": n},
     )
+
+
+def _hold_constraints(opti: ca.Opti, p: Stage1Problem, z_n: ca.MX, r_n: ca.MX, xi_n: FloatArray, alpha_n: float) -> ca.MX:
+    """After the end, r_N held: gamma(t) = C e^{At} z_N + (C A^{-1} (e^{At} - I) B + D) r_N, linear in
+    (z_N, r_N), stays within mu of Xi_N in both local coordinates at ``end_checks`` times in
+    (0, settle_s]; L1-penalised like (2.8h) (hard if tolerance_penalty is None).  Returns the penalty."""
+    a, b, c, d = p.model.A, p.model.B, p.model.C, p.model.D
+    rot = np.array([[np.cos(alpha_n), np.sin(alpha_n)], [-np.sin(alpha_n), np.cos(alpha_n)]])
+    mu = p.tolerance_m * MM
+    rows_z, rows_r, offs = [], [], []
+    for t in np.linspace(0.0, p.settle_s, p.end_checks + 1)[1:]:
+        e = scipy.linalg.expm(a * t)
+        rows_z.append(rot @ c @ e)
+        rows_r.append(rot @ (c @ np.linalg.solve(a, (e - np.eye(len(a))) @ b) + d))
+        offs.append(rot @ xi_n)
+    nu = ca.mtimes(ca.DM(np.vstack(rows_z)), z_n) + ca.mtimes(ca.DM(np.vstack(rows_r)), r_n) - ca.DM(np.concatenate(offs))
+    if p.tolerance_penalty is None:
+        opti.subject_to(opti.bounded(-mu, nu, mu))
+        return ca.MX(0)
+    slack = opti.variable(nu.shape[0])
+    opti.subject_to(slack >= 0)
+    opti.subject_to(opti.bounded(-mu - slack, nu, mu + slack))
+    opti.set_initial(slack, 0.0)
+    return p.tolerance_penalty * ca.sum1(slack)
 
 
 def surrogate_target(contour: Contour, result: Stage1Result, rate_hz: float) -> FloatArray:

@@ -89,7 +89,7 @@ def stage1_problem(contour: Contour, lti: LTIModel, cfg: OptimConfig, plant: Pla
         tolerance_m=cfg.tolerance_m, workspace_m=workspace_of(plant), initial_duration_s=1.0,
         smoothness_weight=s1.smoothness_weight / max(n - 2, 1), rk4_substeps=s1.rk4_substeps,
         input_a_max_m_s2=cfg.input_limit_margin * plant.limits.a_abs_max_m_s2,
-        tolerance_penalty=s1.tolerance_penalty, initial_slowdown=s1.initial_slowdown, rest_at_end=s1.rest_at_end,
+        tolerance_penalty=s1.tolerance_penalty, initial_slowdown=s1.initial_slowdown, end_condition=s1.end_condition, settle_s=cfg.settle_s,
     )
 
 
@@ -121,7 +121,7 @@ def optimise(
     t = np.arange(len(xi_bar)) / rate
     r1 = np.column_stack([np.interp(t, res1.t_s, res1.r_m[:, j]) for j in range(2)])
     # stage 1's input, resampled, must obey the machine's limits at the input rate too
-    r1 = _project_both(r1, rate, cfg, plant)
+    r1 = project_input(r1, rate, cfg, plant)
     settle = int(round(cfg.settle_s * rate))
     res2 = None
     if models is not None:
@@ -136,8 +136,10 @@ def optimise(
                           r_stage1_m=r1, stage2=res2)
 
 
-def _project_both(r: FloatArray, rate: float, cfg: OptimConfig, plant: PlantConfig) -> FloatArray:
-    """Stage 1's resampled input projected onto the machine's input limits, per axis."""
+def project_input(r: FloatArray, rate: float, cfg: OptimConfig, plant: PlantConfig) -> FloatArray:
+    """An input at the machine's rate projected onto its input limits (v_max, and the margin times
+    the absolute acceleration limit), per axis: stage 1's resampled input, and the constant-speed
+    baseline, whose corners ask for more than the machine accepts on short trajectories."""
     dt = 1.0 / rate
     v_in, a_in = cfg.v_max_m_s * dt * UM, cfg.input_limit_margin * plant.limits.a_abs_max_m_s2 * dt**2 * UM
     return np.column_stack([project_onto_input_limits(r[:, j] * UM, v_in, a_in) / UM for j in range(2)])

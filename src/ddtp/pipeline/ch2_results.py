@@ -6,7 +6,10 @@ on the stage twin, each with the same held tail after the end:
 - ``optimised``: the two-stage input;
 - ``stage1``: stage 1's input alone (resampled to the input rate, projected onto the machine's
   input limits);
-- ``baseline``: the non-optimised input of the same duration T, r(t) = Xi(t S / T);
+- ``baseline``: the non-optimised input of the same duration T, r(t) = Xi(t S / T), projected
+  onto the machine's input limits (at a sharp corner such as the airfoil's trailing edge the
+  raw one asks for more than the machine's 40 m/s^2 on short trajectories, and the stage
+  refuses it);
 - ``kinematic``: the model-free time-optimal traversal under the same a_max and v_max (the
   baseline the thesis's future work asks for), with its own duration.
 
@@ -31,7 +34,7 @@ from ddtp.geometry.references import constant_speed, from_profile
 from ddtp.geometry.store import load_contours
 from ddtp.io import atomic_path, write_json
 from ddtp.model.ann import AxisANN
-from ddtp.optim.two_stage import hold, optimise
+from ddtp.optim.two_stage import hold, optimise, project_input
 from ddtp.plant import StageTwin
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
@@ -65,7 +68,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         inputs = {
             "optimised": res.r_m,
             "stage1": hold(res.r_stage1_m, res.settle),
-            "baseline": hold(constant_speed(contour, res.duration_s, rate), res.settle),
+            "baseline": hold(project_input(constant_speed(contour, res.duration_s, rate), rate, oc, cfg.plant), res.settle),
             "kinematic": hold(from_profile(contour, prof, rate), res.settle),
         }
         outs = twin.run(list(inputs.values()), rng, names=[f"{name} {k}" for k in inputs])
