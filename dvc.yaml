@@ -146,6 +146,92 @@ stages:
       - ${paths.metrics_dir}/train_nl2_gen1.json:
           cache: false
 
+  # The retraining cycle (Sec. 2.3-2.4): generation k optimises the training shapes, the inputs
+  # run on the twin, generation k+1 continues from generation k on all logs so far; each
+  # optimised trajectory counts 25 times in training (32 s beside gen1's 3,575 s).
+  retrain_inputs:
+    foreach:
+      gen2: {k: 2, prev: gen1}
+      gen3: {k: 3, prev: gen2}
+    do:
+      cmd: python stages/retrain_inputs.py retrain.generation=${item.k}
+      deps:
+        - stages/retrain_inputs.py
+        - src/ddtp/pipeline/retrain_inputs.py
+        - src/ddtp/optim
+        - src/ddtp/model
+        - src/ddtp/sysid
+        - src/ddtp/geometry
+        - ${paths.geometry}
+        - ${paths.linear_model}
+        - ${paths.ann_dir}/nl2_${item.prev}
+      params:
+        - conf/config.yaml:
+        - conf/retrain/default.yaml:
+        - conf/optim/default.yaml: [tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
+        - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
+        - conf/model/nl2.yaml: [history]
+        - params.yaml: [profile]
+        - conf/profile/${profile}.yaml: [retrain]
+      outs:
+        - ${paths.inputs_dir}/${key}.parquet
+      metrics:
+        - ${paths.metrics_dir}/retrain_inputs_${key}.json:
+            cache: false
+
+  experiments_opt:
+    foreach: [gen2, gen3]
+    do:
+      cmd: python stages/experiments.py experiments.set=${item}
+      deps:
+        - stages/experiments.py
+        - src/ddtp/pipeline/experiments.py
+        - src/ddtp/plant
+        - src/ddtp/experiments
+        - src/ddtp/plotting
+        - ${paths.inputs_dir}/${item}.parquet
+      params:
+        - conf/config.yaml:
+        - conf/experiments/default.yaml: [seed, batch_size, validation_fraction, sample_figure_count]
+        - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
+            velocity_filter_hz, workspace, limits, noise, x, y]
+      outs:
+        - ${paths.logs_dir}/${item}.parquet
+      plots:
+        - ${paths.figures_dir}/fig_2_5_training_data_${item}.png:
+            cache: false
+      metrics:
+        - ${paths.metrics_dir}/experiments_${item}.json:
+            cache: false
+
+  train_opt:
+    foreach:
+      gen2: {k: 2, prev: gen1, sets: "[gen1,gen2]", repeat: "+train.repeat.gen2=25"}
+      gen3: {k: 3, prev: gen2, sets: "[gen1,gen2,gen3]", repeat: "+train.repeat.gen2=25 +train.repeat.gen3=25"}
+    do:
+      cmd: python stages/train.py train.generation=${item.k} train.datasets=${item.sets}
+        train.init_from=${paths.ann_dir}/nl2_${item.prev} ${item.repeat}
+      deps:
+        - stages/train.py
+        - src/ddtp/pipeline/train.py
+        - src/ddtp/model
+        - src/ddtp/experiments
+        - ${paths.logs_dir}/gen1.parquet
+        - ${paths.logs_dir}/gen2.parquet
+        - ${paths.logs_dir}/${key}.parquet
+        - ${paths.ann_dir}/nl2_${item.prev}
+      params:
+        - conf/config.yaml:
+        - conf/model/nl2.yaml:
+        - conf/train/default.yaml:
+        - params.yaml: [profile]
+        - conf/profile/${profile}.yaml: [train]
+      outs:
+        - ${paths.ann_dir}/nl2_${key}
+      metrics:
+        - ${paths.metrics_dir}/train_nl2_${key}.json:
+            cache: false
+
   model_accuracy:
     cmd: python stages/model_accuracy.py
     deps:
@@ -222,7 +308,7 @@ stages:
       - src/ddtp/geometry
       - ${paths.geometry}
       - ${paths.linear_model}
-      - models/ann/nl2_gen1
+      - ${paths.ann_dir}/nl2_gen3
     params:
       - conf/config.yaml:
       - conf/optim/default.yaml: [tolerance_m, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1, stage2,
@@ -235,4 +321,54 @@ stages:
           cache: false
     metrics:
       - ${paths.metrics_dir}/bench_stage2.json:
+          cache: false
+
+  # Sec. 2.5: every test shape at one a_max (stage 1 -> stage 2 -> twin, with the baselines);
+  # fanned out over Table 2.2's columns (optim.results.table_a_max)
+  ch2_results:
+    foreach: [1, 3]
+    do:
+      cmd: python stages/ch2_results.py optim.a_max_m_s2=${item}
+      deps:
+        - stages/ch2_results.py
+        - src/ddtp/pipeline/ch2_results.py
+        - src/ddtp/optim
+        - src/ddtp/model
+        - src/ddtp/sysid
+        - src/ddtp/geometry
+        - src/ddtp/plant
+        - ${paths.geometry}
+        - ${paths.linear_model}
+        - ${paths.ann_dir}/nl2_gen3
+      params:
+        - conf/config.yaml:
+        - conf/optim/default.yaml: [tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2, results]
+        - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
+            velocity_filter_hz, workspace, limits, noise, x, y]
+        - conf/model/nl2.yaml: [history]
+      outs:
+        - ${paths.results_dir}/a_max_${item}.npz
+      metrics:
+        - ${paths.metrics_dir}/ch2_results_a_max_${item}.json:
+            cache: false
+
+  table_2_2:
+    cmd: python stages/table_2_2.py
+    deps:
+      - stages/table_2_2.py
+      - src/ddtp/pipeline/table_2_2.py
+      - src/ddtp/reports.py
+      - ${paths.thesis_results}
+      - ${paths.metrics_dir}/ch2_results_a_max_1.json
+      - ${paths.metrics_dir}/ch2_results_a_max_3.json
+      - ${paths.metrics_dir}/train_nl2_gen2.json
+      - ${paths.metrics_dir}/train_nl2_gen3.json
+    params:
+      - conf/config.yaml:
+      - conf/optim/default.yaml: [results.table_a_max]
+    outs:
+      - ${paths.tables_dir}/table_2_2.md:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/table_2_2.json:
           cache: false

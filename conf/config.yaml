@@ -13,6 +13,7 @@ defaults:
   - model: nl2
   - train: default
   - optim: default
+  - retrain: default
   - contour: user
   - benchmarks: default
   - profile: ???

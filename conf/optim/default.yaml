@@ -22,6 +22,6 @@ stage2:
   osqp_eps_rel: 1.0e-4
 results:                      # the ch2_results stage (Table 2.2, Sec. 2.5)
   shapes: [letter_u, letter_r, letter_c, letter_h, airfoil]
-  ann: models/ann/nl2_gen1    # generation 1 until the retraining cycle lands (then gen 3)
+  ann: models/ann/nl2_gen3    # generation 3 of the retraining cycle (dvc.yaml: retrain_inputs, train_opt)
   seed: 5
   table_a_max: [1.0, 3.0]     # the columns of Table 2.2 (dvc.yaml fans ch2_results out over the same list)

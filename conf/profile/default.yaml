@@ -7,6 +7,7 @@ excitation:
 sysid:
   max_points: 2000000
 train:
+  continue_epochs: 10        # generations 2 and 3 continue from the previous one
   epochs: 40
   lr_decay: 0.93
   max_windows: 2000000

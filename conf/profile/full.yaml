@@ -7,9 +7,12 @@ excitation:
 sysid:
   max_points: 6000000
 train:
+  continue_epochs: 20        # generations 2 and 3 continue from the previous one
   epochs: 300
   lr_decay: 0.985
   max_windows: 20000000
   eval_windows: 1000000
 benchmarks:
   ipopt_max_cpu_s: 300.0      # bench_stage2: IPOPT's CPU budget per solve (4 solves)
+retrain:
+  a_max_m_s2: [0.5, 1.0, 2.0, 3.0]

@@ -7,9 +7,13 @@ excitation:
 sysid:
   max_points: 200000
 train:
+  continue_epochs: 1        # generations 2 and 3 continue from the previous one
   epochs: 2
   lr_decay: 0.9
   max_windows: 40000
   eval_windows: 20000
 benchmarks:
   ipopt_max_cpu_s: 5.0      # bench_stage2: IPOPT's CPU budget per solve (4 solves)
+retrain:                    # one small shape per generation
+  shapes: [circle_r2mm]
+  a_max_m_s2: [3.0]

@@ -220,6 +220,17 @@ class TrainConfig:
     seed: int = _f(ge=0)
     device: str = _f(choices=("auto", "cpu", "cuda"))
     threads: int = _f(ge=0)
+    continue_epochs: int = _f(ge=1)       # epochs when continuing from init_from (the retraining cycle)
+    continue_learning_rate: float = _f(**POS)
+    repeat: dict[str, int] = _f()  # log set -> times each of its trajectories counts
+
+
+@dataclass
+class RetrainConfig:
+    generation: int = _f(ge=2)
+    shapes: list[str] = _f()
+    a_max_m_s2: list[float] = _f(**POS)
+    include_stage1: bool = _f()
 
 
 @dataclass
@@ -324,5 +335,6 @@ class Config:
     model: ModelConfig = field(default_factory=ModelConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
     optim: OptimConfig = field(default_factory=OptimConfig)
+    retrain: RetrainConfig = field(default_factory=RetrainConfig)
     contour: ContourConfig = field(default_factory=ContourConfig)
     benchmarks: BenchmarksConfig = field(default_factory=BenchmarksConfig)

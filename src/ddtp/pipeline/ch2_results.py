@@ -13,6 +13,9 @@ on the stage twin, each with the same held tail after the end:
 - ``kinematic``: the model-free time-optimal traversal under the same a_max and v_max (the
   baseline the thesis's future work asks for), with its own duration.
 
+and the ANN's prediction sigma on the optimised input (its output on the twin against the
+model's prediction), per axis (Fig. 2.6).
+
 Deviation norms L1, L2, L_inf (2.11) use the exact point-to-segment distance to the contour.
 Writes ``<results_dir>/a_max_<a>.npz`` (the traces, for the figures) and
 ``<metrics_dir>/ch2_results_a_max_<a>.json`` (norms, times, solver statuses).
@@ -80,6 +83,10 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             traces[f"{name}/{kind}/gamma"] = g
         assert res.stage2 is not None
         case["predicted_um"]["optimised"] = deviation_norms(contour, res.stage2.gamma_m).as_um()
+        # the ANN's prediction error on the optimised input it produced (Fig. 2.6: sigma vs a_max)
+        r_opt, g_opt = inputs["optimised"], outs[0]
+        case["ann_sigma_um"] = {ax: float(np.std(g_opt[:, k] - models[k].predict([r_opt[:, k]])[0]) * 1e6)
+                                for k, ax in enumerate("xy")}
         base, opt = case["twin_um"]["baseline"], case["twin_um"]["optimised"]
         case["improvement_pct"] = {k: 100.0 * (1.0 - opt[k] / base[k]) for k in base}
         traces[f"{name}/xi_bar"] = res.xi_bar_m

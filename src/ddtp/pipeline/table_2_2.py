@@ -50,9 +50,38 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         + markdown_table(rows, detail, 2)
         + f"\nEvery shape improves L1, L2 and L∞ over its baseline: **{'yes' if all_improve else 'no'}**.\n"
     )
+    text += _retraining_section(cfg, ctx)
     write_text(ctx.out(cfg.paths.tables_dir) / "table_2_2.md", text)
     write_json(ctx.out(cfg.paths.metrics_dir) / "table_2_2.json", {"rows": rows, "all_improve": all_improve})
     with stage_run(cfg, ctx) as log:
         log.metrics({"all_improve": float(all_improve)})
         log.artifact(ctx.out(cfg.paths.tables_dir) / "table_2_2.md")
     return {"rows": rows, "all_improve": all_improve}
+
+
+def _retraining_section(cfg: Config, ctx: StageContext) -> str:
+    """Per generation: the ANN's prediction sigma on the optimised trajectories it produced.
+
+    Generation k (k = 1, 2) on the training shapes it optimised (``retrain_inputs@gen<k+1>``, run
+    on the twin, not yet trained on); generation 3 on the test shapes (``ch2_results``)."""
+    rows = []
+    for k in (2, 3):
+        path = ctx.inp(cfg.paths.metrics_dir) / f"train_{cfg.model.name}_gen{k}.json"
+        if not path.is_file():
+            continue
+        m = read_json(path)
+        rows.append({"model": f"gen {k - 1}", "on": f"training shapes it optimised ({m.get('newest_set', '?')})",
+                     "σ x µm": m["x"].get("sigma_start_model_on_newest_um"), "σ y µm": m["y"].get("sigma_start_model_on_newest_um")})
+    for a in cfg.optim.results.table_a_max:
+        m = read_json(ctx.inp(cfg.paths.metrics_dir) / f"ch2_results_{tag(a)}.json")
+        sig = [c["ann_sigma_um"] for c in m["cases"].values() if "ann_sigma_um" in c]
+        if sig:
+            rows.append({"model": m["model"].rsplit("_", 1)[-1].replace("gen", "gen "),
+                         "on": f"test shapes it optimised, a_max {a:g}",
+                         "σ x µm": sum(s["x"] for s in sig) / len(sig), "σ y µm": sum(s["y"] for s in sig) / len(sig)})
+    if not rows:
+        return ""
+    return ("\n## The retraining cycle: prediction σ on optimised trajectories\n\n"
+            "Each generation's ANN against the twin on inputs it optimised and had not been trained on "
+            "(σ of the prediction error, per axis; test shapes: mean over the shapes).\n\n"
+            + markdown_table(rows, ["model", "on", "σ x µm", "σ y µm"], 2))

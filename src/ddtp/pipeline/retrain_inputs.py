@@ -1,0 +1,88 @@
+"""Stage ``retrain_inputs``: the inputs of generation k+1 in the retraining cycle (Sec. 2.3-2.4).
+
+With the generation-k ANN (``retrain.generation`` = k+1), each regular training shape named in
+``retrain.shapes`` is optimised at each ``retrain.a_max_m_s2`` by the two-stage method
+(:func:`ddtp.optim.two_stage.optimise`); the optimised input (and, with
+``retrain.include_stage1``, stage 1's input alone) becomes one trajectory of the input set
+``<inputs_dir>/gen<k+1>.parquet``, which the ``experiments`` stage runs on the twin.  The models
+then learn where the optimiser goes: the data of generation 1 (random motion, constant-speed
+shapes) does not reach the inputs the optimiser asks for (up to the machine's 40 m/s^2).
+
+Writes ``<metrics_dir>/retrain_inputs_gen<k+1>.json``: per case the trajectory time, the solver
+statuses and times, and the predicted deviation norms.  An unconverged solve is reported there
+(its input is still a valid experiment: the twin checks the machine's limits).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Any
+
+import numpy as np
+
+from ddtp.cli import StageContext
+from ddtp.config.schema import Config
+from ddtp.errors import ConfigError, DataError
+from ddtp.experiments.dataset import Trajectory, TrajectorySet
+from ddtp.geometry.contour import deviation_norms
+from ddtp.geometry.store import load_contours
+from ddtp.io import write_json
+from ddtp.model.ann import AxisANN
+from ddtp.optim.two_stage import hold, optimise
+from ddtp.sysid import LTIModel
+from ddtp.tracking import stage_run
+
+
+def model_dir(cfg: Config, generation: int) -> str:
+    return f"{cfg.paths.ann_dir}/{cfg.model.name}_gen{generation}"
+
+
+def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    rc = cfg.retrain
+    k = rc.generation
+    contours = load_contours(ctx.inp(cfg.paths.geometry), kind="training")
+    missing = [s for s in rc.shapes if s not in contours]
+    if missing:
+        raise ConfigError("retrain.shapes", f"not training shapes of {cfg.paths.geometry}: {missing}")
+    lti = LTIModel.load(ctx.inp(cfg.paths.linear_model))
+    folder = ctx.inp(model_dir(cfg, k - 1))
+    expect = {"history": cfg.model.history, "rate_hz": float(cfg.plant.input_rate_hz)}
+    if not (folder / "x.pt").exists():
+        raise DataError(folder, f"generation {k - 1}'s ANN is needed to make generation {k}'s inputs")
+    models = (AxisANN.load(folder / "x.pt", expect), AxisANN.load(folder / "y.pt", expect))
+    rate = float(cfg.plant.input_rate_hz)
+    trajectories: list[Trajectory] = []
+    cases: list[dict[str, Any]] = []
+    t_all = time.perf_counter()
+    for name in rc.shapes:
+        for a in rc.a_max_m_s2:
+            oc = dataclasses.replace(cfg.optim, a_max_m_s2=float(a))
+            t0 = time.perf_counter()
+            res = optimise(contours[name], lti, models, oc, cfg.plant)
+            assert res.stage2 is not None
+            pred = deviation_norms(contours[name], res.stage2.gamma_m).as_um()
+            case = {"shape": name, "a_max_m_s2": float(a), "wall_s": time.perf_counter() - t0, **res.summary(),
+                    "predicted_um": pred}
+            cases.append(case)
+            kinds = [("optimised", res.r_m)] + ([("stage1", hold(res.r_stage1_m, res.settle))] if rc.include_stage1 else [])
+            for kind, r in kinds:
+                meta = dict(source=f"optimised_{kind}", shape=name, speed_m_s=float("nan"), a_max_m_s2=float(a),
+                            generation=k, seed=int(cfg.experiments.seed), rate_hz=rate)
+                trajectories.append(Trajectory(np.asarray(r, dtype=float), meta))
+            print(f"retrain gen{k}: {name} a_max {a:g}: T {res.duration_s:.3f} s, predicted L2 {pred['L2_um']:.1f} um, "
+                  f"{case['wall_s']:.1f} s; {res.stage1.status}; {res.stage2.status}", flush=True)
+    inputs = TrajectorySet(trajectories)
+    out = ctx.out(cfg.paths.inputs_dir) / f"gen{k}.parquet"
+    inputs.write(out)
+    metrics = {"generation": k, "model": model_dir(cfg, k - 1), "trajectories": len(inputs),
+               "duration_s": inputs.total_samples / rate, "wall_s": time.perf_counter() - t_all,
+               "all_converged": all(c["success"] for c in cases), "cases": cases}
+    metrics_file = ctx.out(cfg.paths.metrics_dir) / f"retrain_inputs_gen{k}.json"
+    write_json(metrics_file, metrics)
+    with stage_run(cfg, ctx, {"generation": str(k)}) as log:
+        log.metrics({"trajectories": len(inputs), "duration_s": metrics["duration_s"], "wall_s": metrics["wall_s"]})
+        log.artifact(metrics_file)
+    print(f"retrain_inputs gen{k}: {len(inputs)} inputs, {metrics['duration_s']:.1f} s, made in {metrics['wall_s']:.0f} s "
+          f"-> {out.relative_to(ctx.out_root)}")
+    return metrics
