@@ -172,7 +172,7 @@ stages:
         - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
         - conf/model/nl2.yaml: [history]
         - params.yaml: [profile]
-        - conf/profile/${profile}.yaml: [retrain]
+        - conf/profile/${profile}.yaml: [retrain, optim]
       outs:
         - ${paths.inputs_dir}/${key}.parquet
       metrics:
@@ -314,7 +314,7 @@ stages:
       - conf/optim/default.yaml: [tolerance_m, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1, stage2,
           results.ann]
       - params.yaml: [profile]
-      - conf/profile/${profile}.yaml: [benchmarks]
+      - conf/profile/${profile}.yaml: [benchmarks, optim]
       - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
     outs:
       - ${paths.reports_dir}/benchmarks_stage2.md:
@@ -346,6 +346,8 @@ stages:
         - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
             velocity_filter_hz, workspace, limits, noise, x, y]
         - conf/model/nl2.yaml: [history]
+        - params.yaml: [profile]
+        - conf/profile/${profile}.yaml: [optim]
       outs:
         - ${paths.results_dir}/a_max_${item}.npz
       metrics:

@@ -22,7 +22,8 @@ from conftest import ROOT
 pytestmark = pytest.mark.slow
 
 STAGES = {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train_gen1", "model_accuracy", "benchmarks",
-          "bench_stage2"}
+          "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3", "experiments_opt@gen2", "experiments_opt@gen3",
+          "train_opt@gen2", "train_opt@gen3", "ch2_results@1", "ch2_results@3", "table_2_2"}
 
 
 def sh(args, cwd, check=True, timeout=900):
@@ -86,7 +87,8 @@ def test_every_stage_logged_an_mlflow_run(project):
     runs = client.search_runs([exp.experiment_id])
     stages = {r.data.tags["stage"] for r in runs}
     assert stages == {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train", "model_accuracy", "benchmarks",
-                      "bench_stage2"}
+                      "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3", "experiments_opt@gen2", "experiments_opt@gen3",
+          "train_opt@gen2", "train_opt@gen3", "ch2_results@1", "ch2_results@3", "table_2_2"}
     for r in runs:  # every run carries the config, its metrics and at least one artifact
         assert r.data.params["profile_name"] == "smoke" and r.data.metrics, r.data.tags["stage"]
         assert client.list_artifacts(r.info.run_id), r.data.tags["stage"]

@@ -16,3 +16,4 @@ benchmarks:
   ipopt_max_cpu_s: 300.0      # bench_stage2: IPOPT's CPU budget per solve (4 solves)
 retrain:
   a_max_m_s2: [0.5, 1.0, 2.0, 3.0]
+optim: {}

@@ -17,3 +17,6 @@ benchmarks:
 retrain:                    # one small shape per generation
   shapes: [circle_r2mm]
   a_max_m_s2: [3.0]
+optim:
+  stage1: {point_spacing_tolerances: 8.0}
+  results: {shapes: [letter_r]}
