@@ -7,6 +7,7 @@
 # a logging or error-message change does not retrain the models (use `dvc repro -f` if needed).
 vars:
   - conf/paths.yaml
+  - conf/optim/default.yaml     # tradeoff.a_max: the a_max sweep ch2_results fans out over
 
 stages:
   geometry:
@@ -249,9 +250,13 @@ stages:
       - ${paths.linear_model}
       - ${paths.ann_dir}/nl2_gen1
       - ${paths.metrics_dir}/train_nl2_gen1.json
+      - ${paths.ann_dir}/nl2_gen3
+      - ${paths.results_dir}/a_max_1.npz
+      - ${paths.results_dir}/a_max_3.npz
     params:
       - conf/config.yaml:
-      - conf/plant/stage_twin.yaml: [log_rate_hz, calibration.lti_over_ann_min]
+      - conf/optim/default.yaml: [results.ann, results.table_a_max]
+      - conf/plant/stage_twin.yaml: [log_rate_hz, input_rate_hz, calibration.lti_over_ann_min]
       - conf/sysid/n4sid.yaml: [dataset]
       - conf/profile/${profile}.yaml: [sysid]
       - conf/model/nl2.yaml: [name, history, rate_hz]
@@ -282,8 +287,12 @@ stages:
       - ${paths.metrics_dir}/experiments_gen1.json
       - ${paths.metrics_dir}/sysid.json
       - ${paths.metrics_dir}/train_nl2_gen1.json
+      - ${paths.metrics_dir}/ch2_results_a_max_1.json
+      - ${paths.metrics_dir}/ch2_results_a_max_3.json
+      - ${paths.metrics_dir}/bench_stage2.json
     params:
       - conf/config.yaml:
+      - conf/optim/default.yaml: [results.ann, results.table_a_max, settle_s, a_max_m_s2]
       - conf/benchmarks/default.yaml:
       - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
           velocity_filter_hz, workspace, limits, noise, x, y]
@@ -324,9 +333,9 @@ stages:
           cache: false
 
   # Sec. 2.5: every test shape at one a_max (stage 1 -> stage 2 -> twin, with the baselines);
-  # fanned out over Table 2.2's columns (optim.results.table_a_max)
+  # fanned out over the a_max sweep (conf/optim/default.yaml tradeoff.a_max, which holds Table 2.2's 1 and 3)
   ch2_results:
-    foreach: [1, 3]
+    foreach: ${tradeoff.a_max}
     do:
       cmd: python stages/ch2_results.py optim.a_max_m_s2=${item}
       deps:
@@ -373,4 +382,107 @@ stages:
           cache: false
     metrics:
       - ${paths.metrics_dir}/table_2_2.json:
+          cache: false
+
+  ch2_figures:
+    cmd: python stages/ch2_figures.py
+    deps:
+      - stages/ch2_figures.py
+      - src/ddtp/pipeline/ch2_figures.py
+      - src/ddtp/plotting
+      - ${paths.geometry}
+      - ${paths.results_dir}/a_max_1.npz
+      - ${paths.results_dir}/a_max_3.npz
+      - ${paths.metrics_dir}/ch2_results_a_max_1.json
+      - ${paths.metrics_dir}/ch2_results_a_max_3.json
+    params:
+      - conf/config.yaml:
+      - conf/optim/default.yaml: [tolerance_m, results.shapes, results.ann, results.table_a_max]
+      - conf/plant/stage_twin.yaml: [input_rate_hz]
+      - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [optim]
+    plots:
+      - ${paths.figures_dir}/fig_2_6_ann_sigma.png:
+          cache: false
+      - ${paths.figures_dir}/fig_2_8_letter_r.png:
+          cache: false
+      - ${paths.figures_dir}/fig_2_10_letter_r.png:
+          cache: false
+
+  # Fig. 2.11 and the headline numbers, from the whole ch2_results sweep
+  ch2_tradeoff:
+    cmd: python stages/ch2_tradeoff.py
+    deps:
+      - stages/ch2_tradeoff.py
+      - src/ddtp/pipeline/ch2_tradeoff.py
+      - src/ddtp/plant
+      - src/ddtp/geometry
+      - src/ddtp/plotting
+      - src/ddtp/reports.py
+      - ${paths.thesis_results}
+      - ${paths.geometry}
+      - ${paths.results_dir}
+    params:
+      - conf/config.yaml:
+      - conf/optim/default.yaml: [tradeoff, results.shapes, results.seed, settle_s, v_max_m_s, input_limit_margin]
+      - conf/plant/stage_twin.yaml:
+      - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [optim]
+    outs:
+      - ${paths.tables_dir}/ch2_tradeoff.md:
+          cache: false
+    plots:
+      - ${paths.figures_dir}/fig_2_11_tradeoff.png:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/ch2_tradeoff.json:
+          cache: false
+
+  # Fig. 2.12: stage 1 with a receding horizon against the one-shot solve
+  horizon_study:
+    cmd: python stages/horizon_study.py
+    deps:
+      - stages/horizon_study.py
+      - src/ddtp/pipeline/horizon_study.py
+      - src/ddtp/optim
+      - src/ddtp/sysid
+      - src/ddtp/geometry
+      - src/ddtp/plotting
+      - ${paths.geometry}
+      - ${paths.linear_model}
+    params:
+      - conf/config.yaml:
+      - conf/optim/default.yaml: [horizon_study, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1, results.shapes]
+      - conf/plant/stage_twin.yaml: [workspace, limits]
+      - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [optim]
+    plots:
+      - ${paths.figures_dir}/fig_2_12_horizon.png:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/horizon_study.json:
+          cache: false
+
+  # NL1 (80-sample history) for Chapter 3, on the data of all three generations
+  train_nl1:
+    cmd: python stages/train.py model=nl1 train.generation=3 train.datasets=[gen1,gen2,gen3]
+      +train.repeat.gen2=25 +train.repeat.gen3=25
+    deps:
+      - stages/train.py
+      - src/ddtp/pipeline/train.py
+      - src/ddtp/model
+      - src/ddtp/experiments
+      - ${paths.logs_dir}/gen1.parquet
+      - ${paths.logs_dir}/gen2.parquet
+      - ${paths.logs_dir}/gen3.parquet
+    params:
+      - conf/config.yaml:
+      - conf/model/nl1.yaml:
+      - conf/train/default.yaml:
+      - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [train]
+    outs:
+      - ${paths.ann_dir}/nl1_gen3
+    metrics:
+      - ${paths.metrics_dir}/train_nl1_gen3.json:
           cache: false

@@ -59,3 +59,25 @@ def test_an_infeasible_qp_is_reported_not_used():
     # nothing moved: the reported input is the (projected) start, not OSQP's garbage
     assert sol.stats["iterations"] == 1
     assert np.all(np.isfinite(sol.r_m))
+
+
+def test_input_smoothness_term_smooths_the_input_and_is_scored():
+    import pytest
+
+    from ddtp.optim.stage2 import input_difference_operators
+
+    rough_p = toy_problem()
+    smooth_p = dataclasses.replace(rough_p, w_in=1.0)
+    rough, smooth = solve_axis(rough_p, Stage2Settings()), solve_axis(smooth_p, Stage2Settings())
+    assert rough.success and smooth.success, (rough.status, smooth.status)
+    d2 = input_difference_operators(rough_p.n)[1]
+    energy = lambda sol: float(np.sum((d2 @ (sol.r_m * 1e6)) ** 2))  # noqa: E731
+    assert energy(smooth) < 0.8 * energy(rough)
+    # the SQP's merit history decreases with the term included, and the term is scored
+    phis = [phi for _, phi in smooth.stats["history"]]
+    assert all(b <= a + 1e-9 for a, b in zip(phis, phis[1:]))
+    g, _ = smooth_p.gamma(smooth.r_m * 1e6, jacobian=False)
+    assert smooth.objective == pytest.approx(smooth_p.merit(g, smooth.r_m * 1e6), rel=1e-9)
+    assert smooth_p.merit(g, smooth.r_m * 1e6) > rough_p.merit(g)  # same output, plus w ||D2 r||^2 > 0
+    with pytest.raises(ValueError, match="needs the input"):
+        smooth_p.merit(g)

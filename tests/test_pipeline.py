@@ -23,7 +23,7 @@ pytestmark = pytest.mark.slow
 
 STAGES = {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train_gen1", "model_accuracy", "benchmarks",
           "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3", "experiments_opt@gen2", "experiments_opt@gen3",
-          "train_opt@gen2", "train_opt@gen3", "ch2_results@1", "ch2_results@3", "table_2_2"}
+          "train_opt@gen2", "train_opt@gen3", "ch2_results@1", "ch2_results@3", "table_2_2", "ch2_figures"}
 
 
 def sh(args, cwd, check=True, timeout=900):
@@ -53,6 +53,12 @@ def project(tmp_path_factory):
             (dst / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dst / rel)
     (dst / "params.yaml").write_text("profile: smoke\n")
+    # the a_max sweep of Fig. 2.11 fans ch2_results out in dvc.yaml (from conf/optim/default.yaml, not
+    # the profile): in CI it is Table 2.2's two points, which also exercises the sweep's fan-out
+    optim = dst / "conf/optim/default.yaml"
+    text = optim.read_text()
+    assert "  a_max: [0.1, 0.3, 1, 2, 3, 10]" in text
+    optim.write_text(text.replace("  a_max: [0.1, 0.3, 1, 2, 3, 10]", "  a_max: [1, 3]"))
     (dst / "dvc.lock").unlink(missing_ok=True)  # the committed lock is the default profile's: start from nothing
     sh(["git", "init", "-q"], dst)
     sh(["git", "add", "-A"], dst)
@@ -73,8 +79,27 @@ def test_repro_runs_every_stage_and_writes_the_reports(project):
     bench = (root / "reports/benchmarks.md").read_text()
     assert "trajectory-s per s" in bench and "samples per s" in bench
     for f in ("models/ann/nl2_gen1/x.pt", "models/ann/nl2_gen1/y.pt", "models/linear/lti.json",
-              "data/raw/experiments/gen1.parquet", "reports/figures/fig_2_5_training_data_gen1.png"):
+              "data/raw/experiments/gen1.parquet", "reports/figures/fig_2_5_training_data_gen1.png",
+              "models/ann/nl2_gen3/x.pt", "data/raw/experiments/gen3.parquet", "reports/figures/fig_2_8_letter_r.png",
+              "reports/figures/fig_2_10_letter_r.png", "reports/figures/fig_2_6_ann_sigma.png"):
         assert (root / f).is_file(), f
+
+
+def test_retraining_cycle_and_table_2_2(project):
+    root, _ = project
+    for k in (2, 3):  # generation k continues from k-1 and reports k-1's sigma on the inputs k-1 optimised
+        m = json.loads((root / f"reports/metrics/train_nl2_gen{k}.json").read_text())
+        assert m["newest_set"] == f"gen{k}"
+        assert 0 < m["x"]["sigma_start_model_on_newest_um"] < 1e4 and m["x"]["epochs"] == 1  # smoke continue_epochs
+        inputs = json.loads((root / f"reports/metrics/retrain_inputs_gen{k}.json").read_text())
+        assert inputs["model"].endswith(f"nl2_gen{k - 1}") and inputs["trajectories"] == 2  # optimised + stage 1
+    table = (root / "reports/tables/table_2_2.md").read_text()
+    rows = [ln for ln in table.splitlines() if ln.startswith("| letter_r")]
+    assert len(rows) == 4  # a_max 1 and 3, in the table and in the detail table
+    res = json.loads((root / "reports/metrics/ch2_results_a_max_1.json").read_text())
+    case = res["cases"]["letter_r"]
+    assert case["twin_um"]["optimised"]["L2_um"] < case["twin_um"]["baseline"]["L2_um"]
+    assert res["model"].endswith("nl2_gen3")
 
 
 def test_every_stage_logged_an_mlflow_run(project):
@@ -87,8 +112,7 @@ def test_every_stage_logged_an_mlflow_run(project):
     runs = client.search_runs([exp.experiment_id])
     stages = {r.data.tags["stage"] for r in runs}
     assert stages == {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train", "model_accuracy", "benchmarks",
-                      "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3", "experiments_opt@gen2", "experiments_opt@gen3",
-          "train_opt@gen2", "train_opt@gen3", "ch2_results@1", "ch2_results@3", "table_2_2"}
+                      "bench_stage2", "retrain_inputs", "ch2_results", "table_2_2", "ch2_figures"}
     for r in runs:  # every run carries the config, its metrics and at least one artifact
         assert r.data.params["profile_name"] == "smoke" and r.data.metrics, r.data.tags["stage"]
         assert client.list_artifacts(r.info.run_id), r.data.tags["stage"]
@@ -113,7 +137,10 @@ def test_changed_value_reruns_only_its_readers(project):
     assert (change["old"], change["new"]) == (20, 16)
     res = sh([sys.executable, "-m", "dvc", "repro"], root)
     assert "sysid" in ran(res.stdout)
-    assert ran(res.stdout) <= {"sysid", "model_accuracy", "benchmarks", "bench_stage2"}  # the last reads the linear model
+    # everything that reads the linear model, and what depends on those
+    assert ran(res.stdout) <= {"sysid", "model_accuracy", "benchmarks", "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3",
+                               "experiments_opt@gen2", "experiments_opt@gen3", "train_opt@gen2", "train_opt@gen3",
+                               "ch2_results@1", "ch2_results@3", "table_2_2", "ch2_figures"}
 
     f = root / "conf/plant/stage_twin.yaml"
     f.write_text(f.read_text().replace("slow_factor: 8.0", "slow_factor: 7.0"))

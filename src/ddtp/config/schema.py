@@ -252,6 +252,7 @@ class Stage2Config:
     trust_radius_um: float = _f(**POS)
     osqp_eps_abs: float = _f(**POS)
     osqp_eps_rel: float = _f(**POS)
+    input_smoothness: float = _f(**NONNEG)
 
 
 @dataclass
@@ -260,6 +261,20 @@ class ResultsConfig:
     ann: str = _f()
     seed: int = _f(ge=0)
     table_a_max: list[float] = _f(**POS)
+
+
+@dataclass
+class TradeoffConfig:
+    a_max: list[float] = _f(**POS)
+    baseline_duration_range_s: list[float] = _f(increasing=True, **POS)
+    baseline_points: int = _f(ge=2)
+
+
+@dataclass
+class HorizonStudyConfig:
+    n_points: int = _f(ge=4)
+    tolerance_m: float = _f(**POS)
+    horizons: list[int] = _f(ge=4)
 
 
 @dataclass
@@ -272,6 +287,8 @@ class OptimConfig:
     stage1: Stage1Config = field(default_factory=Stage1Config)
     stage2: Stage2Config = field(default_factory=Stage2Config)
     results: ResultsConfig = field(default_factory=ResultsConfig)
+    tradeoff: TradeoffConfig = field(default_factory=TradeoffConfig)
+    horizon_study: HorizonStudyConfig = field(default_factory=HorizonStudyConfig)
 
 
 @dataclass

@@ -137,6 +137,7 @@ class Stage1Result:
     success : whether IPOPT reported an optimal (or acceptable) solution
     status : IPOPT's return status
     stats : iterations, wall time, objective
+    z_m : (N, n_z) the model's state at the points (the receding horizon starts from it)
     """
 
     s_m: FloatArray
@@ -148,6 +149,7 @@ class Stage1Result:
     success: bool
     status: str
     stats: dict[str, Any] = field(default_factory=dict)
+    z_m: FloatArray | None = None   # (N, n_z) model state at the points
 
 
 def frame_angles(points: FloatArray, closed: bool) -> FloatArray:
@@ -298,13 +300,44 @@ def _crossing_times(p: Stage1Problem, t_f: FloatArray, r_f: FloatArray, xi: Floa
     return t_k
 
 
-def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) -> Stage1Result:
-    """Solve (2.8) with IPOPT; the Result carries the status, never a silent failure."""
-    n = p.n_points
-    if n < 4:
-        raise ValueError(f"stage 1 needs at least 4 points, got {n}")
-    s, xi = p.contour.sample(n)
+@dataclass
+class Window:
+    """One receding-horizon piece of (2.8): the points ``start`` .. ``stop - 1`` of the full
+    discretisation (:func:`ddtp.optim.receding.solve_stage1_receding`).
+
+    z0_m, r0_m: state and input at point ``start``, fixed (None: the start, at rest at a free r_0);
+    prev: (r, gamma, Delta tau) of the point before ``start``, so that (2.8j) and the input's
+    acceleration limit hold across the junction; guess: (Delta tau, r, z) over the window;
+    terminal: impose the end condition at the window's last point even if it is not the contour's
+    (a terminal constraint: the stage could stop there, so the next window is feasible too)."""
+
+    start: int
+    stop: int
+    z0_m: FloatArray | None = None
+    r0_m: FloatArray | None = None
+    prev: tuple[FloatArray, FloatArray, float] | None = None
+    guess: tuple[FloatArray, FloatArray, FloatArray] | None = None
+    terminal: bool = True
+
+
+def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, window: Window | None = None) -> Stage1Result:
+    """Solve (2.8) with IPOPT; the Result carries the status, never a silent failure.
+
+    With ``window``, only that piece of the discretisation (its times start at 0); the end
+    condition applies only to the window that reaches the last point."""
+    n_all = p.n_points
+    if n_all < 4:
+        raise ValueError(f"stage 1 needs at least 4 points, got {n_all}")
+    s, xi = p.contour.sample(n_all)
     alpha = frame_angles(xi, p.contour.closed)
+    first, final = True, True
+    if window is not None:
+        if not 0 <= window.start < window.stop <= n_all or window.stop - window.start < 3:
+            raise ValueError(f"window [{window.start}, {window.stop}) must hold 3 or more of the {n_all} points")
+        sl = slice(window.start, window.stop)
+        s, xi, alpha = s[sl], xi[sl], alpha[sl]
+        first, final = window.start == 0 and window.z0_m is None, window.stop == n_all or window.terminal
+    n = len(s)
     a, b, c, d = p.model.A, p.model.B, p.model.C, p.model.D
     nz = a.shape[0]
     z0 = -np.linalg.solve(a, b @ xi[0])  # initial guess: at rest at Xi_0
@@ -316,10 +349,15 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
     z = opti.variable(n, nz)         # mm (the model is linear: states scale with positions)
     am, bm = ca.DM(a), ca.DM(b)
     rest = -np.linalg.solve(a, b)  # z at rest under a constant input r: z = -A^{-1} B r
-    opti.subject_to(z[0, :].T == ca.mtimes(ca.DM(rest), r[0, :].T))  # the stage waits at rest at r_0
+    if first:
+        opti.subject_to(z[0, :].T == ca.mtimes(ca.DM(rest), r[0, :].T))  # the stage waits at rest at r_0
+    else:
+        assert window is not None and window.z0_m is not None and window.r0_m is not None
+        opti.subject_to(z[0, :].T == ca.DM(window.z0_m * MM))
+        opti.subject_to(r[0, :].T == ca.DM(window.r0_m * MM))
     if p.end_condition not in ("hold", "rest", "free"):
         raise ValueError(f"end_condition must be 'hold', 'rest' or 'free', got {p.end_condition!r}")
-    if p.end_condition == "rest":
+    if p.end_condition == "rest" and final:
         opti.subject_to(z[n - 1, :].T == ca.mtimes(ca.DM(rest), r[n - 1, :].T))
     # one interval as a compact SX function, mapped over all intervals (small expression graph,
     # cheap exact derivatives)
@@ -375,8 +413,9 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
     # on that branch, millimetres off the contour (letters u and h at a_max 3, where the path
     # bound is 14.6 ms).  From rest the output moves along the chord, so the path argument of
     # max_step does not apply to this step.
-    tau_hi[0] = max(tau_max, tau_rk4)
-    if p.end_condition == "rest":  # coming to rest takes the stage's settling time
+    if first:
+        tau_hi[0] = max(tau_max, tau_rk4)
+    if p.end_condition == "rest" and final:  # coming to rest takes the stage's settling time
         tau_hi[-3:] = max(tau_max, tau_rk4)
     opti.subject_to(opti.bounded(p.tau_min_s, tau, ca.DM(tau_hi)))
     dg = gamma[1:, :] - gamma[:-1, :]
@@ -388,6 +427,11 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
     amax = p.a_max_m_s2 * MM
     for j in range(2):
         opti.subject_to(opti.bounded(-amax * tt, d2g[:, j], amax * tt))
+    if not first and window is not None and window.prev is not None:  # (2.8j) across the junction
+        r_p, g_p, tau_p = window.prev
+        for j in range(2):
+            tp = tau_p * tau[0]
+            opti.subject_to(opti.bounded(-amax * tp, gamma[1, j] - 2 * gamma[0, j] + g_p[j] * MM, amax * tp))
     d2r = (r[2:, :] - 2 * r[1:-1, :] + r[:-2, :]) / ca.repmat(tt, 1, 2) / MM  # m/s^2, as in (2.8a)
     if p.input_a_max_m_s2 is not None:
         ain = p.input_a_max_m_s2 * MM
@@ -395,14 +439,23 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
         for j in range(2):
             opti.subject_to(opti.bounded(-ain * tt, d2r_raw[:, j], ain * tt))
             # from rest before the start, and into rest after the end (r_{-1} = r_0, r_N = r_{N-1})
-            opti.subject_to(opti.bounded(-ain * tau[0] ** 2, r[1, j] - r[0, j], ain * tau[0] ** 2))
-            opti.subject_to(opti.bounded(-ain * tau[-1] ** 2, r[n - 1, j] - r[n - 2, j], ain * tau[-1] ** 2))
-    if p.end_condition == "hold":
+            if first:
+                opti.subject_to(opti.bounded(-ain * tau[0] ** 2, r[1, j] - r[0, j], ain * tau[0] ** 2))
+            elif window is not None and window.prev is not None:
+                r_p, _, tau_p = window.prev
+                tp = tau_p * tau[0]
+                opti.subject_to(opti.bounded(-ain * tp, r[1, j] - 2 * r[0, j] + r_p[j] * MM, ain * tp))
+            if final:
+                opti.subject_to(opti.bounded(-ain * tau[-1] ** 2, r[n - 1, j] - r[n - 2, j], ain * tau[-1] ** 2))
+    if p.end_condition == "hold" and final:
         excess = excess + _hold_constraints(opti, p, z[n - 1, :].T, r[n - 1, :].T, xi[-1] * MM, alpha[-1])
     opti.minimize(ca.sum1(tau) + w * ca.sumsqr(d2r) + excess)
 
     # initial guess: a feasible traversal (see initial_guess)
-    dt0, r_init, z_init = initial_guess(p, s, xi, tau_max)
+    if window is not None and window.guess is not None:
+        dt0, r_init, z_init = window.guess
+    else:
+        dt0, r_init, z_init = initial_guess(p, s, xi, tau_max)
     opti.set_initial(tau, dt0)
     opti.set_initial(r, r_init * MM)
     opti.set_initial(z, z_init * MM)
@@ -425,9 +478,10 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None) 
     r_v = np.asarray(sol.value(r), dtype=float) / MM
     g_v = np.asarray(sol.value(gamma), dtype=float) / MM
     nu2_v = np.asarray(sol.value(nu2), dtype=float).ravel() / MM
+    z_v = np.asarray(sol.value(z), dtype=float).reshape(n, nz) / MM
     t = np.concatenate([[0.0], np.cumsum(tau_v)])
     return Stage1Result(
-        s_m=s, t_s=t, r_m=r_v, gamma_m=g_v, deviation_m=nu2_v, duration_s=float(t[-1]), success=ok, status=status,
+        s_m=s, t_s=t, r_m=r_v, gamma_m=g_v, deviation_m=nu2_v, duration_s=float(t[-1]), success=ok, status=status, z_m=z_v,
         stats={"iterations": int(stats.get("iter_count", -1)), "solve_s": wall,
                "objective": float(sol.value(opti.f)), "n_points": n},
     )

@@ -68,6 +68,7 @@ class Stage2Settings:
     osqp_eps_rel: float = 1.0e-4
     osqp_max_iter: int = 10000
     time_limit_s: float = 600.0
+    input_smoothness: float = 0.0        # w of + w ||D2 r||^2 (um^2 per um^2 of input second difference)
 
 
 @dataclass
@@ -159,6 +160,7 @@ class AxisProblem:
     tail: int
     rho_tol: float
     rho_lim: float
+    w_in: float = 0.0           # input smoothness: + w_in ||D2 r||^2 (not in (2.10); see Stage2Settings)
 
     @property
     def n(self) -> int:
@@ -172,12 +174,19 @@ class AxisProblem:
         g, jac = output_and_jacobian(self.model, r_um / UM, self.tail, jacobian)
         return g * UM, jac
 
-    def merit(self, gamma_um: FloatArray) -> float:
-        """phi: (2.10a) plus the exact L1 penalties of (2.10c-f)."""
+    def merit(self, gamma_um: FloatArray, r_um: FloatArray | None = None) -> float:
+        """phi: (2.10a) plus the exact L1 penalties of (2.10c-f), plus w_in ||D2 r||^2 when w_in > 0
+        (then ``r_um`` is required)."""
+        smooth = 0.0
+        if self.w_in > 0:
+            if r_um is None:
+                raise ValueError("merit with input smoothness needs the input r")
+            d2 = input_difference_operators(self.n)[1] @ r_um
+            smooth = self.w_in * float(d2 @ d2)
         e = gamma_um - self.target_um
         pos = lambda x: np.maximum(x, 0.0).sum()  # noqa: E731
         d1, d2 = np.diff(gamma_um), np.diff(gamma_um, 2)
-        return float(
+        return smooth + float(
             e @ e
             + self.rho_tol * pos(np.abs(e) - self.tol_um)
             + self.rho_lim * (pos(np.abs(d1) - self.v_out_um) + pos(np.abs(d2) - self.a_out_um)
@@ -198,7 +207,7 @@ def axis_problems(p: Stage2Problem, settings: Stage2Settings) -> list[AxisProble
             model=model, target_um=target[:, j] * UM, r_init_um=p.r_init_m[:, j] * UM, tol_um=p.tolerance_m * UM,
             lo_um=lo * UM, hi_um=hi * UM, v_out_um=p.v_max_m_s * p.dt_s * UM, a_out_um=p.a_max_m_s2 * p.dt_s**2 * UM,
             v_in_um=p.input_v_max_m_s * p.dt_s * UM, a_in_um=p.input_a_max_m_s2 * p.dt_s**2 * UM, tail=p.tail,
-            rho_tol=settings.tolerance_penalty, rho_lim=settings.limit_penalty,
+            rho_tol=settings.tolerance_penalty, rho_lim=settings.limit_penalty, w_in=settings.input_smoothness,
         ))
     return out
 
@@ -253,6 +262,9 @@ class _AxisQP:
         self.di1, self.di2, self.e1, self.e2 = di1, di2, e1, e2
         p_diag = np.concatenate([np.full(n, 1e-8), np.full(no, 2.0), np.zeros(nt + nv + na)])
         self.P = sp.diags(p_diag, format="csc")
+        self._smooth = 2.0 * ap.w_in * (di2.T @ di2).tocsc() if ap.w_in > 0 else None
+        if self._smooth is not None:  # + w ||D2 (r + d)||^2: Hessian 2 w D2'D2 on d, gradient 2 w D2'D2 r
+            self.P = sp.block_diag([sp.diags(np.full(n, 1e-8)) + self._smooth, sp.diags(p_diag[n:])], format="csc")
         self.q = np.concatenate([np.zeros(n + no), np.full(nt, ap.rho_tol), np.full(nv + na, ap.rho_lim)])
         self.solver: osqp.OSQP | None = None
         self._pattern: NDArray[np.int32] | None = None
@@ -289,14 +301,18 @@ class _AxisQP:
         """Step d (um) of the QP, OSQP's status and iterations; d is None unless solved."""
         a = self._matrix(jac)
         lo, hi = self._bounds(e0, r_um, radius)
+        q = self.q
+        if self._smooth is not None:
+            q = self.q.copy()
+            q[: self.ap.n] = self._smooth @ r_um
         if self.solver is None or self._pattern is None or not np.array_equal(a.indices, self._pattern):
             s = self.settings
             self.solver = osqp.OSQP()
-            self.solver.setup(self.P, self.q, a, lo, hi, verbose=False, polishing=True, warm_starting=True,
+            self.solver.setup(self.P, q, a, lo, hi, verbose=False, polishing=True, warm_starting=True,
                               eps_abs=s.osqp_eps_abs, eps_rel=s.osqp_eps_rel, max_iter=s.osqp_max_iter)
             self._pattern = a.indices.copy()
         else:
-            self.solver.update(Ax=a.data, l=lo, u=hi)
+            self.solver.update(q=q, Ax=a.data, l=lo, u=hi)
         res = self.solver.solve(raise_error=False)
         status = res.info.status
         if res.info.status_val not in [int(v) for v in _OK]:
@@ -333,7 +349,7 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
     t0 = time.perf_counter()
     r = project_inputs(ap, ap.r_init_um.copy())
     gamma, jac = ap.gamma(r)
-    phi = ap.merit(gamma)
+    phi = ap.merit(gamma, r)
     qp = _AxisQP(ap, s)
     radius = s.trust_radius_um
     history = [(0.0, phi)]
@@ -350,13 +366,13 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
         if d is None:
             status = f"qp_failed: OSQP {qp_status} at iteration {it}"
             break
-        pred = phi - ap.merit(gamma + jac @ d)
+        pred = phi - ap.merit(gamma + jac @ d, r + d)
         if pred <= s.rel_tolerance * max(phi, 1.0):
             status, success = "converged", True
             break
         tj = time.perf_counter()
         g_new, _ = ap.gamma(r + d, jacobian=False)
-        phi_new = ap.merit(g_new)
+        phi_new = ap.merit(g_new, r + d)
         ratio = (phi - phi_new) / pred
         step = float(np.max(np.abs(d)))
         if ratio >= s.accept_ratio:

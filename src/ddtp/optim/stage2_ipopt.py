@@ -221,11 +221,13 @@ def build_nlp(ap: AxisProblem, formulation: str = "lifted", derivatives: str = "
     gp = ca.MX.sym("gamma", no)
     y = z if z is not None else gp                                # the output the objective sees
     e = y - ca.DM(ap.target_um)
+    di1, di2 = input_difference_operators(n)
     e1 = sp.diags([-np.ones(nv), np.ones(nv)], [0, 1], shape=(nv, no), format="csc")
     e2 = sp.diags([np.ones(na), -2 * np.ones(na), np.ones(na)], [0, 1, 2], shape=(na, no), format="csc")
-    di1, di2 = input_difference_operators(n)
     d1y, d2y = ca.mtimes(ca.DM(e1), y), ca.mtimes(ca.DM(e2), y)
     f_e = ca.sumsqr(e) + ap.rho_tol * ca.sum1(s_t) + ap.rho_lim * (ca.sum1(s_v) + ca.sum1(s_a))
+    if ap.w_in > 0:  # the input smoothness term of ddtp.optim.stage2 (quadratic in r)
+        f_e = f_e + ap.w_in * ca.sumsqr(ca.mtimes(ca.DM(di2), r))
     parts = [  # (expression, lower, upper)
         (e - s_t, -inf, ap.tol_um), (e + s_t, -ap.tol_um, inf),
         (d1y - s_v, -inf, ap.v_out_um), (d1y + s_v, -ap.v_out_um, inf),
@@ -327,7 +329,7 @@ def solve_axis_ipopt(
 
     g_torch, _ = ap.gamma(r_opt, jacobian=False)
     g_init, _ = ap.gamma(r0, jacobian=False)
-    phi = ap.merit(g_torch)
+    phi = ap.merit(g_torch, r_opt)
     g_ca = np.asarray(gamma_fn(r_opt), dtype=float).ravel()
     return AxisSolution(
         r_m=r_opt / UM, gamma_m=g_torch / UM, objective=phi, success=status in _SUCCESS, status=status,
@@ -338,10 +340,10 @@ def solve_axis_ipopt(
             "hessian": hessian,
             "formulation": formulation,
             "derivatives": derivatives,
-            "objective_initial_um2": ap.merit(g_init),
+            "objective_initial_um2": ap.merit(g_init, r0),
             "objective_um2": phi,
             "objective_ipopt_um2": float(sol["f"]),     # slack form, float64 CasADi network
-            "objective_casadi_merit_um2": ap.merit(g_ca),
+            "objective_casadi_merit_um2": ap.merit(g_ca, r_opt),
             "gamma_float32_vs_float64_um": float(np.max(np.abs(g_torch - g_ca))),
             "history": recorder.history,                # (wall s, IPOPT's f) per iterate
             "inf_pr": list(st.get("iterations", {}).get("inf_pr", [])),

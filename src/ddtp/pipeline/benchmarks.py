@@ -88,6 +88,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         f"## ANN training ({name})",
         "",
         markdown_table(train_rows, list(train_rows[0].keys()), digits=2),
+        *_optimisation_section(cfg, mdir),
     ]
     out = ctx.out(cfg.paths.reports_dir) / "benchmarks.md"
     write_text(out, "\n".join(lines) + "\n")
@@ -104,3 +105,38 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     print(f"benchmarks: twin {best['trajectory-s per s']:.0f} trajectory-s per s (batch {best['batch size']}), "
           f"n4sid {sysid['n4sid_s']:.2f} s, training {train['x']['samples_per_s']:.0f} samples/s -> {out.relative_to(ctx.out_root)}")
     return metrics
+
+
+def _optimisation_section(cfg: Config, mdir: Any) -> list[str]:
+    """Stage-1 and stage-2 time per shape (the ch2_results runs at Table 2.2's a_max), and the
+    side-by-side stage-2 benchmark against IPOPT (bench_stage2)."""
+    from ddtp.pipeline.ch2_results import tag
+
+    rows = []
+    for a in cfg.optim.results.table_a_max:
+        m = read_json(mdir / f"ch2_results_{tag(a)}.json")
+        for shape, c in m["cases"].items():
+            it = c.get("stage2_iterations", {})
+            rows.append({"shape": shape, "a_max": f"{a:g}", "stage 1 points N": c["stage1_points"],
+                         "stage 1 iterations": c["stage1_iterations"], "stage 1 s": c["stage1_solve_s"],
+                         "stage 2 samples M": c["samples"], "stage 2 iterations x / y": f"{it.get('x')} / {it.get('y')}",
+                         "stage 2 s": c.get("stage2_solve_s"), "converged": "yes" if c["success"] else "no"})
+    b = read_json(mdir / "bench_stage2.json")
+    brows = [{k: r[k] for k in ("axis", "solver", "objective µm²", "status", "iterations", "wall s",
+                                "vs ours: time to equal objective (ours / theirs, s)")} for r in b["rows"]]
+    return [
+        "",
+        "## Two-stage optimisation per shape (ch2_results)",
+        "",
+        f"Stage 1 (CasADi + IPOPT/MUMPS, linear model) and stage 2 (our Gauss-Newton SQP + OSQP, ANN "
+        f"`{cfg.optim.results.ann}`, both axes; M includes the {cfg.optim.settle_s:g} s held tail's outputs in its cost) "
+        "as timed inside the `ch2_results` stages.",
+        "",
+        markdown_table(rows, list(rows[0].keys()), digits=2) if rows else "(no shapes)",
+        "## Stage 2 against IPOPT on one instance (bench_stage2)",
+        "",
+        f"Letter r, a_max {cfg.optim.a_max_m_s2:g}, M = {b['M']} + {b['tail']} held samples, same start, same scoring "
+        "(details: `reports/benchmarks_stage2.md`).",
+        "",
+        markdown_table(brows, list(brows[0].keys()), digits=2),
+    ]

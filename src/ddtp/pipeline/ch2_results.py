@@ -90,12 +90,16 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         base, opt = case["twin_um"]["baseline"], case["twin_um"]["optimised"]
         case["improvement_pct"] = {k: 100.0 * (1.0 - opt[k] / base[k]) for k in base}
         traces[f"{name}/xi_bar"] = res.xi_bar_m
+        traces[f"{name}/optimised/predicted"] = res.stage2.gamma_m  # the ANN's prediction, same samples
+        traces[f"{name}/duration_s"] = np.array(res.duration_s)
+        traces[f"{name}/kinematic_duration_s"] = np.array(prof.duration)
         cases[name] = case
         print(f"{name} a_max {oc.a_max_m_s2:g}: T {res.duration_s:.3f} s; L2 optimised {opt['L2_um']:.1f}, "
               f"baseline {base['L2_um']:.1f}, stage 1 {case['twin_um']['stage1']['L2_um']:.1f} um; "
               f"{wall:.1f} s; {res.stage1.status}; {res.stage2.status}")
     metrics = {"a_max_m_s2": oc.a_max_m_s2, "model": oc.results.ann, "cases": cases,
                "all_improve": all(v > 0 for c in cases.values() for v in c["improvement_pct"].values())}
+    traces["model"] = np.array(oc.results.ann)
     out_npz = ctx.out(cfg.paths.results_dir) / f"{tag(oc.a_max_m_s2)}.npz"
     out_npz.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(out_npz) as tmp:

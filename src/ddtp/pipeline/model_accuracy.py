@@ -8,7 +8,10 @@ in micrometres; the table gives its mean mu and standard deviation sigma
 - for the ANN (2.4) on its training and validation trajectories,
 
 beside the thesis's values (Table 2.1: linear on its training set, ANN on its validation set).
-The letters-after-optimisation columns are filled once the optimiser exists (Sec. 2.4).
+The letters-after-optimisation columns (a_max 1 and 3, Table 2.2's ``optim.results.table_a_max``):
+both models on the optimised inputs of the letters u, r, c, h and their outputs on the twin, from
+the ``ch2_results`` traces; the ANN there is the one that optimised them (``optim.results.ann``,
+generation 3 of the retraining cycle).
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import pandas as pd
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
-from ddtp.experiments.dataset import TrajectorySet
+from ddtp.experiments.dataset import Trajectory, TrajectorySet
 from ddtp.io import atomic_path, read_json, write_json, write_text
 from ddtp.model.ann import AxisANN
 from ddtp.pipeline.train import AXES, checkpoint_dir
@@ -49,6 +52,22 @@ def stats(err: np.ndarray) -> dict[str, list[float]]:
     return {"mu_um": [float(v * 1e6) for v in err.mean(axis=0)], "sigma_um": [float(v * 1e6) for v in err.std(axis=0)]}
 
 
+LETTERS = ("letter_u", "letter_r", "letter_c", "letter_h")
+
+
+def letters_after_optimisation(cfg: Config, ctx: StageContext, linear: LTIModel, a_max: float) -> dict[str, dict[str, list[float]]]:
+    """Prediction errors of both models on the letters' optimised inputs at ``a_max`` (twin outputs)."""
+    from ddtp.pipeline.ch2_results import tag
+
+    npz = np.load(ctx.inp(cfg.paths.results_dir) / f"{tag(a_max)}.npz")
+    names = [n for n in LETTERS if f"{n}/optimised/r" in npz]
+    logs = TrajectorySet([Trajectory(npz[f"{n}/optimised/r"], {"shape": n}, npz[f"{n}/optimised/gamma"]) for n in names])
+    expect = {"history": cfg.model.history, "rate_hz": float(cfg.model.rate_hz)}
+    folder = ctx.inp(cfg.optim.results.ann)
+    ann = {ax: AxisANN.load(folder / f"{ax}.pt", expect={**expect, "axis": ax}) for ax in AXES}
+    return {"linear": stats(linear_errors(linear, logs, 1.0 / cfg.plant.input_rate_hz)), "nonlinear": stats(ann_errors(ann, logs))}
+
+
 def build_rows(ours: dict[str, dict[str, dict[str, list[float]]]], thesis: dict[str, Any]) -> list[dict[str, Any]]:
     rows = []
     ref = {(r["model"], r["axis"]): r for r in thesis["table_2_1"]["rows"]}
@@ -60,7 +79,8 @@ def build_rows(ours: dict[str, dict[str, dict[str, list[float]]]], thesis: dict[
                 "train_mu": ours[model]["train"]["mu_um"][k], "train_sigma": ours[model]["train"]["sigma_um"][k],
                 "val_mu": ours[model]["validation"]["mu_um"][k], "val_sigma": ours[model]["validation"]["sigma_um"][k],
                 "thesis_train_val_mu": t["train_val_mu"], "thesis_train_val_sigma": t["train_val_sigma"],
-                "amax1_mu": None, "amax1_sigma": None, "amax3_mu": None, "amax3_sigma": None,
+                **{f"amax{a}_{q}": (ours[model][f"amax{a}"][f"{q}_um"][k] if f"amax{a}" in ours[model] else None)
+                   for a in (1, 3) for q in ("mu", "sigma")},
                 "thesis_amax1_mu": t["amax1_mu"], "thesis_amax1_sigma": t["amax1_sigma"],
                 "thesis_amax3_mu": t["amax3_mu"], "thesis_amax3_sigma": t["amax3_sigma"],
             })
@@ -83,8 +103,9 @@ def markdown(rows: list[dict[str, Any]], ratio: list[float], cfg: Config, counts
         "prediction) per axis. *Train*: the data each model was fitted on (linear: the random trajectories of the",
         "train split; ANN: all train-split trajectories). *Validation*: the same held-out trajectories (20 %, split",
         "by trajectory) for both models. The thesis reports the linear model on its training set and the ANN on its",
-        "validation set (its “train/val” column). The a_max columns (letters after optimisation) come with the",
-        "optimiser (Sec. 2.4); until then they show –.",
+        "validation set (its “train/val” column). The a_max columns: the letters u, r, c, h after optimisation at",
+        f"that a_max (their optimised inputs and twin outputs, `ch2_results`), the ANN being `{cfg.optim.results.ann}`,",
+        "the one that optimised them.",
         "",
         head,
         "|" + "---|" * 16,
@@ -124,6 +145,11 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "linear": {"train": stats(linear_errors(linear, lin_train, dt)), "validation": stats(linear_errors(linear, val, dt))},
         "nonlinear": {"train": stats(ann_errors(ann, train)), "validation": stats(ann_errors(ann, val))},
     }
+    for a in cfg.optim.results.table_a_max:
+        if float(a) in (1.0, 3.0):
+            after = letters_after_optimisation(cfg, ctx, linear, float(a))
+            for m in ours:
+                ours[m][f"amax{int(a)}"] = after[m]
     ratio = [ours["linear"]["validation"]["sigma_um"][k] / ours["nonlinear"]["validation"]["sigma_um"][k] for k in range(2)]
     rows = build_rows(ours, thesis)
     counts = {"val_trajectories": len(val), "val_samples": val.total_samples, "train_trajectories": len(train),

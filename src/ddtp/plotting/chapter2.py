@@ -122,3 +122,76 @@ def fig_training_curves(curves: Mapping[str, Sequence[float]], path: str | Path)
     ax.legend()
     ax.set_title("ANN training: prediction error on validation trajectories", fontsize=9)
     _save(fig, path)
+
+
+def _progress(c: Contour, gamma: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Distance to Xi and the arc length of the closest point, unwrapped over a closed contour's seam."""
+    d, s = c.project(gamma)
+    if c.closed:
+        s = np.where(np.arange(len(s)) == 0, np.where(s[0] > c.length / 2, s[0] - c.length, s[0]), s)  # start at 0, not L
+        jumps = np.diff(s)
+        s = s - np.concatenate([[0.0], np.cumsum(np.where(jumps < -c.length / 2, -c.length, 0.0)
+                                                  + np.where(jumps > c.length / 2, c.length, 0.0))])
+    return d, s
+
+
+TRACE_STYLE = {"baseline": ("tab:red", "non-optimised"), "kinematic": ("tab:orange", "kinematic time-optimal"),
+               "stage1": ("tab:blue", "stage 1 only"), "optimised": ("tab:green", "optimised (stage 2)")}
+
+
+def fig_xy_detail(c: Contour, outputs: Mapping[str, NDArray[np.float64]], tolerance_m: float, title: str,
+                  path: str | Path, half_width_m: float = 4e-4, centre_m: NDArray[np.float64] | None = None) -> None:
+    """Fig. 2.8 / 2.9: the outputs on the twin in the plane, and a detail at ``centre_m`` (default:
+    where the baseline strays most)."""
+    fig, (ax, det) = plt.subplots(1, 2, figsize=(10, 4.6))
+    if centre_m is None:
+        worst = outputs["baseline"][np.argmax(c.distance(outputs["baseline"]))] if "baseline" in outputs else c.vertices[0]
+        _, s_w = c.project(worst[None, :])
+        centre = c.point_at(s_w)[0]
+    else:
+        centre = np.asarray(centre_m, dtype=float)
+    for a in (ax, det):
+        _outline(a, c, color="k", lw=0.8, label="target Ξ")
+        for kind, g in outputs.items():
+            col, lab = TRACE_STYLE.get(kind, ("gray", kind))
+            a.plot(g[:, 0] * 1e3, g[:, 1] * 1e3, color=col, lw=1.0, label=lab)
+        a.set_aspect("equal")
+        a.set_xlabel("x [mm]")
+        a.set_ylabel("y [mm]")
+    # the tolerance band: the contour's samples with circles of radius mu would clutter; draw
+    # offset copies of the contour along its normals instead
+    s = np.linspace(0.0, c.length, 4000)
+    p, t = c.point_at(s), c.tangent_at(s)
+    n = np.column_stack([-t[:, 1], t[:, 0]])
+    for sign in (-1, 1):
+        q = p + sign * tolerance_m * n
+        det.plot(q[:, 0] * 1e3, q[:, 1] * 1e3, color="k", lw=0.5, ls=":")
+    det.set_xlim((centre[0] - half_width_m) * 1e3, (centre[0] + half_width_m) * 1e3)
+    det.set_ylim((centre[1] - half_width_m) * 1e3, (centre[1] + half_width_m) * 1e3)
+    det.set_title(f"detail: ±{tolerance_m * 1e6:.0f} µm band (dotted)", fontsize=9)
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(title, fontsize=9)
+    _save(fig, path)
+
+
+def fig_deviation_speed(c: Contour, outputs: Mapping[str, NDArray[np.float64]], rate_hz: float, title: str,
+                        path: str | Path) -> None:
+    """Fig. 2.10: deviation from Xi and the output's speed |d gamma/dt| against the progress s (the arc
+    length of the closest point of Xi; the projected speed ds/dt jumps wherever the output cuts a
+    corner and its closest point changes segment, so the speed itself is drawn)."""
+    fig, (top, bot) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    for kind, g in outputs.items():
+        col, lab = TRACE_STYLE.get(kind, ("gray", kind))
+        d, s = _progress(c, g)
+        top.plot(s * 1e3, d * 1e6, color=col, lw=0.9, label=lab)
+        speed = np.linalg.norm(np.diff(g, axis=0), axis=1) * rate_hz
+        bot.plot(s[1:] * 1e3, speed * 1e3, color=col, lw=0.9, label=lab)
+    top.set_ylabel("deviation [µm]")
+    top.set_yscale("log")
+    top.grid(alpha=0.3, which="both")
+    top.legend(fontsize=7)
+    top.set_title(title, fontsize=9)
+    bot.set_ylabel("speed |dγ/dt| [mm/s]")
+    bot.set_xlabel("progress s [mm]")
+    bot.grid(alpha=0.3)
+    _save(fig, path)

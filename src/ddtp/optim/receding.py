@@ -1,0 +1,94 @@
+"""Stage 1 (2.8) with a receding horizon (Sec. 2.5, "Effect of horizon length", Fig. 2.12).
+
+The one-shot problem over all N points is replaced by a sequence of problems over H points each:
+the window [k, k + H) is solved from the state and input the previous windows committed at
+point k, its first ``commit`` steps are kept, and the window moves on by that many points; the
+window that reaches the last point keeps everything.  Every window ends with the end condition
+(the held input keeps the model within mu of its last point, penalised): a terminal constraint
+without which a short window commits to speeds it cannot brake from before the next corner, and
+the next window is infeasible (measured: letter r, N = 128, H = 32, 16, 8 all failed).  (2.8j) and
+the input's acceleration limit hold across every junction (:class:`ddtp.optim.stage1.Window`).
+The initial guess of every window is the previous window's plan where they overlap, and the
+one-shot initial guess beyond it.
+
+The thesis reports the trajectory time and the computation time against H, both normalised by
+the one-shot solve (H = N = 128, 200 um band): the time grows as H shrinks, more for the
+airfoil, and the computation is least for the one-shot solve.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ddtp.optim.stage1 import Stage1Problem, Stage1Result, Window, initial_guess, max_step, solve_stage1
+
+FloatArray = np.ndarray
+
+
+@dataclass
+class RecedingResult:
+    """The stitched trajectory and the cost of getting it."""
+
+    t_s: FloatArray            # (N,) times at the points
+    r_m: FloatArray            # (N, 2) inputs at the points
+    gamma_m: FloatArray        # (N, 2) model outputs at the points
+    deviation_m: FloatArray    # (N,) nu_k2
+    problems: int              # number of windows solved
+    solve_s: float             # IPOPT time summed over the windows
+    wall_s: float              # wall time including the problem builds
+    success: bool              # every window solved
+    statuses: list[str]
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t_s[-1])
+
+
+def solve_stage1_receding(p: Stage1Problem, horizon: int, commit: int | None = None,
+                          ipopt_options: dict | None = None) -> RecedingResult:
+    """Solve (2.8) over windows of ``horizon`` points, keeping ``commit`` steps of each (default
+    horizon // 2).  ``horizon >= n_points`` is the one-shot solve."""
+    n = p.n_points
+    if horizon < 4:
+        raise ValueError(f"the horizon must hold at least 4 points, got {horizon}")
+    commit = max(1, horizon // 2) if commit is None else commit
+    if not 1 <= commit < horizon:
+        raise ValueError(f"commit must be in [1, horizon), got {commit} for horizon {horizon}")
+    t_wall = time.perf_counter()
+    s, xi = p.contour.sample(n)
+    dt_g, r_g, z_g = initial_guess(p, s, xi, max_step(p))
+    t, r, g, dev = np.zeros(n), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n)
+    k, z0, r0, prev = 0, None, None, None
+    last: tuple[Stage1Result, int] | None = None
+    problems, solve_s, statuses, ok = 0, 0.0, [], True
+    while True:
+        stop = min(k + horizon, n)
+        if n - stop < 3:  # a last sliver of fewer than 3 points joins this window
+            stop = n
+        guess = (dt_g[k:stop - 1].copy(), r_g[k:stop].copy(), z_g[k:stop].copy())
+        if last is not None:  # warm start: the previous window's plan where it overlaps this one
+            res_p, k_p = last
+            o = min(len(res_p.t_s) - (k - k_p), stop - k)  # overlapping points
+            assert res_p.z_m is not None
+            guess[0][: o - 1] = np.diff(res_p.t_s)[k - k_p:k - k_p + o - 1]
+            guess[1][:o], guess[2][:o] = res_p.r_m[k - k_p:k - k_p + o], res_p.z_m[k - k_p:k - k_p + o]
+        res: Stage1Result = solve_stage1(p, ipopt_options, Window(k, stop, z0, r0, prev, guess))
+        problems += 1
+        solve_s += res.stats["solve_s"]
+        statuses.append(res.status)
+        ok &= res.success
+        keep = stop - k if stop == n else commit
+        t[k:k + keep + (0 if stop == n else 1)] = t[k] + res.t_s[: keep + (0 if stop == n else 1)]
+        r[k:k + keep], g[k:k + keep], dev[k:k + keep] = res.r_m[:keep], res.gamma_m[:keep], res.deviation_m[:keep]
+        if stop == n:
+            break
+        assert res.z_m is not None
+        prev = (res.r_m[keep - 1], res.gamma_m[keep - 1], float(res.t_s[keep] - res.t_s[keep - 1]))
+        z0, r0 = res.z_m[keep], res.r_m[keep]
+        last = (res, k)
+        k += keep
+    return RecedingResult(t_s=t, r_m=r, gamma_m=g, deviation_m=dev, problems=problems, solve_s=solve_s,
+                          wall_s=time.perf_counter() - t_wall, success=ok, statuses=statuses)

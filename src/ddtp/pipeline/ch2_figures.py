@@ -1,0 +1,85 @@
+"""Stage ``ch2_figures``: the figures of Sec. 2.5 drawn from the ``ch2_results`` traces.
+
+- Fig. 2.8: letter r at a_max 1, the outputs on the twin in the plane, with a detail at the corner
+  where the non-optimised input strays most and the +-mu band;
+- Fig. 2.9: the airfoil's trailing edge, the same drawing, at the largest a_max run (the thesis
+  shows a_max 2; our sweep runs Table 2.2's 1 and 3);
+- Fig. 2.10: letter r at a_max 1, deviation and projected speed against progress;
+- Fig. 2.6 (at the a_max values run): the ANN's prediction sigma on the optimised inputs.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ddtp.cli import StageContext  # noqa: E402
+from ddtp.config.schema import Config  # noqa: E402
+from ddtp.errors import DataError  # noqa: E402
+from ddtp.geometry.store import load_contours  # noqa: E402
+from ddtp.io import read_json  # noqa: E402
+from ddtp.pipeline.ch2_results import tag  # noqa: E402
+from ddtp.plotting.chapter2 import _save, fig_deviation_speed, fig_xy_detail  # noqa: E402
+from ddtp.tracking import stage_run  # noqa: E402
+
+KINDS = ("baseline", "stage1", "optimised")
+
+
+def _outputs(npz: Any, shape: str) -> dict[str, np.ndarray]:
+    return {k: npz[f"{shape}/{k}/gamma"] for k in KINDS if f"{shape}/{k}/gamma" in npz}
+
+
+def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    oc = cfg.optim
+    contours = load_contours(ctx.inp(cfg.paths.geometry))
+    res_dir, figs = ctx.inp(cfg.paths.results_dir), ctx.out(cfg.paths.figures_dir)
+    a_values = list(oc.results.table_a_max)
+    data = {}
+    for a in a_values:
+        path = res_dir / f"{tag(a)}.npz"
+        if not path.is_file():
+            raise DataError(path, f"missing: run ch2_results at optim.a_max_m_s2={a:g} first")
+        data[a] = np.load(path)
+    written = []
+    a1, a_hi = a_values[0], a_values[-1]
+    mu = oc.tolerance_m
+    if "letter_r/optimised/gamma" in data[a1]:
+        c = contours["letter_r"]
+        fig_xy_detail(c, _outputs(data[a1], "letter_r"), mu, f"Fig. 2.8: letter r, a_max {a1:g} m/s², on the twin",
+                      figs / "fig_2_8_letter_r.png")
+        fig_deviation_speed(c, _outputs(data[a1], "letter_r"), float(cfg.plant.input_rate_hz),
+                            f"Fig. 2.10: letter r, a_max {a1:g} m/s², on the twin", figs / "fig_2_10_letter_r.png")
+        written += ["fig_2_8_letter_r.png", "fig_2_10_letter_r.png"]
+    if "airfoil/optimised/gamma" in data[a_hi]:
+        c = contours["airfoil"]
+        te = c.vertices[np.argmax(c.vertices[:, 0])]  # the trailing edge: the largest x
+        fig_xy_detail(c, _outputs(data[a_hi], "airfoil"), mu, f"Fig. 2.9: airfoil, a_max {a_hi:g} m/s² (thesis: 2), on the twin; "
+                      f"detail at the trailing edge ({te[0] * 1e3:.1f}, {te[1] * 1e3:.1f}) mm",
+                      figs / "fig_2_9_airfoil.png", centre_m=te)
+        written.append("fig_2_9_airfoil.png")
+    # Fig. 2.6 at the a_max values run
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    for shape in oc.results.shapes:
+        sig = []
+        for a in a_values:
+            m = read_json(ctx.inp(cfg.paths.metrics_dir) / f"ch2_results_{tag(a)}.json")
+            s = m["cases"][shape]["ann_sigma_um"]
+            sig.append(np.hypot(s["x"], s["y"]) / np.sqrt(2))
+        ax.plot(a_values, sig, marker="o", label=shape)
+    ax.set_xlabel("a_max [m/s²]")
+    ax.set_ylabel("ANN prediction σ on the optimised input [µm]")
+    ax.set_title(f"Fig. 2.6 (at the a_max values run): ANN `{oc.results.ann.rsplit('/', 1)[-1]}` on the twin", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    _save(fig, figs / "fig_2_6_ann_sigma.png")
+    written.append("fig_2_6_ann_sigma.png")
+    with stage_run(cfg, ctx) as log:
+        for f in written:
+            log.artifact(figs / f, "figures")
+    print(f"ch2_figures: {', '.join(written)}")
+    return {"figures": written}

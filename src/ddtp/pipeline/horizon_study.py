@@ -1,0 +1,86 @@
+"""Stage ``horizon_study``: Fig. 2.12, stage 1 with a receding horizon against the one-shot solve.
+
+For every test shape at ``optim.a_max_m_s2``, with the study's N and band
+(``optim.horizon_study``): the trajectory time T and the IPOPT time of stage 1 solved with
+windows of H points (:func:`ddtp.optim.receding.solve_stage1_receding`), both normalised by the
+one-shot solve (H = N), for the letters (times summed over u, r, c, h) and the airfoil.
+Writes ``reports/figures/fig_2_12_horizon.png`` and ``<metrics_dir>/horizon_study.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from ddtp.cli import StageContext  # noqa: E402
+from ddtp.config.schema import Config  # noqa: E402
+from ddtp.geometry.store import load_contours  # noqa: E402
+from ddtp.io import write_json  # noqa: E402
+from ddtp.optim.receding import solve_stage1_receding  # noqa: E402
+from ddtp.optim.two_stage import check_limits, stage1_problem  # noqa: E402
+from ddtp.pipeline.ch2_tradeoff import GROUPS  # noqa: E402
+from ddtp.plotting.chapter2 import _save  # noqa: E402
+from ddtp.sysid import LTIModel  # noqa: E402
+from ddtp.tracking import stage_run  # noqa: E402
+
+
+def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    oc, hs = cfg.optim, cfg.optim.horizon_study
+    check_limits(oc, cfg.plant)
+    contours = load_contours(ctx.inp(cfg.paths.geometry))
+    lti = LTIModel.load(ctx.inp(cfg.paths.linear_model))
+    ocs = dataclasses.replace(oc, tolerance_m=hs.tolerance_m)
+    horizons = sorted({min(h, hs.n_points) for h in hs.horizons} | {hs.n_points})
+    per_shape: dict[str, list[dict[str, Any]]] = {}
+    for name in oc.results.shapes:
+        p = dataclasses.replace(stage1_problem(contours[name], lti, ocs, cfg.plant), n_points=hs.n_points)
+        rows = []
+        for h in horizons:
+            res = solve_stage1_receding(p, h, ipopt_options={"ipopt.max_iter": oc.stage1.max_iter})
+            rows.append({"H": h, "T_s": res.duration_s, "solve_s": res.solve_s, "problems": res.problems,
+                         "success": res.success, "max_deviation_um": float(abs(res.deviation_m).max() * 1e6)})
+            print(f"horizon_study: {name} H {h}: T {res.duration_s:.3f} s, {res.problems} problems, {res.solve_s:.2f} s, "
+                  f"{'ok' if res.success else 'FAILED: ' + ', '.join(sorted(set(res.statuses)))}", flush=True)
+        per_shape[name] = rows
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for g, names in GROUPS.items():
+        names = tuple(n for n in names if n in per_shape)
+        if not names:
+            continue
+        rows = []
+        for j, h in enumerate(horizons):
+            t = sum(per_shape[n][j]["T_s"] for n in names)
+            c = sum(per_shape[n][j]["solve_s"] for n in names)
+            rows.append({"H": h, "T_s": t, "solve_s": c, "success": all(per_shape[n][j]["success"] for n in names)})
+        one = rows[-1]
+        for r in rows:
+            r["T_rel"], r["solve_rel"] = r["T_s"] / one["T_s"], r["solve_s"] / one["solve_s"]
+        groups[g] = rows
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for g, rows in groups.items():
+        hs_ = [r["H"] for r in rows]
+        a1.plot(hs_, [r["T_rel"] for r in rows], marker="o", label=g)
+        a2.plot(hs_, [r["solve_rel"] for r in rows], marker="o", label=g)
+    for ax, lab in ((a1, "trajectory time / one-shot"), (a2, "computation time / one-shot")):
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("horizon H [points]")
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    a1.set_title(f"Fig. 2.12: stage 1, N = {hs.n_points}, ±{hs.tolerance_m * 1e6:.0f} µm, a_max {oc.a_max_m_s2:g} m/s²", fontsize=9)
+    fig_path = ctx.out(cfg.paths.figures_dir) / "fig_2_12_horizon.png"
+    _save(fig, fig_path)
+    out = {"a_max_m_s2": oc.a_max_m_s2, "n_points": hs.n_points, "tolerance_m": hs.tolerance_m,
+           "per_shape": per_shape, "groups": groups}
+    write_json(ctx.out(cfg.paths.metrics_dir) / "horizon_study.json", out)
+    with stage_run(cfg, ctx) as log:
+        for g, rows in groups.items():
+            for r in rows:
+                log.metrics({f"{g}_T_rel_H{r['H']}": r["T_rel"], f"{g}_solve_rel_H{r['H']}": r["solve_rel"]})
+        log.artifact(fig_path, "figures")
+    return out

@@ -1,0 +1,48 @@
+"""Stage 1 with a receding horizon (Fig. 2.12): the stitched trajectory keeps every constraint."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ddtp.optim.receding import solve_stage1_receding
+from ddtp.optim.stage1 import solve_stage1
+from test_optim_stage1 import problem
+
+
+@pytest.fixture(scope="module")
+def solved():
+    p = problem(tol=200e-6, n=48, penalty=10.0)
+    return p, solve_stage1(p), {h: solve_stage1_receding(p, h) for h in (8, 16, 48)}
+
+
+def test_one_shot_horizon_is_the_one_shot_solve(solved):
+    p, one, rh = solved
+    assert rh[48].problems == 1
+    np.testing.assert_allclose(rh[48].t_s, one.t_s, atol=1e-9)
+    np.testing.assert_allclose(rh[48].r_m, one.r_m, atol=1e-9)
+
+
+def test_windows_stitch_into_a_trajectory_that_keeps_the_limits(solved):
+    p, one, rh = solved
+    for h in (8, 16):
+        res = rh[h]
+        assert res.success, res.statuses
+        assert res.problems > p.n_points // h  # windows of h points moving h // 2 at a time
+        tau = np.diff(res.t_s)
+        assert np.all(tau > 0)
+        # (2.8j) across every junction too, on the stitched output
+        d2g = res.gamma_m[2:] - 2 * res.gamma_m[1:-1] + res.gamma_m[:-2]
+        assert np.all(np.abs(d2g) <= p.a_max_m_s2 * (tau[:-1] * tau[1:])[:, None] * (1 + 1e-6) + 1e-12)
+        assert np.all(np.abs(np.diff(res.gamma_m, axis=0)) <= p.v_max_m_s * tau[:, None] * (1 + 1e-6) + 1e-12)
+        assert np.abs(res.deviation_m).max() <= 200e-6 * (1 + 1e-4)
+        # a shorter look-ahead cannot plan the whole path: never faster than the one-shot solve here
+        assert res.duration_s >= one.duration_s * (1 - 1e-6)
+
+
+def test_bad_horizon_is_refused():
+    p = problem(n=20)
+    with pytest.raises(ValueError, match="horizon"):
+        solve_stage1_receding(p, 3)
+    with pytest.raises(ValueError, match="commit"):
+        solve_stage1_receding(p, 8, commit=8)
