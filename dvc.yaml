@@ -425,7 +425,8 @@ stages:
     params:
       - conf/config.yaml:
       - conf/optim/default.yaml: [tradeoff, results.shapes, results.seed, settle_s, v_max_m_s, input_limit_margin]
-      - conf/plant/stage_twin.yaml:
+      - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
+          velocity_filter_hz, workspace, limits, noise, x, y]
       - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [optim]
     outs:

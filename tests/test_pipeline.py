@@ -23,7 +23,8 @@ pytestmark = pytest.mark.slow
 
 STAGES = {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train_gen1", "model_accuracy", "benchmarks",
           "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3", "experiments_opt@gen2", "experiments_opt@gen3",
-          "train_opt@gen2", "train_opt@gen3", "ch2_results@1", "ch2_results@3", "table_2_2", "ch2_figures"}
+          "train_opt@gen2", "train_opt@gen3", "ch2_results@1", "ch2_results@3", "table_2_2", "ch2_figures", "ch2_tradeoff",
+          "horizon_study", "train_nl1"}
 
 
 def sh(args, cwd, check=True, timeout=900):
@@ -100,6 +101,12 @@ def test_retraining_cycle_and_table_2_2(project):
     case = res["cases"]["letter_r"]
     assert case["twin_um"]["optimised"]["L2_um"] < case["twin_um"]["baseline"]["L2_um"]
     assert res["model"].endswith("nl2_gen3")
+    trade = (root / "reports/tables/ch2_tradeoff.md").read_text()
+    assert "## letters" in trade and "Accuracy gain at equal time" in trade
+    hs = json.loads((root / "reports/metrics/horizon_study.json").read_text())
+    rows = hs["groups"]["letters"]
+    assert rows[-1]["H"] == 128 and rows[-1]["T_rel"] == 1.0 and len(rows) == 5
+    assert (root / "models/ann/nl1_gen3/x.pt").is_file()
 
 
 def test_every_stage_logged_an_mlflow_run(project):
@@ -112,7 +119,7 @@ def test_every_stage_logged_an_mlflow_run(project):
     runs = client.search_runs([exp.experiment_id])
     stages = {r.data.tags["stage"] for r in runs}
     assert stages == {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train", "model_accuracy", "benchmarks",
-                      "bench_stage2", "retrain_inputs", "ch2_results", "table_2_2", "ch2_figures"}
+                      "bench_stage2", "retrain_inputs", "ch2_results", "table_2_2", "ch2_figures", "ch2_tradeoff", "horizon_study"}
     for r in runs:  # every run carries the config, its metrics and at least one artifact
         assert r.data.params["profile_name"] == "smoke" and r.data.metrics, r.data.tags["stage"]
         assert client.list_artifacts(r.info.run_id), r.data.tags["stage"]
@@ -140,7 +147,8 @@ def test_changed_value_reruns_only_its_readers(project):
     # everything that reads the linear model, and what depends on those
     assert ran(res.stdout) <= {"sysid", "model_accuracy", "benchmarks", "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3",
                                "experiments_opt@gen2", "experiments_opt@gen3", "train_opt@gen2", "train_opt@gen3",
-                               "ch2_results@1", "ch2_results@3", "table_2_2", "ch2_figures"}
+                               "ch2_results@1", "ch2_results@3", "table_2_2", "ch2_figures", "ch2_tradeoff", "horizon_study",
+                               "train_nl1"}
 
     f = root / "conf/plant/stage_twin.yaml"
     f.write_text(f.read_text().replace("slow_factor: 8.0", "slow_factor: 7.0"))

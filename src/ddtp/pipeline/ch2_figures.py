@@ -64,12 +64,14 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         written.append("fig_2_9_airfoil.png")
     # Fig. 2.6 at the a_max values run
     fig, ax = plt.subplots(figsize=(6, 3.8))
+    sigmas: dict[str, float] = {}
     for shape in oc.results.shapes:
         sig = []
         for a in a_values:
             m = read_json(ctx.inp(cfg.paths.metrics_dir) / f"ch2_results_{tag(a)}.json")
             s = m["cases"][shape]["ann_sigma_um"]
             sig.append(np.hypot(s["x"], s["y"]) / np.sqrt(2))
+            sigmas[f"{shape}_ann_sigma_um_a_max_{a:g}"] = sig[-1]
         ax.plot(a_values, sig, marker="o", label=shape)
     ax.set_xlabel("a_max [m/s²]")
     ax.set_ylabel("ANN prediction σ on the optimised input [µm]")
@@ -79,6 +81,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     _save(fig, figs / "fig_2_6_ann_sigma.png")
     written.append("fig_2_6_ann_sigma.png")
     with stage_run(cfg, ctx) as log:
+        log.metrics(sigmas)  # Fig. 2.6's points
         for f in written:
             log.artifact(figs / f, "figures")
     print(f"ch2_figures: {', '.join(written)}")
