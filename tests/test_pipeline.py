@@ -123,7 +123,10 @@ def test_every_stage_logged_an_mlflow_run(project):
     for r in runs:  # every run carries the config, its metrics and at least one artifact
         assert r.data.params["profile_name"] == "smoke" and r.data.metrics, r.data.tags["stage"]
         assert client.list_artifacts(r.info.run_id), r.data.tags["stage"]
-    train = next(r for r in runs if r.data.tags["stage"] == "train")
+    train = next(r for r in runs if r.data.tags["stage"] == "train" and r.data.params["model.name"] == "nl2"
+                 and r.data.params["train.generation"] == "1")
+    nl1 = next(r for r in runs if r.data.tags["stage"] == "train" and r.data.params["model.name"] == "nl1")
+    assert nl1.data.params["model.history"] == "80"
     assert train.data.tags["git_commit"] and train.data.params["model.history"] == "200"
     assert "x_best_val_sigma_um" in train.data.metrics
     assert len(client.get_metric_history(train.info.run_id, "x_val_sigma_um")) == 2  # smoke: 2 epochs

@@ -28,12 +28,13 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             all_improve &= all(v > 0 for v in imp.values())
             tw = c["twin_um"]
             rows.append({
-                "shape": shape, "a_max": f"{a:g}", "T s": c["duration_s"], "T thesis": th.get("time_s"),
+                "shape": shape, "a_max": f"{a:g}", "T s": f"{c['duration_s']:.3f}",
+                "T thesis": f"{th['time_s']:.3f}" if "time_s" in th else None,
                 "L1 %": imp["L1_um"], "L1 thesis": th.get("L1"), "L2 %": imp["L2_um"], "L2 thesis": th.get("L2"),
                 "L∞ %": imp["Linf_um"], "L∞ thesis": th.get("Linf"),
                 "L2 opt µm": tw["optimised"]["L2_um"], "L2 base µm": tw["baseline"]["L2_um"],
                 "L2 stage 1 µm": tw["stage1"]["L2_um"], "L2 kinematic µm": tw["kinematic"]["L2_um"],
-                "T kinematic s": c["kinematic_duration_s"], "solve s": c["solve_s"],
+                "T kinematic s": f"{c['kinematic_duration_s']:.3f}", "solve s": c["solve_s"],
                 "converged": "yes" if c["success"] else "no",
             })
     cols = ["shape", "a_max", "T s", "T thesis", "L1 %", "L1 thesis", "L2 %", "L2 thesis", "L∞ %", "L∞ thesis"]
