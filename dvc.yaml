@@ -391,14 +391,14 @@ stages:
       - src/ddtp/pipeline/ch2_figures.py
       - src/ddtp/plotting
       - ${paths.geometry}
-      - ${paths.results_dir}/a_max_1.npz
-      - ${paths.results_dir}/a_max_3.npz
-      - ${paths.metrics_dir}/ch2_results_a_max_1.json
-      - ${paths.metrics_dir}/ch2_results_a_max_3.json
+      - src/ddtp/model
+      - ${paths.results_dir}
+      - ${paths.ann_dir}/nl2_gen3
     params:
       - conf/config.yaml:
-      - conf/optim/default.yaml: [tolerance_m, results.shapes, results.ann, results.table_a_max]
+      - conf/optim/default.yaml: [tolerance_m, results.shapes, results.ann, results.table_a_max, tradeoff.a_max]
       - conf/plant/stage_twin.yaml: [input_rate_hz]
+      - conf/model/nl2.yaml: [history]
       - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [optim]
     plots:

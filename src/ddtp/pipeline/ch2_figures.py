@@ -5,7 +5,8 @@
 - Fig. 2.9: the airfoil's trailing edge, the same drawing, at the largest a_max run (the thesis
   shows a_max 2; our sweep runs Table 2.2's 1 and 3);
 - Fig. 2.10: letter r at a_max 1, deviation and projected speed against progress;
-- Fig. 2.6 (at the a_max values run): the ANN's prediction sigma on the optimised inputs.
+- Fig. 2.6: the ANN's prediction sigma on the optimised inputs against a_max, over the sweep
+  (``optim.tradeoff.a_max``), for the letters and the airfoil.
 """
 
 from __future__ import annotations
@@ -22,8 +23,9 @@ from ddtp.cli import StageContext  # noqa: E402
 from ddtp.config.schema import Config  # noqa: E402
 from ddtp.errors import DataError  # noqa: E402
 from ddtp.geometry.store import load_contours  # noqa: E402
-from ddtp.io import read_json  # noqa: E402
+from ddtp.model.ann import AxisANN  # noqa: E402
 from ddtp.pipeline.ch2_results import tag  # noqa: E402
+from ddtp.pipeline.ch2_tradeoff import GROUPS  # noqa: E402
 from ddtp.plotting.chapter2 import _save, fig_deviation_speed, fig_xy_detail  # noqa: E402
 from ddtp.tracking import stage_run  # noqa: E402
 
@@ -62,21 +64,31 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                       f"detail at the trailing edge ({te[0] * 1e3:.1f}, {te[1] * 1e3:.1f}) mm",
                       figs / "fig_2_9_airfoil.png", centre_m=te)
         written.append("fig_2_9_airfoil.png")
-    # Fig. 2.6 at the a_max values run
-    fig, ax = plt.subplots(figsize=(6, 3.8))
+    # Fig. 2.6 over the a_max sweep: the ANN's prediction sigma on the optimised inputs, on the twin
+    expect = {"history": cfg.model.history, "rate_hz": float(cfg.plant.input_rate_hz)}
+    folder = ctx.inp(oc.results.ann)
+    models = [AxisANN.load(folder / f"{ax}.pt", expect={**expect, "axis": ax}) for ax in ("x", "y")]
+    sweep = sorted(float(a) for a in oc.tradeoff.a_max)
     sigmas: dict[str, float] = {}
-    for shape in oc.results.shapes:
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    for group, names in GROUPS.items():
         sig = []
-        for a in a_values:
-            m = read_json(ctx.inp(cfg.paths.metrics_dir) / f"ch2_results_{tag(a)}.json")
-            s = m["cases"][shape]["ann_sigma_um"]
-            sig.append(np.hypot(s["x"], s["y"]) / np.sqrt(2))
-            sigmas[f"{shape}_ann_sigma_um_a_max_{a:g}"] = sig[-1]
-        ax.plot(a_values, sig, marker="o", label=shape)
+        for a in sweep:
+            path = res_dir / f"{tag(a)}.npz"
+            if not path.is_file():
+                raise DataError(path, f"missing: run ch2_results at optim.a_max_m_s2={a:g} first (optim.tradeoff.a_max)")
+            npz = np.load(path)
+            errs = [npz[f"{n}/optimised/gamma"][:, k] - models[k].predict([npz[f"{n}/optimised/r"][:, k]])[0]
+                    for n in names if f"{n}/optimised/r" in npz for k in range(2)]
+            sig.append(float(np.std(np.concatenate(errs)) * 1e6) if errs else float("nan"))
+            sigmas[f"{group}_ann_sigma_um_a_max_{a:g}"] = sig[-1]
+        if not all(np.isnan(sig)):
+            ax.plot(sweep, sig, marker="o", label=group)
+    ax.set_xscale("log")
     ax.set_xlabel("a_max [m/s²]")
     ax.set_ylabel("ANN prediction σ on the optimised input [µm]")
-    ax.set_title(f"Fig. 2.6 (at the a_max values run): ANN `{oc.results.ann.rsplit('/', 1)[-1]}` on the twin", fontsize=9)
-    ax.grid(alpha=0.3)
+    ax.set_title(f"Fig. 2.6: ANN `{oc.results.ann.rsplit('/', 1)[-1]}` against the twin (both axes pooled)", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     _save(fig, figs / "fig_2_6_ann_sigma.png")
     written.append("fig_2_6_ann_sigma.png")
