@@ -1,0 +1,93 @@
+"""Running OB-ILC against a process: the trial loop of Algorithm 1, and two stand-in processes.
+
+A *process* is any callable u (N, 2) -> y (N, 2), metres: the stage twin, a model with a
+non-repeating disturbance (the thesis's simulations use NL2), a real machine, or a replay of
+logged files.  :func:`run_trials` runs ``iterations`` SQP steps, i.e. ``iterations + 1``
+trials (the last one measures the final input), and never loses what it has measured: a QP that
+fails ends the run with its status, the trials so far kept.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ddtp.ilc.obilc import OBILC, ILCSolveError, IterationRecord, rms_error_um
+
+FloatArray = NDArray[np.float64]
+Process = Callable[[FloatArray], FloatArray]
+
+
+@dataclass
+class TrialRun:
+    """What one ILC run measured: rms per trial (trial 0 is the initial input) and the QP records."""
+
+    rms_um: list[float] = field(default_factory=list)
+    records: list[IterationRecord] = field(default_factory=list)
+    first: tuple[FloatArray, FloatArray] | None = None     # (u, y) of trial 0
+    last: tuple[FloatArray, FloatArray] | None = None      # (u, y) of the last trial
+    status: str = "max_iterations"
+
+    @property
+    def reduction(self) -> float:
+        """rms of trial 0 over rms of the last trial."""
+        return self.rms_um[0] / self.rms_um[-1]
+
+
+def run_trials(ilc: OBILC, process: Process, iterations: int,
+               on_trial: Callable[[int, float], None] | None = None) -> TrialRun:
+    """Trial, SQP step, trial, ... (Algorithm 1) for ``iterations`` steps or until ``ilc.done``."""
+    out = TrialRun()
+    for k in range(iterations + 1):
+        u = ilc.input
+        y = np.asarray(process(u), dtype=float)
+        rms = rms_error_um(y, ilc.target)
+        out.rms_um.append(rms)
+        if on_trial is not None:
+            on_trial(k, rms)
+        if k == 0:
+            out.first = (u, y)
+        out.last = (u, y)
+        if k == iterations:
+            break
+        if ilc.done:
+            out.status = "converged" if ilc.converged else "max_iterations"
+            break
+        try:
+            ilc.step(y)
+        except ILCSolveError as exc:
+            out.status = str(exc)
+            break
+    out.records = list(ilc.history)
+    if ilc.converged:
+        out.status = "converged"
+    return out
+
+
+class ModelProcess:
+    """A model as the true process, y = f(u) + w with w iid N(0, sigma^2) per sample and axis (3.1)."""
+
+    def __init__(self, predict: Process, disturbance_m: float, rng: np.random.Generator) -> None:
+        self.predict, self.sigma, self.rng = predict, float(disturbance_m), rng
+
+    def __call__(self, u: FloatArray) -> FloatArray:
+        y = self.predict(u)
+        return y + self.rng.normal(0.0, self.sigma, size=y.shape) if self.sigma > 0 else y
+
+
+class TwinProcess:
+    """The stage twin as the true process (the thesis's experiments): one run per trial."""
+
+    def __init__(self, twin: object, rng: np.random.Generator) -> None:
+        self.twin, self.rng = twin, rng
+
+    def __call__(self, u: FloatArray) -> FloatArray:
+        import warnings
+
+        with warnings.catch_warnings():
+            # the start from rest uses the machine's limit, above its recommended one: expected here
+            warnings.filterwarnings("ignore", message=".*exceed the recommended limits.*")
+            return self.twin.run([u], self.rng)[0]  # type: ignore[attr-defined]

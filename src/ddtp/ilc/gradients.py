@@ -1,0 +1,192 @@
+"""Gradient models F(u) ~ grad f(u) (3.9a) for the OB-ILC step, on the lifted input u = (u_x, u_y).
+
+A trajectory of N samples of both axes is lifted into one vector, axis-major:
+u = (u_x(0), ..., u_x(N-1), u_y(0), ..., u_y(N-1)), and likewise the output p.  Every model
+returns F as a scipy CSC matrix (2N x 2N) with a *fixed sparsity pattern* for a given N, so that
+the QP (3.10) can update its values in place (OSQP refactors without a new symbolic analysis).
+
+- :class:`LiftedLinearGradient` (LM): the n4sid model (2.3) discretised at the input rate, in
+  lifted form: the block lower-triangular Toeplitz matrix of its Markov parameters
+  h_0 = D, h_k = C Ad^(k-1) Bd, both axes and their (small) coupling.  Constant in u.  Markov
+  parameters below ``rtol`` times the largest are dropped (1e-6: 200 taps of 314 at 400 Hz).
+- :class:`ANNGradient` (NL1, NL2): the per-axis networks' exact Jacobian at u_k
+  (:func:`ddtp.model.sensitivity.output_and_jacobian`): block diagonal, each block banded with
+  the network's history plus column 0 (the rest before the start repeats u(0)).
+- :class:`SmoothedANNGradient` (beyond the thesis): the same networks' Jacobian averaged over
+  Gaussian perturbations of the input (a Monte-Carlo smoothing of f, as in "SmoothGrad").  A
+  LeakyReLU network is piecewise linear: its exact Jacobian is the slope of whichever linear
+  region u_k falls in, and the regions are micrometres wide (Fig. 3.10).  The average over a
+  perturbation of standard deviation ``sigma_m`` is the Jacobian of f convolved with that
+  Gaussian, a slope over many regions.
+
+All models check that their rate matches the trajectory's; NL1/NL2 also carry their history.
+Second derivatives are zero for every model here (H = 0 in (3.9b), as in the thesis).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from ddtp.errors import ConfigError
+from ddtp.model.ann import AxisANN
+from ddtp.model.sensitivity import output_and_jacobian, window_index
+from ddtp.sysid import LTIModel
+
+FloatArray = NDArray[np.float64]
+
+
+class GradientModel(Protocol):
+    """What the OB-ILC step needs of a model: F(u) (2N x 2N, fixed pattern) and whether it is constant."""
+
+    name: str
+    rate_hz: float
+    constant: bool
+
+    def jacobian(self, u: FloatArray) -> sp.csc_matrix:
+        """F at the input trajectory ``u`` (N, 2), metres; dimensionless."""
+        ...
+
+
+def _check_rate(name: str, have: float, want: float) -> None:
+    if abs(have - want) > 1e-9:
+        raise ConfigError("ilc.rate_hz", f"the gradient model {name} runs at {have:g} Hz, the trajectory at {want:g} Hz")
+
+
+def markov_parameters(lti: LTIModel, rate_hz: float, n: int) -> FloatArray:
+    """h_0 .. h_{n-1} (n, 2, 2) of the ZOH discretisation at ``rate_hz``: h_0 = D, h_k = C Ad^(k-1) Bd."""
+    d = lti.discretize(1.0 / rate_hz)
+    out = np.empty((n, d.C.shape[0], d.Bd.shape[1]))
+    out[0] = d.D
+    x = d.Bd.copy()
+    for k in range(1, n):
+        out[k] = d.C @ x
+        x = d.Ad @ x
+    return out
+
+
+class LiftedLinearGradient:
+    """LM: the lifted linear model, F = block Toeplitz of the Markov parameters (constant)."""
+
+    constant = True
+
+    def __init__(self, lti: LTIModel, rate_hz: float, rtol: float = 1e-6, name: str = "LM") -> None:
+        self.name, self.rate_hz, self.lti, self.rtol = name, float(rate_hz), lti, rtol
+        self._cache: dict[int, sp.csc_matrix] = {}
+
+    def matrix(self, n: int) -> sp.csc_matrix:
+        """The lifted matrix G (2n x 2n) with y = y_rest + G (u - u(0)) for a stage at rest at u(0)."""
+        if n in self._cache:
+            return self._cache[n]
+        h = markov_parameters(self.lti, self.rate_hz, n)
+        big = np.abs(h).max(axis=(1, 2))
+        taps = int(np.nonzero(big >= self.rtol * big.max())[0].max()) + 1
+        blocks = [[None, None], [None, None]]
+        for a in range(2):
+            for b in range(2):
+                diags = [h[k, a, b] * np.ones(n - k) for k in range(taps)]
+                blocks[a][b] = sp.diags(diags, [-k for k in range(taps)], shape=(n, n))
+        g = sp.bmat(blocks, format="lil")
+        # offset-free (the stage rests at u(0) before the start): y_a(i) = u_a(0) + sum_b,j G_ab(i, j) (u_b(j) - u_b(0)),
+        # so column 0 of each block gains delta_ab - sum_j G_ab(i, j)
+        for a in range(2):
+            for b in range(2):
+                rows = slice(a * n, (a + 1) * n)
+                block_sum = np.asarray(g[rows, b * n:(b + 1) * n].tocsr().sum(axis=1)).ravel()
+                col = np.asarray(g[rows, b * n].toarray()).ravel()
+                g[rows, b * n] = (col + (1.0 if a == b else 0.0) - block_sum)[:, None]
+        g = g.tocsc()
+        g.sort_indices()
+        self._cache[n] = g
+        return g
+
+    def jacobian(self, u: FloatArray) -> sp.csc_matrix:
+        return self.matrix(len(u))
+
+    def predict(self, u: FloatArray) -> FloatArray:
+        """The model's output (N, 2) for ``u`` (N, 2), the stage at rest at u(0) (offset-free)."""
+        return self.lti.predict(u, 1.0 / self.rate_hz)
+
+
+class ANNGradient:
+    """NL1 / NL2: the exact Jacobian of the per-axis networks at u_k (block diagonal, banded)."""
+
+    constant = False
+
+    def __init__(self, models: tuple[AxisANN, AxisANN], name: str | None = None) -> None:
+        hist = {m.spec.history for m in models}
+        rates = {m.spec.rate_hz for m in models}
+        if len(hist) != 1 or len(rates) != 1:
+            raise ConfigError("ilc.gradients", f"the x and y networks differ in history {sorted(hist)} or rate {sorted(rates)}")
+        self.models = models
+        self.history = hist.pop()
+        self.rate_hz = float(rates.pop())
+        self.name = name or models[0].spec.name.upper()
+        self._pattern: dict[int, tuple[sp.csc_matrix, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]] = {}
+
+    def pattern(self, n: int) -> tuple[sp.csc_matrix, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+        """The fixed structural pattern for N = n: (matrix, block, row, col) of its stored entries."""
+        if n not in self._pattern:
+            idx = window_index(n, n, self.history)
+            rows = np.broadcast_to(np.arange(n)[:, None], idx.shape).ravel()
+            cols = idx.ravel()
+            one = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n)).tocsc()
+            one.sum_duplicates()
+            one.sort_indices()
+            pat = sp.block_diag([one, one], format="csc")
+            pat.sort_indices()
+            coo = pat.tocoo()
+            # CSC order of the entries: column-major, rows sorted
+            order = np.lexsort((coo.row, coo.col))
+            r, c = coo.row[order], coo.col[order]
+            block = (c >= n).astype(np.int64)
+            self._pattern[n] = (pat, block, r - block * n, c - block * n)
+        return self._pattern[n]
+
+    def axis_jacobians(self, u: FloatArray) -> list[FloatArray]:
+        return [output_and_jacobian(m, u[:, k])[1] for k, m in enumerate(self.models)]  # type: ignore[misc]
+
+    def _assemble(self, jacs: list[FloatArray], n: int) -> sp.csc_matrix:
+        pat, block, r, c = self.pattern(n)
+        vals = np.where(block == 0, jacs[0][r, c], jacs[1][r, c])
+        out = pat.copy()
+        out.data = vals.astype(float)
+        return out
+
+    def jacobian(self, u: FloatArray) -> sp.csc_matrix:
+        u = np.asarray(u, dtype=float)
+        return self._assemble(self.axis_jacobians(u), len(u))
+
+    def predict(self, u: FloatArray) -> FloatArray:
+        return np.column_stack([m.predict([u[:, k]])[0] for k, m in enumerate(self.models)])
+
+
+class SmoothedANNGradient(ANNGradient):
+    """The networks' Jacobian averaged over u + e, e ~ N(0, sigma^2 I): grad of f smoothed by a Gaussian.
+
+    A fixed seed gives the same perturbations at every iteration (a deterministic model)."""
+
+    def __init__(self, models: tuple[AxisANN, AxisANN], sigma_m: float, samples: int, seed: int = 0,
+                 name: str | None = None) -> None:
+        super().__init__(models, name=name or f"{models[0].spec.name.upper()}-smooth")
+        if not sigma_m > 0 or samples < 1:
+            raise ConfigError("ilc.smoothing", f"needs sigma_m > 0 and samples >= 1, got {sigma_m}, {samples}")
+        self.sigma_m, self.samples, self.seed = float(sigma_m), int(samples), int(seed)
+
+    def jacobian(self, u: FloatArray) -> sp.csc_matrix:
+        u = np.asarray(u, dtype=float)
+        rng = np.random.default_rng(self.seed)
+        acc = [np.zeros((len(u), len(u))), np.zeros((len(u), len(u)))]
+        for _ in range(self.samples):
+            pert = u + rng.normal(0.0, self.sigma_m, size=u.shape)
+            for k, j in enumerate(self.axis_jacobians(pert)):
+                acc[k] += j
+        return self._assemble([a / self.samples for a in acc], len(u))
+
+
+def check_rate(model: GradientModel, rate_hz: float) -> None:
+    """Refuse a model whose rate differs from the trajectory's (one line)."""
+    _check_rate(model.name, model.rate_hz, rate_hz)
