@@ -8,6 +8,7 @@
 vars:
   - conf/paths.yaml
   - conf/optim/default.yaml     # tradeoff.a_max: the a_max sweep ch2_results fans out over
+  - conf/ilc/default.yaml       # campaigns: ilc_campaign fans out over their names
 
 stages:
   geometry:
@@ -16,7 +17,7 @@ stages:
       - stages/geometry.py
       - src/ddtp/pipeline/geometry.py
       - src/ddtp/geometry
-      - src/ddtp/plotting
+      - src/ddtp/plotting/chapter2.py
       - ${paths.airfoil_dat}
     params:
       - conf/config.yaml:
@@ -60,7 +61,7 @@ stages:
       - src/ddtp/pipeline/experiments.py
       - src/ddtp/plant
       - src/ddtp/experiments
-      - src/ddtp/plotting
+      - src/ddtp/plotting/chapter2.py
       - ${paths.inputs_dir}/gen1.parquet
     params:
       - conf/config.yaml:
@@ -83,7 +84,7 @@ stages:
       - src/ddtp/pipeline/twin_calibration.py
       - src/ddtp/plant
       - src/ddtp/geometry
-      - src/ddtp/plotting
+      - src/ddtp/plotting/chapter2.py
       - src/ddtp/reports.py
       - ${paths.thesis_results}
       - ${paths.geometry}
@@ -107,7 +108,7 @@ stages:
       - src/ddtp/pipeline/sysid.py
       - src/ddtp/sysid
       - src/ddtp/experiments
-      - src/ddtp/plotting
+      - src/ddtp/plotting/chapter2.py
       - src/ddtp/reports.py
       - ${paths.logs_dir}/gen1.parquet
     params:
@@ -189,7 +190,7 @@ stages:
         - src/ddtp/pipeline/experiments.py
         - src/ddtp/plant
         - src/ddtp/experiments
-        - src/ddtp/plotting
+        - src/ddtp/plotting/chapter2.py
         - ${paths.inputs_dir}/${item}.parquet
       params:
         - conf/config.yaml:
@@ -244,7 +245,7 @@ stages:
       - src/ddtp/pipeline/train.py
       - src/ddtp/pipeline/sysid.py
       - src/ddtp/reports.py
-      - src/ddtp/plotting
+      - src/ddtp/plotting/chapter2.py
       - ${paths.thesis_results}
       - ${paths.logs_dir}/gen1.parquet
       - ${paths.linear_model}
@@ -290,9 +291,14 @@ stages:
       - ${paths.metrics_dir}/ch2_results_a_max_1.json
       - ${paths.metrics_dir}/ch2_results_a_max_3.json
       - ${paths.metrics_dir}/bench_stage2.json
+      - ${paths.metrics_dir}/ilc_sim_models.json
+      - ${paths.metrics_dir}/ilc_sim_inits.json
+      - ${paths.metrics_dir}/ilc_sim_stepsize.json
+      - ${paths.metrics_dir}/ilc_twin_inits.json
     params:
       - conf/config.yaml:
       - conf/optim/default.yaml: [results.ann, results.table_a_max, settle_s, a_max_m_s2]
+      - conf/ilc/default.yaml: [osqp]
       - conf/benchmarks/default.yaml:
       - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
           velocity_filter_hz, workspace, limits, noise, x, y]
@@ -389,7 +395,7 @@ stages:
     deps:
       - stages/ch2_figures.py
       - src/ddtp/pipeline/ch2_figures.py
-      - src/ddtp/plotting
+      - src/ddtp/plotting/chapter2.py
       - ${paths.geometry}
       - src/ddtp/model
       - ${paths.results_dir}
@@ -417,7 +423,7 @@ stages:
       - src/ddtp/pipeline/ch2_tradeoff.py
       - src/ddtp/plant
       - src/ddtp/geometry
-      - src/ddtp/plotting
+      - src/ddtp/plotting/chapter2.py
       - src/ddtp/reports.py
       - ${paths.thesis_results}
       - ${paths.geometry}
@@ -448,7 +454,7 @@ stages:
       - src/ddtp/optim
       - src/ddtp/sysid
       - src/ddtp/geometry
-      - src/ddtp/plotting
+      - src/ddtp/plotting/chapter2.py
       - ${paths.geometry}
       - ${paths.linear_model}
     params:
@@ -486,4 +492,135 @@ stages:
       - ${paths.ann_dir}/nl1_gen3
     metrics:
       - ${paths.metrics_dir}/train_nl1_gen3.json:
+          cache: false
+
+  # ------------------------------------------------------------------------------ Chapter 3 ----
+  # Table 3.1 (the three models' sigma on held-out twin data) and Fig. 3.10 (NL1 along a ramp family)
+  ilc_models:
+    cmd: python stages/ilc_models.py
+    deps:
+      - stages/ilc_models.py
+      - src/ddtp/pipeline/ilc_models.py
+      - src/ddtp/pipeline/ilc_common.py
+      - src/ddtp/ilc
+      - src/ddtp/model
+      - src/ddtp/sysid
+      - src/ddtp/experiments
+      - src/ddtp/plotting/chapter3.py
+      - src/ddtp/reports.py
+      - ${paths.thesis_results}
+      - ${paths.logs_dir}/gen1.parquet
+      - ${paths.logs_dir}/gen2.parquet
+      - ${paths.logs_dir}/gen3.parquet
+      - ${paths.linear_model}
+      - ${paths.ann_dir}/nl1_gen3
+      - ${paths.ann_dir}/nl2_gen3
+    params:
+      - conf/ilc/default.yaml: [table_3_1, staircase, processes.nl2.model, gradients.nl1, gradients.lm]
+      - conf/plant/stage_twin.yaml: [input_rate_hz]
+    outs:
+      - ${paths.tables_dir}/table_3_1.md:
+          cache: false
+    plots:
+      - ${paths.figures_dir}/fig_3_10_nl1_staircase.png:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/ilc_models.json:
+          cache: false
+
+  # the campaigns' targets and initial inputs: constant speed, stage 1 (at the a_max whose T is the
+  # duration), stage 2 with NL1 and with NL2
+  ilc_inits:
+    cmd: python stages/ilc_inits.py
+    deps:
+      - stages/ilc_inits.py
+      - src/ddtp/pipeline/ilc_inits.py
+      - src/ddtp/pipeline/ilc_common.py
+      - src/ddtp/optim
+      - src/ddtp/model
+      - src/ddtp/sysid
+      - src/ddtp/geometry
+      - ${paths.geometry}
+      - ${paths.linear_model}
+      - ${paths.ann_dir}/nl1_gen3
+      - ${paths.ann_dir}/nl2_gen3
+    params:
+      - conf/ilc/default.yaml: [shape, durations_s, inits, campaigns, limits.a_max]
+      - conf/optim/default.yaml: [tolerance_m, v_max_m_s, settle_s, stage1, stage2]
+      - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
+      - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [optim, ilc]
+    outs:
+      - ${paths.ilc_dir}/inits.npz
+    metrics:
+      - ${paths.metrics_dir}/ilc_inits.json:
+          cache: false
+
+  # one OB-ILC campaign per entry of conf/ilc/default.yaml campaigns (simulation: NL2 true; twin)
+  ilc_campaign:
+    foreach: ${campaigns}
+    do:
+      cmd: python stages/ilc_campaign.py ilc.campaign=${key}
+      deps:
+        - stages/ilc_campaign.py
+        - src/ddtp/pipeline/ilc_campaign.py
+        - src/ddtp/pipeline/ilc_common.py
+        - src/ddtp/ilc
+        - src/ddtp/model
+        - src/ddtp/sysid
+        - src/ddtp/plant
+        - ${paths.ilc_dir}/inits.npz
+        - ${paths.linear_model}
+        - ${paths.ann_dir}/nl1_gen3
+        - ${paths.ann_dir}/nl2_gen3
+      params:
+        - conf/ilc/default.yaml: [cost, limits, step, osqp, gradients, "campaigns.${key}", "processes.${item.process}"]
+        - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
+            velocity_filter_hz, workspace, limits, noise, x, y]
+        - params.yaml: [profile]
+        - conf/profile/${profile}.yaml: [ilc]
+      outs:
+        - ${paths.ilc_dir}/${key}.npz
+      metrics:
+        - ${paths.metrics_dir}/ilc_${key}.json:
+            cache: false
+
+  # Figs 3.3-3.9, 3.11, 3.12 and the campaigns' table beside the thesis
+  ilc_figures:
+    cmd: python stages/ilc_figures.py
+    deps:
+      - stages/ilc_figures.py
+      - src/ddtp/pipeline/ilc_figures.py
+      - src/ddtp/plotting/chapter3.py
+      - src/ddtp/reports.py
+      - ${paths.thesis_results}
+      - ${paths.ilc_dir}
+    params:
+      - conf/ilc/default.yaml: [durations_s, step, processes.nl2.disturbance_um, campaigns]
+      - conf/plant/stage_twin.yaml: [input_rate_hz]
+      - params.yaml: [profile]
+    outs:
+      - ${paths.tables_dir}/ilc_campaigns.md:
+          cache: false
+    plots:
+      - ${paths.figures_dir}/fig_3_3_sim_models.png:
+          cache: false
+      - ${paths.figures_dir}/fig_3_4_sim_inits.png:
+          cache: false
+      - ${paths.figures_dir}/fig_3_5_sim_error_lm.png:
+          cache: false
+      - ${paths.figures_dir}/fig_3_6_sim_error_nl1.png:
+          cache: false
+      - ${paths.figures_dir}/fig_3_7_sim_detail.png:
+          cache: false
+      - ${paths.figures_dir}/fig_3_8_sim_stepsize.png:
+          cache: false
+      - ${paths.figures_dir}/fig_3_9_sim_stepsize_c.png:
+          cache: false
+      - ${paths.figures_dir}/fig_3_11_twin_inits.png:
+          cache: false
+      - ${paths.figures_dir}/fig_3_12_twin_models.png:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/ilc_figures.json:
           cache: false

@@ -16,6 +16,7 @@ defaults:
   - retrain: default
   - contour: user
   - benchmarks: default
+  - ilc: default
   - profile: ???
   - _self_
   - override hydra/job_logging: stdout

@@ -8,6 +8,7 @@ paths:
   logs_dir: data/raw/experiments
   linear_model: models/linear/lti.json
   results_dir: data/processed/results
+  ilc_dir: data/processed/ilc
   ann_dir: models/ann
   figures_dir: reports/figures
   tables_dir: reports/tables

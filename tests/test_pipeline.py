@@ -24,7 +24,8 @@ pytestmark = pytest.mark.slow
 STAGES = {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train_gen1", "model_accuracy", "benchmarks",
           "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3", "experiments_opt@gen2", "experiments_opt@gen3",
           "train_opt@gen2", "train_opt@gen3", "ch2_results@1", "ch2_results@3", "table_2_2", "ch2_figures", "ch2_tradeoff",
-          "horizon_study", "train_nl1"}
+          "horizon_study", "train_nl1", "ilc_models", "ilc_inits", "ilc_campaign@sim_models", "ilc_campaign@sim_inits",
+          "ilc_campaign@sim_stepsize", "ilc_campaign@twin_inits", "ilc_campaign@twin_models", "ilc_figures"}
 
 
 def sh(args, cwd, check=True, timeout=900):
@@ -109,6 +110,21 @@ def test_retraining_cycle_and_table_2_2(project):
     assert (root / "models/ann/nl1_gen3/x.pt").is_file()
 
 
+def test_chapter_3_reports(project):
+    root, _ = project
+    t31 = (root / "reports/tables/table_3_1.md").read_text()
+    rows = {ln.split("|")[1].strip(): ln for ln in t31.splitlines() if ln.startswith(("| LM", "| NL1", "| NL2"))}
+    assert sorted(rows) == ["LM", "NL1", "NL2"]
+    assert all(float(ln.split("|")[4]) > 0 for ln in rows.values())  # measured sigma
+    m = json.loads((root / "reports/metrics/ilc_figures.json").read_text())
+    assert len(m["rows"]) == 16 and len(m["figures"]) == 9
+    twin = [r for r in m["rows"] if r["campaign"] == "twin_inits" and r["init"] == "non-optimised"][0]
+    assert twin["rms_after_um"] < twin["rms_before_um"] / 2  # two SQP steps on the twin from the constant-speed start
+    for f in m["figures"]:
+        assert (root / "reports/figures" / f).is_file(), f
+    assert "## OB-ILC iteration" in (root / "reports/benchmarks.md").read_text()
+
+
 def test_every_stage_logged_an_mlflow_run(project):
     root, _ = project
     from mlflow.tracking import MlflowClient
@@ -119,8 +135,11 @@ def test_every_stage_logged_an_mlflow_run(project):
     runs = client.search_runs([exp.experiment_id])
     stages = {r.data.tags["stage"] for r in runs}
     assert stages == {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train", "model_accuracy", "benchmarks",
-                      "bench_stage2", "retrain_inputs", "ch2_results", "table_2_2", "ch2_figures", "ch2_tradeoff", "horizon_study"}
-    for r in runs:  # every run carries the config, its metrics and at least one artifact
+                      "bench_stage2", "retrain_inputs", "ch2_results", "table_2_2", "ch2_figures", "ch2_tradeoff", "horizon_study",
+                      "ilc_models", "ilc_inits", "ilc_campaign", "ilc_figures"}
+    points = [r for r in runs if "campaign_point" in r.data.tags]
+    runs = [r for r in runs if "campaign_point" not in r.data.tags]
+    for r in runs:  # every stage run carries the config, its metrics and at least one artifact
         assert r.data.params["profile_name"] == "smoke" and r.data.metrics, r.data.tags["stage"]
         assert client.list_artifacts(r.info.run_id), r.data.tags["stage"]
     train = next(r for r in runs if r.data.tags["stage"] == "train" and r.data.params["model.name"] == "nl2"
@@ -130,6 +149,12 @@ def test_every_stage_logged_an_mlflow_run(project):
     assert train.data.tags["git_commit"] and train.data.params["model.history"] == "200"
     assert "x_best_val_sigma_um" in train.data.metrics
     assert len(client.get_metric_history(train.info.run_id, "x_val_sigma_um")) == 2  # smoke: 2 epochs
+    # every ILC run is a child of its campaign's stage run, with the rms per iteration as a history
+    camp = {r.info.run_id: r for r in runs if r.data.tags["stage"] == "ilc_campaign"}
+    assert len(camp) == 5 and len(points) == 3 + 4 + 2 + 4 + 3
+    for p in points:
+        assert p.data.tags["mlflow.parentRunId"] in camp
+        assert len(client.get_metric_history(p.info.run_id, "rms_um")) == 3  # smoke: 2 iterations, 3 trials
 
 
 def test_second_repro_does_nothing(project):
@@ -140,18 +165,17 @@ def test_second_repro_does_nothing(project):
 
 def test_changed_value_reruns_only_its_readers(project):
     root, _ = project
-    f = root / "conf/sysid/n4sid.yaml"
-    f.write_text(f.read_text().replace("block_rows: 20", "block_rows: 16"))
+    f = root / "conf/ilc/default.yaml"
+    text = f.read_text()
+    assert "    disturbance_um: 2.0 " in text
+    f.write_text(text.replace("    disturbance_um: 2.0 ", "    disturbance_um: 1.0 "))
     diff = json.loads(sh([sys.executable, "-m", "dvc", "params", "diff", "--json"], root).stdout)
-    change = diff["conf/sysid/n4sid.yaml"]["block_rows"]
-    assert (change["old"], change["new"]) == (20, 16)
+    change = diff["conf/ilc/default.yaml"]["processes.nl2.disturbance_um"]
+    assert (change["old"], change["new"]) == (2.0, 1.0)
     res = sh([sys.executable, "-m", "dvc", "repro"], root)
-    assert "sysid" in ran(res.stdout)
-    # everything that reads the linear model, and what depends on those
-    assert ran(res.stdout) <= {"sysid", "model_accuracy", "benchmarks", "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3",
-                               "experiments_opt@gen2", "experiments_opt@gen3", "train_opt@gen2", "train_opt@gen3",
-                               "ch2_results@1", "ch2_results@3", "table_2_2", "ch2_figures", "ch2_tradeoff", "horizon_study",
-                               "train_nl1"}
+    # the simulated campaigns read it; the figures and the benchmarks read what they wrote
+    assert ran(res.stdout) == {"ilc_campaign@sim_models", "ilc_campaign@sim_inits", "ilc_campaign@sim_stepsize",
+                               "ilc_figures", "benchmarks"}
 
     f = root / "conf/plant/stage_twin.yaml"
     f.write_text(f.read_text().replace("slow_factor: 8.0", "slow_factor: 7.0"))
@@ -215,3 +239,24 @@ def test_stage_sweeps_with_hydra_multirun(project):
     assert len(parents) == 1
     children = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parents[0].info.run_id]
     assert sorted(r.data.params["sysid.block_rows"] for r in children) == ["10", "12"]
+
+
+def test_ilc_step_size_sweeps_with_hydra_multirun(project):
+    root, _ = project
+    sh([sys.executable, "stages/ilc_campaign.py", "-m", "ilc.campaign=sim_models", "ilc.campaigns.sim_models.gradients=[lm]",
+        "ilc.step.c=0.2,0.9"], root)
+    assert len(sorted(root.glob("multirun/*/*/*/data/processed/ilc/sim_models.npz"))) == 2
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=f"sqlite:///{root / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("ddtp")
+    runs = client.search_runs([exp.experiment_id], "tags.stage = 'ilc_campaign'")
+    parent = [r for r in runs if r.info.run_name == "ilc_campaign-sweep"]
+    assert len(parent) == 1
+    jobs = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent[0].info.run_id]
+    assert sorted(r.data.params["ilc.step.c"] for r in jobs) == ["0.2", "0.9"]
+    for job in jobs:  # each job's one ILC run, with its convergence curve
+        (point,) = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == job.info.run_id]
+        assert point.data.params["c"] == job.data.params["ilc.step.c"]
+        hist = client.get_metric_history(point.info.run_id, "rms_um")
+        assert [m.step for m in hist] == [0, 1, 2] and hist[-1].value < hist[0].value

@@ -17,3 +17,4 @@ benchmarks:
 retrain:
   a_max_m_s2: [0.5, 1.0, 2.0, 3.0]
 optim: {}
+ilc: {}                     # conf/ilc/default.yaml as it is

@@ -20,3 +20,12 @@ retrain:                    # one small shape per generation
 optim:
   stage1: {point_spacing_tolerances: 8.0}
   results: {shapes: [letter_r]}
+ilc:                        # a couple of iterations per run, one bisection step
+  inits: {search_iterations: 1}
+  gradients: {nl1_smooth: {samples: 2}}
+  campaigns:
+    sim_models: {iterations: 2}
+    sim_inits: {iterations: 2}
+    sim_stepsize: {iterations: 2, c: [0.2, 0.5]}
+    twin_inits: {iterations: 2}
+    twin_models: {iterations: 2}

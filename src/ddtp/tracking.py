@@ -89,6 +89,24 @@ class RunLogger:
 
         mlflow.set_tags(dict(values))
 
+    @contextlib.contextmanager
+    def child(self, name: str, params: Mapping[str, Any] | None = None) -> Iterator[RunLogger]:
+        """A nested run under this one (one point of a campaign: its metric history shows as a curve)."""
+        if not self.active:
+            yield RunLogger(active=False)
+            return
+        import mlflow
+
+        parent = mlflow.active_run()
+        tags = {"mlflow.parentRunId": self.run_id or "", "campaign_point": name,
+                **({k: v for k, v in parent.data.tags.items() if k in ("stage", "git_commit", "profile")} if parent else {})}
+        with mlflow.start_run(run_name=name, nested=True, tags=tags) as run:
+            if params:
+                mlflow.log_params({k: str(v)[:500] for k, v in params.items()})
+            sub = RunLogger(active=True)
+            sub.run_id = run.info.run_id
+            yield sub
+
 
 def _experiment_id(cfg: Config, root: Path, user_uri: str | None) -> str:
     import mlflow

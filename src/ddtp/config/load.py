@@ -71,8 +71,41 @@ def _check_consistency(cfg: Config) -> None:
     if not a > 0 or a > p.limits.a_abs_max_m_s2:
         raise ConfigError("optim.a_max_m_s2", f"must be > 0 and at most the machine's absolute limit "
                           f"plant.limits.a_abs_max_m_s2 ({p.limits.a_abs_max_m_s2} m/s^2), got {a}")
+    _check_ilc(cfg)
     if cfg.model.rate_hz != p.log_rate_hz:
         raise ConfigError("model.rate_hz", f"must equal plant.log_rate_hz ({p.log_rate_hz}): the models learn from the logs, got {cfg.model.rate_hz}")
+
+
+ILC_INITS = ("constant_speed", "stage1")
+
+
+def _check_ilc(cfg: Config) -> None:
+    """The ILC campaigns name durations, inits and gradient models that exist."""
+    c = cfg.ilc
+    if c.campaign not in c.campaigns:
+        raise ConfigError("ilc.campaign", f"must be one of {sorted(c.campaigns)}, got {c.campaign!r}")
+    stage2 = tuple(f"stage2_{k}" for k in c.inits.stage2)
+    for name, camp in c.campaigns.items():
+        key = f"ilc.campaigns.{name}"
+        if camp.duration not in c.durations_s:
+            raise ConfigError(f"{key}.duration", f"must be one of {sorted(c.durations_s)}, got {camp.duration!r}")
+        for init in camp.inits:
+            if init not in ILC_INITS + stage2:
+                raise ConfigError(f"{key}.inits", f"must name inits among {list(ILC_INITS + stage2)}, got {init!r}")
+        for g in camp.gradients:
+            if g not in c.gradients:
+                raise ConfigError(f"{key}.gradients", f"must name models among {sorted(c.gradients)} (ilc.gradients), got {g!r}")
+    if set(c.processes) != {"nl2", "twin"}:
+        raise ConfigError("ilc.processes", f"must define exactly nl2 and twin, got {sorted(c.processes)}")
+    nl2 = c.processes["nl2"]
+    if not nl2.model or nl2.disturbance_um is None or nl2.disturbance_um < 0:
+        raise ConfigError("ilc.processes.nl2", "needs model (the true network) and disturbance_um >= 0")
+    for name, g in c.gradients.items():
+        if g.kind == "ann_smooth" and not (g.sigma_um and g.sigma_um > 0 and g.samples and g.samples >= 1):
+            raise ConfigError(f"ilc.gradients.{name}", "kind ann_smooth needs sigma_um > 0 and samples >= 1")
+    for name, t in c.durations_s.items():
+        if not t > 0:
+            raise ConfigError(f"ilc.durations_s.{name}", f"must be > 0, got {t}")
 
 
 def _missing_keys(cfg: DictConfig, prefix: str = "") -> list[str]:

@@ -312,6 +312,102 @@ class BenchmarksConfig:
     ipopt_max_cpu_s: float = _f(**POS)
 
 
+# ----------------------------------------------------------------------------------- ilc ----
+@dataclass
+class IlcCostConfig:
+    q_a: float = _f(**POS)
+    r_a: float = _f(**NONNEG)
+    regularise_per_sample: bool = _f()
+
+
+@dataclass
+class IlcLimitsConfig:
+    v_max: float = _f(**POS)
+    a_max: float = _f(**POS)
+    j_max: float = _f(**POS)
+    boundary_a_max: float = _f(**POS)
+    rest_padding: int = _f(ge=1)
+
+
+@dataclass
+class IlcStepConfig:
+    eta0: float = _f(gt=0.0, le=1.0)
+    c: float = _f(**NONNEG)
+    tolerance_um: float = _f(**NONNEG)
+
+
+@dataclass
+class IlcOsqpConfig:
+    eps_abs: float = _f(**POS)
+    eps_rel: float = _f(**POS)
+    max_iter: int = _f(ge=1)
+
+
+@dataclass
+class IlcGradientConfig:
+    kind: str = _f(choices=("linear", "ann", "ann_smooth"))
+    model: str = _f()
+    rtol: float | None = None
+    sigma_um: float | None = None
+    samples: int | None = None
+    seed: int | None = None
+
+
+@dataclass
+class IlcProcessConfig:
+    seed: int = _f(ge=0)
+    model: str | None = None
+    disturbance_um: float | None = None
+
+
+@dataclass
+class IlcInitsConfig:
+    a_max_bracket: list[float] = _f(increasing=True, **POS)
+    search_iterations: int = _f(ge=0)
+    stage2: dict[str, str] = _f()
+
+
+@dataclass
+class IlcTableConfig:
+    logs: list[str] = _f()
+    max_acceleration_m_s2: float = _f(**POS)
+
+
+@dataclass
+class IlcStaircaseConfig:
+    l0_m: float = _f(**POS)
+    l0_in_range_m: float = _f(**POS)
+    relative_range: float = _f(**POS)
+    points: int = _f(ge=3)
+
+
+@dataclass
+class IlcCampaignConfig:
+    process: str = _f(choices=("nl2", "twin"))
+    duration: str = _f()
+    inits: list[str] = _f()
+    gradients: list[str] = _f()
+    iterations: int = _f(ge=1)
+    c: list[float] = _f(**NONNEG)
+
+
+@dataclass
+class IlcConfig:
+    shape: str = _f()
+    durations_s: dict[str, float] = _f()
+    cost: IlcCostConfig = field(default_factory=IlcCostConfig)
+    limits: IlcLimitsConfig = field(default_factory=IlcLimitsConfig)
+    step: IlcStepConfig = field(default_factory=IlcStepConfig)
+    osqp: IlcOsqpConfig = field(default_factory=IlcOsqpConfig)
+    processes: dict[str, IlcProcessConfig] = _f()
+    gradients: dict[str, IlcGradientConfig] = _f()
+    inits: IlcInitsConfig = field(default_factory=IlcInitsConfig)
+    table_3_1: IlcTableConfig = field(default_factory=IlcTableConfig)
+    staircase: IlcStaircaseConfig = field(default_factory=IlcStaircaseConfig)
+    campaign: str = _f()
+    campaigns: dict[str, IlcCampaignConfig] = _f()
+
+
 # ------------------------------------------------------------------------------ tracking -----
 @dataclass
 class TrackingConfig:
@@ -330,6 +426,7 @@ class PathsConfig:
     logs_dir: str = _f()
     linear_model: str = _f()
     results_dir: str = _f()
+    ilc_dir: str = _f()
     ann_dir: str = _f()
     figures_dir: str = _f()
     tables_dir: str = _f()
@@ -355,3 +452,4 @@ class Config:
     retrain: RetrainConfig = field(default_factory=RetrainConfig)
     contour: ContourConfig = field(default_factory=ContourConfig)
     benchmarks: BenchmarksConfig = field(default_factory=BenchmarksConfig)
+    ilc: IlcConfig = field(default_factory=IlcConfig)

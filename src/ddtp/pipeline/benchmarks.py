@@ -89,6 +89,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "",
         markdown_table(train_rows, list(train_rows[0].keys()), digits=2),
         *_optimisation_section(cfg, mdir),
+        *_ilc_section(cfg, mdir),
     ]
     out = ctx.out(cfg.paths.reports_dir) / "benchmarks.md"
     write_text(out, "\n".join(lines) + "\n")
@@ -139,4 +140,48 @@ def _optimisation_section(cfg: Config, mdir: Any) -> list[str]:
         "(details: `reports/benchmarks_stage2.md`).",
         "",
         markdown_table(brows, list(brows[0].keys()), digits=2),
+    ]
+
+
+ILC_TIMED = ("sim_models", "sim_inits", "sim_stepsize", "twin_inits")   # the campaigns at N = 314
+
+
+def _ilc_section(cfg: Config, mdir: Any) -> list[str]:
+    """Time per OB-ILC iteration (Jacobian + QP, both axes) as measured inside the campaigns."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    meta: dict[str, Any] = {}
+    for name in ILC_TIMED:
+        path = mdir / f"ilc_{name}.json"
+        if not path.is_file():
+            continue
+        m = read_json(path)
+        meta[name] = m
+        for r in m["runs"].values():
+            if r["step_s_median"] is not None:
+                groups.setdefault((name, r["gradient"]), []).append(r)
+    rows = []
+    for (name, grad), runs in groups.items():
+        m = meta[name]
+        step = [r["step_s_median"] * 1e3 for r in runs]
+        trial = [(r["wall_s"] - r["step_s_median"] * (r["trials"] - 1)) / r["trials"] * 1e3 for r in runs]
+        rows.append({"campaign": name, "process": m["process"], "N": m["samples"], "gradient model": grad, "runs": len(runs),
+                     "Jacobian ms": float(np.median([r["jacobian_s_median"] * 1e3 for r in runs])),
+                     "QP ms": float(np.median([r["qp_s_median"] * 1e3 for r in runs])),
+                     "Jacobian + QP ms": float(np.median(step)), "slowest run ms": float(max(step)),
+                     "OSQP iterations": float(np.median([r["qp_iterations_median"] for r in runs])),
+                     "trial (process) ms": float(np.median(trial))})
+    if not rows:
+        return []
+    return [
+        "",
+        "## OB-ILC iteration (ilc_campaign)",
+        "",
+        "As timed inside the `ilc_campaign` stages, per campaign and gradient model: the median over its runs of each "
+        "run's median per iteration, and the slowest run's median. *Jacobian*: the gradient model's F (2N x 2N, both "
+        "axes; LM is constant, built once); *QP*: (3.10) by OSQP (condensed, warm-started; "
+        f"eps_abs {cfg.ilc.osqp.eps_abs:g} µm). *trial*: the rest of the wall time per iteration, mostly the process "
+        f"(NL2's forward pass, or the stage twin at {cfg.plant.control_rate_hz} Hz).",
+        "",
+        markdown_table(rows, list(rows[0].keys()), digits=1),
+        "Target: Jacobian + QP under 100 ms for N = 314 on 2 cores.",
     ]

@@ -1,0 +1,106 @@
+"""Stage ``ilc_campaign``: one OB-ILC campaign of Sec. 3.5 / 3.6 (``ilc.campaign``).
+
+A campaign is a grid of runs: gradient models x initialisations x step-size rates c, on one
+process (``nl2``: the network NL2 plus a non-repeating disturbance, the thesis's simulations;
+``twin``: the stage twin, its "experiments").  Every run starts from the initial input of
+``ilc_inits`` and takes ``iterations`` SQP steps (Algorithm 1).  Each run is an MLflow child run
+of the stage's run, with ``rms_um`` logged per iteration (the convergence curve in the UI).
+A campaign without its own ``c`` list uses ``ilc.step.c``, so that
+``python stages/ilc_campaign.py -m ilc.campaign=sim_models ilc.step.c=0.2,0.5,0.9`` sweeps it.
+
+Writes ``<ilc_dir>/<campaign>.npz`` (rms per trial, first and last input and output, target,
+and the summary as JSON) and ``<metrics_dir>/ilc_<campaign>.json`` (the same summary) (rms before and after, reduction, status, timings).
+A run whose QP fails ends with that status; the runs and trials before it stay in both files.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from typing import Any
+
+import numpy as np
+
+from ddtp.cli import StageContext
+from ddtp.config.schema import Config
+from ddtp.errors import DataError
+from ddtp.ilc import ModelProcess, TwinProcess, init, run_trials
+from ddtp.ilc.gradients import ANNGradient
+from ddtp.io import atomic_path, write_json
+from ddtp.pipeline.ilc_common import INITS_FILE, gradient_model, load_ann_pair, load_inits, settings
+from ddtp.plant import StageTwin
+from ddtp.tracking import stage_run
+
+
+def run_label(gradient: str, init: str, c: float) -> str:
+    return f"{gradient}/{init}/c{c:g}"
+
+
+def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    ic = cfg.ilc
+    name = ic.campaign
+    camp = ic.campaigns[name]
+    inits = load_inits(ctx.inp(cfg.paths.ilc_dir) / INITS_FILE)
+    for init_name in camp.inits:
+        if f"{camp.duration}/{init_name}/u0" not in inits:
+            raise DataError(ctx.inp(cfg.paths.ilc_dir) / INITS_FILE,
+                            f"holds no initial input {camp.duration}/{init_name} (rerun ilc_inits for this campaign)")
+    rate = float(cfg.plant.input_rate_hz)
+    models = {g: gradient_model(cfg, ctx.root, g) for g in camp.gradients}
+    pc = ic.processes[camp.process]
+    rng = np.random.default_rng(pc.seed)
+    if camp.process == "twin":
+        process: Any = TwinProcess(StageTwin(cfg.plant), rng)
+    else:
+        assert pc.model is not None and pc.disturbance_um is not None
+        truth = ANNGradient(load_ann_pair(ctx.inp(pc.model), rate), name="NL2")
+        process = ModelProcess(truth.predict, pc.disturbance_um * 1e-6, rng)
+    c_values = list(camp.c) or [ic.step.c]
+    arrays: dict[str, np.ndarray] = {}
+    runs: dict[str, Any] = {}
+    with stage_run(cfg, ctx, {"campaign": name}) as log:
+        for g in camp.gradients:
+            for init_name in camp.inits:
+                target = inits[f"{camp.duration}/{init_name}/target"]
+                u0 = inits[f"{camp.duration}/{init_name}/u0"]
+                arrays[f"{init_name}/target"] = target
+                for c in c_values:
+                    label = run_label(g, init_name, c)
+                    ilc = init(target, models[g], settings(cfg, c=c, iterations=camp.iterations), u0=u0)
+                    t0 = time.perf_counter()
+                    with log.child(label, {"gradient": g, "init": init_name, "c": c, "process": camp.process,
+                                           "campaign": name}) as child:
+                        res = run_trials(ilc, process, camp.iterations,
+                                         on_trial=lambda k, rms, child=child: child.metrics({"rms_um": rms}, step=k))
+                        wall = time.perf_counter() - t0
+                        recs = res.records
+                        summary = {
+                            "gradient": models[g].name, "init": init_name, "c": c, "status": res.status,
+                            "rms_um": res.rms_um, "rms_before_um": res.rms_um[0], "rms_after_um": res.rms_um[-1],
+                            "reduction": res.reduction, "trials": len(res.rms_um), "wall_s": wall,
+                            "jacobian_s_median": float(np.median([r.jacobian_s for r in recs])) if recs else None,
+                            "qp_s_median": float(np.median([r.qp_s for r in recs])) if recs else None,
+                            "qp_iterations_median": float(np.median([r.qp_iterations for r in recs])) if recs else None,
+                            "step_s_median": float(np.median([r.jacobian_s + r.qp_s for r in recs])) if recs else None,
+                        }
+                        child.metrics({"rms_before_um": summary["rms_before_um"], "rms_after_um": summary["rms_after_um"],
+                                       "reduction": summary["reduction"]})
+                    runs[label] = summary
+                    arrays[f"{label}/rms_um"] = np.asarray(res.rms_um)
+                    assert res.first is not None and res.last is not None
+                    arrays[f"{label}/u_first"], arrays[f"{label}/y_first"] = res.first
+                    arrays[f"{label}/u_last"], arrays[f"{label}/y_last"] = res.last
+                    print(f"{name} {label}: rms {res.rms_um[0]:.1f} -> {res.rms_um[-1]:.1f} um in "
+                          f"{len(res.rms_um) - 1} iterations ({res.status}), {wall:.1f} s")
+        metrics = {"campaign": name, "process": camp.process, "duration": camp.duration,
+                   "samples": int(len(next(iter(arrays.values())))), "runs": runs}
+        arrays["summary_json"] = np.array(json.dumps(metrics))
+        out = ctx.out(cfg.paths.ilc_dir) / f"{name}.npz"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(out) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+        mpath = ctx.out(cfg.paths.metrics_dir) / f"ilc_{name}.json"
+        write_json(mpath, metrics)
+        log.artifact(mpath)
+    return metrics

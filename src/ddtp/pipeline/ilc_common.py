@@ -1,0 +1,71 @@
+"""Config glue shared by the Chapter 3 stages: settings, gradient models and the initial inputs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ddtp.config.schema import Config
+from ddtp.errors import DataError
+from ddtp.ilc import ANNGradient, ILCSettings, LiftedLinearGradient, SmoothedANNGradient
+from ddtp.ilc.gradients import GradientModel
+from ddtp.model.ann import AxisANN
+from ddtp.optim.two_stage import workspace_of
+from ddtp.sysid import LTIModel
+
+INITS_FILE = "inits.npz"
+
+
+def settings(cfg: Config, c: float | None = None, iterations: int = 20) -> ILCSettings:
+    """ILCSettings from ``conf/ilc`` (c overrides ilc.step.c)."""
+    ic = cfg.ilc
+    return ILCSettings(
+        rate_hz=float(cfg.plant.input_rate_hz), q_a=ic.cost.q_a, r_a=ic.cost.r_a,
+        regularise_per_sample=ic.cost.regularise_per_sample, v_max=ic.limits.v_max, a_max=ic.limits.a_max,
+        j_max=ic.limits.j_max, boundary_a_max=ic.limits.boundary_a_max, rest_padding=ic.limits.rest_padding,
+        workspace_m=workspace_of(cfg.plant), eta0=ic.step.eta0, c=ic.step.c if c is None else c,
+        step_tolerance_um=ic.step.tolerance_um, max_iterations=iterations,
+        osqp_eps_abs=ic.osqp.eps_abs, osqp_eps_rel=ic.osqp.eps_rel, osqp_max_iter=ic.osqp.max_iter,
+    )
+
+
+def load_ann_pair(folder: Path, rate_hz: float) -> tuple[AxisANN, AxisANN]:
+    """The x and y networks of a checkpoint folder, checked against the trajectory's rate."""
+    return (AxisANN.load(folder / "x.pt", {"axis": "x", "rate_hz": rate_hz}),
+            AxisANN.load(folder / "y.pt", {"axis": "y", "rate_hz": rate_hz}))
+
+
+def gradient_model(cfg: Config, root: Path, name: str) -> GradientModel:
+    """The gradient model ``ilc.gradients.<name>``."""
+    g = cfg.ilc.gradients[name]
+    rate = float(cfg.plant.input_rate_hz)
+    label = {"lm": "LM", "nl1": "NL1", "nl2": "NL2"}.get(name, name.upper().replace("_SMOOTH", "-smooth"))
+    if g.kind == "linear":
+        return LiftedLinearGradient(LTIModel.load(root / g.model), rate, rtol=g.rtol or 1e-6, name=label)
+    models = load_ann_pair(root / g.model, rate)
+    if g.kind == "ann":
+        return ANNGradient(models, name=label)
+    assert g.sigma_um is not None and g.samples is not None
+    return SmoothedANNGradient(models, g.sigma_um * 1e-6, g.samples, seed=g.seed or 0, name=label)
+
+
+def gradient_deps(cfg: Config) -> list[str]:
+    return sorted({g.model for g in cfg.ilc.gradients.values()})
+
+
+def needed_inits(cfg: Config) -> dict[str, list[str]]:
+    """duration name -> the initialisations some campaign uses at it."""
+    out: dict[str, list[str]] = {}
+    for camp in cfg.ilc.campaigns.values():
+        lst = out.setdefault(camp.duration, [])
+        lst.extend(i for i in camp.inits if i not in lst)
+    return out
+
+
+def load_inits(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise DataError(path, "missing (expected the initial inputs written by the ilc_inits stage)")
+    with np.load(path) as npz:
+        return {k: npz[k] for k in npz.files}
