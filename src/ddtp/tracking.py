@@ -66,6 +66,8 @@ class RunLogger:
     def __init__(self, active: bool) -> None:
         self.active = active
         self.run_id: str | None = None
+        self.base_tags: dict[str, str] = {}
+        self.experiment_id: str | None = None
 
     def metrics(self, values: Mapping[str, float], step: int | None = None) -> None:
         if not self.active:
@@ -97,14 +99,15 @@ class RunLogger:
             return
         import mlflow
 
-        parent = mlflow.active_run()
         tags = {"mlflow.parentRunId": self.run_id or "", "campaign_point": name,
-                **({k: v for k, v in parent.data.tags.items() if k in ("stage", "git_commit", "profile")} if parent else {})}
-        with mlflow.start_run(run_name=name, nested=True, tags=tags) as run:
+                **{k: v for k, v in self.base_tags.items() if k in ("stage", "git_commit", "profile")}}
+        with mlflow.start_run(experiment_id=self.experiment_id, run_name=name, nested=True, tags=tags) as run:
             if params:
                 mlflow.log_params({k: str(v)[:500] for k, v in params.items()})
             sub = RunLogger(active=True)
             sub.run_id = run.info.run_id
+            sub.base_tags = dict(tags)
+            sub.experiment_id = self.experiment_id
             yield sub
 
 
@@ -145,6 +148,8 @@ def stage_run(cfg: Config, ctx: StageContext, extra_tags: Mapping[str, str] | No
             mlflow.log_params(dict(items[lo : lo + 100]))
         logger = RunLogger(active=True)
         logger.run_id = run.info.run_id
+        logger.base_tags = dict(tags)
+        logger.experiment_id = exp_id
         yield logger
 
 

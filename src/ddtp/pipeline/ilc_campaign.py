@@ -102,5 +102,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                 np.savez_compressed(fh, **arrays)
         mpath = ctx.out(cfg.paths.metrics_dir) / f"ilc_{name}.json"
         write_json(mpath, metrics)
+        log.metrics({"runs": len(runs), "best_rms_after_um": min(r["rms_after_um"] for r in runs.values()),
+                     "worst_rms_after_um": max(r["rms_after_um"] for r in runs.values())})
         log.artifact(mpath)
     return metrics

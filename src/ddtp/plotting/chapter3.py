@@ -10,6 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
 from ddtp.io import atomic_path  # noqa: E402
@@ -37,6 +38,7 @@ def fig_convergence(curves: Mapping[str, Sequence[float]], title: str, path: str
         ax.plot([], [], ls="none", marker="x", color="k", label="thesis (before, after)")
     if mark_iteration is not None:
         ax.axvline(mark_iteration, color="0.6", lw=0.8, ls=":")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("ILC iteration k")
     ax.set_ylabel("rms error [µm]")
     ax.set_title(title, fontsize=10)
@@ -58,12 +60,16 @@ def fig_error_time(rate_hz: float, errors: Mapping[str, FloatArray], title: str,
     save(fig, path)
 
 
-def fig_detail(target: FloatArray, outputs: Mapping[str, FloatArray], band_um: float, path: str | Path) -> None:
+def fig_detail(target: FloatArray, outputs: Mapping[str, FloatArray], band_um: float, path: str | Path,
+               skip: int = 12) -> None:
     """x-y detail of the trajectories before and after, with a band around the target (Fig. 3.7)."""
     fig, (a0, a1) = plt.subplots(1, 2, figsize=(10, 4.4))
-    # the detail: the window around the sample where the last output listed is furthest from the target
+    # the detail: the window around the sample where the last output listed is furthest from the target,
+    # past the start from rest (its first ``skip`` samples, where no input can help)
     last = list(outputs.values())[-1]
-    i = int(np.argmax(np.linalg.norm(last - target, axis=1)))
+    err = np.linalg.norm(last - target, axis=1)
+    err[:skip] = 0.0
+    i = int(np.argmax(err))
     lo, hi = max(i - 12, 0), min(i + 12, len(target))
     for ax, sl in ((a0, slice(None)), (a1, slice(lo, hi))):
         t = target[sl] * 1e3
