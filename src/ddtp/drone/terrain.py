@@ -1,0 +1,148 @@
+"""The pile in the hall (Sec. 4.2): a height grid h(x) over the domain D, its volume (4.1) and
+the slope distribution whose fitted sigma_t condenses LiDAR errors into height errors (4.10).
+
+Three sources, one type:
+
+- :func:`from_dem`: a real elevation model scaled into the hall (the thesis scaled a segment of
+  the Swiss Alps by 1e-3; matplotlib ships a real DEM, ``jacksboro_fault_dem.npz``, 344 x 403
+  cells of 3 arc-seconds, read through ``matplotlib.cbook.get_sample_data``);
+- :func:`from_file`: any user heightmap (``.npy``/``.npz``/``.csv`` grid with its spacing);
+- :func:`cone`: a cone at the angle of repose, whose volume pi r^2 h / 3 is known in closed form.
+
+The volume (4.1) is the integral of the bilinear interpolant of the grid (trapezoidal rule in
+both directions, :func:`scipy.integrate.trapezoid`); heights are above the hall floor, z = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.integrate
+from numpy.typing import NDArray
+
+from ddtp.errors import DataError
+
+FloatArray = NDArray[np.float64]
+EARTH_M_PER_DEG = 111_320.0    # metres per degree of latitude (and of longitude at the equator)
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """Heights h[i, j] (m) at x = x0 + j dx, y = y0 + i dy; the domain D is the grid's extent."""
+
+    heights_m: FloatArray
+    dx_m: float
+    dy_m: float
+    x0_m: float = 0.0
+    y0_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        h = np.asarray(self.heights_m, dtype=float)
+        if h.ndim != 2 or min(h.shape) < 2:
+            raise DataError("terrain", f"heights must be a 2-D grid of at least 2 x 2, got shape {h.shape}")
+        if not np.all(np.isfinite(h)):
+            i, j = np.argwhere(~np.isfinite(h))[0]
+            raise DataError("terrain", f"heights hold {int(np.sum(~np.isfinite(h)))} non-finite values (first at row {i}, column {j})")
+        if not (self.dx_m > 0 and self.dy_m > 0):
+            raise DataError("terrain", f"grid spacing must be > 0, got dx {self.dx_m}, dy {self.dy_m}")
+        object.__setattr__(self, "heights_m", h)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.heights_m.shape  # type: ignore[return-value]
+
+    @property
+    def x_m(self) -> FloatArray:
+        return self.x0_m + self.dx_m * np.arange(self.shape[1])
+
+    @property
+    def y_m(self) -> FloatArray:
+        return self.y0_m + self.dy_m * np.arange(self.shape[0])
+
+    @property
+    def extent_m(self) -> tuple[float, float, float, float]:
+        """D = [x-, x+] x [y-, y+]."""
+        return (self.x0_m, float(self.x_m[-1]), self.y0_m, float(self.y_m[-1]))
+
+    def volume_m3(self) -> float:
+        """V = iint_D h(x) dx (4.1), trapezoidal in both directions."""
+        inner = scipy.integrate.trapezoid(self.heights_m, dx=self.dx_m, axis=1)
+        return float(scipy.integrate.trapezoid(inner, dx=self.dy_m))
+
+    def slopes(self) -> FloatArray:
+        """The terrain's slopes dh/dx and dh/dy at every cell (central differences), pooled."""
+        gy, gx = np.gradient(self.heights_m, self.dy_m, self.dx_m)
+        return np.concatenate([gx.ravel(), gy.ravel()])
+
+    def slope_sigma(self) -> float:
+        """sigma_t: the standard deviation of N(0, sigma_t) fitted to the slope histogram (Fig. 4.4).
+
+        The maximum-likelihood fit of a zero-mean normal is the root mean square of the slopes."""
+        s = self.slopes()
+        return float(np.sqrt(np.mean(s**2)))
+
+    def height_at(self, x_m: FloatArray, y_m: FloatArray) -> FloatArray:
+        """Bilinear interpolation of h at points (x, y); points outside D get the nearest edge value."""
+        from scipy.interpolate import RegularGridInterpolator
+
+        f = RegularGridInterpolator((self.y_m, self.x_m), self.heights_m, method="linear", bounds_error=False, fill_value=None)
+        x = np.clip(np.asarray(x_m, dtype=float), self.x0_m, self.x_m[-1])
+        y = np.clip(np.asarray(y_m, dtype=float), self.y0_m, self.y_m[-1])
+        return f(np.stack([y, x], axis=-1))
+
+
+def from_dem(scale: float = 1e-3, window: tuple[int, int, int, int] | None = None, floor: str = "min") -> Terrain:
+    """matplotlib's Jacksboro fault DEM scaled by ``scale`` in all three directions.
+
+    ``window`` = (row0, row1, col0, col1) takes a part of it; ``floor="min"`` puts its lowest point
+    on the hall floor (z = 0)."""
+    import matplotlib.cbook as cbook
+
+    dem = cbook.get_sample_data("jacksboro_fault_dem.npz")
+    z = np.asarray(dem["elevation"], dtype=float)
+    lat = 0.5 * (float(dem["ymin"]) + float(dem["ymax"]))
+    dx = float(dem["dx"]) * EARTH_M_PER_DEG * np.cos(np.radians(lat)) * scale
+    dy = float(dem["dy"]) * EARTH_M_PER_DEG * scale
+    if window is not None:
+        r0, r1, c0, c1 = window
+        z = z[r0:r1, c0:c1]
+    z = z * scale
+    if floor == "min":
+        z = z - z.min()
+    return Terrain(z, dx, dy)
+
+
+def from_file(path: str | Path, dx_m: float, dy_m: float | None = None, key: str = "heights") -> Terrain:
+    """A user heightmap: ``.npy``, ``.npz`` (array ``key``) or ``.csv`` (rows of heights, metres)."""
+    p = Path(path)
+    if not p.is_file():
+        raise DataError(p, "missing (expected a height grid: .npy, .npz or .csv)")
+    try:
+        if p.suffix == ".npy":
+            h = np.load(p)
+        elif p.suffix == ".npz":
+            with np.load(p) as npz:
+                h = npz[key]
+        else:
+            h = np.loadtxt(p, delimiter=",")
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is one clear error
+        raise DataError(p, f"not a readable height grid: {exc}") from exc
+    try:
+        return Terrain(np.asarray(h, dtype=float), dx_m, dy_m if dy_m is not None else dx_m)
+    except DataError as exc:
+        raise DataError(p, str(exc).split(": ", 1)[-1]) from exc
+
+
+def cone(radius_m: float, repose_deg: float, spacing_m: float, margin_m: float = 0.5) -> tuple[Terrain, float]:
+    """A cone of bulk material at its angle of repose, and its exact volume pi r^2 h / 3."""
+    height = radius_m * np.tan(np.radians(repose_deg))
+    half = radius_m + margin_m
+    n = int(np.ceil(2 * half / spacing_m)) + 1
+    c = np.linspace(-half, half, n)
+    xx, yy = np.meshgrid(c, c)
+    r = np.hypot(xx, yy)
+    h = np.clip(height * (1.0 - r / radius_m), 0.0, None)
+    step = c[1] - c[0]
+    return Terrain(h, step, step, -half, -half), float(np.pi * radius_m**2 * height / 3.0)
