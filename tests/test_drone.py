@@ -77,3 +77,47 @@ def test_q_pos_falls_with_distance_and_c_free_needs_features():
     assert not feasible(cam, facing_away, feats, box, tau=1.0, min_features=4)
     assert feasible(cam, np.array([15.0, 10.0, 7.0, np.pi / 2, 0, 0]), feats, box, tau=0.5 * far, min_features=4)
     assert not feasible(cam, np.array([15.0, 29.5, 7.0, np.pi / 2, 0, 0]), feats, box, tau=0.0, min_features=4)  # outside C
+
+
+def test_lidar_hits_lie_on_the_surface_and_a_ridge_casts_a_shadow():
+    from ddtp.drone.lidar import Lidar, beam_directions, cast
+
+    x = np.linspace(-6, 6, 241)
+    xx, yy = np.meshgrid(x, x)
+    h = np.where(np.abs(yy - 1.0) < 0.2, 3.0, 0.0)  # a 3 m ridge along x at y = 1
+    t = Terrain(h, x[1] - x[0], x[1] - x[0], -6.0, -6.0)
+    origin = np.array([0.0, 0.0, 4.0])
+    alpha = np.linspace(-1.2, 1.2, 200)
+    d = cast(t, origin, beam_directions(alpha), 0.5, 12.0, 0.05)
+    pts = origin + d[:, None] * beam_directions(alpha)
+    ok = np.isfinite(d)
+    assert ok.sum() > 150
+    assert np.allclose(pts[ok, 2], t.height_at(pts[ok, 0], pts[ok, 1]), atol=0.005)  # on the surface, ridge walls too
+    # seen from (y 0, z 4), the ridge's far top edge (the last grid row at 3 m: y 1.15, z 3) hides the floor
+    # from y = 1.2 to 1.15 * 4 / 1 = 4.6
+    floor_y = pts[ok & (pts[:, 2] < 0.01), 1]
+    assert not np.any((floor_y > 1.3) & (floor_y < 4.4))
+    assert np.any(floor_y > 4.9) and np.any((floor_y > 0.0) & (floor_y < 0.8))  # visible on both sides of the shadow
+    assert Lidar().angles(0.0, 1000)[1].max() < 2 * np.pi
+
+
+def test_hit_covariance_matches_the_scatter_from_pose_angle_and_range_noise():
+    from ddtp.drone.lidar import hit_covariance, hit_points, height_variance
+
+    rng = np.random.default_rng(1)
+    chi = np.array([1.0, 2.0, 7.0, 0.3, 0.02, -0.01])
+    alpha = np.array([0.0, 0.4, -0.7])
+    ranges = np.array([7.0, 7.5, 9.0])
+    sig_chi = np.diag([0.02, 0.03, 0.01, 0.004, 0.003, 0.002]) ** 2
+    sa, sd = 0.003, 0.02
+    cov = hit_covariance(chi, alpha, ranges, sig_chi, sa, sd)
+    samples = []
+    for _ in range(4000):
+        c = chi + rng.multivariate_normal(np.zeros(6), sig_chi)
+        samples.append(hit_points(c, alpha + rng.normal(0, sa, 3), ranges + rng.normal(0, sd, 3)))
+    samples = np.array(samples)  # (4000, 3 beams, 3)
+    for b in range(3):
+        emp = np.cov(samples[:, b, :].T)
+        assert np.allclose(np.sqrt(np.diag(emp)), np.sqrt(np.diag(cov[b])), rtol=0.08)
+    assert height_variance(cov, 0.0) == pytest.approx(cov[:, 2, 2])
+    assert np.all(height_variance(cov, 0.5) > cov[:, 2, 2])  # horizontal errors on a sloped surface add height error
