@@ -155,3 +155,23 @@ def test_the_workspace_constraint_holds_when_the_target_touches_it():
     assert res.rms_um[-1] < res.rms_um[0] / 5
     assert ilc.workspace_solves > 0  # the step without (3.10d) left W
     assert ilc.p[:, 0].max() <= 0.05 + 1e-8  # p = the QP's output estimate, kept inside W by (3.10d)
+
+
+def test_obilc_with_an_ann_gradient_updates_its_qp_in_place():
+    """A changing F: OSQP is set up once and its P values updated each iteration (fixed pattern)."""
+    models = (tiny_ann("x", 5), tiny_ann("y", 6))
+    grad = ANNGradient(models)
+    truth = stage_like_lti()
+    target = letter_like_target(80)
+    ilc = init(target, grad, settings(max_iterations=4))
+    res = run_trials(ilc, lambda u: truth.predict(u, 1.0 / RATE), 4)
+    assert len(res.rms_um) == 5 and "did not solve" not in res.status
+    assert len(ilc._solvers) == 1 and ilc._qp_pattern is not None  # noqa: SLF001 - one setup, then updates
+    # the in-place-updated QP predicts the same next output as a fresh QP at the same state (the
+    # output is what the QP determines; du itself is loose in directions F barely sees)
+    fresh = init(target, grad, settings(max_iterations=4), u0=ilc.u)
+    fresh.p, fresh.k = ilc.p.copy(), ilc.k
+    y = truth.predict(ilc.input, 1.0 / RATE)
+    ilc.step(y)
+    fresh.step(y)
+    assert np.abs(ilc.p - fresh.p).max() < 0.05e-6

@@ -6,13 +6,13 @@ durations_s:                  # T = (N - 1) / rate; the trajectory has N samples
 cost:                         # (3.12a)
   q_a: 1.0e6                  # on ||p - Xi||^2, m^-2
   r_a: 1.0e-2                 # on ||d2 u||^2
-  regularise_per_sample: true # d2 u as a difference per sample^2 (no 1/dt^2; see ddtp.ilc.obilc): with 1/dt^2 the
-                              # term outweighs a 10 um error 250x at 400 Hz and each QP takes 10x longer
-limits:                       # (3.12c-f) and the rest transitions at both ends
+  regularise_per_sample: true # d2 u as a difference per sample^2 (no 1/dt^2; see ddtp.ilc.obilc): with 1/dt^2 the term
+                              # outweighs a 10 um error 250x at 400 Hz; letter r, 12 steps: 41.7 vs 11.9 um (QPs 15x faster)
+limits:                       # (3.12c-f) on the interior; across the rest transitions at both ends only boundary_a_max
   v_max: 2.0
   a_max: 2.0
   j_max: 500.0
-  boundary_a_max: 38.8        # |d2 u| from and back to rest: the machine's limit (0.97 x 40 m/s^2, Table 1.1)
+  boundary_a_max: 38.8        # |u(1) - u(0)|, |u(N-1) - u(N-2)| <= this dt^2: the machine's limit (0.97 x 40, Table 1.1)
   rest_padding: 3
 step:                         # (3.11): eta_k = eta0 k^-c; stop when rms(dz*) < tolerance_um
   eta0: 1.0

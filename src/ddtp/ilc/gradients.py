@@ -15,9 +15,9 @@ the QP (3.10) can update its values in place (OSQP refactors without a new symbo
 - :class:`SmoothedANNGradient` (beyond the thesis): the same networks' Jacobian averaged over
   Gaussian perturbations of the input (a Monte-Carlo smoothing of f, as in "SmoothGrad").  A
   LeakyReLU network is piecewise linear: its exact Jacobian is the slope of whichever linear
-  region u_k falls in, and the regions are micrometres wide (Fig. 3.10).  The average over a
-  perturbation of standard deviation ``sigma_m`` is the Jacobian of f convolved with that
-  Gaussian, a slope over many regions.
+  region u_k falls in (the thesis blames NL1's poor ILC gradients on this, Fig. 3.10).  The
+  average over a perturbation of standard deviation ``sigma_m`` is the Jacobian of f convolved
+  with that Gaussian, a slope over the regions nearby.
 
 All models check that their rate matches the trajectory's; NL1/NL2 also carry their history.
 Second derivatives are zero for every model here (H = 0 in (3.9b), as in the thesis).

@@ -15,24 +15,32 @@ is solved over the trials k = 1, 2, ... by the data-corrected SQP subproblem (3.
 with z = (u, p), F from a :mod:`gradient model <ddtp.ilc.gradients>`, the models' Hessian
 taken as zero (3.9b) so that B = grad^2 J = 2 blkdiag(R_a D2'D2, Q_a I) comes from the cost
 alone (S = 0), and the damped update (3.11) z_{k+1} = z_k + eta_k dz*, eta_k = eta_0 k^-c.
-The multipliers (lambda*, sigma*) of the last QP are kept as the rest of the policy state x.
+The multipliers of the last QP's inequality rows (sigma*, OSQP's scaled units) are kept in
+:attr:`OBILC.lam`; lambda* of (3.10b) is eliminated with dp in the condensed form.
 
 Conventions (where the thesis is silent):
 
 - p_0 is the first measurement y_0 (the data-correction term of (3.10b) then starts at zero).
-- The machine rests at u(0) before the start and holds u(N-1) after the end; (3.12d-f) are
-  imposed on the input *with* ``rest_padding`` rest samples at both ends, so that every
-  iterate can start from and come back to rest (the thesis's ranges i = 1..N-2 etc. leave the
-  start and end free; an input that jumps from rest to 2 m/s is refused by the machine).
-- An initial input outside (3.12d-f) is accepted: with eta_1 = eta_0 = 1 the first update
-  lands in the feasible set, and later iterates are convex combinations of feasible points.
+- (3.12d-f) hold on the interior, over the ranges the thesis gives.  The machine rests at u(0)
+  before the start and holds u(N-1) after the end; across those two transitions only the
+  machine's own limit is imposed, |u(1) - u(0)| and |u(N-1) - u(N-2)| <= ``boundary_a_max``
+  dt^2 (the padded acceleration rows; the padded velocity rows are identically zero and the
+  padded jerk rows are left out).  The inputs therefore start and stop with up to
+  ``boundary_a_max`` of acceleration and unbounded jerk, as the non-optimised input does.
+  Without this the interior limits a_max 2 / j_max 500 force a slow start from rest that costs
+  some 120 um rms on letter r.
+- An initial input outside (3.12d-f) is accepted.  With eta_1 = eta_0 = 1 (the default) the first
+  update lands in the feasible set, and later iterates are convex combinations of feasible points.
+  With eta_0 < 1 and an infeasible u_0 the iterates approach the set without reaching it.
 - ``regularise_per_sample``: the thesis's d2 u(i) carries 1/dt^2 (its Notation).  With
-  Q_a = 1e6, R_a = 1e-2 in SI units that term outweighs a 10 um error 250-fold at 400 Hz and
-  the optimum of (3.12) sits about 100 um from the target, far from the thesis's 6.5 um; the
-  default applies R_a to the second difference in metres per sample^2 (without 1/dt^2), the
-  reading under which its results are attainable.  Both are available.
+  Q_a = 1e6, R_a = 1e-2 in SI units that term outweighs a 10 um error 250-fold at 400 Hz.  Measured
+  on letter r (LM gradients, NL2 true, 12 steps), it ends at 41.7 um from the stage-1 start and
+  55.1 um from the constant-speed start.  The default applies R_a to the second difference in metres
+  per sample^2 (without 1/dt^2), and ends at 11.9 and 37.3 um.  Its nearly singular Hessian in u
+  makes each QP about 15x slower (85 against 5 ms).  Both readings are available.
 - The stopping rule: the rms of dz* (um, over u and p) below ``step_tolerance_um``, or
-  ``max_iterations`` trials.
+  ``max_iterations`` trials.  dp* contains y_k - p_k, which stays at the level of the measurement
+  noise, so with a noisy process the rule fires only for a tolerance above that level.
 
 The QP is solved by OSQP in micrometres (objective divided by Q_a 1e-12), in condensed form
 (see :meth:`OBILC.step`), set up once; later iterations only update q, the bounds and (for a
@@ -104,7 +112,7 @@ class IterationRecord:
     jacobian_s: float
     qp_s: float
     qp_iterations: int
-    status: str
+    status: str                # OSQP's status ("solved", or "solved inaccurate", accepted and counted)
 
 
 def _difference(m: int, order: int) -> sp.csr_matrix:
@@ -216,7 +224,13 @@ class OBILC:
         """P = 2 (F'F + w L'L), upper triangle, on a pattern fixed at the first iteration."""
         full = (2.0 * (f.T @ f) + self._reg).tocsc()
         if self._qp_pattern is None:
-            pat = sp.triu(abs(f).T @ abs(f) + abs(self._reg), format="csc")
+            # the structural pattern (all stored entries set to one): a value that is exactly zero at
+            # the first iteration must not drop its position from the pattern for good
+            ones = f.copy()
+            ones.data = np.ones_like(ones.data)
+            reg = self._reg.copy()
+            reg.data = np.ones_like(reg.data)
+            pat = sp.triu(ones.T @ ones + reg, format="csc")
             pat.sort_indices()
             coo = pat.tocoo()
             order = np.lexsort((coo.row, coo.col))

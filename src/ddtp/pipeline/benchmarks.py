@@ -183,5 +183,9 @@ def _ilc_section(cfg: Config, mdir: Any) -> list[str]:
         f"(NL2's forward pass, or the stage twin at {cfg.plant.control_rate_hz} Hz).",
         "",
         markdown_table(rows, list(rows[0].keys()), digits=1),
-        "Target: Jacobian + QP under 100 ms for N = 314 on 2 cores.",
+        "Target: Jacobian + QP under 100 ms for N = 314 on 2 cores. "
+        + (("Missed by: " + "; ".join(f"{r['campaign']} {r['gradient model']} (median {r['Jacobian + QP ms']:.0f} ms, "
+                                     f"slowest run {r['slowest run ms']:.0f} ms)" for r in rows
+                                     if max(r["Jacobian + QP ms"], r["slowest run ms"]) > 100) + ".")
+           if any(max(r["Jacobian + QP ms"], r["slowest run ms"]) > 100 for r in rows) else "Met by every run."),
     ]

@@ -82,6 +82,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                             "qp_s_median": float(np.median([r.qp_s for r in recs])) if recs else None,
                             "qp_iterations_median": float(np.median([r.qp_iterations for r in recs])) if recs else None,
                             "step_s_median": float(np.median([r.jacobian_s + r.qp_s for r in recs])) if recs else None,
+                            "qp_inaccurate": sum("inaccurate" in r.status for r in recs),
                         }
                         child.metrics({"rms_before_um": summary["rms_before_um"], "rms_after_um": summary["rms_after_um"],
                                        "reduction": summary["reduction"]})
