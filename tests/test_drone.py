@@ -121,3 +121,48 @@ def test_hit_covariance_matches_the_scatter_from_pose_angle_and_range_noise():
         assert np.allclose(np.sqrt(np.diag(emp)), np.sqrt(np.diag(cov[b])), rtol=0.08)
     assert height_variance(cov, 0.0) == pytest.approx(cov[:, 2, 2])
     assert np.all(height_variance(cov, 0.5) > cov[:, 2, 2])  # horizontal errors on a sloped surface add height error
+
+
+def test_chunked_fusion_equals_sequential_kalman_updates():
+    from ddtp.drone.fusion import HeightGrid
+
+    rng = np.random.default_rng(3)
+    x = np.linspace(0, 2, 11)
+    pts = np.column_stack([rng.uniform(0, 2, 40), rng.uniform(0, 2, 40), rng.normal(1.0, 0.05, 40)])
+    var = rng.uniform(1e-4, 1e-3, 40)
+    chunk = HeightGrid(x, x, 0.5, 1.0, lengthscale_m=0.3, sigma_t=0.4)
+    chunk.update(pts, var)
+    seq = HeightGrid(x, x, 0.5, 1.0, lengthscale_m=0.3, sigma_t=0.4)
+    for p, v in zip(pts, var):  # (4.15) one measurement at a time, per grid point in reach
+        idx = seq.tree.query_ball_point(p[:2], r=seq.radius)
+        for i in idx:
+            s = np.linalg.norm(seq.points[i] - p[:2])
+            k = seq.var[i] / (seq.var[i] + v + seq.sigma_t**2 * np.expm1(s / seq.l))
+            seq.mu[i] += k * (p[2] - seq.mu[i])
+            seq.var[i] *= 1 - k
+    assert np.allclose(chunk.mu, seq.mu) and np.allclose(chunk.var, seq.var)
+    assert chunk.var.max() <= 1.0 and chunk.var.min() < 1e-2  # information only reduces the variance
+
+
+def test_fused_scan_of_a_cone_recovers_its_volume():
+    from ddtp.drone.fusion import HeightGrid
+    from ddtp.drone.lidar import Lidar, scan
+
+    t, exact = cone(radius_m=3.0, repose_deg=35.0, spacing_m=0.05, margin_m=1.0)
+    lidar = Lidar(range_sigma_m=0.01, angle_sigma_rad=0.001)
+    x0, x1, y0, y1 = t.extent_m
+    grid = HeightGrid(np.linspace(x0, x1, 41), np.linspace(y0, y1, 41), 0.0, 2.0, lengthscale_m=0.25, sigma_t=t.slope_sigma())
+    rng = np.random.default_rng(0)
+    sig = np.diag([1e-3] * 3 + [1e-4] * 3) ** 2
+    time = 0.0
+    for xline in np.linspace(x0 + 0.5, x1 - 0.5, 9):  # a lawnmower at 7 m, scan plane across x
+        for y in np.linspace(y0 + 0.5, y1 - 0.5, 9):
+            chi = np.array([xline, y, 7.0, np.pi / 2, 0.0, 0.0])
+            ts, alpha = lidar.angles(time, 400)
+            time = ts[-1] + 1 / lidar.samples_per_s
+            s = scan(t, lidar, chi, chi, sig, alpha, t.slope_sigma(), rng)
+            grid.update(s.points_m, s.height_var_m2)
+    mu_v, sd_v = grid.volume()
+    assert grid.fused > 1000
+    assert abs(mu_v - exact) / exact < 0.05, (mu_v, exact)
+    assert 0 < sd_v / mu_v < 0.05

@@ -1,0 +1,73 @@
+"""The height grid (4.11) and its Kalman update (4.15), vectorised over chunks of measurements.
+
+Every grid point (i, j) holds h_ij ~ N(mu_ij, sigma_ij^2).  A measurement z (height) with
+variance Sigma_(z) (4.10) updates every grid point within the cut-off radius gamma l of it, with
+the variance inflated by distance s: R = Sigma_(z) + sigma_t^2 (e^(s/l) - 1) (Sec. 4.4, "Update").
+The neighbours come from a k-d tree over the grid (:class:`scipy.spatial.cKDTree`).
+
+The thesis writes (4.15) with sigma_k = (1 - K) sigma_(k-1); the Kalman filter's variance update
+is sigma_k^2 = (1 - K) sigma_(k-1)^2, used here.  A chunk of measurements is fused at once in
+information form, precision += sum 1/R and mu = (mu/sigma^2 + sum z/R) / precision per point:
+for a static height this equals the sequential scalar Kalman updates exactly, in any order.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+FloatArray = NDArray[np.float64]
+
+
+class HeightGrid:
+    """(4.11) on the grid x (M,), y (N,): mean and variance per point, and the update (4.15)."""
+
+    def __init__(self, x_m: FloatArray, y_m: FloatArray, mu0_m: float, sigma0_m: float, lengthscale_m: float,
+                 sigma_t: float, cutoff: float = 2.0) -> None:
+        self.x_m, self.y_m = np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float)
+        xx, yy = np.meshgrid(self.x_m, self.y_m)
+        self.points = np.column_stack([xx.ravel(), yy.ravel()])
+        self.tree = cKDTree(self.points)
+        n = len(self.points)
+        self.mu = np.full(n, float(mu0_m))
+        self.var = np.full(n, float(sigma0_m) ** 2)
+        self.l, self.sigma_t, self.radius = float(lengthscale_m), float(sigma_t), float(cutoff) * float(lengthscale_m)
+        self.fused = 0
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (len(self.y_m), len(self.x_m))
+
+    def mean_grid(self) -> FloatArray:
+        return self.mu.reshape(self.shape)
+
+    def std_grid(self) -> FloatArray:
+        return np.sqrt(self.var).reshape(self.shape)
+
+    def update(self, points_m: FloatArray, height_var_m2: FloatArray) -> int:
+        """Fuse measurements (n, 3) with their height variances (n,); returns the (point, measurement) pairs used."""
+        pts = np.asarray(points_m, dtype=float)
+        if len(pts) == 0:
+            return 0
+        neigh = self.tree.query_ball_point(pts[:, :2], r=self.radius)
+        counts = np.fromiter((len(v) for v in neigh), dtype=np.int64, count=len(neigh))
+        if counts.sum() == 0:
+            return 0
+        cells = np.concatenate([np.asarray(v, dtype=np.int64) for v in neigh if len(v)])
+        meas = np.repeat(np.arange(len(pts)), counts)
+        s = np.linalg.norm(self.points[cells] - pts[meas, :2], axis=1)
+        r = np.asarray(height_var_m2, dtype=float)[meas] + self.sigma_t**2 * np.expm1(s / self.l)
+        n = len(self.mu)
+        info = np.bincount(cells, weights=1.0 / r, minlength=n)
+        info_z = np.bincount(cells, weights=pts[meas, 2] / r, minlength=n)
+        prec = 1.0 / self.var + info
+        self.mu = (self.mu / self.var + info_z) / prec
+        self.var = 1.0 / prec
+        self.fused += len(pts)
+        return int(len(cells))
+
+    def volume(self) -> tuple[float, float]:
+        """Grid-only volume: A sum mu and A^2 sum sigma^2 (the form of (4.14b, c), without the GP)."""
+        area = (self.x_m[1] - self.x_m[0]) * (self.y_m[1] - self.y_m[0])
+        return float(area * self.mu.sum()), float(np.sqrt(area**2 * self.var.sum()))
