@@ -51,11 +51,6 @@ class GradientModel(Protocol):
         ...
 
 
-def _check_rate(name: str, have: float, want: float) -> None:
-    if abs(have - want) > 1e-9:
-        raise ConfigError("ilc.rate_hz", f"the gradient model {name} runs at {have:g} Hz, the trajectory at {want:g} Hz")
-
-
 def markov_parameters(lti: LTIModel, rate_hz: float, n: int) -> FloatArray:
     """h_0 .. h_{n-1} (n, 2, 2) of the ZOH discretisation at ``rate_hz``: h_0 = D, h_k = C Ad^(k-1) Bd."""
     d = lti.discretize(1.0 / rate_hz)
@@ -189,4 +184,6 @@ class SmoothedANNGradient(ANNGradient):
 
 def check_rate(model: GradientModel, rate_hz: float) -> None:
     """Refuse a model whose rate differs from the trajectory's (one line)."""
-    _check_rate(model.name, model.rate_hz, rate_hz)
+    if abs(model.rate_hz - rate_hz) > 1e-9:
+        raise ConfigError("ilc.rate_hz", f"the gradient model {model.name} runs at {model.rate_hz:g} Hz, "
+                          f"the trajectory at {rate_hz:g} Hz")

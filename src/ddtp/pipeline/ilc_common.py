@@ -51,10 +51,6 @@ def gradient_model(cfg: Config, root: Path, name: str) -> GradientModel:
     return SmoothedANNGradient(models, g.sigma_um * 1e-6, g.samples, seed=g.seed or 0, name=label)
 
 
-def gradient_deps(cfg: Config) -> list[str]:
-    return sorted({g.model for g in cfg.ilc.gradients.values()})
-
-
 def needed_inits(cfg: Config) -> dict[str, list[str]]:
     """duration name -> the initialisations some campaign uses at it."""
     out: dict[str, list[str]] = {}
