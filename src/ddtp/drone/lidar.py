@@ -4,8 +4,9 @@ from the *estimated* pose, and their covariance condensed to a height variance.
 The scan plane is the drone's body y-z plane (across the flight direction); the beam at angle
 alpha points along d(alpha) = (0, sin alpha, -cos alpha) in the body frame (alpha = 0: straight
 down).  Rays are cast against the bilinear terrain by marching at ``step_m`` from d_min to d_max
-and refining the first crossing by bisection, all rays of a chunk at once (numpy); a ray that meets
-the terrain behind a ridge stops there, so shadows arise by themselves.  Returns beyond the range
+and refining the first crossing by bisection, all rays of a chunk at once (numpy), each from its
+own pose; the march runs only inside the slab min h <= z <= max h, where a crossing can be.  A ray
+that meets the terrain behind a ridge stops there, so shadows arise by themselves.  Returns beyond the range
 limits [d_min, d_max] are dropped.
 
 - (4.8) z^m = p_hat + R(theta_hat) d_l d(alpha_meas): the hit point in the global frame;
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ddtp.drone.localisation import rotation
+from ddtp.drone.localisation import rotations
 from ddtp.drone.terrain import Terrain
 
 FloatArray = NDArray[np.float64]
@@ -52,55 +53,96 @@ def beam_directions(alpha: FloatArray) -> FloatArray:
 
 
 def cast(terrain: Terrain, origin: FloatArray, directions_g: FloatArray, d_min: float, d_max: float, step: float,
-         bisections: int = 10) -> FloatArray:
-    """Range to the first terrain crossing along each ray (nan: no hit within [d_min, d_max]); the
-    march at ``step`` finds the first sample below the surface, bisection then refines the crossing."""
+         bisections: int = 8) -> FloatArray:
+    """Range to the first terrain crossing along each ray (nan: no hit within [d_min, d_max]).
+
+    ``origin`` is one point (3,) or one per ray (n, 3).  The march at ``step`` finds the first sample
+    below the surface, bisection then refines the crossing; a ray that starts below the surface or
+    leaves D before crossing has no return."""
     d = np.asarray(directions_g, dtype=float)
-    s = np.arange(d_min, d_max + step, step)
-    pts = origin[None, None, :] + s[None, :, None] * d[:, None, :]          # (n, m, 3)
-    h = terrain.height_at(pts[..., 0], pts[..., 1])
-    inside = ((pts[..., 0] >= terrain.x0_m) & (pts[..., 0] <= terrain.x_m[-1])
-              & (pts[..., 1] >= terrain.y0_m) & (pts[..., 1] <= terrain.y_m[-1]))
-    gap = np.where(inside, pts[..., 2] - h, np.inf)                            # > 0 above the surface
-    below = gap <= 0
-    first = np.argmax(below, axis=1)
-    hit = below[np.arange(len(d)), first] & (first > 0)
-    out = np.full(len(d), np.nan)
-    k = np.nonzero(hit)[0]
-    i = first[k]
-    lo, hi = s[i - 1].copy(), s[i].copy()
-    o, dk = np.asarray(origin, dtype=float), d[k]
-    for _ in range(bisections):  # the crossing lies in [lo, hi]: halve it (steep walls defeat a linear guess)
-        mid = 0.5 * (lo + hi)
-        q = o[None, :] + mid[:, None] * dk
-        above = q[:, 2] > terrain.height_at(q[:, 0], q[:, 1])
-        lo, hi = np.where(above, mid, lo), np.where(above, hi, mid)
-    out[k] = 0.5 * (lo + hi)
+    n = len(d)
+    o = np.broadcast_to(np.asarray(origin, dtype=float), (n, 3))
+    h_lo, h_hi = float(terrain.heights_m.min()), float(terrain.heights_m.max())
+    dz = d[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_hi = np.where(dz != 0, (h_hi - o[:, 2]) / dz, np.where(o[:, 2] <= h_hi, -np.inf, np.inf))  # where z = max h
+        t_lo = np.where(dz != 0, (h_lo - o[:, 2]) / dz, np.where(o[:, 2] >= h_lo, -np.inf, np.inf))  # where z = min h
+    t_enter = np.where(dz < 0, t_hi, np.where(dz > 0, t_lo, -np.inf))
+    t_exit = np.where(dz < 0, t_lo, np.where(dz > 0, t_hi, np.inf))
+    if np.any(dz == 0):
+        flat = dz == 0
+        inside_slab = (o[:, 2] >= h_lo) & (o[:, 2] <= h_hi)
+        t_enter[flat] = np.where(inside_slab[flat], -np.inf, np.inf)
+    t0 = np.maximum(d_min, t_enter - step)  # a step above the slab, so a ray entering it on a top is caught
+    t1 = np.minimum(d_max, t_exit + step)   # past the slab by a step: rounding at z = min h must not lose the hit
+    out = np.full(n, np.nan)
+    active = np.nonzero(t0 <= t1)[0]
+    lo = t0[active]
+    ox, oy, oz = o[active, 0], o[active, 1], o[active, 2]
+    dx_, dy_, dz_ = d[active, 0], d[active, 1], d[active, 2]
+    x_min, x_max, y_min, y_max = terrain.extent_m
+
+    def gap(idx: np.ndarray, t: np.ndarray) -> np.ndarray:
+        x, y = ox[idx] + t * dx_[idx], oy[idx] + t * dy_[idx]
+        g = oz[idx] + t * dz_[idx] - terrain.height_at(x, y)
+        return np.where((x >= x_min) & (x <= x_max) & (y >= y_min) & (y <= y_max), g, np.inf)
+
+    idx = np.arange(len(active))
+    g0 = gap(idx, lo)
+    alive = g0 > 0                       # a ray that starts at or below the surface has no return
+    idx, prev = idx[alive], lo[alive]
+    end = t1[active]
+    hit_idx, hit_lo, hit_hi = [], [], []
+    while len(idx):
+        t = np.minimum(prev + step, end[idx])
+        g = gap(idx, t)
+        crossed = g <= 0
+        hit_idx.append(idx[crossed])
+        hit_lo.append(prev[crossed])
+        hit_hi.append(t[crossed])
+        go_on = ~crossed & (t < end[idx])
+        idx, prev = idx[go_on], t[go_on]
+    if hit_idx:
+        k = np.concatenate(hit_idx)
+        a, b = np.concatenate(hit_lo), np.concatenate(hit_hi)
+        for _ in range(bisections):  # the crossing lies in [a, b]: halve it (steep walls defeat a linear guess)
+            mid = 0.5 * (a + b)
+            above = gap(k, mid) > 0
+            a, b = np.where(above, mid, a), np.where(above, b, mid)
+        out[active[k]] = 0.5 * (a + b)
     return out
 
 
+def _poses(chi: FloatArray, n: int) -> FloatArray:
+    c = np.asarray(chi, dtype=float)
+    return np.broadcast_to(c, (n, 6)) if c.ndim == 1 else c
+
+
 def hit_points(chi: FloatArray, alpha: FloatArray, ranges: FloatArray) -> FloatArray:
-    """(4.8): z^m = p + R(psi, theta, phi) d_l d(alpha), (n, 3)."""
-    r = rotation(*chi[3:6])
-    return chi[:3][None, :] + (ranges[:, None] * beam_directions(alpha)) @ r.T
+    """(4.8): z^m = p + R(psi, theta, phi) d_l d(alpha), (n, 3); chi is one pose (6,) or one per beam (n, 6)."""
+    c = _poses(chi, len(alpha))
+    r = rotations(c[:, 3], c[:, 4], c[:, 5])
+    return c[:, :3] + np.einsum("nij,nj->ni", r, ranges[:, None] * beam_directions(alpha))
 
 
 def hit_covariance(chi: FloatArray, alpha: FloatArray, ranges: FloatArray, sigma_chi: FloatArray,
                    angle_sigma: float, range_sigma: float, eps: float = 1e-6) -> FloatArray:
-    """(4.9): Sigma^m (n, 3, 3) of the hit points, from the pose covariance (6 x 6), angle and range noise."""
+    """(4.9): Sigma^m (n, 3, 3) of the hit points, from the pose covariance ((6, 6) or (n, 6, 6)), angle and
+    range noise; the attitude columns of the pose Jacobian by central differences."""
     n = len(alpha)
+    c = np.array(_poses(chi, n))
     j_x = np.zeros((n, 3, 6))
     j_x[:, :, :3] = np.eye(3)
-    for k in range(3):  # attitude columns by central differences
-        dp, dm = chi.copy(), chi.copy()
-        dp[3 + k] += eps
-        dm[3 + k] -= eps
+    for k in range(3):
+        dp, dm = c.copy(), c.copy()
+        dp[:, 3 + k] += eps
+        dm[:, 3 + k] -= eps
         j_x[:, :, 3 + k] = (hit_points(dp, alpha, ranges) - hit_points(dm, alpha, ranges)) / (2 * eps)
-    r = rotation(*chi[3:6])
-    dirs = beam_directions(alpha)
-    j_d = dirs @ r.T                                                              # dz/dd
-    j_a = (ranges[:, None] * np.column_stack([np.zeros(n), np.cos(alpha), np.sin(alpha)])) @ r.T  # dz/dalpha
-    cov = np.einsum("nij,jk,nlk->nil", j_x, sigma_chi, j_x)
+    r = rotations(c[:, 3], c[:, 4], c[:, 5])
+    j_d = np.einsum("nij,nj->ni", r, beam_directions(alpha))                                     # dz/dd
+    j_a = np.einsum("nij,nj->ni", r, ranges[:, None] * np.column_stack([np.zeros(n), np.cos(alpha), np.sin(alpha)]))  # dz/dalpha
+    sig = np.asarray(sigma_chi, dtype=float)
+    cov = np.einsum("nij,jk,nlk->nil", j_x, sig, j_x) if sig.ndim == 2 else np.einsum("nij,njk,nlk->nil", j_x, sig, j_x)
     cov += angle_sigma**2 * np.einsum("ni,nj->nij", j_a, j_a) + range_sigma**2 * np.einsum("ni,nj->nij", j_d, j_d)
     return cov
 
@@ -113,26 +155,34 @@ def height_variance(cov_m: FloatArray, sigma_t: float) -> FloatArray:
 
 @dataclass
 class Scan:
-    """One chunk of LiDAR returns: hit points from the estimated pose and their height variance."""
+    """LiDAR returns: hit points from the estimated pose, their height variance, and (for checks) where
+    the beams really hit."""
 
     points_m: FloatArray        # (n, 3)
     height_var_m2: FloatArray   # (n,)
-    true_points_m: FloatArray   # (n, 3) where the beams really hit (for checks)
+    true_points_m: FloatArray   # (n, 3)
 
 
 def scan(terrain: Terrain, lidar: Lidar, chi_true: FloatArray, chi_est: FloatArray, sigma_chi: FloatArray,
          alpha: FloatArray, sigma_t: float, rng: np.random.Generator) -> Scan:
-    """Cast the beams from the true pose, add range and angle noise, and map them with the estimate."""
-    dirs_g = beam_directions(alpha) @ rotation(*chi_true[3:6]).T
-    d = cast(terrain, np.asarray(chi_true[:3], dtype=float), dirs_g, lidar.d_min_m, lidar.d_max_m, lidar.step_m)
-    ok = np.isfinite(d)
+    """Cast the beams from the true pose(s), add range and angle noise, and map them with the estimate(s).
+
+    Poses are one (6,) for the chunk or one per beam (n, 6); ``sigma_chi`` (6, 6) or (n, 6, 6)."""
+    n = len(alpha)
+    ct, ce = _poses(chi_true, n), _poses(chi_est, n)
+    rt = rotations(ct[:, 3], ct[:, 4], ct[:, 5])
+    dirs_g = np.einsum("nij,nj->ni", rt, beam_directions(alpha))
+    d = cast(terrain, ct[:, :3], dirs_g, lidar.d_min_m, lidar.d_max_m, lidar.step_m)
+    ok = np.nonzero(np.isfinite(d))[0]
     a, d = alpha[ok], d[ok]
-    true_pts = hit_points(np.asarray(chi_true, dtype=float), a, d)
+    true_pts = hit_points(ct[ok], a, d)
     d_meas = d + rng.normal(0.0, lidar.range_sigma_m, size=d.shape)
     a_meas = a + rng.normal(0.0, lidar.angle_sigma_rad, size=a.shape)
     keep = (d_meas >= lidar.d_min_m) & (d_meas <= lidar.d_max_m)
-    a_meas, d_meas, true_pts = a_meas[keep], d_meas[keep], true_pts[keep]
-    est = np.asarray(chi_est, dtype=float)
+    ok, a_meas, d_meas, true_pts = ok[keep], a_meas[keep], d_meas[keep], true_pts[keep]
+    est = ce[ok]
+    sig = np.asarray(sigma_chi, dtype=float)
+    sig = sig if sig.ndim == 2 else sig[ok]
     pts = hit_points(est, a_meas, d_meas)
-    cov = hit_covariance(est, a_meas, d_meas, sigma_chi, lidar.angle_sigma_rad, lidar.range_sigma_m)
+    cov = hit_covariance(est, a_meas, d_meas, sig, lidar.angle_sigma_rad, lidar.range_sigma_m)
     return Scan(pts, height_variance(cov, sigma_t), true_pts)

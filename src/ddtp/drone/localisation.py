@@ -39,6 +39,16 @@ def rotation(psi: float, theta: float, phi: float) -> FloatArray:
     return rz @ ry @ rx
 
 
+def rotations(psi: FloatArray, theta: FloatArray, phi: FloatArray) -> FloatArray:
+    """R_gb for arrays of yaw, pitch, roll: (n, 3, 3), equal to :func:`rotation` per element."""
+    cy, sy, cp, sp, cr, sr = np.cos(psi), np.sin(psi), np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
+    r = np.empty((len(np.atleast_1d(psi)), 3, 3))
+    r[:, 0, 0], r[:, 0, 1], r[:, 0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+    r[:, 1, 0], r[:, 1, 1], r[:, 1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    r[:, 2, 0], r[:, 2, 1], r[:, 2, 2] = -sp, cp * sr, cp * cr
+    return r
+
+
 @dataclass(frozen=True)
 class Camera:
     """Pinhole camera: resolution (pixels), horizontal field of view, pixel noise sigma."""
