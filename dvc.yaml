@@ -295,7 +295,12 @@ stages:
       - ${paths.metrics_dir}/ilc_sim_inits.json
       - ${paths.metrics_dir}/ilc_sim_stepsize.json
       - ${paths.metrics_dir}/ilc_twin_inits.json
+      - src/ddtp/drone/fusion.py
+      - ${paths.metrics_dir}/drone_flight_square_wave.json
+      - ${paths.metrics_dir}/drone_flight_greedy.json
+      - ${paths.metrics_dir}/drone_flight_receding_horizon.json
     params:
+      - conf/drone/default.yaml: [map]
       - conf/config.yaml:
       - conf/optim/default.yaml: [results.ann, results.table_a_max, settle_s, a_max_m_s2]
       - conf/ilc/default.yaml: [osqp]
@@ -623,4 +628,109 @@ stages:
           cache: false
     metrics:
       - ${paths.metrics_dir}/ilc_figures.json:
+          cache: false
+
+  # ---- Chapter 4: volume estimation by quadcopter ----------------------------------------------
+  # the pile in the hall: true volume (4.1), slope distribution and sigma_t (Fig 4.4)
+  drone_terrain:
+    cmd: python stages/drone_terrain.py
+    deps:
+      - stages/drone_terrain.py
+      - src/ddtp/pipeline/drone_terrain.py
+      - src/ddtp/pipeline/drone_common.py
+      - src/ddtp/drone/terrain.py
+      - src/ddtp/plotting/chapter4.py
+    params:
+      - conf/drone/default.yaml: [terrain]
+      - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [drone]
+    outs:
+      - ${paths.drone_dir}/terrain.npz
+    plots:
+      - ${paths.figures_dir}/fig_4_4_slopes.png:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/drone_terrain.json:
+          cache: false
+
+  # Sigma^chi (4.6), q_pos and C_free (4.7) over the hall at the flight altitude and yaw
+  drone_localisation:
+    cmd: python stages/drone_localisation.py
+    deps:
+      - stages/drone_localisation.py
+      - src/ddtp/pipeline/drone_localisation.py
+      - src/ddtp/pipeline/drone_common.py
+      - src/ddtp/drone/localisation.py
+      - src/ddtp/drone/planning.py
+      - ${paths.drone_dir}/terrain.npz
+    params:
+      - conf/drone/default.yaml: [camera, features, localisation, start_xy]
+      - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [drone]
+    outs:
+      - ${paths.drone_dir}/free_space.npz
+    metrics:
+      - ${paths.metrics_dir}/drone_localisation.json:
+          cache: false
+
+  # the flights of one planner, once per seed: twin, LiDAR, fusion (4.15), GP (4.13), volume (4.14)
+  drone_flight:
+    foreach: [square_wave, greedy, receding_horizon]
+    do:
+      cmd: python stages/drone_flight.py drone.planner=${item}
+      deps:
+        - stages/drone_flight.py
+        - src/ddtp/pipeline/drone_flight.py
+        - src/ddtp/pipeline/drone_common.py
+        - src/ddtp/drone
+        - ${paths.drone_dir}/terrain.npz
+        - ${paths.drone_dir}/free_space.npz
+      params:
+        - conf/drone/default.yaml: [camera, localisation, flight, lidar, map, budget, start_xy, planners, seeds]
+        - params.yaml: [profile]
+        - conf/profile/${profile}.yaml: [drone]
+      outs:
+        - ${paths.drone_dir}/flight_${item}.npz
+      metrics:
+        - ${paths.metrics_dir}/drone_flight_${item}.json:
+            cache: false
+
+  # Figs 4.1, 4.5-4.8 and the volume table beside the thesis
+  drone_report:
+    cmd: python stages/drone_report.py
+    deps:
+      - stages/drone_report.py
+      - src/ddtp/pipeline/drone_report.py
+      - src/ddtp/pipeline/drone_common.py
+      - src/ddtp/plotting/chapter4.py
+      - src/ddtp/reports.py
+      - ${paths.thesis_results}
+      - ${paths.drone_dir}/terrain.npz
+      - ${paths.drone_dir}/free_space.npz
+      - ${paths.drone_dir}/flight_square_wave.npz
+      - ${paths.drone_dir}/flight_greedy.npz
+      - ${paths.drone_dir}/flight_receding_horizon.npz
+    params:
+      - conf/drone/default.yaml: [terrain, localisation, lidar, budget, start_xy]
+      - params.yaml: [profile]
+    outs:
+      - ${paths.tables_dir}/volume.md:
+          cache: false
+      - ${paths.tables_dir}/volume.csv:
+          cache: false
+    plots:
+      - ${paths.figures_dir}/fig_4_1_scene.png:
+          cache: false
+      - ${paths.figures_dir}/fig_4_5_truth_qpos.png:
+          cache: false
+      - ${paths.figures_dir}/fig_4_6_maps_square_wave.png:
+          cache: false
+      - ${paths.figures_dir}/fig_4_7_maps_greedy.png:
+          cache: false
+      - ${paths.figures_dir}/fig_4_7b_maps_receding_horizon.png:
+          cache: false
+      - ${paths.figures_dir}/fig_4_8_volume.png:
+          cache: false
+    metrics:
+      - ${paths.metrics_dir}/drone_report.json:
           cache: false

@@ -17,6 +17,7 @@ defaults:
   - contour: user
   - benchmarks: default
   - ilc: default
+  - drone: default
   - profile: ???
   - _self_
   - override hydra/job_logging: stdout

@@ -9,6 +9,7 @@ paths:
   linear_model: models/linear/lti.json
   results_dir: data/processed/results
   ilc_dir: data/processed/ilc
+  drone_dir: data/processed/drone
   ann_dir: models/ann
   figures_dir: reports/figures
   tables_dir: reports/tables

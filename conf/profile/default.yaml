@@ -17,3 +17,4 @@ benchmarks:
 retrain: {}                 # conf/retrain/default.yaml as it is
 optim: {}                   # conf/optim/default.yaml as it is
 ilc: {}                     # conf/ilc/default.yaml as it is
+drone: {}                   # conf/drone/default.yaml as it is

@@ -29,3 +29,13 @@ ilc:                        # a couple of iterations per run, one bisection step
     sim_stepsize: {iterations: 2, c: [0.2, 0.5]}
     twin_inits: {iterations: 2}
     twin_models: {iterations: 2}
+drone:                      # a few long steps, a coarse map, two seeds
+  localisation: {lattice_m: 1.0}
+  lidar: {samples_per_s: 2000.0}
+  map: {spacing_m: 1.0}
+  budget: {steps: 6, snapshot_steps: [3, 6]}
+  planners:
+    square_wave: {legs: 2}
+    greedy: {headings: 8}
+    receding_horizon: {headings: 8, horizon: 2, beam: 2}
+  seeds: [0, 1]

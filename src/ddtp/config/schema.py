@@ -408,6 +408,148 @@ class IlcConfig:
     campaigns: dict[str, IlcCampaignConfig] = _f()
 
 
+# --------------------------------------------------------------------------------- drone ----
+@dataclass
+class DroneConeConfig:
+    radius_m: float = _f(**POS)
+    repose_deg: float = _f(gt=0.0, le=89.0)
+    spacing_m: float = _f(**POS)
+    margin_m: float = _f(**NONNEG)
+
+
+@dataclass
+class DroneTerrainConfig:
+    source: str = _f(choices=("dem", "file", "cone"))
+    scale: float = _f(**POS)
+    file: str | None = None
+    file_spacing_m: float = _f(**POS)
+    cone: DroneConeConfig = field(default_factory=DroneConeConfig)
+
+
+@dataclass
+class DroneCameraConfig:
+    width_px: int = _f(ge=1)
+    height_px: int = _f(ge=1)
+    fov_deg: float = _f(gt=0.0, le=179.0)
+    pixel_sigma: float = _f(**POS)
+
+
+@dataclass
+class DronePanelConfig:
+    y: list[float] = _f(increasing=True)
+    z: list[float] = _f(increasing=True)
+    ny: int = _f(ge=1)
+    nz: int = _f(ge=1)
+
+
+@dataclass
+class DroneFeaturesConfig:
+    wall_x_m: float = _f()
+    panels: list[DronePanelConfig] = _f()
+
+
+@dataclass
+class DroneBoxConfig:
+    x: list[float] = _f(increasing=True)
+    y: list[float] = _f(increasing=True)
+    z: list[float] = _f(increasing=True)
+
+
+@dataclass
+class DroneLocalisationConfig:
+    altitude_m: float = _f(**POS)
+    yaw_rad: float = _f()
+    lattice_m: float = _f(**POS)
+    tau: float = _f(**NONNEG)
+    min_features: int = _f(ge=3)
+    box: DroneBoxConfig = field(default_factory=DroneBoxConfig)
+    no_fly: list[list[float]] = _f()
+
+
+@dataclass
+class DroneFlightConfig:
+    rate_hz: float = _f(**POS)
+    vision_hz: float = _f(**POS)
+    v_max_m_s: float = _f(**POS)
+    a_max_m_s2: float = _f(**POS)
+    kp_pos: float = _f(**POS)
+    kd_pos: float = _f(**POS)
+    kp_att: float = _f(**POS)
+    kd_att: float = _f(**POS)
+    accel_sigma_m_s2: float = _f(**NONNEG)
+    gyro_walk_rad: float = _f(**NONNEG)
+
+
+@dataclass
+class DroneLidarConfig:
+    samples_per_s: float = _f(**POS)
+    revolutions_per_s: float = _f(**POS)
+    d_min_m: float = _f(**NONNEG)
+    d_max_m: float = _f(**POS)
+    range_sigma_m: float = _f(**NONNEG)
+    angle_sigma_rad: float = _f(**NONNEG)
+    step_m: float = _f(**POS)
+
+
+@dataclass
+class DroneMapConfig:
+    spacing_m: float = _f(**POS)
+    prior_mean_m: float = _f()
+    prior_sigma_m: float = _f(**POS)
+    lengthscale_m: float = _f(**POS)
+    nu: float = _f(choices=(0.5, 1.5, 2.5))
+    cutoff: float = _f(**POS)
+
+
+@dataclass
+class DroneBudgetConfig:
+    steps: int = _f()
+    snapshot_steps: list[int] = _f()
+
+
+@dataclass
+class DroneSquareWaveConfig:
+    rect: list[float] = _f()
+    legs: int = _f(ge=2)
+
+
+@dataclass
+class DroneSearchConfig:
+    headings: int = _f(ge=3)
+    horizon: int | None = None
+    beam: int | None = None
+
+
+@dataclass
+class DronePredictorConfig:
+    positions: int = _f(ge=1)
+    beams: int = _f(ge=2)
+
+
+@dataclass
+class DronePlannersConfig:
+    square_wave: DroneSquareWaveConfig = field(default_factory=DroneSquareWaveConfig)
+    greedy: DroneSearchConfig = field(default_factory=DroneSearchConfig)
+    receding_horizon: DroneSearchConfig = field(default_factory=DroneSearchConfig)
+    predictor: DronePredictorConfig = field(default_factory=DronePredictorConfig)
+
+
+@dataclass
+class DroneConfig:
+    terrain: DroneTerrainConfig = field(default_factory=DroneTerrainConfig)
+    camera: DroneCameraConfig = field(default_factory=DroneCameraConfig)
+    features: DroneFeaturesConfig = field(default_factory=DroneFeaturesConfig)
+    localisation: DroneLocalisationConfig = field(default_factory=DroneLocalisationConfig)
+    flight: DroneFlightConfig = field(default_factory=DroneFlightConfig)
+    lidar: DroneLidarConfig = field(default_factory=DroneLidarConfig)
+    map: DroneMapConfig = field(default_factory=DroneMapConfig)
+    budget: DroneBudgetConfig = field(default_factory=DroneBudgetConfig)
+    start_xy: list[float] = _f()
+    planners: DronePlannersConfig = field(default_factory=DronePlannersConfig)
+    planner: str = _f(choices=("square_wave", "greedy", "receding_horizon"))
+    seeds: list[int] = _f()
+
+
 # ------------------------------------------------------------------------------ tracking -----
 @dataclass
 class TrackingConfig:
@@ -427,6 +569,7 @@ class PathsConfig:
     linear_model: str = _f()
     results_dir: str = _f()
     ilc_dir: str = _f()
+    drone_dir: str = _f()
     ann_dir: str = _f()
     figures_dir: str = _f()
     tables_dir: str = _f()
@@ -453,3 +596,4 @@ class Config:
     contour: ContourConfig = field(default_factory=ContourConfig)
     benchmarks: BenchmarksConfig = field(default_factory=BenchmarksConfig)
     ilc: IlcConfig = field(default_factory=IlcConfig)
+    drone: DroneConfig = field(default_factory=DroneConfig)

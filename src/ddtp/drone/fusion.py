@@ -45,19 +45,32 @@ class HeightGrid:
     def std_grid(self) -> FloatArray:
         return np.sqrt(self.var).reshape(self.shape)
 
+    def _pairs(self, pts: FloatArray, height_var_m2: FloatArray) -> tuple[np.ndarray, np.ndarray, FloatArray]:
+        """(grid point, measurement, R) for every grid point within gamma l of a measurement."""
+        neigh = self.tree.query_ball_point(pts[:, :2], r=self.radius)
+        counts = np.fromiter((len(v) for v in neigh), dtype=np.int64, count=len(neigh))
+        if counts.sum() == 0:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+        cells = np.concatenate([np.asarray(v, dtype=np.int64) for v in neigh if len(v)])
+        meas = np.repeat(np.arange(len(pts)), counts)
+        s = np.linalg.norm(self.points[cells] - pts[meas, :2], axis=1)
+        r = np.asarray(height_var_m2, dtype=float)[meas] + self.sigma_t**2 * np.expm1(s / self.l)
+        return cells, meas, r
+
+    def information(self, points_m: FloatArray, height_var_m2: FloatArray) -> FloatArray:
+        """The precision sum 1/R these measurements would add at every grid point (the map is unchanged)."""
+        pts = np.asarray(points_m, dtype=float)
+        cells, _, r = self._pairs(pts, height_var_m2)
+        return np.bincount(cells, weights=1.0 / r, minlength=len(self.mu))
+
     def update(self, points_m: FloatArray, height_var_m2: FloatArray) -> int:
         """Fuse measurements (n, 3) with their height variances (n,); returns the (point, measurement) pairs used."""
         pts = np.asarray(points_m, dtype=float)
         if len(pts) == 0:
             return 0
-        neigh = self.tree.query_ball_point(pts[:, :2], r=self.radius)
-        counts = np.fromiter((len(v) for v in neigh), dtype=np.int64, count=len(neigh))
-        if counts.sum() == 0:
+        cells, meas, r = self._pairs(pts, height_var_m2)
+        if len(cells) == 0:
             return 0
-        cells = np.concatenate([np.asarray(v, dtype=np.int64) for v in neigh if len(v)])
-        meas = np.repeat(np.arange(len(pts)), counts)
-        s = np.linalg.norm(self.points[cells] - pts[meas, :2], axis=1)
-        r = np.asarray(height_var_m2, dtype=float)[meas] + self.sigma_t**2 * np.expm1(s / self.l)
         n = len(self.mu)
         info = np.bincount(cells, weights=1.0 / r, minlength=n)
         info_z = np.bincount(cells, weights=pts[meas, 2] / r, minlength=n)
@@ -66,6 +79,19 @@ class HeightGrid:
         self.var = 1.0 / prec
         self.fused += len(pts)
         return int(len(cells))
+
+    @property
+    def area_m2(self) -> float:
+        return float((self.x_m[1] - self.x_m[0]) * (self.y_m[1] - self.y_m[0]))
+
+    @classmethod
+    def over(cls, extent_m: tuple[float, float, float, float], spacing_m: float, **kw: float) -> "HeightGrid":
+        """A grid of cell centres partitioning D = [x-, x+] x [y-, y+] into cells of about ``spacing_m``:
+        A sum over the cells is the midpoint rule of (4.14b) over D."""
+        x0, x1, y0, y1 = extent_m
+        nx, ny = max(int(round((x1 - x0) / spacing_m)), 1), max(int(round((y1 - y0) / spacing_m)), 1)
+        ex, ey = np.linspace(x0, x1, nx + 1), np.linspace(y0, y1, ny + 1)
+        return cls(0.5 * (ex[1:] + ex[:-1]), 0.5 * (ey[1:] + ey[:-1]), **kw)
 
     def volume(self) -> tuple[float, float]:
         """Grid-only volume: A sum mu and A^2 sum sigma^2 (the form of (4.14b, c), without the GP)."""

@@ -90,6 +90,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         markdown_table(train_rows, list(train_rows[0].keys()), digits=2),
         *_optimisation_section(cfg, mdir),
         *_ilc_section(cfg, mdir),
+        *_drone_section(cfg, mdir),
     ]
     out = ctx.out(cfg.paths.reports_dir) / "benchmarks.md"
     write_text(out, "\n".join(lines) + "\n")
@@ -189,3 +190,62 @@ def _ilc_section(cfg: Config, mdir: Any) -> list[str]:
                                      if max(r["Jacobian + QP ms"], r["slowest run ms"]) > 100) + ".")
            if any(max(r["Jacobian + QP ms"], r["slowest run ms"]) > 100 for r in rows) else "Met by every run."),
     ]
+
+
+DRONE_PLANNERS = ("square_wave", "greedy", "receding_horizon")
+
+
+def time_fusion(cfg: Config, chunk: int = 100_000, repeats: int = 3) -> dict[str, float]:
+    """The height-grid update (4.15) alone: ``chunk`` random measurements over the default hall's grid."""
+    from ddtp.drone.fusion import HeightGrid
+
+    m = cfg.drone.map
+    grid = HeightGrid.over((0.0, 30.0, 0.0, 32.0), m.spacing_m, mu0_m=m.prior_mean_m, sigma0_m=m.prior_sigma_m,
+                           lengthscale_m=m.lengthscale_m, sigma_t=0.2, cutoff=m.cutoff)
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.uniform(0, 30, chunk), rng.uniform(0, 32, chunk), rng.normal(0.3, 0.2, chunk)])
+    var = rng.uniform(1e-4, 1e-3, chunk)
+    best = np.inf
+    pairs = 0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        pairs = grid.update(pts, var)
+        best = min(best, time.perf_counter() - t0)
+    return {"measurements": chunk, "grid_points": len(grid.mu), "pairs_per_measurement": pairs / chunk,
+            "measurements_per_s": chunk / best, "s": best}
+
+
+def _drone_section(cfg: Config, mdir: Any) -> list[str]:
+    """Fusion throughput (timed here and inside the flights) and the time of one whole flight."""
+    fus = time_fusion(cfg)
+    rows = []
+    for p in DRONE_PLANNERS:
+        path = mdir / f"drone_flight_{p}.json"
+        if not path.is_file():
+            continue
+        m = read_json(path)
+        ps = m["per_seed"]
+        med = {k: float(np.median([q["timings_s"][k] for q in ps])) for k in ("wall", "plan", "fly", "scan", "fuse", "gp")}
+        rows.append({"planner": p, "flights": len(ps), "steps": m["steps"], "flown s": float(np.median([q["flight_s"] for q in ps])),
+                     "LiDAR returns": float(np.median([q["samples"] for q in ps])), "whole flight s": med["wall"],
+                     "plan s": med["plan"], "twin s": med["fly"], "ray cast s": med["scan"], "fusion s": med["fuse"],
+                     "GP + volume s": med["gp"], "fusion returns per s": m["fusion_measurements_per_s"]})
+    lines = [
+        "",
+        "## Chapter 4: fusion and flights (drone_flight)",
+        "",
+        f"Timed here: the height-grid update (4.15) of {fus['measurements']} random measurements at once over a "
+        f"{fus['grid_points']}-point grid ({cfg.drone.map.spacing_m:g} m, cut-off {cfg.drone.map.cutoff:g} l, "
+        f"{fus['pairs_per_measurement']:.0f} grid points per measurement): **{fus['measurements_per_s']:.0f} measurements per s** "
+        f"(best of 3, {fus['s']:.2f} s).",
+    ]
+    if rows:
+        lines += [
+            "",
+            "As timed inside the `drone_flight` stages (median over the seeds; two flights run at once, one per core): "
+            "*whole flight*: plan, fly the twin at "
+            f"{cfg.drone.flight.rate_hz:g} Hz, cast and fuse every LiDAR return, GP prediction and volume after every step.",
+            "",
+            markdown_table(rows, list(rows[0].keys()), digits=1),
+        ]
+    return lines

@@ -1,0 +1,94 @@
+"""The surface between the grid points: a sparse GP with the height grid as inducing points
+(4.12)-(4.13), and the volume's mean and variance (4.14).
+
+- (4.12) the Matern kernel is scikit-learn's :class:`~sklearn.gaussian_process.kernels.Matern`
+  (length scale l, smoothness nu), scaled by the prior variance sigma_0^2 of the grid (4.11), and set
+  to zero beyond the cut-off radius gamma l; the pairs within it come from a k-d tree
+  (:class:`scipy.spatial.cKDTree`).
+- (4.13) the GP is over the deviation from the prior mean mu_0 (the thesis's zero-mean GP over
+  heights would shrink unseen ground to the floor): Z = mu - mu_0, and the inducing points' variances
+  sigma^2 on the diagonal.  With the truncated kernel, a prediction at x_* sees only the inducing
+  points within gamma l of it; each prediction conditions on those alone (a local system of some 50
+  points, batched), which is what makes the GP sparse here.  Predictions are at the grid's cell
+  centres X_* = X.
+- (4.14b, c) mu^V = A sum M^f*, (sigma^V)^2 = A^2 sum Sigma^f*, the thesis's sum of the *diagonal*:
+  it treats the cells' errors as independent.  :meth:`SparseGP.volume_sd_full` also gives
+  A^2 1' Sigma^f* 1 with the GP's covariances (one sparse solve with the whole system), for the
+  calibration check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+from sklearn.gaussian_process.kernels import Matern
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass
+class GPPrediction:
+    mean_m: FloatArray      # M^f* at the grid points
+    var_m2: FloatArray      # diag Sigma^f*
+    volume_m3: float        # (4.14b)
+    volume_sd_m3: float     # sqrt of (4.14c)
+
+
+class SparseGP:
+    """(4.12)-(4.14) over the points of a :class:`~ddtp.drone.fusion.HeightGrid` (cell area ``area_m2``)."""
+
+    def __init__(self, points_m: FloatArray, area_m2: float, lengthscale_m: float, nu: float, cutoff: float,
+                 prior_mean_m: float, prior_sigma_m: float) -> None:
+        self.points = np.asarray(points_m, dtype=float)
+        self.area = float(area_m2)
+        self.mu0, self.s0 = float(prior_mean_m), float(prior_sigma_m)
+        self.kernel = Matern(length_scale=lengthscale_m, nu=nu)
+        tree = cKDTree(self.points)
+        n = len(self.points)
+        dist = tree.sparse_distance_matrix(tree, cutoff * lengthscale_m, output_type="coo_matrix")
+        vals = self.k(dist.data)
+        self.K = (sp.coo_matrix((vals, (dist.row, dist.col)), shape=(n, n)) + self.s0**2 * sp.eye(n)).tocsc()
+        # the neighbourhood of each point (itself first), padded to a common length with -1
+        neigh = tree.query_ball_point(self.points, r=cutoff * lengthscale_m)
+        width = max(len(v) for v in neigh)
+        self.nb = np.full((n, width), -1, dtype=np.intp)
+        for i, v in enumerate(neigh):
+            v = [i] + [j for j in v if j != i]
+            self.nb[i, : len(v)] = v
+        valid = self.nb >= 0
+        safe = np.where(valid, self.nb, 0)
+        d_local = np.linalg.norm(self.points[safe][:, :, None, :] - self.points[safe][:, None, :, :], axis=-1)
+        self._k_local = np.where(valid[:, :, None] & valid[:, None, :], self.k(d_local), 0.0)
+        self._k_star = np.where(valid, self.k(np.linalg.norm(self.points[safe] - self.points[:, None, :], axis=-1)), 0.0)
+        self._valid, self._safe = valid, safe
+
+    def k(self, s: FloatArray) -> FloatArray:
+        """sigma_0^2 k(s) of (4.12) at distances s (any shape), from scikit-learn's Matern."""
+        s = np.asarray(s, dtype=float)
+        return self.s0**2 * self.kernel(s.reshape(-1, 1), np.zeros((1, 1)))[:, 0].reshape(s.shape)
+
+    def predict(self, mu_m: FloatArray, var_m2: FloatArray) -> GPPrediction:
+        """(4.13) at the grid points from the grid's means and variances, and (4.14b, c)."""
+        z = np.asarray(mu_m, dtype=float) - self.mu0
+        var = np.asarray(var_m2, dtype=float)
+        a = self._k_local.copy()
+        w = a.shape[1]
+        diag_noise = np.where(self._valid, var[self._safe], 1.0)   # padding: unit noise, zero kernel
+        a[:, np.arange(w), np.arange(w)] += diag_noise
+        rhs = np.stack([np.where(self._valid, z[self._safe], 0.0), self._k_star], axis=-1)
+        sol = np.linalg.solve(a, rhs)
+        mean = self.mu0 + np.einsum("nw,nw->n", self._k_star, sol[..., 0])
+        v = np.clip(self.s0**2 - np.einsum("nw,nw->n", self._k_star, sol[..., 1]), 0.0, None)
+        return GPPrediction(mean, v, float(self.area * mean.sum()), float(self.area * np.sqrt(v.sum())))
+
+    def volume_sd_full(self, var_m2: FloatArray) -> float:
+        """A sqrt(1' Sigma^f* 1) with Sigma^f* = K - K (K + diag sigma^2)^-1 K over the whole grid."""
+        one_k = np.asarray(self.K @ np.ones(self.K.shape[0])).ravel()
+        lu = spla.splu((self.K + sp.diags(np.asarray(var_m2, dtype=float))).tocsc())
+        quad = float(one_k.sum() - one_k @ lu.solve(one_k))
+        return float(self.area * np.sqrt(max(quad, 0.0)))

@@ -1,0 +1,111 @@
+"""One volume-estimation flight (Sec. 4.6): plan a waypoint, fly the segment with the twin, cast the
+LiDAR from the true poses and map the returns with the estimated ones, fuse them into the height
+grid (4.15), predict the surface with the GP (4.13) and the volume (4.14); repeat for the budget.
+
+The LiDAR samples of a segment take the pose of the control step they fall in (100 Hz: the drone
+moves at most 1.5 cm within one); they are cast and fused in chunks (``chunk`` samples at a time).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ddtp.drone.flight import FlightTwin, Track
+from ddtp.drone.fusion import HeightGrid
+from ddtp.drone.gp import SparseGP
+from ddtp.drone.lidar import Lidar, scan
+from ddtp.drone.planning import FreeSpace
+from ddtp.drone.terrain import Terrain
+from ddtp.errors import ConfigError
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass
+class MissionResult:
+    """The flight's waypoints, its true path (decimated), and the volume after every step."""
+
+    planner: str
+    waypoints: FloatArray                 # (steps + 1, 2)
+    path_xy: FloatArray                   # true positions, 10 Hz
+    volume_m3: FloatArray                 # (steps + 1,) GP mean (4.14b); index 0: the prior
+    volume_sd_m3: FloatArray              # (steps + 1,) sqrt (4.14c)
+    samples: FloatArray                   # (steps + 1,) LiDAR returns fused so far
+    snapshots: dict[int, dict[str, FloatArray]] = field(default_factory=dict)   # step -> GP mean, sd
+    volume_sd_full_m3: float = float("nan")                                     # with the GP's covariances
+    flight_s: float = 0.0
+    path_length_m: float = 0.0
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+
+def fly(planner: object, twin: FlightTwin, lidar: Lidar, terrain: Terrain, grid: HeightGrid, gp: SparseGP,
+        free: FreeSpace, start_xy: FloatArray, steps: int, sigma_t: float, rng: np.random.Generator,
+        snapshot_steps: tuple[int, ...] = (), chunk: int = 60_000) -> MissionResult:
+    """Fly ``steps`` segments chosen by ``planner`` (``next(k, here, precision)``) from ``start_xy``."""
+    if steps < 1:
+        raise ConfigError("drone.budget.steps", f"the planner budget must be at least one step, got {steps}")
+    start = np.asarray(start_xy, dtype=float)
+    if not free.free(start)[0]:
+        raise ConfigError("drone.start_xy", f"start ({start[0]:.2f}, {start[1]:.2f}) m lies outside C_free")
+    planner.steps = steps  # the receding horizon looks no further than the budget
+    twin.reset(np.array([start[0], start[1], free.z]))
+    wps, vols, sds, counts, paths = [start], [], [], [0.0], []
+    tic = {"plan": 0.0, "fly": 0.0, "scan": 0.0, "fuse": 0.0, "gp": 0.0}
+
+    def record(k: int) -> None:
+        t0 = time.perf_counter()
+        pred = gp.predict(grid.mu, grid.var)
+        tic["gp"] += time.perf_counter() - t0
+        vols.append(pred.volume_m3)
+        sds.append(pred.volume_sd_m3)
+        if k in snapshot_steps:
+            result.snapshots[k] = {"mean": pred.mean_m.reshape(grid.shape), "sd": np.sqrt(pred.var_m2).reshape(grid.shape)}
+
+    result = MissionResult(getattr(planner, "name", type(planner).__name__), np.zeros((0, 2)), np.zeros((0, 2)),
+                           np.zeros(0), np.zeros(0), np.zeros(0))
+    record(0)
+    t_lidar = 0.0
+    for k in range(steps):
+        here = wps[-1]
+        t0 = time.perf_counter()
+        nxt = np.asarray(planner.next(k, here, 1.0 / grid.var), dtype=float)
+        t1 = time.perf_counter()
+        track: Track = twin.fly_segment(np.array([nxt[0], nxt[1], free.z]))
+        t2 = time.perf_counter()
+        dt = track.t_s[1] - track.t_s[0] if len(track.t_s) > 1 else 1.0 / twin.settings.rate_hz
+        n = int((track.t_s[-1] - t_lidar) * lidar.samples_per_s)
+        ts, alpha = lidar.angles(t_lidar, n)
+        t_lidar = ts[-1] + 1.0 / lidar.samples_per_s if n else t_lidar
+        idx = np.clip(np.searchsorted(track.t_s - dt, ts, side="right") - 1, 0, len(track.t_s) - 1)
+        t_scan = t_fuse = 0.0
+        for c in range(0, n, chunk):
+            sl = slice(c, c + chunk)
+            i = idx[sl]
+            ta = time.perf_counter()
+            sc = scan(terrain, lidar, track.chi_true[i], track.chi_est[i], track.sigma_x[i], alpha[sl], sigma_t, rng)
+            tb = time.perf_counter()
+            grid.update(sc.points_m, sc.height_var_m2)
+            t_fuse += time.perf_counter() - tb
+            t_scan += tb - ta
+        tic["plan"] += t1 - t0
+        tic["fly"] += t2 - t1
+        tic["scan"] += t_scan
+        tic["fuse"] += t_fuse
+        wps.append(nxt)
+        counts.append(float(grid.fused))
+        paths.append(track.chi_true[:: max(int(round(0.1 / dt)), 1), :2])
+        record(k + 1)
+    result.waypoints = np.array(wps)
+    result.path_xy = np.concatenate(paths)
+    result.volume_m3, result.volume_sd_m3, result.samples = np.array(vols), np.array(sds), np.array(counts)
+    t0 = time.perf_counter()
+    result.volume_sd_full_m3 = gp.volume_sd_full(grid.var)
+    tic["gp"] += time.perf_counter() - t0
+    result.flight_s = float(twin.t)
+    result.path_length_m = float(np.sum(np.linalg.norm(np.diff(result.waypoints, axis=0), axis=1)))
+    result.timings_s = tic
+    return result

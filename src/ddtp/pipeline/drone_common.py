@@ -1,0 +1,116 @@
+"""Chapter 4's shared pieces: the objects of ``ddtp.drone`` built from ``cfg.drone``, and the files
+the drone stages pass on (``<drone_dir>/terrain.npz``, ``free_space.npz``, ``flight_<planner>.npz``)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ddtp.config.schema import Config, DroneConfig
+from ddtp.drone import Camera, FlightBox, Terrain, cone, from_dem, from_file
+from ddtp.drone.flight import FlightSettings
+from ddtp.drone.fusion import HeightGrid
+from ddtp.drone.gp import SparseGP
+from ddtp.drone.lidar import Lidar
+from ddtp.drone.planning import FreeSpace
+from ddtp.errors import ConfigError, DataError
+from ddtp.io import atomic_path
+
+TERRAIN_FILE = "terrain.npz"
+FREE_FILE = "free_space.npz"
+PLANNERS = ("square_wave", "greedy", "receding_horizon")
+
+
+def flight_file(planner: str) -> str:
+    return f"flight_{planner}.npz"
+
+
+def save_npz(path: Path, **arrays: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+
+
+def load_npz(path: Path, stage: str) -> dict[str, np.ndarray]:
+    if not path.is_file():
+        raise DataError(path, f"missing (run the {stage} stage first)")
+    with np.load(path, allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
+def build_terrain(dc: DroneConfig, root: Path) -> tuple[Terrain, float | None]:
+    """The hall's terrain and, for the cone, its exact volume."""
+    tc = dc.terrain
+    if tc.source == "dem":
+        return from_dem(scale=tc.scale), None
+    if tc.source == "file":
+        if not tc.file:
+            raise ConfigError("drone.terrain.file", "source 'file' needs a height grid file")
+        p = Path(tc.file)
+        return from_file(p if p.is_absolute() else root / p, tc.file_spacing_m), None
+    t, exact = cone(tc.cone.radius_m, tc.cone.repose_deg, tc.cone.spacing_m, tc.cone.margin_m)
+    return t, exact
+
+
+def terrain_from(arrays: dict[str, np.ndarray]) -> Terrain:
+    return Terrain(arrays["heights_m"], float(arrays["dx_m"]), float(arrays["dy_m"]), float(arrays["x0_m"]), float(arrays["y0_m"]))
+
+
+def camera(dc: DroneConfig) -> Camera:
+    c = dc.camera
+    return Camera(width_px=c.width_px, height_px=c.height_px, fov_deg=c.fov_deg, pixel_sigma=c.pixel_sigma)
+
+
+def features(dc: DroneConfig) -> np.ndarray:
+    """Feature positions (N, 3) on the wall x = wall_x_m, panel by panel."""
+    pts = []
+    for p in dc.features.panels:
+        yy, zz = np.meshgrid(np.linspace(p.y[0], p.y[1], p.ny), np.linspace(p.z[0], p.z[1], p.nz))
+        pts.append(np.column_stack([np.full(yy.size, dc.features.wall_x_m), yy.ravel(), zz.ravel()]))
+    if not pts:
+        raise ConfigError("drone.features.panels", "no feature panel: the drone could not localise anywhere")
+    return np.concatenate(pts)
+
+
+def box(dc: DroneConfig) -> FlightBox:
+    b = dc.localisation.box
+    return FlightBox(tuple(b.x), tuple(b.y), tuple(b.z))  # type: ignore[arg-type]
+
+
+def free_from(arrays: dict[str, np.ndarray], dc: DroneConfig) -> FreeSpace:
+    lc = dc.localisation
+    return FreeSpace(arrays["xs"], arrays["ys"], arrays["q"], arrays["sigma"], float(arrays["tau"]), box(dc),
+                     [tuple(r) for r in arrays["no_fly"].reshape(-1, 4)], float(arrays["z"]), float(arrays["yaw"]))
+
+
+def lidar(dc: DroneConfig) -> Lidar:
+    c = dc.lidar
+    return Lidar(samples_per_s=c.samples_per_s, revolutions_per_s=c.revolutions_per_s, d_min_m=c.d_min_m, d_max_m=c.d_max_m,
+                 range_sigma_m=c.range_sigma_m, angle_sigma_rad=c.angle_sigma_rad, step_m=c.step_m)
+
+
+def flight_settings(dc: DroneConfig) -> FlightSettings:
+    f = dc.flight
+    return FlightSettings(rate_hz=f.rate_hz, vision_hz=f.vision_hz, v_max_m_s=f.v_max_m_s, a_max_m_s2=f.a_max_m_s2,
+                          kp_pos=f.kp_pos, kd_pos=f.kd_pos, kp_att=f.kp_att, kd_att=f.kd_att,
+                          accel_sigma_m_s2=f.accel_sigma_m_s2, gyro_walk_rad=f.gyro_walk_rad,
+                          min_features=dc.localisation.min_features)
+
+
+def height_grid(dc: DroneConfig, terrain: Terrain, sigma_t: float) -> HeightGrid:
+    m = dc.map
+    return HeightGrid.over(terrain.extent_m, m.spacing_m, mu0_m=m.prior_mean_m, sigma0_m=m.prior_sigma_m,
+                           lengthscale_m=m.lengthscale_m, sigma_t=sigma_t, cutoff=m.cutoff)
+
+
+def sparse_gp(dc: DroneConfig, grid: HeightGrid) -> SparseGP:
+    m = dc.map
+    return SparseGP(grid.points, grid.area_m2, m.lengthscale_m, m.nu, m.cutoff, m.prior_mean_m, m.prior_sigma_m)
+
+
+def summary(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    return json.loads(str(arrays["summary_json"]))

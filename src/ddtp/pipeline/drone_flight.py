@@ -1,0 +1,136 @@
+"""Stage ``drone_flight``: the volume-estimation flights of Sec. 4.6 with one planner
+(``drone.planner``: ``square_wave``, ``greedy`` (4.16) or ``receding_horizon``), once per seed.
+
+Every planner flies the same budget: ``drone.budget.steps`` steps of length R = (square wave's
+length) / steps from ``drone.start_xy``, at the altitude and yaw of ``drone.localisation``.  A seed
+draws the vision, IMU and LiDAR noise.  Each flight is an MLflow child run with the volume estimate
+and its sigma logged per step.  Writes ``<drone_dir>/flight_<planner>.npz`` (per seed: waypoints, path,
+volume and sigma per step; the first seed's GP maps at the snapshot steps) and
+``<metrics_dir>/drone_flight_<planner>.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from typing import Any
+
+import numpy as np
+from joblib import Parallel, delayed
+
+from ddtp.cli import StageContext
+from ddtp.config.schema import Config, DroneConfig
+from ddtp.drone.flight import FlightTwin, segment_duration
+from ddtp.drone.gp import SparseGP
+from ddtp.drone.mission import MissionResult, fly
+from ddtp.drone.planning import FreeSpace, Greedy, RecedingHorizon, ScanPredictor, SquareWave
+from ddtp.drone.terrain import Terrain
+from ddtp.errors import ConfigError
+from ddtp.io import write_json
+from ddtp.pipeline.drone_common import (FREE_FILE, TERRAIN_FILE, camera, flight_file, flight_settings, free_from, height_grid,
+                                        lidar, load_npz, save_npz, sparse_gp, terrain_from)
+from ddtp.tracking import stage_run
+
+
+def square_wave(dc: DroneConfig) -> SquareWave:
+    sw = dc.planners.square_wave
+    if len(sw.rect) != 4:
+        raise ConfigError("drone.planners.square_wave.rect", f"needs [x0, x1, y0, y1], got {list(sw.rect)}")
+    return SquareWave(tuple(sw.rect), sw.legs, dc.budget.steps, start=tuple(dc.start_xy))  # type: ignore[arg-type]
+
+
+def make_planner(dc: DroneConfig, name: str, grid: Any, free: FreeSpace, sigma_t: float) -> Any:
+    sw = square_wave(dc)
+    if name == "square_wave":
+        sw.check(free)
+        return sw
+    seg = segment_duration(sw.step_m, dc.flight.v_max_m_s, dc.flight.a_max_m_s2)
+    pc = dc.planners.predictor
+    pred = ScanPredictor(grid, lidar(dc), free, dc.map.prior_mean_m, sigma_t, seg, positions=pc.positions, beams=pc.beams)
+    if name == "greedy":
+        return Greedy(pred, sw.step_m, dc.planners.greedy.headings)
+    rh = dc.planners.receding_horizon
+    return RecedingHorizon(pred, sw.step_m, rh.headings, rh.horizon or 1, rh.beam or 1)
+
+
+def one_flight(dc: DroneConfig, name: str, terrain: Terrain, free: FreeSpace, gp: SparseGP, sigma_t: float,
+               feats: np.ndarray, seed: int, snapshots: tuple[int, ...]) -> MissionResult:
+    grid = height_grid(dc, terrain, sigma_t)
+    planner = make_planner(dc, name, grid, free, sigma_t)
+    twin = FlightTwin(camera(dc), feats, np.random.default_rng([seed, 0]), settings=flight_settings(dc), yaw=dc.localisation.yaw_rad)
+    t0 = time.perf_counter()
+    res = fly(planner, twin, lidar(dc), terrain, grid, gp, free, np.asarray(dc.start_xy, dtype=float), dc.budget.steps,
+              sigma_t, np.random.default_rng([seed, 1]), snapshot_steps=snapshots)
+    res.timings_s["wall"] = time.perf_counter() - t0
+    res.timings_s["fused"] = float(grid.fused)
+    return res
+
+
+def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    dc = cfg.drone
+    name = dc.planner
+    if dc.budget.steps < 1:
+        raise ConfigError("drone.budget.steps", f"the planner budget must be at least one step, got {dc.budget.steps}")
+    if not dc.seeds:
+        raise ConfigError("drone.seeds", "no seed: at least one flight is needed")
+    tz = load_npz(ctx.inp(cfg.paths.drone_dir) / TERRAIN_FILE, "drone_terrain")
+    fz = load_npz(ctx.inp(cfg.paths.drone_dir) / FREE_FILE, "drone_localisation")
+    terrain, sigma_t, v_true = terrain_from(tz), float(tz["sigma_t"]), float(tz["volume_m3"])
+    free = free_from(fz, dc)
+    start = np.asarray(dc.start_xy, dtype=float)
+    if not free.free(start)[0]:
+        raise ConfigError("drone.start_xy", f"start ({start[0]:.2f}, {start[1]:.2f}) m lies outside C_free")
+    grid0 = height_grid(dc, terrain, sigma_t)
+    make_planner(dc, name, grid0, free, sigma_t)  # a bad planner config fails here, before any flight
+    gp = sparse_gp(dc, grid0)
+    snaps = tuple(s for s in dc.budget.snapshot_steps if 0 <= s <= dc.budget.steps)
+    t0 = time.perf_counter()
+    results: list[MissionResult] = Parallel(n_jobs=min(2, len(dc.seeds)))(
+        delayed(one_flight)(dc, name, terrain, free, gp, sigma_t, fz["features"], s, snaps if i == 0 else ()) for i, s in enumerate(dc.seeds))
+    wall = time.perf_counter() - t0
+    arrays: dict[str, np.ndarray] = {}
+    per_seed = []
+    with stage_run(cfg, ctx, {"planner": name}) as log:
+        for seed, r in zip(dc.seeds, results):
+            v, sd = float(r.volume_m3[-1]), float(r.volume_sd_m3[-1])
+            rec = {"seed": seed, "volume_m3": v, "sigma_v_m3": sd, "sigma_v_full_m3": r.volume_sd_full_m3,
+                   "rel_error_pct": 100 * (v - v_true) / v_true, "sigma_over_mu_pct": 100 * sd / v,
+                   "sigma_full_over_mu_pct": 100 * r.volume_sd_full_m3 / v, "within_2sigma": bool(abs(v - v_true) <= 2 * sd),
+                   "within_2sigma_full": bool(abs(v - v_true) <= 2 * r.volume_sd_full_m3),
+                   "samples": int(r.samples[-1]), "path_length_m": r.path_length_m, "flight_s": r.flight_s,
+                   "timings_s": r.timings_s}
+            per_seed.append(rec)
+            for key, val in (("waypoints", r.waypoints), ("path_xy", r.path_xy), ("volume_m3", r.volume_m3),
+                             ("volume_sd_m3", r.volume_sd_m3), ("samples", r.samples)):
+                arrays[f"seed{seed}/{key}"] = val
+            for step, maps in r.snapshots.items():
+                arrays[f"snapshot{step}/mean"], arrays[f"snapshot{step}/sd"] = maps["mean"], maps["sd"]
+            with log.child(f"{name}/seed{seed}", {"planner": name, "seed": seed}) as child:
+                for k, (vk, sk) in enumerate(zip(r.volume_m3, r.volume_sd_m3)):
+                    child.metrics({"volume_m3": float(vk), "sigma_v_m3": float(sk)}, step=k)
+                child.metrics({"rel_error_pct": rec["rel_error_pct"], "sigma_over_mu_pct": rec["sigma_over_mu_pct"]})
+            print(f"{name} seed {seed}: V = {v:.2f} m^3 (true {v_true:.2f}), error {rec['rel_error_pct']:+.2f} %, "
+                  f"sigma/mu {rec['sigma_over_mu_pct']:.3f} % (with covariances {rec['sigma_full_over_mu_pct']:.3f} %), "
+                  f"{rec['samples']} returns, {r.flight_s:.0f} s flown, {r.timings_s['wall']:.1f} s wall")
+        err = np.array([p["rel_error_pct"] for p in per_seed])
+        som = np.array([p["sigma_over_mu_pct"] for p in per_seed])
+        fuse_s = sum(p["timings_s"]["fuse"] for p in per_seed)
+        metrics = {
+            "planner": name, "true_volume_m3": v_true, "seeds": list(dc.seeds), "steps": dc.budget.steps,
+            "step_m": square_wave(dc).step_m, "rel_error_pct_mean": float(err.mean()), "rel_error_pct_sd": float(err.std()),
+            "abs_rel_error_pct_mean": float(np.abs(err).mean()), "abs_rel_error_pct_max": float(np.abs(err).max()),
+            "sigma_over_mu_pct_mean": float(som.mean()), "sigma_over_mu_pct_sd": float(som.std()),
+            "coverage_2sigma": float(np.mean([p["within_2sigma"] for p in per_seed])),
+            "coverage_2sigma_full": float(np.mean([p["within_2sigma_full"] for p in per_seed])),
+            "fusion_measurements_per_s": float(sum(p["timings_s"]["fused"] for p in per_seed) / fuse_s) if fuse_s else None,
+            "flight_wall_s_median": float(np.median([p["timings_s"]["wall"] for p in per_seed])),
+            "stage_wall_s": wall, "per_seed": per_seed,
+        }
+        arrays["summary_json"] = np.array(json.dumps(metrics))
+        save_npz(ctx.out(cfg.paths.drone_dir) / flight_file(name), **arrays)
+        mpath = ctx.out(cfg.paths.metrics_dir) / f"drone_flight_{name}.json"
+        write_json(mpath, {k: v for k, v in metrics.items()})
+        log.metrics({"rel_error_pct_mean": metrics["rel_error_pct_mean"], "sigma_over_mu_pct_mean": metrics["sigma_over_mu_pct_mean"],
+                     "coverage_2sigma": metrics["coverage_2sigma"]})
+        log.artifact(mpath)
+    return metrics

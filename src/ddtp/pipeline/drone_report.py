@@ -1,0 +1,110 @@
+"""Stage ``drone_report``: Figs 4.1, 4.5-4.8 and ``reports/tables/volume.md`` (per planner: relative
+volume error and sigma^V / mu^V over the seeds, the +-2 sigma coverage, the budget flown) beside the
+thesis's Sec. 4.6 numbers."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ddtp.cli import StageContext
+from ddtp.config.schema import Config
+from ddtp.io import atomic_path, write_json, write_text
+from ddtp.pipeline.drone_common import FREE_FILE, PLANNERS, TERRAIN_FILE, flight_file, free_from, load_npz, summary, terrain_from
+from ddtp.plotting.chapter4 import fig_maps, fig_scene, fig_truth_qpos, fig_volume
+from ddtp.reports import fmt, load_thesis_results, markdown_table
+from ddtp.tracking import stage_run
+
+FIGS = {"square_wave": "fig_4_6_maps_square_wave.png", "greedy": "fig_4_7_maps_greedy.png",
+        "receding_horizon": "fig_4_7b_maps_receding_horizon.png"}
+
+
+def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    dc = cfg.drone
+    ddir = ctx.inp(cfg.paths.drone_dir)
+    tz, fz = load_npz(ddir / TERRAIN_FILE, "drone_terrain"), load_npz(ddir / FREE_FILE, "drone_localisation")
+    terrain, v_true = terrain_from(tz), float(tz["volume_m3"])
+    free = free_from(fz, dc)
+    flights = {p: load_npz(ddir / flight_file(p), f"drone_flight@{p}") for p in PLANNERS}
+    sums = {p: summary(a) for p, a in flights.items()}
+    thesis = load_thesis_results(ctx.inp(cfg.paths.thesis_results))["chapter_4_headlines"]
+    figs = ctx.out(cfg.paths.figures_dir)
+    s0 = {p: sums[p]["seeds"][0] for p in PLANNERS}
+    x0, x1, y0, y1 = terrain.extent_m
+    start = np.array([*dc.start_xy, dc.localisation.altitude_m])
+    fig_scene(terrain.x_m, terrain.y_m, terrain.heights_m, fz["features"], start, figs / "fig_4_1_scene.png")
+    xx, yy = np.meshgrid(free.xs, free.ys)
+    free_map = free.free(np.column_stack([xx.ravel(), yy.ravel()])).reshape(xx.shape)
+    fig_truth_qpos(terrain.x_m, terrain.y_m, terrain.heights_m, free.xs, free.ys, free.q, free_map, fz["no_fly"],
+                   {p: flights[p][f"seed{s0[p]}/waypoints"] for p in PLANNERS}, free.z, figs / "fig_4_5_truth_qpos.png")
+    nx, ny = flights["square_wave"][f"snapshot{dc.budget.snapshot_steps[0]}/mean"].shape[::-1] if dc.budget.snapshot_steps else (0, 0)
+    ex, ey = np.linspace(x0, x1, nx + 1), np.linspace(y0, y1, ny + 1)
+    gx, gy = 0.5 * (ex[1:] + ex[:-1]), 0.5 * (ey[1:] + ey[:-1])
+    for p in PLANNERS:
+        snaps = {int(k.split("/")[0][8:]): {"mean": flights[p][k], "sd": flights[p][k.replace("/mean", "/sd")]}
+                 for k in flights[p] if k.startswith("snapshot") and k.endswith("/mean")}
+        if snaps:
+            fig_maps(gx, gy, snaps, flights[p][f"seed{s0[p]}/waypoints"], f"{p.replace('_', ' ')} (seed {s0[p]})", figs / FIGS[p])
+    fig_volume({p: (flights[p][f"seed{s0[p]}/samples"], flights[p][f"seed{s0[p]}/volume_m3"], flights[p][f"seed{s0[p]}/volume_sd_m3"])
+                for p in PLANNERS}, v_true, figs / "fig_4_8_volume.png")
+    rows = []
+    for p in PLANNERS:
+        s = sums[p]
+        ps = s["per_seed"]
+        th = thesis.get(p, {})
+        rows.append({
+            "planner": p.replace("_", " "), "seeds": len(ps),
+            "rel_error_pct": f"{s['rel_error_pct_mean']:+.2f} ± {s['rel_error_pct_sd']:.2f}",
+            "abs_rel_error_pct_max": fmt(s["abs_rel_error_pct_max"], 2),
+            "thesis_rel_error_pct": fmt(th.get("relative_error_pct"), 2) if th else "–",
+            "sigma_over_mu_pct": f"{s['sigma_over_mu_pct_mean']:.3f} ± {s['sigma_over_mu_pct_sd']:.3f}",
+            "thesis_sigma_over_mu_pct": fmt(th.get("sigma_over_mu_pct"), 2) if th else "–",
+            "sigma_full_over_mu_pct": fmt(float(np.mean([q["sigma_full_over_mu_pct"] for q in ps])), 3),
+            "coverage_2sigma": f"{sum(q['within_2sigma'] for q in ps)}/{len(ps)}",
+            "coverage_2sigma_full": f"{sum(q['within_2sigma_full'] for q in ps)}/{len(ps)}",
+            "path_m": fmt(float(np.mean([q["path_length_m"] for q in ps])), 1),
+            "returns": f"{np.mean([q['samples'] for q in ps]):.0f}",
+            "flight_s": fmt(float(np.mean([q["flight_s"] for q in ps])), 0),
+            "plan_s": fmt(float(np.mean([q["timings_s"]["plan"] for q in ps])), 2),
+        })
+    cols = list(rows[0])
+    tables = ctx.out(cfg.paths.tables_dir)
+    with atomic_path(tables / "volume.csv") as tmp:
+        pd.DataFrame(rows).to_csv(tmp, index=False)
+    sq = sums["square_wave"]
+    lines = [
+        "# Chapter 4: volume estimation, per planner (Sec. 4.6)",
+        "",
+        f"Measured by the `drone_flight` and `drone_report` stages, profile `{cfg.profile_name}`. Terrain: "
+        f"`{dc.terrain.source}` (scale {dc.terrain.scale:g}), {x1 - x0:.1f} × {y1 - y0:.1f} m, true volume (4.1) "
+        f"V = {v_true:.2f} m³, σ_t = {float(tz['sigma_t']):.3f}. Every planner flies {sq['steps']} steps of "
+        f"R = {sq['step_m']:.2f} m at z = {dc.localisation.altitude_m:g} m, yaw {dc.localisation.yaw_rad:g}, from "
+        f"({dc.start_xy[0]:g}, {dc.start_xy[1]:g}) m; the LiDAR samples {dc.lidar.samples_per_s:g}/s. Seeds: "
+        f"{', '.join(map(str, sq['seeds']))} (vision, IMU and LiDAR noise).",
+        "",
+        "- **rel_error_pct**: (μ^V − V) / V over the seeds, mean ± standard deviation; thesis: one run.",
+        "- **sigma_over_mu_pct**: σ^V / μ^V with σ^V from (4.14c), the thesis's sum of the cells' variances;",
+        "  **sigma_full_over_mu_pct** adds the GP's covariances between cells (1ᵀ Σ^f* 1).",
+        "- **coverage_2sigma**: seeds whose true V lies within μ^V ± 2σ^V (with (4.14c); `_full`: with covariances).",
+        "- **path_m**, **returns**, **flight_s**: the budget actually flown (the square wave cuts its corners, so",
+        "  its path is a little shorter); **plan_s**: planning time per flight.",
+        "",
+        markdown_table(rows, cols, digits=2),
+        "",
+        "The receding-horizon planner is beyond the thesis (its future work); it has no thesis value.",
+        "",
+    ]
+    write_text(tables / "volume.md", "\n".join(lines))
+    metrics = {p: {k: sums[p][k] for k in ("rel_error_pct_mean", "rel_error_pct_sd", "abs_rel_error_pct_max", "sigma_over_mu_pct_mean",
+                                             "coverage_2sigma", "coverage_2sigma_full", "fusion_measurements_per_s", "flight_wall_s_median")}
+               for p in PLANNERS}
+    with stage_run(cfg, ctx) as log:
+        mpath = ctx.out(cfg.paths.metrics_dir) / "drone_report.json"
+        write_json(mpath, metrics)
+        for p in PLANNERS:
+            log.metrics({f"{p}_rel_error_pct": sums[p]["rel_error_pct_mean"], f"{p}_sigma_over_mu_pct": sums[p]["sigma_over_mu_pct_mean"]})
+        log.artifact(tables / "volume.md")
+    print(markdown_table(rows, cols, digits=2))
+    return metrics

@@ -1,0 +1,44 @@
+"""Stage ``drone_terrain``: the pile in the hall (Sec. 4.2, 4.6), its true volume (4.1) and the slope
+distribution with its fitted sigma_t (Fig. 4.4).
+
+``drone.terrain.source``: ``dem`` (matplotlib's Jacksboro fault DEM scaled by ``scale``, as the
+thesis scaled its Alps segment by 1e-3), ``file`` (any height grid with its spacing) or ``cone`` (a
+cone at the angle of repose, whose volume is known in closed form).  Writes ``<drone_dir>/terrain.npz``,
+Fig. 4.4 and ``<metrics_dir>/drone_terrain.json``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ddtp.cli import StageContext
+from ddtp.config.schema import Config
+from ddtp.io import write_json
+from ddtp.pipeline.drone_common import TERRAIN_FILE, build_terrain, save_npz
+from ddtp.plotting.chapter4 import fig_slopes
+from ddtp.tracking import stage_run
+
+
+def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    dc = cfg.drone
+    terrain, exact = build_terrain(dc, ctx.root)
+    volume = terrain.volume_m3()
+    sigma_t = terrain.slope_sigma()
+    x0, x1, y0, y1 = terrain.extent_m
+    metrics = {"source": dc.terrain.source, "shape": list(terrain.shape), "dx_m": terrain.dx_m, "dy_m": terrain.dy_m,
+               "extent_m": [x0, x1, y0, y1], "area_m2": (x1 - x0) * (y1 - y0), "volume_m3": volume,
+               "exact_volume_m3": exact, "max_height_m": float(terrain.heights_m.max()),
+               "mean_height_m": float(terrain.heights_m.mean()), "sigma_t": sigma_t}
+    with stage_run(cfg, ctx) as log:
+        save_npz(ctx.out(cfg.paths.drone_dir) / TERRAIN_FILE, heights_m=terrain.heights_m, dx_m=terrain.dx_m,
+                 dy_m=terrain.dy_m, x0_m=terrain.x0_m, y0_m=terrain.y0_m, volume_m3=volume, sigma_t=sigma_t)
+        fig_slopes(terrain.slopes(), sigma_t, ctx.out(cfg.paths.figures_dir) / "fig_4_4_slopes.png")
+        mpath = ctx.out(cfg.paths.metrics_dir) / "drone_terrain.json"
+        write_json(mpath, metrics)
+        log.metrics({"volume_m3": volume, "sigma_t": sigma_t})
+        log.artifact(mpath)
+    print(f"terrain {dc.terrain.source}: {terrain.shape[1]} x {terrain.shape[0]} cells over {x1 - x0:.1f} x {y1 - y0:.1f} m, "
+          f"V = {volume:.2f} m^3, sigma_t = {sigma_t:.3f}" + (f" (exact cone {exact:.2f} m^3)" if exact else ""))
+    return metrics

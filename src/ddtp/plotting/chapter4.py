@@ -1,0 +1,106 @@
+"""Figures of Chapter 4 (PNG, matplotlib, headless): the scene, slopes, q_pos, maps and volume."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
+
+from ddtp.plotting.chapter3 import save  # noqa: E402
+
+FloatArray = NDArray[np.float64]
+PLANNER_STYLE = {"square_wave": ("tab:blue", "-"), "greedy": ("tab:red", "--"), "receding_horizon": ("tab:green", "-.")}
+
+
+def fig_scene(x: FloatArray, y: FloatArray, h: FloatArray, features: FloatArray, drone_xyz: FloatArray, path: str | Path) -> None:
+    """Fig. 4.1: the scaled terrain, the mapped features on the wall, the drone (not to scale)."""
+    fig = plt.figure(figsize=(7.5, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    step = max(1, len(x) // 120)
+    xx, yy = np.meshgrid(x[::step], y[::step])
+    ax.plot_surface(xx, yy, h[::step, ::step], cmap="terrain", linewidth=0, antialiased=False, alpha=0.9)
+    ax.scatter(features[:, 0], features[:, 1], features[:, 2], c=np.arange(len(features)), cmap="tab20", s=18, depthshade=False)
+    ax.scatter(*drone_xyz, marker="X", s=80, color="k")
+    ax.text(*drone_xyz, "  drone", fontsize=8)
+    ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", zlim=(0, max(10.0, float(features[:, 2].max()))))
+    ax.set_box_aspect((np.ptp(x), np.ptp(y), 10.0))
+    ax.set_title("Fig 4.1: the scaled DEM in the hall and the wall's visual features")
+    save(fig, path)
+
+
+def fig_slopes(slopes: FloatArray, sigma_t: float, path: str | Path) -> None:
+    """Fig. 4.4: the slope histogram and the fitted N(0, sigma_t)."""
+    fig, ax = plt.subplots(figsize=(6.0, 3.8))
+    lim = float(np.percentile(np.abs(slopes), 99.5))
+    ax.hist(slopes, bins=120, range=(-lim, lim), density=True, color="0.7", label="terrain slopes dh/dx, dh/dy")
+    s = np.linspace(-lim, lim, 400)
+    ax.plot(s, np.exp(-0.5 * (s / sigma_t) ** 2) / (sigma_t * np.sqrt(2 * np.pi)), "k", label=f"N(0, σ_t), σ_t = {sigma_t:.3f}")
+    ax.set(xlabel="slope [-]", ylabel="density", title="Fig 4.4: slope distribution")
+    ax.legend(fontsize=8)
+    save(fig, path)
+
+
+def _constraints(ax: plt.Axes, no_fly: FloatArray) -> None:
+    for x0, x1, y0, y1 in no_fly:
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, hatch="///", edgecolor="darkorange", lw=1.0))
+
+
+def fig_truth_qpos(x: FloatArray, y: FloatArray, h: FloatArray, xs: FloatArray, ys: FloatArray, q: FloatArray, free: FloatArray,
+                   no_fly: FloatArray, paths: Mapping[str, FloatArray], z: float, path: str | Path) -> None:
+    """Fig. 4.5: ground truth height (left); q_pos at z, zero yaw, with the planners' paths (right)."""
+    fig, axs = plt.subplots(1, 2, figsize=(12.0, 5.0))
+    im = axs[0].pcolormesh(x, y, h, cmap="terrain", shading="auto")
+    fig.colorbar(im, ax=axs[0], label="height [m]")
+    axs[0].set(title="ground truth", xlabel="x [m]", ylabel="y [m]", aspect="equal")
+    im = axs[1].pcolormesh(xs, ys, np.where(q > 0, q, np.nan), cmap="viridis_r", shading="auto")
+    fig.colorbar(im, ax=axs[1], label="q_pos [1/m]")
+    axs[1].contour(xs, ys, free.astype(float), levels=[0.5], colors="k", linewidths=0.8)
+    _constraints(axs[1], no_fly)
+    for name, p in paths.items():
+        c, ls = PLANNER_STYLE.get(name, ("k", ":"))
+        axs[1].plot(p[:, 0], p[:, 1], color=c, ls=ls, lw=1.4, label=name.replace("_", " "))
+    axs[1].legend(fontsize=8, loc="lower left")
+    axs[1].set(title=f"quality of fix q_pos at z = {z:g} m, yaw 0 (black: edge of C_free; hatched: no-fly)", xlabel="x [m]", ylabel="y [m]", aspect="equal")
+    save(fig, path)
+
+
+def fig_maps(gx: FloatArray, gy: FloatArray, snapshots: Mapping[int, Mapping[str, FloatArray]], waypoints: FloatArray,
+             title: str, path: str | Path) -> None:
+    """Figs 4.6 / 4.7: uncertainty map (top) and surface reconstruction (bottom) after each snapshot step."""
+    steps = sorted(snapshots)
+    fig, axs = plt.subplots(2, len(steps), figsize=(5.5 * len(steps), 9.0), squeeze=False)
+    vmax_sd = max(float(np.percentile(snapshots[s]["sd"], 95)) for s in steps)
+    hmin = min(float(snapshots[s]["mean"].min()) for s in steps)
+    hmax = max(float(snapshots[s]["mean"].max()) for s in steps)
+    for j, s in enumerate(steps):
+        im = axs[0, j].pcolormesh(gx, gy, snapshots[s]["sd"], cmap="magma_r", vmin=0, vmax=vmax_sd, shading="auto")
+        fig.colorbar(im, ax=axs[0, j], label="σ of height [m]")
+        axs[0, j].plot(waypoints[: s + 1, 0], waypoints[: s + 1, 1], "c.-", lw=1, ms=3)
+        axs[0, j].set(title=f"uncertainty after {s} steps", aspect="equal", xlabel="x [m]", ylabel="y [m]")
+        im = axs[1, j].pcolormesh(gx, gy, snapshots[s]["mean"], cmap="terrain", vmin=hmin, vmax=hmax, shading="auto")
+        fig.colorbar(im, ax=axs[1, j], label="height [m]")
+        axs[1, j].set(title=f"reconstruction after {s} steps", aspect="equal", xlabel="x [m]", ylabel="y [m]")
+    fig.suptitle(title)
+    save(fig, path)
+
+
+def fig_volume(curves: Mapping[str, tuple[FloatArray, FloatArray, FloatArray]], v_true: float, path: str | Path) -> None:
+    """Fig. 4.8: volume estimate +- sigma^V vs LiDAR returns fused, one panel per planner (first seed)."""
+    fig, axs = plt.subplots(1, len(curves), figsize=(5.0 * len(curves), 3.8), squeeze=False, sharey=True)
+    for ax, (name, (n, v, sd)) in zip(axs[0], curves.items()):
+        c, _ = PLANNER_STYLE.get(name, ("k", "-"))
+        ax.fill_between(n, v - sd, v + sd, color=c, alpha=0.25, label="± σ^V")
+        ax.plot(n, v, color=c, marker=".", ms=3, label="μ^V")
+        ax.axhline(v_true, color="k", lw=0.8, ls="--", label="true V")
+        ax.set(title=name.replace("_", " "), xlabel="LiDAR returns fused", ylabel="volume [m³]")
+        ax.set_ylim(v_true * 0.5, v_true * 1.5)
+        ax.legend(fontsize=8)
+    fig.suptitle("Fig 4.8: volume estimate and its uncertainty along the flight")
+    save(fig, path)
