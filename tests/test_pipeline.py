@@ -25,7 +25,9 @@ STAGES = {"geometry", "excitation", "experiments", "twin_calibration", "sysid", 
           "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3", "experiments_opt@gen2", "experiments_opt@gen3",
           "train_opt@gen2", "train_opt@gen3", "ch2_results@1", "ch2_results@3", "table_2_2", "ch2_figures", "ch2_tradeoff",
           "horizon_study", "train_nl1", "ilc_models", "ilc_inits", "ilc_campaign@sim_models", "ilc_campaign@sim_inits",
-          "ilc_campaign@sim_stepsize", "ilc_campaign@twin_inits", "ilc_campaign@twin_models", "ilc_figures"}
+          "ilc_campaign@sim_stepsize", "ilc_campaign@twin_inits", "ilc_campaign@twin_models", "ilc_figures",
+          "drone_terrain", "drone_localisation", "drone_flight@square_wave", "drone_flight@greedy",
+          "drone_flight@receding_horizon", "drone_report"}
 
 
 def sh(args, cwd, check=True, timeout=900):
@@ -223,6 +225,68 @@ def test_refused_input_stops_experiments_before_writing(project):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "outside.parquet" in lines[0] and "workspace" in lines[0]
     assert not (root / "data/raw/experiments/outside.parquet").exists()
+
+
+def test_chapter_4_reports(project):
+    root, _ = project
+    table = (root / "reports/tables/volume.md").read_text()
+    rows = {ln.split("|")[1].strip(): [c.strip() for c in ln.strip().strip("|").split("|")] for ln in table.splitlines()
+            if ln.startswith(("| square wave", "| greedy", "| receding horizon"))}
+    assert sorted(rows) == ["greedy", "receding horizon", "square wave"]
+    assert rows["greedy"][4] == "2.53" and rows["square wave"][6] == "2.42"  # the thesis's values beside ours
+    assert rows["receding horizon"][4] == "–"
+    for name in ("square_wave", "greedy", "receding_horizon"):
+        m = json.loads((root / f"reports/metrics/drone_flight_{name}.json").read_text())
+        assert len(m["per_seed"]) == 2 and m["steps"] == 6
+        assert all(p["samples"] > 10_000 and p["volume_m3"] > 0 for p in m["per_seed"])
+        assert 0.0 <= m["coverage_2sigma"] <= 1.0 and m["fusion_measurements_per_s"] > 0
+    for f in ("fig_4_1_scene", "fig_4_4_slopes", "fig_4_5_truth_qpos", "fig_4_6_maps_square_wave", "fig_4_7_maps_greedy",
+              "fig_4_8_volume"):
+        assert (root / f"reports/figures/{f}.png").stat().st_size > 10_000, f
+    assert "measurements per s" in (root / "reports/benchmarks.md").read_text()
+
+
+@pytest.mark.parametrize("override, key", [
+    ("drone.start_xy=[14.0,30.0]", "drone.start_xy"),                       # inside the no-fly rectangle
+    ("drone.features.wall_x_m=-5.0", "drone.features"),                     # features behind the camera: no feasible start
+])
+def test_drone_localisation_refuses_before_writing(project, override, key):
+    root, _ = project
+    out = root / "data/processed/drone/free_space.npz"
+    before = out.stat().st_mtime_ns
+    res = sh([sys.executable, "stages/drone_localisation.py", override], root, check=False)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and key in lines[0], res.stderr
+    assert out.stat().st_mtime_ns == before
+
+
+def test_drone_flight_refuses_a_zero_budget_before_writing(project):
+    root, _ = project
+    out = root / "data/processed/drone/flight_greedy.npz"
+    before = out.stat().st_mtime_ns
+    res = sh([sys.executable, "stages/drone_flight.py", "drone.planner=greedy", "drone.budget.steps=0"], root, check=False)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "drone.budget.steps" in lines[0] and "at least one step" in lines[0]
+    assert out.stat().st_mtime_ns == before
+
+
+def test_drone_terrain_refuses_a_nan_heightmap(project):
+    import numpy as np
+
+    root, _ = project
+    h = np.ones((20, 30))
+    h[4, 7] = np.nan
+    np.save(root / "data/raw/pile_nan.npy", h)
+    out = root / "data/processed/drone/terrain.npz"
+    before = out.stat().st_mtime_ns
+    res = sh([sys.executable, "stages/drone_terrain.py", "drone.terrain.source=file", "drone.terrain.file=data/raw/pile_nan.npy"],
+             root, check=False)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "pile_nan.npy" in lines[0] and "row 4, column 7" in lines[0], res.stderr
+    assert out.stat().st_mtime_ns == before
 
 
 def test_stage_sweeps_with_hydra_multirun(project):

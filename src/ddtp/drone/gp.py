@@ -51,8 +51,9 @@ class SparseGP:
         tree = cKDTree(self.points)
         n = len(self.points)
         dist = tree.sparse_distance_matrix(tree, cutoff * lengthscale_m, output_type="coo_matrix")
-        vals = self.k(dist.data)
-        self.K = (sp.coo_matrix((vals, (dist.row, dist.col)), shape=(n, n)) + self.s0**2 * sp.eye(n)).tocsc()
+        off = dist.row != dist.col            # the diagonal (distance 0) comes as explicit entries: set it once
+        vals = self.k(dist.data[off])
+        self.K = (sp.coo_matrix((vals, (dist.row[off], dist.col[off])), shape=(n, n)) + self.s0**2 * sp.eye(n)).tocsc()
         # the neighbourhood of each point (itself first), padded to a common length with -1
         neigh = tree.query_ball_point(self.points, r=cutoff * lengthscale_m)
         width = max(len(v) for v in neigh)

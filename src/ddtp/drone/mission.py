@@ -36,10 +36,12 @@ class MissionResult:
     volume_sd_m3: FloatArray              # (steps + 1,) sqrt (4.14c)
     samples: FloatArray                   # (steps + 1,) LiDAR returns fused so far
     snapshots: dict[int, dict[str, FloatArray]] = field(default_factory=dict)   # step -> GP mean, sd
+    final_mean_m: FloatArray | None = None                                       # GP mean at the end (grid shape)
     volume_sd_full_m3: float = float("nan")                                     # with the GP's covariances
     flight_s: float = 0.0
     path_length_m: float = 0.0
     timings_s: dict[str, float] = field(default_factory=dict)
+    checks: dict[str, float] = field(default_factory=dict)   # filled by the caller (e.g. errors against the truth)
 
 
 def fly(planner: object, twin: FlightTwin, lidar: Lidar, terrain: Terrain, grid: HeightGrid, gp: SparseGP,
@@ -62,6 +64,7 @@ def fly(planner: object, twin: FlightTwin, lidar: Lidar, terrain: Terrain, grid:
         tic["gp"] += time.perf_counter() - t0
         vols.append(pred.volume_m3)
         sds.append(pred.volume_sd_m3)
+        result.final_mean_m = pred.mean_m.reshape(grid.shape)
         if k in snapshot_steps:
             result.snapshots[k] = {"mean": pred.mean_m.reshape(grid.shape), "sd": np.sqrt(pred.var_m2).reshape(grid.shape)}
 

@@ -53,6 +53,13 @@ def make_planner(dc: DroneConfig, name: str, grid: Any, free: FreeSpace, sigma_t
     return RecedingHorizon(pred, sw.step_m, rh.headings, rh.horizon or 1, rh.beam or 1)
 
 
+def cell_means(terrain: Terrain, grid: Any, sub: int = 5) -> np.ndarray:
+    """The true mean height of every grid cell (sub x sub points per cell): a check, never an input."""
+    dx, dy = grid.x_m[1] - grid.x_m[0], grid.y_m[1] - grid.y_m[0]
+    off = (np.arange(sub) - (sub - 1) / 2) / sub
+    return np.mean([terrain.height_at(grid.points[:, 0] + a * dx, grid.points[:, 1] + b * dy) for a in off for b in off], axis=0)
+
+
 def one_flight(dc: DroneConfig, name: str, terrain: Terrain, free: FreeSpace, gp: SparseGP, sigma_t: float,
                feats: np.ndarray, seed: int, snapshots: tuple[int, ...]) -> MissionResult:
     grid = height_grid(dc, terrain, sigma_t)
@@ -63,6 +70,9 @@ def one_flight(dc: DroneConfig, name: str, terrain: Terrain, free: FreeSpace, gp
               sigma_t, np.random.default_rng([seed, 1]), snapshot_steps=snapshots)
     res.timings_s["wall"] = time.perf_counter() - t0
     res.timings_s["fused"] = float(grid.fused)
+    err = res.final_mean_m.ravel() - cell_means(terrain, grid)
+    res.checks["cell_rms_error_m"] = float(np.sqrt(np.mean(err**2)))
+    res.checks["cells_seen"] = float(np.mean(grid.var < 0.01 * dc.map.prior_sigma_m**2))
     return res
 
 
@@ -98,6 +108,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                    "sigma_full_over_mu_pct": 100 * r.volume_sd_full_m3 / v, "within_2sigma": bool(abs(v - v_true) <= 2 * sd),
                    "within_2sigma_full": bool(abs(v - v_true) <= 2 * r.volume_sd_full_m3),
                    "samples": int(r.samples[-1]), "path_length_m": r.path_length_m, "flight_s": r.flight_s,
+                   "cell_rms_error_m": r.checks["cell_rms_error_m"], "cells_seen": r.checks["cells_seen"],
                    "timings_s": r.timings_s}
             per_seed.append(rec)
             for key, val in (("waypoints", r.waypoints), ("path_xy", r.path_xy), ("volume_m3", r.volume_m3),
