@@ -96,11 +96,12 @@ def fig_volume(curves: Mapping[str, tuple[FloatArray, FloatArray, FloatArray]], 
     fig, axs = plt.subplots(1, len(curves), figsize=(5.0 * len(curves), 3.8), squeeze=False, sharey=True)
     for ax, (name, (n, v, sd)) in zip(axs[0], curves.items()):
         c, _ = PLANNER_STYLE.get(name, ("k", "-"))
+        n = np.asarray(n) / 1e3
         ax.fill_between(n, v - sd, v + sd, color=c, alpha=0.25, label="± σ^V")
         ax.plot(n, v, color=c, marker=".", ms=3, label="μ^V")
         ax.axhline(v_true, color="k", lw=0.8, ls="--", label="true V")
-        ax.set(title=name.replace("_", " "), xlabel="LiDAR returns fused", ylabel="volume [m³]")
-        ax.set_ylim(v_true * 0.5, v_true * 1.5)
+        ax.set(title=name.replace("_", " "), xlabel="LiDAR returns fused [10³]", ylabel="volume [m³]")
+        ax.set_ylim(v_true * 0.85, v_true * 1.15)
         ax.legend(fontsize=8)
     fig.suptitle("Fig 4.8: volume estimate and its uncertainty along the flight")
     save(fig, path)
