@@ -300,7 +300,7 @@ stages:
       - ${paths.metrics_dir}/drone_flight_greedy.json
       - ${paths.metrics_dir}/drone_flight_receding_horizon.json
     params:
-      - conf/drone/default.yaml: [map]
+      - conf/drone/default.yaml: [map, flight.rate_hz]
       - conf/config.yaml:
       - conf/optim/default.yaml: [results.ann, results.table_a_max, settle_s, a_max_m_s2]
       - conf/ilc/default.yaml: [osqp]
@@ -308,6 +308,7 @@ stages:
       - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
           velocity_filter_hz, workspace, limits, noise, x, y]
       - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [drone]
     outs:
       - ${paths.reports_dir}/benchmarks.md:
           cache: false
@@ -703,6 +704,7 @@ stages:
       - src/ddtp/pipeline/drone_report.py
       - src/ddtp/pipeline/drone_common.py
       - src/ddtp/plotting/chapter4.py
+      - src/ddtp/drone/planning.py
       - src/ddtp/reports.py
       - ${paths.thesis_results}
       - ${paths.drone_dir}/terrain.npz
@@ -713,6 +715,7 @@ stages:
     params:
       - conf/drone/default.yaml: [terrain, localisation, lidar, budget, start_xy]
       - params.yaml: [profile]
+      - conf/profile/${profile}.yaml: [drone]
     outs:
       - ${paths.tables_dir}/volume.md:
           cache: false

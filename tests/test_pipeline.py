@@ -228,6 +228,8 @@ def test_refused_input_stops_experiments_before_writing(project):
 
 
 def test_chapter_4_reports(project):
+    import numpy as np
+
     root, _ = project
     table = (root / "reports/tables/volume.md").read_text()
     rows = {ln.split("|")[1].strip(): [c.strip() for c in ln.strip().strip("|").split("|")] for ln in table.splitlines()
@@ -239,7 +241,9 @@ def test_chapter_4_reports(project):
         m = json.loads((root / f"reports/metrics/drone_flight_{name}.json").read_text())
         assert len(m["per_seed"]) == 2 and m["steps"] == 6
         assert all(p["samples"] > 10_000 and p["volume_m3"] > 0 for p in m["per_seed"])
-        assert 0.0 <= m["coverage_2sigma"] <= 1.0 and m["fusion_measurements_per_s"] > 0
+        inside = [abs(p["volume_m3"] - m["true_volume_m3"]) <= 2 * p["sigma_v_m3"] for p in m["per_seed"]]
+        assert m["coverage_2sigma"] == pytest.approx(np.mean(inside)) and m["fusion_measurements_per_s"] > 0
+        assert f"| {name.replace('_', ' ')} |" in table and f"{sum(inside)}/2" in rows[name.replace("_", " ")]
     for f in ("fig_4_1_scene", "fig_4_4_slopes", "fig_4_5_truth_qpos", "fig_4_6_maps_square_wave", "fig_4_7_maps_greedy",
               "fig_4_8_volume"):
         assert (root / f"reports/figures/{f}.png").stat().st_size > 10_000, f

@@ -155,7 +155,7 @@ class FlightTwin:
         dt = 1.0 / st.rate_hz
         p_from = self._wp
         p_to = np.asarray(p_to, dtype=float)
-        dur = segment_duration(float(np.linalg.norm(p_to - p_from)), st.v_max_m_s, st.a_max_m_s2)
+        dur = max(segment_duration(float(np.linalg.norm(p_to - p_from)), st.v_max_m_s, st.a_max_m_s2), 1.0 / st.rate_hz)
         n = max(int(np.ceil(dur / dt)), 1)
         tt = np.arange(1, n + 1) * dt
         pr, vr, ar = reference(p_from, p_to, dur, tt)
@@ -166,7 +166,7 @@ class FlightTwin:
         qa = st.accel_sigma_m_s2**2
         F = np.eye(6)
         F[:3, 3:] = dt * np.eye(3)
-        B = np.vstack([0.5 * dt**2 * np.eye(3), dt * np.eye(3)])
+        B = np.vstack([dt**2 * np.eye(3), dt * np.eye(3)])   # the semi-implicit Euler step of the truth
         Qk = qa * B @ B.T
         out_t, out_true, out_est, out_sig = np.empty(n), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6, 6))
         for k in range(n):
@@ -202,7 +202,7 @@ class FlightTwin:
             self.t += dt
             # estimator: IMU prediction, vision update
             a_meas = acc + self.rng.normal(0.0, st.accel_sigma_m_s2, 3)
-            a_world = rotation(*ang_hat) @ rotation(*self.ang).T @ (a_meas + G * e3) - G * e3
+            a_world = rotation(*ang_hat) @ r_gb.T @ (a_meas + G * e3) - G * e3   # specific force in the body frame, rotated back
             self.x_hat = F @ self.x_hat + B @ a_world
             self.P = F @ self.P @ F.T + Qk
             self.p_att = self.p_att + st.gyro_walk_rad**2 * dt

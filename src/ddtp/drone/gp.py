@@ -2,9 +2,13 @@
 (4.12)-(4.13), and the volume's mean and variance (4.14).
 
 - (4.12) the Matern kernel is scikit-learn's :class:`~sklearn.gaussian_process.kernels.Matern`
-  (length scale l, smoothness nu), scaled by the prior variance sigma_0^2 of the grid (4.11), and set
-  to zero beyond the cut-off radius gamma l; the pairs within it come from a k-d tree
-  (:class:`scipy.spatial.cKDTree`).
+  (length scale l, smoothness nu), scaled by the prior variance sigma_0^2 of the grid (4.11), and
+  zero beyond the cut-off radius gamma l; the pairs within it come from a k-d tree
+  (:class:`scipy.spatial.cKDTree`).  Cutting a Matern kernel off abruptly leaves a matrix that is
+  not a covariance (on the default 3840-point grid its smallest eigenvalue was -0.75); it is
+  multiplied instead by the compactly supported Wendland taper (1 - s/(gamma l))^4_+ (4 s/(gamma l) + 1),
+  positive definite in up to three dimensions, so the product stays a covariance (Schur product
+  theorem) and is exactly zero beyond gamma l, as the thesis asks.
 - (4.13) the GP is over the deviation from the prior mean mu_0 (the thesis's zero-mean GP over
   heights would shrink unseen ground to the floor): Z = mu - mu_0, and the inducing points' variances
   sigma^2 on the diagonal.  With the truncated kernel, a prediction at x_* sees only the inducing
@@ -12,9 +16,13 @@
   points, batched), which is what makes the GP sparse here.  Predictions are at the grid's cell
   centres X_* = X.
 - (4.14b, c) mu^V = A sum M^f*, (sigma^V)^2 = A^2 sum Sigma^f*, the thesis's sum of the *diagonal*:
-  it treats the cells' errors as independent.  :meth:`SparseGP.volume_sd_full` also gives
-  A^2 1' Sigma^f* 1 with the GP's covariances (one sparse solve with the whole system), for the
-  calibration check.
+  it treats the cells' errors as independent.  :meth:`SparseGP.volume_sd_full` gives instead
+  A sqrt(1' Sigma^f* 1) of the *global* GP (every inducing point, one sparse solve), whose covariances
+  between cells the diagonal sum leaves out; where cells are unseen its diagonal also differs from
+  the local systems'.
+- The grid's prior (mu_0, sigma_0^2) enters twice, as the GP's prior and as the "observation" of an
+  unseen cell (Z = 0 with variance sigma_0^2): an unseen cell among unseen ones ends with about
+  0.23 sigma_0^2, not sigma_0^2.  (4.13) as the thesis writes it does this; it is kept.
 """
 
 from __future__ import annotations
@@ -48,6 +56,7 @@ class SparseGP:
         self.area = float(area_m2)
         self.mu0, self.s0 = float(prior_mean_m), float(prior_sigma_m)
         self.kernel = Matern(length_scale=lengthscale_m, nu=nu)
+        self.support = float(cutoff) * float(lengthscale_m)
         tree = cKDTree(self.points)
         n = len(self.points)
         dist = tree.sparse_distance_matrix(tree, cutoff * lengthscale_m, output_type="coo_matrix")
@@ -69,9 +78,12 @@ class SparseGP:
         self._valid, self._safe = valid, safe
 
     def k(self, s: FloatArray) -> FloatArray:
-        """sigma_0^2 k(s) of (4.12) at distances s (any shape), from scikit-learn's Matern."""
+        """sigma_0^2 k(s) of (4.12) at distances s (any shape), from scikit-learn's Matern, times the
+        Wendland taper of support gamma l."""
         s = np.asarray(s, dtype=float)
-        return self.s0**2 * self.kernel(s.reshape(-1, 1), np.zeros((1, 1)))[:, 0].reshape(s.shape)
+        matern = self.kernel(s.reshape(-1, 1), np.zeros((1, 1)))[:, 0].reshape(s.shape)
+        r = np.clip(s / self.support, 0.0, 1.0)
+        return self.s0**2 * matern * (1.0 - r) ** 4 * (4.0 * r + 1.0)
 
     def predict(self, mu_m: FloatArray, var_m2: FloatArray) -> GPPrediction:
         """(4.13) at the grid points from the grid's means and variances, and (4.14b, c)."""
@@ -92,4 +104,6 @@ class SparseGP:
         one_k = np.asarray(self.K @ np.ones(self.K.shape[0])).ravel()
         lu = spla.splu((self.K + sp.diags(np.asarray(var_m2, dtype=float))).tocsc())
         quad = float(one_k.sum() - one_k @ lu.solve(one_k))
-        return float(self.area * np.sqrt(max(quad, 0.0)))
+        if quad < 0:  # a covariance cannot give this; only rounding could
+            raise ArithmeticError(f"1' Sigma^f* 1 = {quad:.3g} < 0: the GP's covariance is not positive semidefinite")
+        return float(self.area * np.sqrt(quad))

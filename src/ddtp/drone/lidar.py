@@ -13,7 +13,10 @@ limits [d_min, d_max] are dropped.
 - (4.9) Sigma^m = J_x Sigma^x J_x' + J_alpha sigma_alpha^2 J_alpha' + J_d sigma_d^2 J_d', with the
   Jacobians of (4.8) in the pose (position and attitude), the angle and the range;
 - (4.10) Sigma_(z)^m = [sigma_t sigma_t 1] Sigma^m [sigma_t sigma_t 1]': horizontal errors become
-  height errors through the terrain's slope statistics.
+  height errors through the terrain's slope statistics.  Implemented as written: its cross terms
+  sigma_t Sigma_xz, sigma_t Sigma_yz make it differ between beams left and right of the drone
+  (9.26e-4 against 8.83e-4 m^2 at alpha = +-0.7 in one check); the expectation over a zero-mean
+  slope, sigma_t^2 (Sigma_xx + Sigma_yy) + Sigma_zz, would not.
 """
 
 from __future__ import annotations

@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import RegularGridInterpolator
 
 from ddtp.drone.fusion import HeightGrid
 from ddtp.drone.lidar import Lidar, height_variance, hit_covariance, hit_points
@@ -40,15 +39,27 @@ class FreeSpace:
     xs: FloatArray
     ys: FloatArray
     q: FloatArray             # q_pos (ny, nx), 0 where too few features
-    sigma: FloatArray         # Sigma^chi (ny, nx, 6, 6), identity * inf where unobservable
+    sigma: FloatArray         # Sigma^chi (ny, nx, 6, 6), 1e6 * identity where unobservable
     tau: float
     box: FlightBox
     no_fly: list[tuple[float, float, float, float]]
     z: float
     yaw: float
 
-    def __post_init__(self) -> None:
-        self._q = RegularGridInterpolator((self.ys, self.xs), self.q, method="linear", bounds_error=False, fill_value=0.0)
+    def q_at(self, xy: FloatArray) -> FloatArray:
+        """q_pos at points: the least of the lattice nodes around each (between nodes the fix is taken
+        to be no better than the worst of them); 0 outside the lattice."""
+        p = np.atleast_2d(np.asarray(xy, dtype=float))
+        fx = (p[:, 0] - self.xs[0]) / (self.xs[1] - self.xs[0])
+        fy = (p[:, 1] - self.ys[0]) / (self.ys[1] - self.ys[0])
+        inside = (fx >= 0) & (fx <= len(self.xs) - 1) & (fy >= 0) & (fy <= len(self.ys) - 1)
+        fx, fy = np.round(fx, 9), np.round(fy, 9)   # a point on a node (up to rounding) takes that node alone
+        j0 = np.clip(np.floor(fx).astype(int), 0, len(self.xs) - 1)
+        i0 = np.clip(np.floor(fy).astype(int), 0, len(self.ys) - 1)
+        j1 = np.clip(np.ceil(fx).astype(int), 0, len(self.xs) - 1)
+        i1 = np.clip(np.ceil(fy).astype(int), 0, len(self.ys) - 1)
+        q = np.minimum(np.minimum(self.q[i0, j0], self.q[i0, j1]), np.minimum(self.q[i1, j0], self.q[i1, j1]))
+        return np.where(inside, q, 0.0)
 
     def free(self, xy: FloatArray) -> NDArray[np.bool_]:
         p = np.atleast_2d(np.asarray(xy, dtype=float))
@@ -56,7 +67,7 @@ class FreeSpace:
               & (self.box.z[0] <= self.z <= self.box.z[1]))
         for x0, x1, y0, y1 in self.no_fly:
             ok &= ~((p[:, 0] >= x0) & (p[:, 0] <= x1) & (p[:, 1] >= y0) & (p[:, 1] <= y1))
-        return ok & (self._q(p[:, ::-1]) > self.tau)
+        return ok & (self.q_at(p) > self.tau)
 
     def segment_free(self, a: FloatArray, b: FloatArray, checks: int = 8) -> bool:
         s = np.linspace(0.0, 1.0, checks + 1)[:, None]
@@ -97,11 +108,9 @@ class ScanPredictor:
         depth = free.z - nominal_height_m
         if depth <= lidar.d_min_m:
             raise ConfigError("drone.flight.altitude_m", f"drone altitude {free.z} m is within d_min of the nominal surface {nominal_height_m} m")
-        a_max = np.arccos(min(depth / lidar.d_max_m, 1.0))
-        a_min = np.arccos(min(depth / lidar.d_min_m, 1.0)) if depth < lidar.d_min_m else 0.0
+        a_max = np.arccos(min(depth / lidar.d_max_m, 1.0))   # beams that reach the flat surface within d_max
         edges = np.linspace(-a_max, a_max, beams + 1)
         self.alpha = 0.5 * (edges[1:] + edges[:-1])
-        self.alpha = self.alpha[np.abs(self.alpha) >= a_min]
         self.ranges = depth / np.cos(self.alpha)
         # each nominal beam stands for the samples in its angle bin over 1/positions of the segment
         self.weight = segment_s / positions * lidar.samples_per_s * (edges[1] - edges[0]) / (2 * np.pi)
@@ -210,9 +219,17 @@ class RecedingHorizon(Greedy):
         for depth in range(min(self.horizon, self._left(k))):
             grown = []
             for _, end, prec, first in plans:
-                for b in self.candidates(end):
+                try:
+                    cands = self.candidates(end)
+                except ConfigError:
+                    if depth == 0:
+                        raise
+                    continue  # a dead end inside the look-ahead: drop that plan
+                for b in cands:
                     p = prec + self.pred.info(end, b)
                     grown.append((self.pred.sigma_v(p), b, p, b if first is None else first))
+            if not grown:
+                break
             grown.sort(key=lambda g: g[0])
             plans = grown[: self.beam]
         return plans[0][3]

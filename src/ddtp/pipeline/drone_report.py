@@ -21,6 +21,26 @@ FIGS = {"square_wave": "fig_4_6_maps_square_wave.png", "greedy": "fig_4_7_maps_g
         "receding_horizon": "fig_4_7b_maps_receding_horizon.png"}
 
 
+def calibration_note(num: dict[str, dict[str, float]], th_sig: str, th_err: str, span: Any) -> list[str]:
+    """What the measured errors say of sigma^V (worded from the numbers, whichever way they fall)."""
+    lines = [f"**σ^V against the errors.** The volume error is {span('error_over_sigma', '.1f')} σ^V (mean over the seeds); "
+             f"the cells' true errors are {span('cell_rms_error_cm', '.1f')} cm rms against an implied σ of "
+             f"{span('cell_sigma_cm', '.2f')} cm per cell, after {span('returns', '.0f')} returns."]
+    if min(v["error_over_sigma"] for v in num.values()) > 2.0:
+        lines += [
+            "σ^V is overconfident here: (4.15) fuses every return as an independent measurement of every grid point",
+            "within γl, with the terrain between them as white noise σ_t²(e^{s/l} − 1); but that terrain is the same for",
+            "every return near a spot, so the grid's smoothing error does not average away as the variances do.",
+        ]
+    lines += [
+        "On a flat floor with white range noise, where (4.15)'s assumptions hold, σ^V matches the error's scatter",
+        f"(`tests/test_drone.py`). The thesis reports σ^V/μ^V of {th_sig} % beside errors of {th_err} % (greedy, square",
+        "wave), one run each.",
+        "",
+    ]
+    return lines
+
+
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     dc = cfg.drone
     ddir = ctx.inp(cfg.paths.drone_dir)
@@ -38,10 +58,12 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     xx, yy = np.meshgrid(free.xs, free.ys)
     free_map = free.free(np.column_stack([xx.ravel(), yy.ravel()])).reshape(xx.shape)
     fig_truth_qpos(terrain.x_m, terrain.y_m, terrain.heights_m, free.xs, free.ys, free.q, free_map, fz["no_fly"],
-                   {p: flights[p][f"seed{s0[p]}/waypoints"] for p in PLANNERS}, free.z, figs / "fig_4_5_truth_qpos.png")
-    nx, ny = flights["square_wave"][f"snapshot{dc.budget.snapshot_steps[0]}/mean"].shape[::-1] if dc.budget.snapshot_steps else (0, 0)
+                   {p: flights[p][f"seed{s0[p]}/waypoints"] for p in PLANNERS}, free.z, figs / "fig_4_5_truth_qpos.png", yaw=free.yaw)
+    snap_keys = [k for k in flights["square_wave"] if k.startswith("snapshot") and k.endswith("/mean")]
+    ny, nx = flights["square_wave"][snap_keys[0]].shape if snap_keys else (1, 1)
     ex, ey = np.linspace(x0, x1, nx + 1), np.linspace(y0, y1, ny + 1)
     gx, gy = 0.5 * (ex[1:] + ex[:-1]), 0.5 * (ey[1:] + ey[:-1])
+    cell_area = (x1 - x0) * (y1 - y0) / (nx * ny)
     for p in PLANNERS:
         snaps = {int(k.split("/")[0][8:]): {"mean": flights[p][k], "sd": flights[p][k.replace("/mean", "/sd")]}
                  for k in flights[p] if k.startswith("snapshot") and k.endswith("/mean")}
@@ -49,10 +71,14 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             fig_maps(gx, gy, snaps, flights[p][f"seed{s0[p]}/waypoints"], f"{p.replace('_', ' ')} (seed {s0[p]})", figs / FIGS[p])
     fig_volume({p: (flights[p][f"seed{s0[p]}/samples"], flights[p][f"seed{s0[p]}/volume_m3"], flights[p][f"seed{s0[p]}/volume_sd_m3"])
                 for p in PLANNERS}, v_true, figs / "fig_4_8_volume.png")
-    rows = []
+    rows, num = [], {}
     for p in PLANNERS:
         s = sums[p]
         ps = s["per_seed"]
+        num[p] = {"returns": float(np.mean([q["samples"] for q in ps])),
+                  "cell_sigma_cm": 100 * float(np.mean([q["sigma_v_m3"] for q in ps])) / (cell_area * np.sqrt(nx * ny)),
+                  "cell_rms_error_cm": 100 * float(np.mean([q["cell_rms_error_m"] for q in ps])),
+                  "error_over_sigma": float(np.mean([abs(q["volume_m3"] - v_true) / q["sigma_v_m3"] for q in ps]))}
         th = thesis.get(p, {})
         rows.append({
             "planner": p.replace("_", " "), "seeds": len(ps),
@@ -62,16 +88,26 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             "sigma_over_mu_pct": f"{s['sigma_over_mu_pct_mean']:.3f} ± {s['sigma_over_mu_pct_sd']:.3f}",
             "thesis_sigma_over_mu_pct": fmt(th.get("sigma_over_mu_pct"), 2) if th else "–",
             "sigma_full_over_mu_pct": fmt(float(np.mean([q["sigma_full_over_mu_pct"] for q in ps])), 3),
+            "error_over_sigma": fmt(num[p]["error_over_sigma"], 1),
             "coverage_2sigma": f"{sum(q['within_2sigma'] for q in ps)}/{len(ps)}",
             "coverage_2sigma_full": f"{sum(q['within_2sigma_full'] for q in ps)}/{len(ps)}",
             "cells_seen_pct": fmt(100 * float(np.mean([q["cells_seen"] for q in ps])), 1),
             "cell_rms_error_cm": fmt(100 * float(np.mean([q["cell_rms_error_m"] for q in ps])), 1),
+            "cell_sigma_cm": fmt(num[p]["cell_sigma_cm"], 2),
             "path_m": fmt(float(np.mean([q["path_length_m"] for q in ps])), 1),
             "returns": f"{np.mean([q['samples'] for q in ps]):.0f}",
             "flight_s": fmt(float(np.mean([q["flight_s"] for q in ps])), 0),
             "plan_s": fmt(float(np.mean([q["timings_s"]["plan"] for q in ps])), 2),
         })
     cols = list(rows[0])
+
+    th_sig = " and ".join(f"{thesis[p]['sigma_over_mu_pct']:g}" for p in ("greedy", "square_wave"))
+    th_err = " and ".join(f"{thesis[p]['relative_error_pct']:g}" for p in ("greedy", "square_wave"))
+
+    def span(key: str, f: str) -> str:
+        vals = [num[p][key] for p in PLANNERS]
+        return f"{min(vals):{f}}–{max(vals):{f}}"
+
     tables = ctx.out(cfg.paths.tables_dir)
     with atomic_path(tables / "volume.csv") as tmp:
         pd.DataFrame(rows).to_csv(tmp, index=False)
@@ -88,16 +124,20 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "",
         "- **rel_error_pct**: (μ^V − V) / V over the seeds, mean ± standard deviation; thesis: one run.",
         "- **sigma_over_mu_pct**: σ^V / μ^V with σ^V from (4.14c), the thesis's sum of the cells' variances;",
-        "  **sigma_full_over_mu_pct** adds the GP's covariances between cells (1ᵀ Σ^f* 1).",
+        "  **sigma_full_over_mu_pct**: the global GP's A·sqrt(1ᵀ Σ^f* 1), with the covariances between cells.",
+        "- **error_over_sigma**: |μ^V − V| / σ^V, mean over the seeds (about 0.8 if σ^V were right).",
         "- **coverage_2sigma**: seeds whose true V lies within μ^V ± 2σ^V (with (4.14c); `_full`: with covariances).",
         "- **cells_seen_pct**: cells whose variance fell below 1 % of the prior's; **cell_rms_error_cm**: rms of the",
-        "  final GP mean minus each cell's true mean height (a check against the truth, never used by the estimator).",
+        "  final GP mean minus each cell's true mean height (a check against the truth, never used by the estimator);",
+        "  **cell_sigma_cm**: the rms σ per cell that σ^V implies, σ^V / (A sqrt(cells)).",
         "- **path_m**, **returns**, **flight_s**: the budget actually flown (the square wave cuts its corners, so",
         "  its path is a little shorter); **plan_s**: planning time per flight.",
         "",
         markdown_table(rows, cols, digits=2),
         "",
         "The receding-horizon planner is beyond the thesis (its future work); it has no thesis value.",
+        "",
+        *calibration_note(num, th_sig, th_err, span),
         "",
     ]
     write_text(tables / "volume.md", "\n".join(lines))
@@ -110,5 +150,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         for p in PLANNERS:
             log.metrics({f"{p}_rel_error_pct": sums[p]["rel_error_pct_mean"], f"{p}_sigma_over_mu_pct": sums[p]["sigma_over_mu_pct_mean"]})
         log.artifact(tables / "volume.md")
+        log.artifact(tables / "volume.csv")
+        for f in sorted(figs.glob("fig_4_*.png")):
+            if f.name != "fig_4_4_slopes.png":   # drone_terrain's
+                log.artifact(f, "figures")
     print(markdown_table(rows, cols, digits=2))
     return metrics

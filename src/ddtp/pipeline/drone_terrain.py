@@ -34,7 +34,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     with stage_run(cfg, ctx) as log:
         save_npz(ctx.out(cfg.paths.drone_dir) / TERRAIN_FILE, heights_m=terrain.heights_m, dx_m=terrain.dx_m,
                  dy_m=terrain.dy_m, x0_m=terrain.x0_m, y0_m=terrain.y0_m, volume_m3=volume, sigma_t=sigma_t)
-        fig_slopes(terrain.slopes(), sigma_t, ctx.out(cfg.paths.figures_dir) / "fig_4_4_slopes.png")
+        fig = ctx.out(cfg.paths.figures_dir) / "fig_4_4_slopes.png"
+        fig_slopes(terrain.slopes(), sigma_t, fig)
+        log.artifact(fig, "figures")
         mpath = ctx.out(cfg.paths.metrics_dir) / "drone_terrain.json"
         write_json(mpath, metrics)
         log.metrics({"volume_m3": volume, "sigma_t": sigma_t})

@@ -53,8 +53,8 @@ def _constraints(ax: plt.Axes, no_fly: FloatArray) -> None:
 
 
 def fig_truth_qpos(x: FloatArray, y: FloatArray, h: FloatArray, xs: FloatArray, ys: FloatArray, q: FloatArray, free: FloatArray,
-                   no_fly: FloatArray, paths: Mapping[str, FloatArray], z: float, path: str | Path) -> None:
-    """Fig. 4.5: ground truth height (left); q_pos at z, zero yaw, with the planners' paths (right)."""
+                   no_fly: FloatArray, paths: Mapping[str, FloatArray], z: float, path: str | Path, yaw: float = 0.0) -> None:
+    """Fig. 4.5: ground truth height (left); q_pos at z and the yaw, with the planners' paths (right)."""
     fig, axs = plt.subplots(1, 2, figsize=(12.0, 5.0))
     im = axs[0].pcolormesh(x, y, h, cmap="terrain", shading="auto")
     fig.colorbar(im, ax=axs[0], label="height [m]")
@@ -67,7 +67,7 @@ def fig_truth_qpos(x: FloatArray, y: FloatArray, h: FloatArray, xs: FloatArray, 
         c, ls = PLANNER_STYLE.get(name, ("k", ":"))
         axs[1].plot(p[:, 0], p[:, 1], color=c, ls=ls, lw=1.4, label=name.replace("_", " "))
     axs[1].legend(fontsize=8, loc="lower left")
-    axs[1].set(title=f"quality of fix q_pos at z = {z:g} m, yaw 0 (black: edge of C_free; hatched: no-fly)", xlabel="x [m]", ylabel="y [m]", aspect="equal")
+    axs[1].set(title=f"quality of fix q_pos at z = {z:g} m, yaw {yaw:g} (black: edge of C_free; hatched: no-fly)", xlabel="x [m]", ylabel="y [m]", aspect="equal")
     save(fig, path)
 
 
