@@ -51,7 +51,7 @@ budget:
   snapshot_steps: [20, 50]
 start_xy: [2.0, 2.0]
 planners:
-  square_wave: {rect: [2.0, 27.5, 2.0, 25.5], legs: 5}   # its length / steps is every planner's step R
+  square_wave: {rect: [2.0, 27.0, 2.0, 25.5], legs: 5}   # its length / steps is every planner's step R
   greedy: {headings: 16}
   receding_horizon: {headings: 16, horizon: 3, beam: 3}
   predictor: {positions: 8, beams: 48}

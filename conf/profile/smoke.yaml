@@ -35,7 +35,7 @@ drone:                      # a few long steps, a coarse map, two seeds
   map: {spacing_m: 1.0}
   budget: {steps: 6, snapshot_steps: [3, 6]}
   planners:
-    square_wave: {legs: 2, rect: [2.0, 27.0, 2.0, 25.5]}   # the 1 m lattice is coarser near the wall
+    square_wave: {legs: 2}
     greedy: {headings: 8}
     receding_horizon: {headings: 8, horizon: 2, beam: 2}
   seeds: [0, 1]
