@@ -26,11 +26,13 @@ def calibration_note(num: dict[str, dict[str, float]], th_sig: str, th_err: str,
     lines = [f"**σ^V against the errors.** The volume error is {span('error_over_sigma', '.1f')} σ^V (mean over the seeds); "
              f"the cells' true errors are {span('cell_rms_error_cm', '.1f')} cm rms against an implied σ of "
              f"{span('cell_sigma_cm', '.2f')} cm per cell, after {span('returns', '.0f')} returns."]
-    if min(v["error_over_sigma"] for v in num.values()) > 2.0:
+    over = [p.replace("_", " ") for p, v in num.items() if v["error_over_sigma"] > 2.0]
+    if over:
         lines += [
-            "σ^V is overconfident here: (4.15) fuses every return as an independent measurement of every grid point",
+            f"σ^V is overconfident for {', '.join(over)}: (4.15) fuses every return as an independent measurement of every grid point",
             "within γl, with the terrain between them as white noise σ_t²(e^{s/l} − 1); but that terrain is the same for",
             "every return near a spot, so the grid's smoothing error does not average away as the variances do.",
+            "Where a strip of cells stays unseen, their prior variance dominates σ^V instead (cells_seen_pct).",
         ]
     lines += [
         "On a flat floor with white range noise, where (4.15)'s assumptions hold, σ^V matches the error's scatter",
