@@ -138,7 +138,8 @@ def test_every_stage_logged_an_mlflow_run(project):
     stages = {r.data.tags["stage"] for r in runs}
     assert stages == {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train", "model_accuracy", "benchmarks",
                       "bench_stage2", "retrain_inputs", "ch2_results", "table_2_2", "ch2_figures", "ch2_tradeoff", "horizon_study",
-                      "ilc_models", "ilc_inits", "ilc_campaign", "ilc_figures"}
+                      "ilc_models", "ilc_inits", "ilc_campaign", "ilc_figures", "drone_terrain", "drone_localisation",
+                      "drone_flight", "drone_report"}
     points = [r for r in runs if "campaign_point" in r.data.tags]
     runs = [r for r in runs if "campaign_point" not in r.data.tags]
     for r in runs:  # every stage run carries the config, its metrics and at least one artifact
@@ -153,10 +154,18 @@ def test_every_stage_logged_an_mlflow_run(project):
     assert len(client.get_metric_history(train.info.run_id, "x_val_sigma_um")) == 2  # smoke: 2 epochs
     # every ILC run is a child of its campaign's stage run, with the rms per iteration as a history
     camp = {r.info.run_id: r for r in runs if r.data.tags["stage"] == "ilc_campaign"}
-    assert len(camp) == 5 and len(points) == 3 + 4 + 2 + 4 + 3
-    for p in points:
+    ilc_points = [p for p in points if p.data.tags["stage"] == "ilc_campaign"]
+    assert len(camp) == 5 and len(ilc_points) == 3 + 4 + 2 + 4 + 3
+    for p in ilc_points:
         assert p.data.tags["mlflow.parentRunId"] in camp
         assert len(client.get_metric_history(p.info.run_id, "rms_um")) == 3  # smoke: 2 iterations, 3 trials
+    # every flight is a child of its planner's stage run, with the volume after every step as a history
+    flights = {r.info.run_id: r for r in runs if r.data.tags["stage"] == "drone_flight"}
+    drone_points = [p for p in points if p.data.tags["stage"] == "drone_flight"]
+    assert len(flights) == 3 and len(drone_points) == 3 * 2 and len(points) == len(ilc_points) + len(drone_points)
+    for p in drone_points:
+        assert p.data.tags["mlflow.parentRunId"] in flights
+        assert len(client.get_metric_history(p.info.run_id, "volume_m3")) == 7  # smoke: the prior and 6 steps
 
 
 def test_second_repro_does_nothing(project):
