@@ -1,4 +1,4 @@
-"""Chapter 4: quadcopter volume estimation in a hall (terrain, localisation, the LiDAR and the height-grid fusion so far)."""
+"""Chapter 4: quadcopter volume estimation in a hall: terrain, localisation, flight twin, LiDAR, height-grid fusion, sparse GP, planners, missions."""
 
 from ddtp.drone.localisation import Camera, FlightBox, estimate_pose, feasible, pose_covariance, q_pos, q_pos_map, wall_features
 from ddtp.drone.terrain import Terrain, cone, from_dem, from_file
