@@ -53,7 +53,7 @@ def build_terrain(dc: DroneConfig, root: Path) -> tuple[Terrain, float | None]:
         p = Path(tc.file)
         return from_file(p if p.is_absolute() else root / p, tc.file_spacing_m), None
     t, exact = cone(tc.cone.radius_m, tc.cone.repose_deg, tc.cone.spacing_m, tc.cone.margin_m)
-    return t, exact
+    return Terrain(t.heights_m, t.dx_m, t.dy_m, 0.0, 0.0), exact   # the hall's corner at the origin, like the DEM's
 
 
 def terrain_from(arrays: dict[str, np.ndarray]) -> Terrain:
