@@ -41,6 +41,14 @@ def sh(args, cwd, check=True, timeout=900):
     return res
 
 
+def one_line_error(res) -> str:
+    """A refused input: exit code 2 and one line on stderr, which is returned."""
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    return lines[0]
+
+
 def ran(output: str) -> set[str]:
     return set(re.findall(r"Running stage '([^']+)'", output))
 
@@ -199,9 +207,8 @@ def test_missing_model_stops_before_writing(project):
     table = root / "reports/tables/table_2_1.md"
     before = table.stat().st_mtime_ns
     res = sh([sys.executable, "stages/model_accuracy.py", "paths.ann_dir=models/none"], root, check=False)
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "models/none/nl2_gen1/x.pt" in lines[0] and "missing" in lines[0]
+    line = one_line_error(res)
+    assert "models/none/nl2_gen1/x.pt" in line and "missing" in line
     assert table.stat().st_mtime_ns == before
 
 
@@ -215,9 +222,8 @@ def test_nan_in_a_log_stops_sysid_before_writing(project):
     model = root / "models/linear/lti.json"
     before = model.stat().st_mtime_ns
     res = sh([sys.executable, "stages/sysid.py", "sysid.dataset=broken"], root, check=False)
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "broken.parquet" in lines[0] and "gamma_x_m" in lines[0]
+    line = one_line_error(res)
+    assert "broken.parquet" in line and "gamma_x_m" in line
     assert model.stat().st_mtime_ns == before
 
 
@@ -230,9 +236,8 @@ def test_refused_input_stops_experiments_before_writing(project):
     frame.loc[frame["traj_id"] == 1, "r_x_m"] += 0.5  # pushes trajectory 1 out of the workspace
     frame.to_parquet(root / "data/processed/inputs/outside.parquet")
     res = sh([sys.executable, "stages/experiments.py", "experiments.set=outside"], root, check=False)
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "outside.parquet" in lines[0] and "workspace" in lines[0]
+    line = one_line_error(res)
+    assert "outside.parquet" in line and "workspace" in line
     assert not (root / "data/raw/experiments/outside.parquet").exists()
 
 
@@ -268,9 +273,8 @@ def test_drone_localisation_refuses_before_writing(project, override, key):
     out = root / "data/processed/drone/free_space.npz"
     before = out.stat().st_mtime_ns
     res = sh([sys.executable, "stages/drone_localisation.py", override], root, check=False)
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and key in lines[0], res.stderr
+    line = one_line_error(res)
+    assert key in line
     assert out.stat().st_mtime_ns == before
 
 
@@ -279,9 +283,8 @@ def test_drone_flight_refuses_a_zero_budget_before_writing(project):
     out = root / "data/processed/drone/flight_greedy.npz"
     before = out.stat().st_mtime_ns
     res = sh([sys.executable, "stages/drone_flight.py", "drone.planner=greedy", "drone.budget.steps=0"], root, check=False)
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "drone.budget.steps" in lines[0] and "at least one step" in lines[0]
+    line = one_line_error(res)
+    assert "drone.budget.steps" in line and "at least one step" in line
     assert out.stat().st_mtime_ns == before
 
 
@@ -296,9 +299,8 @@ def test_drone_terrain_refuses_a_nan_heightmap(project):
     before = out.stat().st_mtime_ns
     res = sh([sys.executable, "stages/drone_terrain.py", "drone.terrain.source=file", "drone.terrain.file=data/raw/pile_nan.npy"],
              root, check=False)
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "pile_nan.npy" in lines[0] and "row 4, column 7" in lines[0], res.stderr
+    line = one_line_error(res)
+    assert "pile_nan.npy" in line and "row 4, column 7" in line
     assert out.stat().st_mtime_ns == before
 
 

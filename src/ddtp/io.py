@@ -70,6 +70,22 @@ def read_json(path: str | os.PathLike[str]) -> Any:
         raise DataError(p, f"not valid JSON ({exc.msg} at line {exc.lineno})") from exc
 
 
+def write_npz(path: str | os.PathLike[str], **arrays: Any) -> None:
+    """Write arrays to a compressed ``.npz`` atomically."""
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+
+
+def read_npz(path: str | os.PathLike[str], missing: str = "missing") -> dict[str, np.ndarray]:
+    """All arrays of an ``.npz`` (no pickles), failing with a :class:`DataError` naming the file."""
+    p = Path(path)
+    if not p.is_file():
+        raise DataError(p, missing)
+    with np.load(p, allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
 def write_parquet(path: str | os.PathLike[str], frame: pd.DataFrame) -> None:
     """Write a data frame to Parquet atomically."""
     with atomic_path(path) as tmp:

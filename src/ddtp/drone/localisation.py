@@ -152,11 +152,14 @@ def feasible(camera: Camera, chi: FloatArray, features_g: FloatArray, box: Fligh
 
 
 def q_pos_map(camera: Camera, features_g: FloatArray, xs: FloatArray, ys: FloatArray, z: float, yaw: float,
-              min_features: int = 4) -> FloatArray:
-    """q_pos over a horizontal grid at height z and yaw (Fig. 4.5, right): (len(ys), len(xs))."""
-    out = np.zeros((len(ys), len(xs)))
+              min_features: int = 4) -> tuple[FloatArray, FloatArray]:
+    """q_pos (len(ys), len(xs)) over a horizontal grid at height z and yaw (Fig. 4.5, right), and
+    Sigma^chi (len(ys), len(xs), 6, 6) there (1e6 * identity where the pose is not observable)."""
+    q = np.zeros((len(ys), len(xs)))
+    sig = np.zeros((len(ys), len(xs), 6, 6))
     for i, y in enumerate(ys):
         for j, x in enumerate(xs):
-            sigma, _ = pose_covariance(camera, np.array([x, y, z, yaw, 0.0, 0.0]), features_g, min_features)
-            out[i, j] = q_pos(sigma)
-    return out
+            s, _ = pose_covariance(camera, np.array([x, y, z, yaw, 0.0, 0.0]), features_g, min_features)
+            q[i, j] = q_pos(s)
+            sig[i, j] = s if s is not None else np.eye(6) * 1e6
+    return q, sig

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from ddtp.drone.fusion import HeightGrid
 from ddtp.drone.lidar import Lidar, height_variance, hit_covariance, hit_points
-from ddtp.drone.localisation import Camera, FlightBox, pose_covariance, q_pos
+from ddtp.drone.localisation import Camera, FlightBox, q_pos_map
 from ddtp.errors import ConfigError
 
 FloatArray = NDArray[np.float64]
@@ -88,13 +88,7 @@ class FreeSpace:
 def free_space(camera: Camera, features_g: FloatArray, xs: FloatArray, ys: FloatArray, z: float, yaw: float,
                box: FlightBox, no_fly: list, tau: float, min_features: int) -> FreeSpace:
     """Sigma^chi (4.6) and q_pos at every lattice point (Fig. 4.5, right), and C_free (4.7) from them."""
-    q = np.zeros((len(ys), len(xs)))
-    sig = np.zeros((len(ys), len(xs), 6, 6))
-    for i, y in enumerate(ys):
-        for j, x in enumerate(xs):
-            s, _ = pose_covariance(camera, np.array([x, y, z, yaw, 0.0, 0.0]), features_g, min_features)
-            q[i, j] = q_pos(s)
-            sig[i, j] = s if s is not None else np.eye(6) * 1e6
+    q, sig = q_pos_map(camera, features_g, xs, ys, z, yaw, min_features)
     return FreeSpace(np.asarray(xs, float), np.asarray(ys, float), q, sig, float(tau), box,
                      [tuple(map(float, r)) for r in no_fly], float(z), float(yaw))
 

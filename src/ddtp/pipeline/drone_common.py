@@ -16,8 +16,8 @@ from ddtp.drone.fusion import HeightGrid
 from ddtp.drone.gp import SparseGP
 from ddtp.drone.lidar import Lidar
 from ddtp.drone.planning import FreeSpace
-from ddtp.errors import ConfigError, DataError
-from ddtp.io import atomic_path
+from ddtp.errors import ConfigError
+from ddtp.io import read_npz
 
 TERRAIN_FILE = "terrain.npz"
 FREE_FILE = "free_space.npz"
@@ -28,18 +28,8 @@ def flight_file(planner: str) -> str:
     return f"flight_{planner}.npz"
 
 
-def save_npz(path: Path, **arrays: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-
-
 def load_npz(path: Path, stage: str) -> dict[str, np.ndarray]:
-    if not path.is_file():
-        raise DataError(path, f"missing (run the {stage} stage first)")
-    with np.load(path, allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
+    return read_npz(path, f"missing (run the {stage} stage first)")
 
 
 def build_terrain(dc: DroneConfig, root: Path) -> tuple[Terrain, float | None]:

@@ -26,9 +26,9 @@ from ddtp.drone.mission import MissionResult, fly
 from ddtp.drone.planning import FreeSpace, Greedy, RecedingHorizon, ScanPredictor, SquareWave
 from ddtp.drone.terrain import Terrain
 from ddtp.errors import ConfigError
-from ddtp.io import write_json
+from ddtp.io import write_json, write_npz
 from ddtp.pipeline.drone_common import (FREE_FILE, TERRAIN_FILE, camera, flight_file, flight_settings, free_from, height_grid,
-                                        lidar, load_npz, save_npz, sparse_gp, terrain_from)
+                                        lidar, load_npz, sparse_gp, terrain_from)
 from ddtp.tracking import stage_run
 
 
@@ -138,7 +138,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             "stage_wall_s": wall, "per_seed": per_seed,
         }
         arrays["summary_json"] = np.array(json.dumps(metrics))
-        save_npz(ctx.out(cfg.paths.drone_dir) / flight_file(name), **arrays)
+        write_npz(ctx.out(cfg.paths.drone_dir) / flight_file(name), **arrays)
         mpath = ctx.out(cfg.paths.metrics_dir) / f"drone_flight_{name}.json"
         write_json(mpath, {k: v for k, v in metrics.items()})
         log.metrics({"rel_error_pct_mean": metrics["rel_error_pct_mean"], "sigma_over_mu_pct_mean": metrics["sigma_over_mu_pct_mean"],

@@ -16,8 +16,8 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.drone.planning import free_space
 from ddtp.errors import ConfigError
-from ddtp.io import write_json
-from ddtp.pipeline.drone_common import FREE_FILE, TERRAIN_FILE, box, camera, features, load_npz, save_npz, terrain_from
+from ddtp.io import write_json, write_npz
+from ddtp.pipeline.drone_common import FREE_FILE, TERRAIN_FILE, box, camera, features, load_npz, terrain_from
 from ddtp.tracking import stage_run
 
 
@@ -40,7 +40,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                "q_pos_percentiles": {"p5": float(np.percentile(q, 5)), "p50": float(np.median(q)), "p95": float(np.percentile(q, 95))},
                "unobservable_fraction": float(np.mean(fs.q == 0))}
     with stage_run(cfg, ctx) as log:
-        save_npz(ctx.out(cfg.paths.drone_dir) / FREE_FILE, xs=fs.xs, ys=fs.ys, q=fs.q, sigma=fs.sigma, tau=fs.tau,
+        write_npz(ctx.out(cfg.paths.drone_dir) / FREE_FILE, xs=fs.xs, ys=fs.ys, q=fs.q, sigma=fs.sigma, tau=fs.tau,
                  no_fly=np.asarray(fs.no_fly, dtype=float).reshape(-1, 4), z=fs.z, yaw=fs.yaw, features=feats)
         mpath = ctx.out(cfg.paths.metrics_dir) / "drone_localisation.json"
         write_json(mpath, metrics)

@@ -15,8 +15,8 @@ import numpy as np
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
-from ddtp.io import write_json
-from ddtp.pipeline.drone_common import TERRAIN_FILE, build_terrain, save_npz
+from ddtp.io import write_json, write_npz
+from ddtp.pipeline.drone_common import TERRAIN_FILE, build_terrain
 from ddtp.plotting.chapter4 import fig_slopes
 from ddtp.tracking import stage_run
 
@@ -32,7 +32,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                "exact_volume_m3": exact, "max_height_m": float(terrain.heights_m.max()),
                "mean_height_m": float(terrain.heights_m.mean()), "sigma_t": sigma_t}
     with stage_run(cfg, ctx) as log:
-        save_npz(ctx.out(cfg.paths.drone_dir) / TERRAIN_FILE, heights_m=terrain.heights_m, dx_m=terrain.dx_m,
+        write_npz(ctx.out(cfg.paths.drone_dir) / TERRAIN_FILE, heights_m=terrain.heights_m, dx_m=terrain.dx_m,
                  dy_m=terrain.dy_m, x0_m=terrain.x0_m, y0_m=terrain.y0_m, volume_m3=volume, sigma_t=sigma_t)
         fig = ctx.out(cfg.paths.figures_dir) / "fig_4_4_slopes.png"
         fig_slopes(terrain.slopes(), sigma_t, fig)
