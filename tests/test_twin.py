@@ -96,3 +96,72 @@ def test_logs_at_a_higher_rate_on_request(cfg):
     assert len(g2k) == 5 * len(g400)
     # the same motion: every 5th fast sample is close to the 400 Hz log (noise draws align per step)
     assert np.abs(g2k[::5] - g400).max() < 5e-6
+
+
+def _reference_loop(twin, batch, rng):
+    """The twin's former loop, vectorised over the batch with numpy: the reference the compiled
+    kernel must reproduce bit for bit (same equations, same order, same noise draws)."""
+    from ddtp.plant.twin import _stack
+
+    cfg, ax = twin.config, twin.axes
+    lengths = [len(r) for r in batch]
+    n_max, b = max(lengths), len(batch)
+    r = np.empty((n_max, b, 2))
+    for k, traj in enumerate(batch):
+        r[: len(traj), k], r[len(traj):, k] = traj, traj[-1]
+    m, fmax = _stack(ax, "mass"), _stack(ax, "force_max")
+    kp, ki, kd = _stack(ax, "kp"), _stack(ax, "ki"), _stack(ax, "kd")
+    fc, fs, vs, visc = _stack(ax, "coulomb"), _stack(ax, "stiction"), _stack(ax, "stribeck_velocity"), _stack(ax, "viscous")
+    drag, veps = _stack(ax, "drag"), _stack(ax, "friction_smoothing_velocity")
+    cog_a, cog_k, cog_ph = _stack(ax, "cogging_amplitude"), 2.0 * np.pi / _stack(ax, "cogging_pitch"), _stack(ax, "cogging_phase")
+    q, dt, nsub = cfg.encoder_resolution_m, twin.dt_control, twin.substeps
+    alpha_v = 1.0 - np.exp(-2.0 * np.pi * cfg.velocity_filter_hz * dt)
+    alpha_d = np.exp(-2.0 * np.pi * cfg.noise.force_bandwidth_hz * dt)
+    sigma_d = np.array([cfg.noise.force_sigma_x_n, cfg.noise.force_sigma_y_n])
+    drive_d = sigma_d * np.sqrt(1.0 - alpha_d**2)
+    x, v = r[0].copy(), np.zeros((b, 2))
+    meas = np.round(x / q) * q
+    meas_prev, v_est, integ = meas.copy(), np.zeros((b, 2)), np.zeros((b, 2))
+    dist = sigma_d * rng.standard_normal((b, 2))
+    log, step, r_prev = [], 0, r[0]
+    for i in range(n_max):
+        slope = (r[i] - r_prev) / nsub
+        noise = rng.standard_normal((nsub, b, 2)) * drive_d
+        for j in range(nsub):
+            if step % twin.log_every == 0:
+                log.append(meas)
+            step += 1
+            err = r_prev + j * slope - meas
+            v_est += alpha_v * ((meas - meas_prev) / dt - v_est)
+            u = kp * err + ki * integ - kd * v_est
+            integ += np.where((np.abs(u) >= fmax) & (np.sign(u) == np.sign(err)), 0.0, err * dt)
+            force = fmax * np.tanh(u / fmax)
+            friction = (fc + (fs - fc) * np.exp(-(v * v) / vs**2)) * np.tanh(v * (1.0 / veps)) + (visc + drag * np.abs(v)) * v
+            dist = alpha_d * dist + noise[j]
+            v += dt * (force - friction - cog_a * np.sin(cog_k * x + cog_ph) + dist) / m
+            x += dt * v
+            meas_prev, meas = meas, np.round(x / q) * q
+        r_prev = r[i]
+    log = np.array(log)
+    per = nsub // twin.log_every
+    return [log[: n * per, k] for k, n in enumerate(lengths)]
+
+
+@pytest.mark.parametrize("batch_size", [1, 3, 16])
+def test_compiled_loop_equals_the_numpy_reference_bit_for_bit(cfg, batch_size):
+    """Fast moves (saturation, friction shortcuts), slow ones (Stribeck), holds, unequal lengths,
+    one thread (small batches) and two (16)."""
+    rng = np.random.default_rng(11)
+    batch = []
+    for k in range(batch_size):
+        start = rng.uniform([0.05, 0.05], [0.25, 0.2])
+        end = np.clip(start + rng.normal(0, [0.03, 0.002][k % 2], 2), 0.01, 0.24)
+        batch.append(settle_padding(line(start, end, rng.uniform(0.15, 0.6)), 0.1 * (k % 3), 400))
+    twin = StageTwin(cfg.plant)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fast = twin.run(batch, np.random.default_rng(5), batch_size=batch_size)
+    ref = _reference_loop(twin, [batch[k] for k in np.argsort([len(r) for r in batch], kind="stable")], np.random.default_rng(5))
+    order = np.argsort([len(r) for r in batch], kind="stable")
+    for pos, k in enumerate(order):
+        np.testing.assert_array_equal(fast[k], ref[pos])

@@ -19,7 +19,8 @@ Y axis carries the X axis, so it moves more mass.  Per axis, at the control rate
   runs of one input differ by about 2 um (Table 1.1).
 
 Nothing outside :mod:`ddtp.plant` reads these internals: the models learn only from the logs.
-Batches of trajectories are simulated together, vectorised over the batch.
+Batches of trajectories are simulated together: every (trajectory, axis) pair is an independent
+loop, compiled with numba and split over the cores.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from tqdm.auto import tqdm
@@ -170,72 +172,133 @@ class StageTwin:
             r[: len(traj), k] = traj
             r[len(traj) :, k] = traj[-1]
 
-        m = _stack(ax, "mass")
-        fmax = _stack(ax, "force_max")
-        kp, ki, kd = _stack(ax, "kp"), _stack(ax, "ki"), _stack(ax, "kd")
-        fc, fs = _stack(ax, "coulomb"), _stack(ax, "stiction")
-        vs, visc = _stack(ax, "stribeck_velocity"), _stack(ax, "viscous")
-        drag = _stack(ax, "drag")
-        veps = _stack(ax, "friction_smoothing_velocity")
-        cog_a = _stack(ax, "cogging_amplitude")
-        cog_k = 2.0 * np.pi / _stack(ax, "cogging_pitch")
-        cog_ph = _stack(ax, "cogging_phase")
-        q = cfg.encoder_resolution_m
         dt = self.dt_control
         nsub = self.substeps
+        q = cfg.encoder_resolution_m
         # derivative (velocity) filter: first order at velocity_filter_hz
         alpha_v = 1.0 - np.exp(-2.0 * np.pi * cfg.velocity_filter_hz * dt)
         # disturbance: first-order low-pass white noise with stationary std force_noise_n
         alpha_d = np.exp(-2.0 * np.pi * cfg.noise.force_bandwidth_hz * dt)
         sigma_d = np.array([cfg.noise.force_sigma_x_n, cfg.noise.force_sigma_y_n])
         drive_d = sigma_d * np.sqrt(1.0 - alpha_d**2)
+        # per (trajectory, axis) pair, flattened to b * 2 columns (the kernel's layout)
+        per_axis = np.array([_stack(ax, name) for name in _KERNEL_PARAMETERS])
+        per_axis[_KERNEL_PARAMETERS.index("stribeck_velocity")] **= 2
+        per_axis[_KERNEL_PARAMETERS.index("friction_smoothing_velocity")] **= -1
+        per_axis[_KERNEL_PARAMETERS.index("cogging_pitch")] = 2.0 * np.pi / per_axis[_KERNEL_PARAMETERS.index("cogging_pitch")]
+        params = np.ascontiguousarray(np.broadcast_to(per_axis[:, None, :], (len(per_axis), b, 2)).reshape(-1, 2 * b))
 
         # state: at rest at r_0, integrator holding the static friction-free force (zero)
-        x = r[0].copy()
-        v = np.zeros((b, 2))
-        meas = np.round(x / q) * q
-        meas_prev = meas.copy()
-        v_est = np.zeros((b, 2))
-        integ = np.zeros((b, 2))
-        dist = sigma_d * rng.standard_normal((b, 2))
-        fc_inv_eps = 1.0 / veps
-        vs2 = vs**2
+        state = np.zeros((_N_STATE, b, 2))
+        state[_X] = r[0]
+        state[_MEAS] = state[_MEAS_PREV] = np.round(r[0] / q) * q
+        state[_DIST] = sigma_d * rng.standard_normal((b, 2))
+        state[_R_PREV] = r[0]
+        state = state.reshape(_N_STATE, 2 * b)
 
-        n_log = n_max * nsub // self.log_every
-        log = np.empty((n_log, b, 2))
-        li = 0
-        r_prev = r[0]
-        step = 0
-        for i in range(n_max):
-            r_i = r[i]
-            slope = (r_i - r_prev) / nsub
-            noise = rng.standard_normal((nsub, b, 2)) * drive_d
+        every = self.log_every
+        log = np.empty((-(-n_max * nsub // every), 2 * b))
+        flat_r = r.reshape(n_max, 2 * b)
+        blocks = 1 if b < _PARALLEL_MIN_BATCH else max(1, numba.get_num_threads())
+        # the noise is drawn in chunks of input samples, in the order of one draw per sample
+        chunk = max(1, _NOISE_CHUNK // (nsub * 2 * b))
+        for lo in range(0, n_max, chunk):
+            hi = min(lo + chunk, n_max)
+            noise = (rng.standard_normal((hi - lo, nsub, b, 2)) * drive_d).reshape(hi - lo, nsub, 2 * b)
+            _control_loop(flat_r[lo:hi], noise, state, params, dt, q, alpha_v, alpha_d, every, lo * nsub, log, blocks)
+        log = log.reshape(-1, b, 2)
+        per_input = nsub // every
+        return [log[: n * per_input, k].copy() for k, n in enumerate(lengths)]
+
+
+# Row order of the kernel's per-pair parameter array (AxisParameters fields; three are
+# transformed before the call: v_s -> v_s^2, v_eps -> 1 / v_eps, pitch -> 2 pi / pitch).
+_KERNEL_PARAMETERS = ("mass", "force_max", "kp", "ki", "kd", "coulomb", "stiction", "stribeck_velocity", "viscous", "drag",
+                      "friction_smoothing_velocity", "cogging_amplitude", "cogging_pitch", "cogging_phase")
+_X, _V, _MEAS, _MEAS_PREV, _V_EST, _INTEG, _DIST, _R_PREV = range(8)
+_N_STATE = 8
+_PARALLEL_MIN_BATCH = 8      # below this many trajectories one thread beats two
+_NOISE_CHUNK = 1 << 20       # noise samples drawn per call (8 MiB)
+# exp(x) is exactly 0.0 in double precision below this, and tanh(x) exactly +-1.0 beyond +-22
+_EXP_ZERO_BELOW = -746.0
+_TANH_ONE_BEYOND = 22.0
+
+
+@numba.njit(parallel=True, cache=True)
+def _control_loop(r, noise, state, params, dt, q, alpha_v, alpha_d, log_every, step0, log, blocks):  # pragma: no cover
+    """The 10 kHz loop of every (trajectory, axis) pair over ``len(r)`` input samples, in place.
+
+    r: (n, P) input samples; noise: (n, substeps, P) disturbance drive; state: (8, P) (rows
+    ``_X`` .. ``_R_PREV``), updated; params: (14, P) (``_KERNEL_PARAMETERS``); log: (n_log, P),
+    written at every ``log_every``-th control step, counting from ``step0``.  The pairs are split
+    into ``blocks`` contiguous blocks run in parallel.
+
+    Operation for operation the equations of the module docstring, in numpy's order, so the
+    logged outputs are bit-identical to the former numpy loop (``tests/test_twin.py`` checks it
+    against that loop).  Each control step is three passes over a block's pairs: the controller
+    and the arguments of the transcendental functions, then those functions (libm calls, the
+    only part the compiler cannot vectorise), then the mechanics.  Compiled with numba because
+    the loop is sequential in time: numpy over a (b, 2) array per control step spent its time in
+    per-call overhead (117 us per step at b = 256).
+    """
+    n, npairs = r.shape
+    nsub = noise.shape[1]
+    size = (npairs + blocks - 1) // blocks
+    for blk in numba.prange(blocks):
+        lo, hi = blk * size, min(npairs, (blk + 1) * size)
+        m = hi - lo
+        x, v, meas, meas_prev = state[0, lo:hi].copy(), state[1, lo:hi].copy(), state[2, lo:hi].copy(), state[3, lo:hi].copy()
+        v_est, integ, dist, r_prev = state[4, lo:hi].copy(), state[5, lo:hi].copy(), state[6, lo:hi].copy(), state[7, lo:hi].copy()
+        mass, fmax, kp, ki, kd = params[0, lo:hi].copy(), params[1, lo:hi].copy(), params[2, lo:hi].copy(), params[3, lo:hi].copy(), params[4, lo:hi].copy()
+        fc, fs, vs2, visc, drag = params[5, lo:hi].copy(), params[6, lo:hi].copy(), params[7, lo:hi].copy(), params[8, lo:hi].copy(), params[9, lo:hi].copy()
+        inv_eps, cog_a, cog_k, cog_ph = params[10, lo:hi].copy(), params[11, lo:hi].copy(), params[12, lo:hi].copy(), params[13, lo:hi].copy()
+        slope, f_u, f_stribeck, f_sign, f_cog = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+        step = step0
+        li = (step0 + log_every - 1) // log_every
+        for i in range(n):
+            for p in range(m):
+                slope[p] = (r[i, lo + p] - r_prev[p]) / nsub
             for j in range(nsub):
-                if step % self.log_every == 0:
-                    log[li] = meas
+                if step % log_every == 0:
+                    for p in range(m):
+                        log[li, lo + p] = meas[p]
                     li += 1
                 step += 1
-                setpoint = r_prev + j * slope
-                err = setpoint - meas
-                v_est += alpha_v * ((meas - meas_prev) / dt - v_est)
-                u = kp * err + ki * integ - kd * v_est
-                sat = np.abs(u) >= fmax
-                # conditional integration: freeze the integrator while it would deepen saturation
-                integ += np.where(sat & (np.sign(u) == np.sign(err)), 0.0, err * dt)
-                force = fmax * np.tanh(u / fmax)
-                friction = (fc + (fs - fc) * np.exp(-(v * v) / vs2)) * np.tanh(v * fc_inv_eps) + (visc + drag * np.abs(v)) * v
-                cogging = cog_a * np.sin(cog_k * x + cog_ph)
-                dist = alpha_d * dist + noise[j]
-                v += dt * (force - friction - cogging + dist) / m
-                x += dt * v
-                meas_prev = meas
-                meas = np.round(x / q) * q
-            r_prev = r_i
-        out = []
-        per_input = nsub // self.log_every
-        for k, n in enumerate(lengths):
-            out.append(log[: n * per_input, k].copy())
-        return out
+                for p in range(m):  # controller: PID on the quantised measurement
+                    err = (r_prev[p] + j * slope[p]) - meas[p]
+                    ve = v_est[p] + alpha_v * ((meas[p] - meas_prev[p]) / dt - v_est[p])
+                    v_est[p] = ve
+                    u = kp[p] * err + ki[p] * integ[p] - kd[p] * ve
+                    # conditional integration: freeze the integrator while it would deepen saturation
+                    frozen = (abs(u) >= fmax[p]) and (np.sign(u) == np.sign(err))
+                    integ[p] = integ[p] + (0.0 if frozen else err * dt)
+                    f_u[p] = u / fmax[p]
+                    f_stribeck[p] = -(v[p] * v[p]) / vs2[p]
+                    f_sign[p] = v[p] * inv_eps[p]
+                    f_cog[p] = cog_k[p] * x[p] + cog_ph[p]
+                for p in range(m):  # saturation, friction, cogging: the transcendental functions
+                    f_u[p] = np.tanh(f_u[p])
+                    ea = f_stribeck[p]
+                    f_stribeck[p] = np.exp(ea) if ea > _EXP_ZERO_BELOW else 0.0
+                    ta = f_sign[p]
+                    f_sign[p] = np.tanh(ta) if abs(ta) < _TANH_ONE_BEYOND else (1.0 if ta > 0.0 else -1.0)
+                    f_cog[p] = np.sin(f_cog[p])
+                for p in range(m):  # mechanics and encoder
+                    vp = v[p]
+                    force = fmax[p] * f_u[p]
+                    friction = (fc[p] + (fs[p] - fc[p]) * f_stribeck[p]) * f_sign[p] + (visc[p] + drag[p] * abs(vp)) * vp
+                    d = alpha_d * dist[p] + noise[i, j, lo + p]
+                    dist[p] = d
+                    vp = vp + dt * (force - friction - cog_a[p] * f_cog[p] + d) / mass[p]
+                    v[p] = vp
+                    xp = x[p] + dt * vp
+                    x[p] = xp
+                    meas_prev[p] = meas[p]
+                    meas[p] = np.round(xp / q) * q
+            for p in range(m):
+                r_prev[p] = r[i, lo + p]
+        state[0, lo:hi], state[1, lo:hi], state[2, lo:hi], state[3, lo:hi] = x, v, meas, meas_prev
+        state[4, lo:hi], state[5, lo:hi], state[6, lo:hi], state[7, lo:hi] = v_est, integ, dist, r_prev
 
 
 def settle_padding(trajectory: FloatArray, hold_s: float, input_rate_hz: float) -> FloatArray:
