@@ -22,6 +22,10 @@ defaults:
   - _self_
   - override hydra/job_logging: stdout
 
+# processes a stage spreads its independent pieces over (shapes, ILC runs, the two axes' networks;
+# ddtp.parallel): 0 for one per core.  How the work is split never changes a result.
+workers: 0
+
 hydra:
   run:
     dir: .

@@ -215,11 +215,11 @@ class TrainConfig:
     learning_rate: float = _f(**POS)
     lr_decay: float = _f(gt=0.0, le=1.0)
     grad_clip: float = _f(ge=0.0)
+    backward_precision: str = _f(choices=("bf16", "fp32"))   # the backward matrix products (ddtp.model.train)
     max_windows: int = _f(ge=1)
     eval_windows: int = _f(ge=1)
     seed: int = _f(ge=0)
     device: str = _f(choices=("auto", "cpu", "cuda"))
-    threads: int = _f(ge=0)
     continue_epochs: int = _f(ge=1)       # epochs when continuing from init_from (the retraining cycle)
     continue_learning_rate: float = _f(**POS)
     repeat: dict[str, int] = _f()  # log set -> times each of its trajectories counts
@@ -582,6 +582,7 @@ class Config:
     """The composed configuration of every stage (``conf/config.yaml``)."""
 
     profile_name: str = _f(choices=("smoke", "default", "full"))
+    workers: int = _f(ge=0)   # processes a stage may run its independent pieces on (ddtp.parallel); 0: one per core
     paths: PathsConfig = field(default_factory=PathsConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     plant: PlantConfig = field(default_factory=PlantConfig)
