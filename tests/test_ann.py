@@ -93,3 +93,48 @@ def test_missing_or_mismatched_checkpoint_is_refused(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ModelFileError, match="not a readable"):
         AxisANN.load(tmp_path / "junk.pt")
+
+
+class _Bf16BackwardLinear(torch.autograd.Function):
+    """Reference: y = x W' + b in float32, its backward products rounded to bfloat16 (torch ops)."""
+
+    @staticmethod
+    def forward(ctx, x, w, b):
+        ctx.save_for_backward(x.to(torch.bfloat16), w)
+        return torch.addmm(b, x, w.t())
+
+    @staticmethod
+    def backward(ctx, g):
+        x16, w = ctx.saved_tensors
+        g16 = g.to(torch.bfloat16)
+        return torch.mm(g16, w.to(torch.bfloat16)).float(), torch.mm(g16.t(), x16).float(), g.sum(0)
+
+
+def test_mixed_precision_pass_is_the_torch_chain_with_bf16_backward_products():
+    from ddtp.model.mixed_precision import mixed_forward
+
+    torch.manual_seed(3)
+    net = CausalMLP(80, HIDDEN)
+    x, y = torch.randn(512, 80), torch.randn(512)
+    grads = {}
+    for name in ("mixed", "reference", "float32"):
+        net.zero_grad()
+        if name == "mixed":
+            out = mixed_forward(net, x)
+        elif name == "reference":
+            h = x
+            for layer in net.net:
+                h = _Bf16BackwardLinear.apply(h, layer.weight, layer.bias) if isinstance(layer, torch.nn.Linear) else layer(h)
+            out = h.squeeze(-1)
+        else:
+            out = net(x)
+        torch.nn.functional.mse_loss(out, y).backward()
+        grads[name] = (out.detach(), [p.grad.clone() for p in net.parameters()])
+    out_m, g_m = grads["mixed"]
+    out_r, g_r = grads["reference"]
+    out_f, g_f = grads["float32"]
+    assert torch.equal(out_m, out_f)  # the forward pass is float32, bit for bit
+    for a, b in zip(g_m, g_r):         # the same rounding as the reference chain
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-7)
+    for a, b in zip(g_m, g_f):         # and within bfloat16's rounding of float32's gradients
+        assert float((a - b).norm() / b.norm()) < 0.03

@@ -6,9 +6,9 @@ init_from: null               # checkpoint folder of a previous generation to co
 batch_size: 16384             # thesis: batches of 16k windows
 learning_rate: 1.0e-3
 continue_learning_rate: 2.0e-4  # continuing from init_from: 1e-3 undoes gen1 in the first epoch
+backward_precision: bf16      # on the CPU the backward matrix products in bfloat16, the forward in float32 (ddtp.model.mixed_precision)
 grad_clip: 1.0                # max gradient norm per step (0: off); keeps rare extreme batches from undoing progress
 seed: 7
 device: auto                  # CUDA when present, else CPU
-threads: 0                    # 0: torch's default
 repeat: {}                    # log set -> how many times each of its trajectories counts (the
                               # retraining cycle's small optimised sets beside gen1)

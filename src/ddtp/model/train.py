@@ -19,7 +19,9 @@ from numpy.typing import NDArray
 from tqdm.auto import tqdm
 
 from ddtp.config.schema import TrainConfig
-from ddtp.model.ann import AxisANN, ModelSpec, Scaling, build_windows, inverse_input_scale, windows_at
+from ddtp.model.ann import AxisANN, ModelSpec, Scaling, WindowSource, build_windows
+from ddtp.model.mixed_precision import mixed_forward
+from ddtp.parallel import process_map
 
 EpochCallback = Callable[[int, dict[str, float]], None]
 
@@ -34,6 +36,7 @@ class TrainResult:
     epoch_s: float = 0.0
     train_windows: int = 0
     best_epoch: int = 0
+    roofline_samples_per_s: float = 0.0   # :func:`matmul_roofline`, measured beside the training
 
 
 def prediction_errors(model: AxisANN, inputs: Sequence[NDArray[np.float64]], outputs: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
@@ -151,18 +154,20 @@ def train_axis(
         vkeep = np.sort(rng.choice(len(vstarts), cfg.eval_windows, replace=False))
         vstarts, vtargets = vstarts[vkeep], vtargets[vkeep]
 
-    s_t = torch.as_tensor(series, device=device)
-    vs_t = torch.as_tensor(vs, device=device)
-    offs = torch.arange(spec.history, device=device)
-    inv = inverse_input_scale(scaling, device)
+    windows = WindowSource(series, scaling, spec.history, device)
+    val_windows = WindowSource(vs, scaling, spec.history, device)
     y_t = torch.as_tensor((targets - scaling.output_mean_m) / scaling.output_scale_m, dtype=torch.float32, device=device)
-    starts_t = torch.as_tensor(starts, device=device)
-    vstarts_t = torch.as_tensor(vstarts, device=device)
+    starts_t = torch.as_tensor(starts)
 
     opt = torch.optim.Adam(model.net.parameters(), lr=cfg.learning_rate)
     sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma=cfg.lr_decay)
     loss_fn = torch.nn.MSELoss()
-    result = TrainResult(model=model, train_windows=len(starts))
+    net = model.net
+    # bfloat16 backward products on the CPU (ddtp.model.mixed_precision); on a GPU float32 throughout
+    mixed = cfg.backward_precision == "bf16" and device.type == "cpu"
+    forward = (lambda x: mixed_forward(net, x)) if mixed else net  # noqa: E731
+    result = TrainResult(model=model, train_windows=len(starts),
+                         roofline_samples_per_s=matmul_roofline(spec, cfg.batch_size, "bf16" if mixed else "fp32", device))
     best = (np.inf, None)
     n = len(starts)
     total_time = 0.0
@@ -170,13 +175,13 @@ def train_axis(
     for epoch in bar:
         model.net.train()
         t0 = time.perf_counter()
-        perm = torch.randperm(n, generator=gen).to(device)
+        perm = torch.randperm(n, generator=gen)
         running, batches = 0.0, 0
         for lo in range(0, n, cfg.batch_size):
             bi = perm[lo : lo + cfg.batch_size]
-            x = windows_at(s_t, starts_t[bi], offs, inv)
+            x = windows.batch(starts_t[bi].numpy())
             opt.zero_grad(set_to_none=True)
-            loss = loss_fn(model.net(x), y_t[bi])
+            loss = loss_fn(forward(x), y_t[bi.to(device)])
             loss.backward()
             if cfg.grad_clip > 0:
                 torch.nn.utils.clip_grad_norm_(model.net.parameters(), cfg.grad_clip)
@@ -188,7 +193,7 @@ def train_axis(
         dt = time.perf_counter() - t0
         total_time += dt
         sched.step()
-        val_err = _errors(model, vs_t, vstarts_t, offs, vtargets, scaling, inv)
+        val_err = _errors(model, val_windows, vstarts, vtargets, scaling)
         metrics = {
             "train_loss": running / max(batches, 1),
             "val_mu_um": float(val_err.mean() * 1e6),
@@ -211,22 +216,99 @@ def train_axis(
     return result
 
 
+def matmul_roofline(spec: ModelSpec, batch_size: int, backward_precision: str, device: torch.device,
+                    repeats: int = 5) -> float:
+    """Samples per second if a training step took only its matrix products (the roofline).
+
+    Times, for one batch, what :func:`train_axis` must multiply: every layer's forward product
+    in float32 and its two backward products (input gradient, none for the first layer, and
+    weight gradient) in ``backward_precision``, on operands already in that precision, with
+    torch's current threads.  Everything else a step does (activations, casts, the loss, Adam,
+    gradient clipping, gathering windows) is overhead against it.  Best of ``repeats``.
+    """
+    dims = [spec.history, *spec.hidden, 1]
+    bdt = torch.bfloat16 if backward_precision == "bf16" else torch.float32
+    gen = torch.Generator().manual_seed(0)
+    acts = [torch.randn(batch_size, d, generator=gen).to(device) for d in dims]
+    weights = [torch.randn(dims[i + 1], dims[i], generator=gen).to(device) for i in range(len(dims) - 1)]
+    bias = [torch.zeros(d, device=device) for d in dims[1:]]
+    acts16, weights16 = [a.to(bdt) for a in acts], [w.to(bdt) for w in weights]
+
+    def products() -> None:
+        for i, w in enumerate(weights):
+            torch.addmm(bias[i], acts[i], w.t())
+            torch.mm(acts16[i + 1].t(), acts16[i])
+            if i > 0:
+                torch.mm(acts16[i + 1], weights16[i])
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+
+    products()
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        products()
+        best = min(best, time.perf_counter() - t0)
+    return batch_size / best
+
+
+@dataclass
+class AxisJob:
+    """One axis's training run for :func:`train_axes` (the arguments of :func:`train_axis`)."""
+
+    spec: ModelSpec
+    train_inputs: list[NDArray[np.float64]]
+    train_outputs: list[NDArray[np.float64]]
+    val_inputs: list[NDArray[np.float64]]
+    val_outputs: list[NDArray[np.float64]]
+    init: AxisANN | None = None
+
+
+def train_axes(
+    jobs: Sequence[AxisJob],
+    cfg: TrainConfig,
+    device: torch.device,
+    on_epoch: Callable[[str, int, dict[str, float]], None] | None = None,
+    workers: int = 0,
+) -> list[TrainResult]:
+    """Train several axes; on the CPU each in its own process, the cores shared out among them.
+
+    The axes' networks are independent, so on a 2-core CPU two single-threaded processes keep
+    both cores busy with whole batches (one process of two threads leaves the second idle
+    through every elementwise op and optimiser step), and a fixed thread count per network makes
+    its training repeatable.  ``workers``: processes at once (0: one per core,
+    :func:`ddtp.parallel.process_map`).  On a GPU the axes train one after the other.
+    ``on_epoch(axis, epoch, metrics)`` is called for every epoch, in order, once an axis is done.
+    """
+    if device.type != "cpu":
+        workers = 1
+    results = process_map(_train_job, [(job, cfg, device) for job in jobs], workers)
+    if on_epoch is not None:
+        for job, res in zip(jobs, results):
+            for e, m in enumerate(res.epochs, start=1):
+                on_epoch(job.spec.axis, e, m)
+    return results
+
+
+def _train_job(args: tuple[AxisJob, TrainConfig, torch.device]) -> TrainResult:
+    job, cfg, device = args
+    return train_axis(job.spec, job.train_inputs, job.train_outputs, job.val_inputs, job.val_outputs, cfg, device,
+                      init=job.init, progress=True)
+
+
 def _errors(
     model: AxisANN,
-    series: torch.Tensor,
-    starts: torch.Tensor,
-    offs: torch.Tensor,
+    windows: WindowSource,
+    starts: NDArray[np.int64],
     targets: NDArray[np.float64],
     scaling: Scaling,
-    inv: torch.Tensor,
     batch: int = 65536,
 ) -> NDArray[np.float64]:
     model.net.eval()
     out = np.empty(len(starts))
     with torch.no_grad():
         for lo in range(0, len(starts), batch):
-            x = windows_at(series, starts[lo : lo + batch], offs, inv)
-            out[lo : lo + batch] = model.net(x).double().cpu().numpy()
+            out[lo : lo + batch] = model.net(windows.batch(starts[lo : lo + batch])).double().cpu().numpy()
     pred = out * scaling.output_scale_m + scaling.output_mean_m
     return np.asarray(targets - pred)
 
@@ -239,6 +321,7 @@ def describe(result: TrainResult) -> dict[str, Any]:
         "best_epoch": result.best_epoch,
         "train_windows": result.train_windows,
         "samples_per_s": result.samples_per_s,
+        "roofline_samples_per_s": result.roofline_samples_per_s,
         "epoch_s": result.epoch_s,
         "final_train_loss": last.get("train_loss"),
         "best_val_sigma_um": min((e["val_sigma_um"] for e in result.epochs), default=None),

@@ -26,7 +26,7 @@ from ddtp.errors import ConfigError, DataError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.io import write_json
 from ddtp.model.ann import AxisANN, ModelSpec, count_weights, select_device
-from ddtp.model.train import describe, prediction_errors, train_axis
+from ddtp.model.train import AxisJob, describe, prediction_errors, train_axes
 from ddtp.tracking import stage_run
 
 AXES = ("x", "y")
@@ -72,8 +72,6 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         expect = {"history": cfg.model.history, "rate_hz": float(cfg.model.rate_hz), "hidden": list(cfg.model.hidden)}
         for ax in AXES:
             init[ax] = AxisANN.load(ctx.inp(cfg.train.init_from) / f"{ax}.pt", expect={**expect, "axis": ax})
-    if cfg.train.threads:
-        torch.set_num_threads(cfg.train.threads)
     device = select_device(cfg.train.device)
     tcfg = cfg.train
     if cfg.train.init_from:
@@ -81,19 +79,15 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     out_dir = ctx.out(checkpoint_dir(cfg))
     summary: dict[str, Any] = {"device": str(device), "train_trajectories": len(train), "val_trajectories": len(val)}
     with stage_run(cfg, ctx, {"model": cfg.model.name, "generation": str(cfg.train.generation)}) as log:
-        results = {}
-        for k, ax in enumerate(AXES):
-            spec = model_spec(cfg, ax)
+        jobs = [AxisJob(model_spec(cfg, ax), [t.r[:, k] for t in train], [t.gamma[:, k] for t in train],  # type: ignore[index]
+                        [t.r[:, k] for t in val], [t.gamma[:, k] for t in val], init=init[ax])  # type: ignore[index]
+                for k, ax in enumerate(AXES)]
 
-            def on_epoch(epoch: int, m: dict[str, float], ax: str = ax) -> None:
-                log.metrics({f"{ax}_{key}": v for key, v in m.items()}, step=epoch)
+        def on_epoch(ax: str, epoch: int, m: dict[str, float]) -> None:
+            log.metrics({f"{ax}_{key}": v for key, v in m.items()}, step=epoch)
 
-            res = train_axis(
-                spec, [t.r[:, k] for t in train], [t.gamma[:, k] for t in train],  # type: ignore[index]
-                [t.r[:, k] for t in val], [t.gamma[:, k] for t in val],  # type: ignore[index]
-                tcfg, device, init=init[ax], on_epoch=on_epoch, progress=True,
-            )
-            results[ax] = res
+        results = dict(zip(AXES, train_axes(jobs, tcfg, device, on_epoch=on_epoch, workers=cfg.workers)))
+        for ax, res in results.items():
             summary[ax] = {**describe(res), "weights": count_weights(res.model.net),
                            "val_sigma_um_per_epoch": [e["val_sigma_um"] for e in res.epochs]}
         if cfg.train.init_from:
