@@ -6,6 +6,8 @@ One function, :func:`optimise`, used by the pipeline stages and by the user-cont
 
 from __future__ import annotations
 
+import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,6 +19,7 @@ from ddtp.errors import ConfigError
 from ddtp.geometry.contour import Contour
 from ddtp.model.ann import AxisANN
 from ddtp.optim.stage1 import Stage1Problem, Stage1Result, solve_stage1, surrogate_target
+from ddtp.parallel import process_map
 from ddtp.optim.stage2 import UM, Stage2Problem, Stage2Result, Stage2Settings, project_onto_input_limits, solve_stage2
 from ddtp.sysid import LTIModel
 
@@ -34,6 +37,7 @@ class TwoStageResult:
     xi_bar_m: FloatArray         # (M, 2) surrogate target (2.9)
     r_stage1_m: FloatArray       # (M, 2) stage 1's input resampled at the rate (stage 2's start)
     stage2: Stage2Result | None
+    wall_s: float = 0.0          # the whole of optimise(), set-up included
 
     @property
     def duration_s(self) -> float:
@@ -110,6 +114,7 @@ def optimise(
     plant: PlantConfig,
 ) -> TwoStageResult:
     """Stage 1, the surrogate target at the input rate, and stage 2 (skipped if ``models`` is None)."""
+    t0 = time.perf_counter()
     check_limits(cfg, plant)
     rate = float(plant.input_rate_hz)
     if models is not None:
@@ -134,7 +139,29 @@ def optimise(
         )
         res2 = solve_stage2(p2, stage2_settings(cfg))
     return TwoStageResult(contour=contour, rate_hz=rate, settle=settle, stage1=res1, xi_bar_m=xi_bar,
-                          r_stage1_m=r1, stage2=res2)
+                          r_stage1_m=r1, stage2=res2, wall_s=time.perf_counter() - t0)
+
+
+def optimise_many(
+    cases: Sequence[tuple[Contour, OptimConfig]],
+    lti: LTIModel,
+    models: tuple[AxisANN, AxisANN] | None,
+    plant: PlantConfig,
+    workers: int = 0,
+) -> list[TwoStageResult]:
+    """:func:`optimise` for each (contour, settings) case, the cases spread over processes
+    (:func:`ddtp.parallel.process_map`; ``workers`` 0: one per core), results in order.  The
+    longest contours go first, so that no worker is left with a long one at the end."""
+    order = sorted(range(len(cases)), key=lambda k: -cases[k][0].length)
+    done = process_map(_optimise_case, [(cases[k][0], lti, models, cases[k][1], plant) for k in order], workers)
+    out: list[TwoStageResult] = [None] * len(cases)  # type: ignore[list-item]
+    for k, res in zip(order, done):
+        out[k] = res
+    return out
+
+
+def _optimise_case(args: tuple[Contour, LTIModel, tuple[AxisANN, AxisANN] | None, OptimConfig, PlantConfig]) -> TwoStageResult:
+    return optimise(*args)
 
 
 def project_input(r: FloatArray, rate: float, cfg: OptimConfig, plant: PlantConfig) -> FloatArray:

@@ -37,7 +37,7 @@ from ddtp.geometry.references import constant_speed, from_profile
 from ddtp.geometry.store import load_contours
 from ddtp.io import atomic_path, write_json
 from ddtp.model.ann import AxisANN
-from ddtp.optim.two_stage import hold, optimise, project_input
+from ddtp.optim.two_stage import hold, optimise_many, project_input
 from ddtp.plant import StageTwin
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
@@ -62,11 +62,13 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     rate = float(cfg.plant.input_rate_hz)
     cases: dict[str, Any] = {}
     traces: dict[str, np.ndarray] = {}
-    for name in oc.results.shapes:
+    # the optimisations in parallel; then, shape by shape in order, the twin (one noise stream)
+    t0 = time.perf_counter()
+    results = optimise_many([(contours[name], oc) for name in oc.results.shapes], lti, models, cfg.plant, cfg.workers)
+    wall_all = time.perf_counter() - t0
+    for name, res in zip(oc.results.shapes, results):
         contour = contours[name]
-        t0 = time.perf_counter()
-        res = optimise(contour, lti, models, oc, cfg.plant)
-        wall = time.perf_counter() - t0
+        wall = res.wall_s
         prof = time_optimal_profile(contour, oc.a_max_m_s2, oc.v_max_m_s, ds=2e-5)
         inputs = {
             "optimised": res.r_m,
@@ -97,7 +99,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         print(f"{name} a_max {oc.a_max_m_s2:g}: T {res.duration_s:.3f} s; L2 optimised {opt['L2_um']:.1f}, "
               f"baseline {base['L2_um']:.1f}, stage 1 {case['twin_um']['stage1']['L2_um']:.1f} um; "
               f"{wall:.1f} s; {res.stage1.status}; {res.stage2.status}")
-    metrics = {"a_max_m_s2": oc.a_max_m_s2, "model": oc.results.ann, "cases": cases,
+    metrics = {"a_max_m_s2": oc.a_max_m_s2, "model": oc.results.ann, "cases": cases, "optimise_wall_s": wall_all,
                "all_improve": all(v > 0 for c in cases.values() for v in c["improvement_pct"].values())}
     traces["model"] = np.array(oc.results.ann)
     out_npz = ctx.out(cfg.paths.results_dir) / f"{tag(oc.a_max_m_s2)}.npz"

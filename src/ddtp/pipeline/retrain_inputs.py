@@ -29,7 +29,7 @@ from ddtp.geometry.contour import deviation_norms
 from ddtp.geometry.store import load_contours
 from ddtp.io import write_json
 from ddtp.model.ann import AxisANN
-from ddtp.optim.two_stage import hold, optimise
+from ddtp.optim.two_stage import hold, optimise_many
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
@@ -55,23 +55,21 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     trajectories: list[Trajectory] = []
     cases: list[dict[str, Any]] = []
     t_all = time.perf_counter()
-    for name in rc.shapes:
-        for a in rc.a_max_m_s2:
-            oc = dataclasses.replace(cfg.optim, a_max_m_s2=float(a))
-            t0 = time.perf_counter()
-            res = optimise(contours[name], lti, models, oc, cfg.plant)
-            assert res.stage2 is not None
-            pred = deviation_norms(contours[name], res.stage2.gamma_m).as_um()
-            case = {"shape": name, "a_max_m_s2": float(a), "wall_s": time.perf_counter() - t0, **res.summary(),
-                    "predicted_um": pred}
-            cases.append(case)
-            kinds = [("optimised", res.r_m)] + ([("stage1", hold(res.r_stage1_m, res.settle))] if rc.include_stage1 else [])
-            for kind, r in kinds:
-                meta = dict(source=f"optimised_{kind}", shape=name, speed_m_s=float("nan"), a_max_m_s2=float(a),
-                            generation=k, seed=int(cfg.experiments.seed), rate_hz=rate)
-                trajectories.append(Trajectory(np.asarray(r, dtype=float), meta))
-            print(f"retrain gen{k}: {name} a_max {a:g}: T {res.duration_s:.3f} s, predicted L2 {pred['L2_um']:.1f} um, "
-                  f"{case['wall_s']:.1f} s; {res.stage1.status}; {res.stage2.status}", flush=True)
+    todo = [(name, float(a)) for name in rc.shapes for a in rc.a_max_m_s2]
+    results = optimise_many([(contours[name], dataclasses.replace(cfg.optim, a_max_m_s2=a)) for name, a in todo],
+                            lti, models, cfg.plant, cfg.workers)
+    for (name, a), res in zip(todo, results):
+        assert res.stage2 is not None
+        pred = deviation_norms(contours[name], res.stage2.gamma_m).as_um()
+        case = {"shape": name, "a_max_m_s2": a, "wall_s": res.wall_s, **res.summary(), "predicted_um": pred}
+        cases.append(case)
+        kinds = [("optimised", res.r_m)] + ([("stage1", hold(res.r_stage1_m, res.settle))] if rc.include_stage1 else [])
+        for kind, r in kinds:
+            meta = dict(source=f"optimised_{kind}", shape=name, speed_m_s=float("nan"), a_max_m_s2=a,
+                        generation=k, seed=int(cfg.experiments.seed), rate_hz=rate)
+            trajectories.append(Trajectory(np.asarray(r, dtype=float), meta))
+        print(f"retrain gen{k}: {name} a_max {a:g}: T {res.duration_s:.3f} s, predicted L2 {pred['L2_um']:.1f} um, "
+              f"{case['wall_s']:.1f} s; {res.stage1.status}; {res.stage2.status}", flush=True)
     inputs = TrajectorySet(trajectories)
     out = ctx.out(cfg.paths.inputs_dir) / f"gen{k}.parquet"
     inputs.write(out)
