@@ -141,3 +141,23 @@ def test_penalised_band_is_feasible_where_the_hard_band_is_not():
     assert soft.success, soft.status
     assert not hard.success or np.abs(hard.deviation_m).max() <= 0.5e-6 * (1 + 1e-6)
     assert np.isfinite(soft.duration_s) and soft.duration_s > 0
+
+
+def test_rk4_as_a_polynomial_in_the_step_equals_the_recursion():
+    """(2.5) as NLP constraint: the RK4 recursion collected in powers of Delta tau, every substep."""
+    from ddtp.optim.stage1 import rk4_polynomials, rk4_simulate
+
+    m = known_system()
+    rng = np.random.default_rng(2)
+    substeps = 8
+    polys = rk4_polynomials(m.A, m.B, substeps)
+    assert [len(c) for c in polys] == [4 * j + 1 for j in range(1, substeps + 1)]
+    for tau in (1e-4, 3e-3, 2e-2):
+        z0, r0, r1 = rng.normal(size=m.A.shape[0]), rng.normal(size=2), rng.normal(size=2)
+        zs, _ = rk4_simulate(m, np.vstack([r0, r1]), np.array([tau]), z0, substeps)
+        u = np.concatenate([z0, r0, r1])
+        poly = sum(tau**k * c @ u for k, c in enumerate(polys[-1]))
+        np.testing.assert_allclose(poly, zs[1], rtol=1e-12, atol=1e-12 * np.abs(zs[1]).max())
+        one, _ = rk4_simulate(m, np.vstack([r0, r0 + (r1 - r0) / substeps]), np.array([tau / substeps]), z0, 1)
+        first = sum(tau**k * c @ u for k, c in enumerate(polys[0]))   # after one substep
+        np.testing.assert_allclose(first, one[1], rtol=1e-12, atol=1e-12 * np.abs(one[1]).max())

@@ -16,6 +16,8 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
 
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -56,8 +58,20 @@ def process_map(fn: Callable[[T], R], items: Iterable[T], workers: int = 0) -> l
         return [fn(x) for x in items]
     threads = max(1, cores() // k)
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=limit_threads, initargs=(threads,)) as pool:
-        return list(pool.map(fn, items))
+    # the BLAS and OpenMP pools of numpy, IPOPT's MUMPS and torch read these when they load: without
+    # them an idle pool thread of each worker spins (sched_yield) on the core another worker needs
+    env = {name: str(threads) for name in _THREAD_VARIABLES}
+    saved = {name: os.environ.get(name) for name in env}
+    os.environ.update(env)
+    try:
+        with ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=limit_threads, initargs=(threads,)) as pool:
+            return list(pool.map(fn, items))
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def call(args: tuple[Callable[..., Any], tuple[Any, ...]]) -> Any:

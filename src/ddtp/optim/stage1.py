@@ -165,22 +165,55 @@ def frame_angles(points: FloatArray, closed: bool) -> FloatArray:
     return np.arctan2(d[:, 1], d[:, 0])
 
 
-def _rk4(a: ca.SX, b: ca.SX, z: ca.SX, r0: ca.SX, r1: ca.SX, tau: ca.SX, substeps: int) -> tuple[ca.SX, list[ca.SX]]:
-    """RK4 over one interval with the input interpolated linearly from r0 to r1.
+def rk4_polynomials(a: FloatArray, b: FloatArray, substeps: int) -> list[FloatArray]:
+    """The RK4 recursion of (2.5) over one interval as polynomials in its length Delta tau.
 
-    Returns the state at the end and the states after each substep (the last one included)."""
-    f = lambda zz, th: ca.mtimes(a, zz) + ca.mtimes(b, r0 + th * (r1 - r0))  # noqa: E731
-    h, dth = tau / substeps, 1.0 / substeps
-    states = []
+    For z' = A z + B (r_0 + theta (r_1 - r_0)), theta = t / Delta tau, RK4 with ``substeps`` steps
+    of Delta tau / substeps is linear in (z, r_0, r_1) with coefficients polynomial in Delta tau:
+    the state after substep j is sum_m Delta tau^m C_j[m] [z; r_0; r_1], degree 4 j.  Returns
+    C_1 .. C_substeps, arrays (4 j + 1, nz, nz + 2 m); the same arithmetic as :func:`rk4_simulate`, with
+    the powers of Delta tau collected (exact up to rounding, about 1e-16 relative).
+    """
+    nz, m = a.shape[0], b.shape[1]
+    deg = 4 * substeps
+    h = 1.0 / substeps   # substep length per unit of Delta tau
+
+    def times_tau(poly: FloatArray, factor: float) -> FloatArray:
+        out = np.zeros_like(poly)
+        out[1:] = poly[:-1] * factor
+        return out
+
+    def input_term(theta: float) -> FloatArray:
+        out = np.zeros((deg + 1, nz, nz + 2 * m))
+        out[0, :, nz : nz + m] = b * (1.0 - theta)
+        out[0, :, nz + m :] = b * theta
+        return out
+
+    def f(zz: FloatArray, theta: float) -> FloatArray:
+        return np.einsum("ij,kjl->kil", a, zz) + input_term(theta)
+
+    z = np.zeros((deg + 1, nz, nz + 2 * m))
+    z[0, :, :nz] = np.eye(nz)
+    out = []
     for j in range(substeps):
-        th = j * dth
+        th = j * h
         k1 = f(z, th)
-        k2 = f(z + h / 2 * k1, th + dth / 2)
-        k3 = f(z + h / 2 * k2, th + dth / 2)
-        k4 = f(z + h * k3, th + dth)
-        z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        states.append(z)
-    return z, states
+        k2 = f(z + times_tau(k1, h / 2), th + h / 2)
+        k3 = f(z + times_tau(k2, h / 2), th + h / 2)
+        k4 = f(z + times_tau(k3, h), th + h)
+        z = z + times_tau(k1 + 2 * k2 + 2 * k3 + k4, h / 6)
+        out.append(z[: 4 * (j + 1) + 1].copy())
+    return out
+
+
+def _horner(coeffs: FloatArray, tau: ca.MX, u: ca.MX) -> ca.MX:
+    """Rows k of sum_m tau_k^m u_k C[m]^T, for u (n, nz + 2 m) and tau (n,): the polynomial
+    state map of :func:`rk4_polynomials` applied to every interval at once."""
+    nz = coeffs.shape[1]
+    acc = ca.mtimes(u, ca.DM(coeffs[-1].T))
+    for c_m in coeffs[-2::-1]:
+        acc = ca.repmat(tau, 1, nz) * acc + ca.mtimes(u, ca.DM(c_m.T))
+    return acc
 
 
 def rk4_simulate(model: LTIModel, r: FloatArray, dt: FloatArray, z0: FloatArray, substeps: int) -> tuple[FloatArray, FloatArray]:
@@ -347,7 +380,6 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, 
     tau = opti.variable(n - 1)
     r = opti.variable(n, 2)          # mm
     z = opti.variable(n, nz)         # mm (the model is linear: states scale with positions)
-    am, bm = ca.DM(a), ca.DM(b)
     rest = -np.linalg.solve(a, b)  # z at rest under a constant input r: z = -A^{-1} B r
     if first:
         opti.subject_to(z[0, :].T == ca.mtimes(ca.DM(rest), r[0, :].T))  # the stage waits at rest at r_0
@@ -359,25 +391,28 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, 
         raise ValueError(f"end_condition must be 'hold', 'rest' or 'free', got {p.end_condition!r}")
     if p.end_condition == "rest" and final:
         opti.subject_to(z[n - 1, :].T == ca.mtimes(ca.DM(rest), r[n - 1, :].T))
-    # one interval as a compact SX function, mapped over all intervals (small expression graph,
-    # cheap exact derivatives)
-    zs, r0s, r1s, ts = ca.SX.sym("z", nz), ca.SX.sym("r0", 2), ca.SX.sym("r1", 2), ca.SX.sym("tau")
-    # the output inside the interval, at the substeps 2/8, 4/8, 6/8 (see check_fractions): only the
+    # (2.5) over all intervals at once: RK4 on the linear model with the input linear over the
+    # interval is a polynomial in Delta tau with constant matrix coefficients (rk4_polynomials), so
+    # z_{k+1} = sum_m Delta tau_k^m C_m [z_k; r_k; r_{k+1}] is a handful of vector operations on
+    # the whole trajectory (Horner in Delta tau): its derivatives cost 8x less to evaluate than
+    # those of the RK4 recursion mapped interval by interval (measured at N = 1000)
+    polys = rk4_polynomials(a, b, p.rk4_substeps)
+    u_all = ca.horzcat(z[:-1, :], r[:-1, :], r[1:, :])      # (n - 1, nz + 4)
+    z_next = _horner(polys[-1], tau, u_all)                  # (n - 1, nz)
+    opti.subject_to(z[1:, :].T == z_next.T)
+    # the output inside the interval, at the substeps 2/8, 4/8, 6/8 (interval_checks): only the
     # points Xi_k are constrained by (2.8h), and without these checks IPOPT takes 100 ms steps in
     # which the output leaves the contour by millimetres and comes back (measured on letter r)
-    z_end, states = _rk4(ca.SX(am), ca.SX(bm), zs, r0s, r1s, ts, p.rk4_substeps)
     checks = [j for j in range(1, p.rk4_substeps) if j % max(1, p.rk4_substeps // 4) == 0]
-    g_in = [ca.mtimes(ca.SX(c), states[j - 1]) + ca.mtimes(ca.SX(d), r0s + j / p.rk4_substeps * (r1s - r0s)) for j in checks]
-    step = ca.Function("rk4_step", [zs, r0s, r1s, ts], [z_end, ca.horzcat(*g_in)])
-    z_next, g_inside = step.map(n - 1)(z[:-1, :].T, r[:-1, :].T, r[1:, :].T, tau.T)
-    opti.subject_to(z[1:, :].T == z_next)
     # chord frame of each interval: the output must stay within mu of the chord's line and
     # between its ends (extended by mu), a linear constraint on the intermediate outputs
     chord = xi[1:] - xi[:-1]
     clen = np.linalg.norm(chord, axis=1)
     cu = chord / clen[:, None]
-    for q in range(len(checks) if p.interval_checks else 0):
-        gx, gy = g_inside[0, q::len(checks)].T, g_inside[1, q::len(checks)].T
+    for j in checks if p.interval_checks else []:
+        theta = j / p.rk4_substeps
+        g_in = ca.mtimes(_horner(polys[j - 1], tau, u_all), ca.DM(c.T)) + ca.mtimes(r[:-1, :] + theta * (r[1:, :] - r[:-1, :]), ca.DM(d.T))
+        gx, gy = g_in[:, 0], g_in[:, 1]
         ex_, ey_ = gx - xi[:-1, 0] * MM, gy - xi[:-1, 1] * MM
         along = ca.DM(cu[:, 0]) * ex_ + ca.DM(cu[:, 1]) * ey_
         across = -ca.DM(cu[:, 1]) * ex_ + ca.DM(cu[:, 0]) * ey_
@@ -459,8 +494,10 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, 
     opti.set_initial(tau, dt0)
     opti.set_initial(r, r_init * MM)
     opti.set_initial(z, z_init * MM)
+    # the adaptive barrier update: the same optima at the default sizes in 10-40 % fewer iterations, and
+    # at N = 1000 (letter r) a better one (T 0.572 against 0.743 s with the monotone update)
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 3000,
-            "ipopt.tol": 1e-8, "ipopt.linear_solver": "mumps"}
+            "ipopt.tol": 1e-8, "ipopt.linear_solver": "mumps", "ipopt.mu_strategy": "adaptive"}
     opts.update(ipopt_options or {})
     opti.solver("ipopt", opts)
     t0 = time.perf_counter()
