@@ -75,7 +75,12 @@ def solve_stage1_receding(p: Stage1Problem, horizon: int, commit: int | None = N
             assert res_p.z_m is not None
             guess[0][: o - 1] = np.diff(res_p.t_s)[k - k_p:k - k_p + o - 1]
             guess[1][:o], guess[2][:o] = res_p.r_m[k - k_p:k - k_p + o], res_p.z_m[k - k_p:k - k_p + o]
-        res: Stage1Result = solve_stage1(p, ipopt_options, Window(k, stop, z0, r0, prev, guess))
+        # a window warm-started at its predecessor's plan: IPOPT's monotone barrier update (the adaptive one,
+        # stage 1's default, left that neighbourhood for a far worse optimum on some windows: letter u at
+        # H = 16, T 3.97 s and 8 mm off the contour, measured); the window that is the whole contour is
+        # the one-shot problem and solved as such
+        opts = ipopt_options if stop - k == n else {"ipopt.mu_strategy": "monotone", **(ipopt_options or {})}
+        res: Stage1Result = solve_stage1(p, opts, Window(k, stop, z0, r0, prev, guess))
         problems += 1
         solve_s += res.stats["solve_s"]
         statuses.append(res.status)

@@ -495,9 +495,11 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, 
     opti.set_initial(r, r_init * MM)
     opti.set_initial(z, z_init * MM)
     # the adaptive barrier update: the same optima at the default sizes in 10-40 % fewer iterations, and
-    # at N = 1000 (letter r) a better one (T 0.572 against 0.743 s with the monotone update)
+    # at N = 1000 (letter r) a better one (T 0.572 against 0.743 s with the monotone update); no bound
+    # relaxation (IPOPT's default 1e-8 lets (2.8i, j) and the input limits be exceeded by 1e-11 m)
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 3000,
-            "ipopt.tol": 1e-8, "ipopt.linear_solver": "mumps", "ipopt.mu_strategy": "adaptive"}
+            "ipopt.tol": 1e-8, "ipopt.linear_solver": "mumps", "ipopt.mu_strategy": "adaptive",
+            "ipopt.bound_relax_factor": 0.0}
     opts.update(ipopt_options or {})
     opti.solver("ipopt", opts)
     t0 = time.perf_counter()
