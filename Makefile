@@ -19,12 +19,14 @@ install: $(STAMP)
 
 repro: install
 	PATH="$(CURDIR)/$(BIN):$$PATH" dvc repro
+	$(BIN)/python -m ddtp.tracking flush   # the stages' MLflow runs, written by a detached process
 
 test: install
 	PATH="$(CURDIR)/$(BIN):$$PATH" MLFLOW_SUPPRESS_PRINTING_URL_TO_STDOUT=true python -m pytest -q
 
 timing: install   # the whole DAG from clean, stage by stage -> reports/metrics/pipeline_timing.json, benchmarks.md
 	PATH="$(CURDIR)/$(BIN):$$PATH" python scripts/time_pipeline.py
+	$(BIN)/python -m ddtp.tracking flush
 
 ui: install
 	$(BIN)/mlflow ui --backend-store-uri sqlite:///mlflow.db --port 5000

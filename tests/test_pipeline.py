@@ -76,6 +76,9 @@ def project(tmp_path_factory):
     sh(["git", "add", "-A"], dst)
     sh(["git", "commit", "-qm", "copy"], dst)
     first = sh([sys.executable, "-m", "dvc", "repro"], dst)
+    from ddtp.tracking import flush
+
+    flush(dst)  # the stages' runs, spooled for the detached writer: all in MLflow from here on
     return dst, first.stdout
 
 

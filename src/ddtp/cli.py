@@ -7,8 +7,9 @@ whose task only validates the config and calls one typed function ``run(cfg, ctx
 - the profile: when no ``profile=`` override is given, the one in ``params.yaml`` is used, so
   ``params.yaml`` is the single place where the pipeline's profile is chosen;
 - bad input: config errors, missing or invalid files and refused inputs stop the stage with one
-  ``error: ...`` line on stderr and exit code 2, before any output is written (single runs are
-  validated before Hydra starts, so even an unknown override gives one line);
+  ``error: ...`` line on stderr and exit code 2, before any output is written (a single run is
+  composed and validated by Hydra's compose API, so even an unknown override gives one line; a
+  single run does not start Hydra's app, sweeps and ``--cfg``/``--help`` do);
 - outputs: in a sweep each job writes under its own ``multirun/...`` folder and logs an MLflow
   child run under the sweep's parent run.
 """
@@ -16,6 +17,7 @@ whose task only validates the config and calls one typed function ``run(cfg, ctx
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,6 +50,7 @@ class StageContext:
     root: Path
     out_root: Path
     sweep_dir: Path | None = None
+    started_s: float = 0.0      # time.time() when the stage started (its MLflow run starts then)
 
     def inp(self, relative: str) -> Path:
         return self.root / relative
@@ -84,6 +87,7 @@ def stage_main(run: StageFn, stage: str, script_file: str) -> None:
     from hydra.types import RunMode
     from omegaconf import DictConfig
 
+    started = time.time()
     root = Path(script_file).resolve().parents[1]
     args = sys.argv[1:]
     overrides = [a for a in args if not a.startswith("-")]
@@ -94,18 +98,23 @@ def stage_main(run: StageFn, stage: str, script_file: str) -> None:
             fail(exc)
         overrides = [a for a in sys.argv[1:] if not a.startswith("-")]
     if not any(a in _HYDRA_FLAGS for a in args):
+        # a single run: the config composed once (Hydra's compose API) and validated before anything
+        # runs; Hydra's app machinery (a second composition, its run folder, logging set-up) adds
+        # only start-up time here, and is used for sweeps and the --cfg / --help flags
         try:
-            load(root, overrides)
+            cfg = load(root, overrides)
+            run(cfg, StageContext(stage, root, root, started_s=started))
         except DdtpError as exc:
             fail(exc)
+        return
 
     @hydra.main(config_path=str(conf_dir(root)), config_name="config", version_base="1.3")
     def _task(cfg: DictConfig) -> None:
         hc = HydraConfig.get()
         if hc.mode == RunMode.MULTIRUN:
-            ctx = StageContext(stage, root, Path(hc.runtime.output_dir), Path(hc.sweep.dir))
+            ctx = StageContext(stage, root, Path(hc.runtime.output_dir), Path(hc.sweep.dir), started_s=time.time())
         else:
-            ctx = StageContext(stage, root, root)
+            ctx = StageContext(stage, root, root, started_s=started)
         try:
             run(validate(cfg), ctx)
         except DdtpError as exc:

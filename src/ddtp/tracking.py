@@ -5,15 +5,33 @@ refuses the old ``./mlruns`` file store) with artifacts in a gitignored folder t
 explicitly (``mlartifacts/``).  ``MLFLOW_TRACKING_URI`` overrides both (e.g. a team server with
 a PostgreSQL backend).  Each run carries the composed config as params, the stage's metrics,
 its figures and tables as artifacts, and tags for the git commit and the stage name.
+
+A stage records its run in memory (:class:`RunRecord`) and hands it over when it is done:
+
+- ``tracking.deferred`` (the default for a single run): the record, with copies of its artifact
+  files, goes to a spool folder and a detached process (``python -m ddtp.tracking flush``) writes
+  it to MLflow while DVC moves on to the next stage.  Importing MLflow and opening its store
+  takes 2-3 s, against a few seconds of work for most stages; written later, it overlaps the
+  next stage on the other core.  The run's start and end are the stage's own (its Duration in
+  the UI is the stage's).  Writers take turns on a file lock (SQLite takes one writer at a time).
+  :func:`flush` writes whatever is spooled and waits (``make repro`` and the tests call it).
+- sweeps (Hydra multirun) and ``tracking.deferred: false`` write at once, under the same lock.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import fcntl
+import json
 import os
+import shutil
 import subprocess
+import sys
+import time
+import uuid
 from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +39,8 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 
 PARENT_RUN_FILE = "mlflow_parent_run_id"
+SPOOL_DIR = ".mlflow-spool"        # at the project root, gitignored
+_LOCK = "writer.lock"
 
 
 def flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
@@ -60,120 +80,222 @@ def tracking_uri(cfg: Config, root: Path) -> str:
     return f"sqlite:///{(Path(root) / cfg.tracking.db_file).resolve()}"
 
 
-class RunLogger:
-    """What a stage logs into its run; a no-op when tracking is disabled."""
+def _now_ms() -> int:
+    return int(time.time() * 1000)
 
-    def __init__(self, active: bool) -> None:
-        self.active = active
-        self.run_id: str | None = None
-        self.base_tags: dict[str, str] = {}
-        self.experiment_id: str | None = None
+
+@dataclass
+class RunRecord:
+    """One MLflow run as a stage logged it: written to MLflow by :func:`write_record`."""
+
+    name: str
+    tags: dict[str, str] = field(default_factory=dict)
+    params: dict[str, str] = field(default_factory=dict)
+    metrics: list[tuple[str, float, int, int]] = field(default_factory=list)   # key, value, step, time (ms)
+    artifacts: list[tuple[str, str | None]] = field(default_factory=list)      # file, artifact folder
+    children: list[RunRecord] = field(default_factory=list)
+    start_ms: int = field(default_factory=_now_ms)
+    end_ms: int | None = None
+    status: str = "FINISHED"
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> RunRecord:
+        return cls(name=d["name"], tags=dict(d["tags"]), params=dict(d["params"]),
+                   metrics=[tuple(m) for m in d["metrics"]], artifacts=[tuple(a) for a in d["artifacts"]],  # type: ignore[misc]
+                   children=[cls.from_json(c) for c in d["children"]], start_ms=d["start_ms"], end_ms=d["end_ms"],
+                   status=d["status"])
+
+
+class RunLogger:
+    """What a stage logs into its run (recorded; written when the stage's run ends); a no-op
+    when tracking is disabled."""
+
+    def __init__(self, record: RunRecord | None, files: Path | None = None) -> None:
+        self.record = record
+        self.active = record is not None
+        self._files = files          # where artifact copies go (deferred runs), else None
 
     def metrics(self, values: Mapping[str, float], step: int | None = None) -> None:
-        if not self.active:
+        if self.record is None:
             return
-        import mlflow
-
-        clean = {k: float(v) for k, v in values.items() if v is not None}
-        mlflow.log_metrics(clean, step=step)
+        t = _now_ms()
+        self.record.metrics.extend((k, float(v), int(step or 0), t) for k, v in values.items() if v is not None)
 
     def artifact(self, path: str | os.PathLike[str], folder: str | None = None) -> None:
-        if not self.active:
+        if self.record is None:
             return
-        import mlflow
-
-        mlflow.log_artifact(str(path), artifact_path=folder)
+        src = Path(path)
+        if self._files is not None:   # a copy: the file may be rewritten before the run is written
+            dst = self._files / uuid.uuid4().hex / src.name
+            dst.parent.mkdir(parents=True)
+            shutil.copy2(src, dst)
+            src = dst
+        self.record.artifacts.append((str(src.resolve()), folder))
 
     def tags(self, values: Mapping[str, str]) -> None:
-        if not self.active:
-            return
-        import mlflow
-
-        mlflow.set_tags(dict(values))
+        if self.record is not None:
+            self.record.tags.update({k: str(v) for k, v in values.items()})
 
     @contextlib.contextmanager
     def child(self, name: str, params: Mapping[str, Any] | None = None) -> Iterator[RunLogger]:
         """A nested run under this one (one point of a campaign: its metric history shows as a curve)."""
-        if not self.active:
-            yield RunLogger(active=False)
+        if self.record is None:
+            yield RunLogger(None)
             return
-        import mlflow
-
-        tags = {"mlflow.parentRunId": self.run_id or "", "campaign_point": name,
-                **{k: v for k, v in self.base_tags.items() if k in ("stage", "git_commit", "profile")}}
-        with mlflow.start_run(experiment_id=self.experiment_id, run_name=name, nested=True, tags=tags) as run:
-            if params:
-                mlflow.log_params({k: str(v)[:500] for k, v in params.items()})
-            sub = RunLogger(active=True)
-            sub.run_id = run.info.run_id
-            sub.base_tags = dict(tags)
-            sub.experiment_id = self.experiment_id
-            yield sub
-
-
-def _experiment_id(cfg: Config, root: Path, user_uri: str | None) -> str:
-    import mlflow
-
-    name = cfg.tracking.experiment
-    exp = mlflow.get_experiment_by_name(name)
-    if exp is not None:
-        return str(exp.experiment_id)
-    # on the project's own SQLite store the artifact folder is set explicitly (MLflow would
-    # default to ./mlruns relative to the cwd); a user's server decides its own
-    location = None if user_uri else (Path(root) / cfg.tracking.artifact_dir).resolve().as_uri()
-    return str(mlflow.create_experiment(name, artifact_location=location))
+        tags = {"campaign_point": name, **{k: v for k, v in self.record.tags.items() if k in ("stage", "git_commit", "profile")}}
+        sub = RunRecord(name=name, tags=tags, params={k: str(v)[:500] for k, v in (params or {}).items()})
+        self.record.children.append(sub)
+        try:
+            yield RunLogger(sub, self._files)
+        except BaseException:
+            sub.status = "FAILED"
+            raise
+        finally:
+            sub.end_ms = _now_ms()
 
 
 @contextlib.contextmanager
 def stage_run(cfg: Config, ctx: StageContext, extra_tags: Mapping[str, str] | None = None) -> Iterator[RunLogger]:
-    """Open the stage's MLflow run (a child run inside a sweep) and log the config as params."""
+    """The stage's MLflow run (a child run inside a sweep), with the config as params.
+
+    The run starts when the stage started (``ctx.started_s``) and ends when this block does."""
     if not cfg.tracking.enabled:
-        yield RunLogger(active=False)
+        yield RunLogger(None)
         return
+    tags = {"stage": ctx.stage, "git_commit": git_commit(ctx.root), "profile": cfg.profile_name, **(extra_tags or {})}
+    record = RunRecord(name=ctx.stage, tags=tags, params={k: str(v)[:500] for k, v in flatten(cfg).items()},
+                       start_ms=int(ctx.started_s * 1000) if ctx.started_s else _now_ms())
+    deferred = cfg.tracking.deferred and ctx.sweep_dir is None
+    spool = Path(ctx.root) / SPOOL_DIR
+    files = spool / "files" if deferred else None
+    try:
+        yield RunLogger(record, files)
+    except BaseException:
+        record.status = "FAILED"
+        raise
+    finally:
+        record.end_ms = _now_ms()
+        target = {"uri": tracking_uri(cfg, ctx.root), "experiment": cfg.tracking.experiment,
+                  "artifact_location": None if os.environ.get("MLFLOW_TRACKING_URI")
+                  else (Path(ctx.root) / cfg.tracking.artifact_dir).resolve().as_uri()}
+        if deferred:
+            _spool(spool, record, target)
+        else:
+            with _writer_lock(spool):
+                parent = _sweep_parent(ctx, target)
+                write_record(record, target, parent)
+
+
+# ------------------------------------------------------------------------------ writing ----
+def _spool(spool: Path, record: RunRecord, target: dict[str, Any]) -> None:
+    """Queue the record and start a detached writer."""
+    from ddtp.io import write_text
+
+    spool.mkdir(parents=True, exist_ok=True)
+    name = f"{time.time_ns():020d}-{record.name.replace('/', '_')}.json"
+    write_text(spool / name, json.dumps({"target": target, "run": record.to_json()}))
+    log = open(spool / "writer.log", "a")
+    subprocess.Popen([sys.executable, "-m", "ddtp.tracking", "flush", str(spool.parent)], stdin=subprocess.DEVNULL,
+                     stdout=log, stderr=log, start_new_session=True, close_fds=True,
+                     env={**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"})
+
+
+@contextlib.contextmanager
+def _writer_lock(spool: Path) -> Iterator[None]:
+    spool.mkdir(parents=True, exist_ok=True)
+    with open(spool / _LOCK, "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        yield
+
+
+def flush(root: str | os.PathLike[str]) -> int:
+    """Write every spooled run to MLflow (oldest first) and return how many; waits for a writer
+    that is at it.  A run that fails to write stays in the spool (the error goes to its log)."""
+    spool = Path(root) / SPOOL_DIR
+    if not spool.is_dir():
+        return 0
+    written = 0
+    with _writer_lock(spool):
+        for path in sorted(spool.glob("*.json")):
+            item = json.loads(path.read_text())
+            write_record(RunRecord.from_json(item["run"]), item["target"])
+            for file, _ in _all_artifacts(RunRecord.from_json(item["run"])):
+                shutil.rmtree(Path(file).parent, ignore_errors=True)
+            path.unlink()
+            written += 1
+    return written
+
+
+def _all_artifacts(record: RunRecord) -> Iterator[tuple[str, str | None]]:
+    yield from record.artifacts
+    for c in record.children:
+        yield from _all_artifacts(c)
+
+
+def write_record(record: RunRecord, target: Mapping[str, Any], parent_run_id: str | None = None) -> str:
+    """Write a run and its children to MLflow; returns the run id."""
     os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
-    import mlflow
+    from mlflow.entities import Metric, Param
+    from mlflow.tracking import MlflowClient
 
-    user_uri = os.environ.get("MLFLOW_TRACKING_URI")  # read first: set_tracking_uri exports it
-    mlflow.set_tracking_uri(tracking_uri(cfg, ctx.root))
-    exp_id = _experiment_id(cfg, ctx.root, user_uri)
-    tags = {"stage": ctx.stage, "git_commit": git_commit(ctx.root), "profile": cfg.profile_name}
-    tags.update(extra_tags or {})
-    parent = _sweep_parent(cfg, ctx, exp_id)
-    if parent:
-        tags["mlflow.parentRunId"] = parent
-    with mlflow.start_run(experiment_id=exp_id, run_name=ctx.stage, tags=tags) as run:
-        params = {k: str(v)[:500] for k, v in flatten(cfg).items()}
-        items = list(params.items())
-        for lo in range(0, len(items), 100):
-            mlflow.log_params(dict(items[lo : lo + 100]))
-        logger = RunLogger(active=True)
-        logger.run_id = run.info.run_id
-        logger.base_tags = dict(tags)
-        logger.experiment_id = exp_id
-        yield logger
+    client = MlflowClient(tracking_uri=target["uri"])
+    exp = client.get_experiment_by_name(target["experiment"])
+    exp_id = exp.experiment_id if exp is not None else client.create_experiment(
+        target["experiment"], artifact_location=target["artifact_location"])
+
+    def write(rec: RunRecord, parent: str | None) -> str:
+        tags = dict(rec.tags)
+        if parent:
+            tags["mlflow.parentRunId"] = parent
+        run = client.create_run(exp_id, start_time=rec.start_ms, tags=tags, run_name=rec.name)
+        rid = run.info.run_id
+        params = [Param(k, v) for k, v in rec.params.items()]
+        metrics = [Metric(k, v, t, s) for k, v, s, t in rec.metrics]
+        for lo in range(0, len(params), 100):      # MLflow's limits per batch: 100 params, 1000 metrics
+            client.log_batch(rid, params=params[lo : lo + 100])
+        for lo in range(0, len(metrics), 1000):
+            client.log_batch(rid, metrics=metrics[lo : lo + 1000])
+        for file, folder in rec.artifacts:
+            client.log_artifact(rid, file, artifact_path=folder)
+        for child in rec.children:
+            write(child, rid)
+        client.set_terminated(rid, status=rec.status, end_time=rec.end_ms)
+        return rid
+
+    return write(record, parent_run_id)
 
 
-def _sweep_parent(cfg: Config, ctx: StageContext, exp_id: str) -> str | None:
+def _sweep_parent(ctx: StageContext, target: Mapping[str, Any]) -> str | None:
     """The parent run of a sweep, created once by the first job that gets here."""
     if ctx.sweep_dir is None:
         return None
-    import fcntl
-
-    import mlflow
-    from mlflow.tracking import MlflowClient
-
     ctx.sweep_dir.mkdir(parents=True, exist_ok=True)
     marker = ctx.sweep_dir / PARENT_RUN_FILE
     with open(ctx.sweep_dir / ".mlflow_parent.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if marker.is_file():
             return marker.read_text().strip()
-        client = MlflowClient(tracking_uri=mlflow.get_tracking_uri())
-        run = client.create_run(
-            exp_id,
-            run_name=f"{ctx.stage}-sweep",
-            tags={"stage": ctx.stage, "sweep_dir": str(ctx.sweep_dir), "git_commit": git_commit(ctx.root)},
-        )
-        client.set_terminated(run.info.run_id)
-        marker.write_text(run.info.run_id)
-        return str(run.info.run_id)
+        parent = RunRecord(name=f"{ctx.stage}-sweep", tags={"stage": ctx.stage, "sweep_dir": str(ctx.sweep_dir),
+                                                             "git_commit": git_commit(ctx.root)})
+        parent.end_ms = parent.start_ms
+        rid = write_record(parent, target)
+        marker.write_text(rid)
+        return rid
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m ddtp.tracking flush [ROOT]``: write the spooled runs (what a stage starts)."""
+    args = sys.argv[1:] if argv is None else argv
+    if not args or args[0] != "flush":
+        print("usage: python -m ddtp.tracking flush [project root]", file=sys.stderr)
+        return 2
+    n = flush(args[1] if len(args) > 1 else ".")
+    print(f"ddtp.tracking: {n} run(s) written")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

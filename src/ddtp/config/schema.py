@@ -554,6 +554,7 @@ class DroneConfig:
 @dataclass
 class TrackingConfig:
     enabled: bool = _f()
+    deferred: bool = _f()       # a single run is written to MLflow by a detached process (ddtp.tracking)
     experiment: str = _f()
     db_file: str = _f()
     artifact_dir: str = _f()

@@ -1,0 +1,63 @@
+"""ddtp.tracking: a stage's run recorded, spooled, and written to MLflow by the detached writer."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+from conftest import smoke_config
+from ddtp.cli import StageContext
+from ddtp.tracking import SPOOL_DIR, flush, stage_run
+
+
+def _runs(root):
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=f"sqlite:///{root / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("ddtp")
+    return client, client.search_runs([exp.experiment_id]) if exp else []
+
+
+def _log_a_stage(root, deferred: bool):
+    cfg = smoke_config()
+    cfg = dataclasses.replace(cfg, tracking=dataclasses.replace(cfg.tracking, deferred=deferred))
+    started = time.time() - 2.0
+    ctx = StageContext("demo", root, root, started_s=started)
+    table = root / "table.md"
+    table.write_text("| a |\n|---|\n| 1 |\n")
+    with stage_run(cfg, ctx, {"campaign": "c1"}) as log:
+        log.metrics({"loss": 2.0}, step=1)
+        log.metrics({"loss": 1.0}, step=2)
+        log.artifact(table, "tables")
+        with log.child("point/a", {"c": 0.5}) as child:
+            child.metrics({"rms_um": 9.0}, step=0)
+    table.write_text("rewritten after the stage\n")   # the run keeps what was logged
+    return started
+
+
+def test_a_deferred_run_is_written_by_the_detached_writer(tmp_path):
+    started = _log_a_stage(tmp_path, deferred=True)
+    assert list((tmp_path / SPOOL_DIR).glob("*.json")) or _runs(tmp_path)[1]   # spooled (or already written)
+    for _ in range(60):                       # the detached writer, or this flush, writes it
+        flush(tmp_path)
+        client, runs = _runs(tmp_path)
+        if len(runs) == 2:
+            break
+        time.sleep(1.0)
+    assert not list((tmp_path / SPOOL_DIR).glob("*.json"))
+    (parent,) = [r for r in runs if r.info.run_name == "demo"]
+    (child,) = [r for r in runs if r.info.run_name == "point/a"]
+    assert child.data.tags["mlflow.parentRunId"] == parent.info.run_id
+    assert parent.data.tags["stage"] == "demo" and parent.data.tags["campaign"] == "c1"
+    assert parent.data.params["profile_name"] == "smoke" and child.data.params["c"] == "0.5"
+    assert [m.value for m in client.get_metric_history(parent.info.run_id, "loss")] == [2.0, 1.0]
+    assert abs(parent.info.start_time / 1000 - started) < 0.01      # the run spans the stage's work
+    assert parent.info.end_time >= parent.info.start_time + 2000 and parent.info.status == "FINISHED"
+    art = client.download_artifacts(parent.info.run_id, "tables/table.md", str(tmp_path / "dl"))
+    assert open(art).read().startswith("| a |")
+
+
+def test_an_immediate_run_is_written_before_the_block_ends(tmp_path):
+    _log_a_stage(tmp_path, deferred=False)
+    _, runs = _runs(tmp_path)
+    assert sorted(r.info.run_name for r in runs) == ["demo", "point/a"]
