@@ -112,7 +112,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
 def _optimisation_section(cfg: Config, mdir: Any) -> list[str]:
     """Stage-1 and stage-2 time per shape (the ch2_results runs at Table 2.2's a_max), and the
     side-by-side stage-2 benchmark against IPOPT (bench_stage2)."""
-    from ddtp.pipeline.ch2_results import tag
+    from ddtp.names import a_max_tag as tag
 
     rows = []
     for a in cfg.optim.results.table_a_max:

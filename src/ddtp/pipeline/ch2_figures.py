@@ -24,8 +24,8 @@ from ddtp.config.schema import Config  # noqa: E402
 from ddtp.errors import DataError  # noqa: E402
 from ddtp.geometry.store import load_contours  # noqa: E402
 from ddtp.model.ann import AxisANN  # noqa: E402
-from ddtp.pipeline.ch2_results import tag  # noqa: E402
-from ddtp.pipeline.ch2_tradeoff import GROUPS  # noqa: E402
+from ddtp.names import a_max_tag as tag  # noqa: E402
+from ddtp.names import CH2_GROUPS as GROUPS  # noqa: E402
 from ddtp.plotting.chapter2 import _save, fig_deviation_speed, fig_xy_detail  # noqa: E402
 from ddtp.tracking import stage_run  # noqa: E402
 

@@ -36,15 +36,12 @@ from ddtp.geometry.kinematics import time_optimal_profile
 from ddtp.geometry.references import constant_speed, from_profile
 from ddtp.geometry.store import load_contours
 from ddtp.io import atomic_path, write_json
+from ddtp.names import a_max_tag as tag
 from ddtp.model.ann import AxisANN
 from ddtp.optim.two_stage import hold, optimise_many, project_input
 from ddtp.plant import StageTwin
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
-
-
-def tag(a_max: float) -> str:
-    return f"a_max_{a_max:g}"
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:

@@ -33,13 +33,13 @@ from ddtp.geometry.references import constant_speed  # noqa: E402
 from ddtp.geometry.store import load_contours  # noqa: E402
 from ddtp.io import write_json, write_text  # noqa: E402
 from ddtp.optim.two_stage import hold, project_input  # noqa: E402
-from ddtp.pipeline.ch2_results import tag  # noqa: E402
+from ddtp.names import CH2_GROUPS as GROUPS  # noqa: E402
+from ddtp.names import a_max_tag as tag  # noqa: E402
 from ddtp.plant import StageTwin  # noqa: E402
 from ddtp.plotting.chapter2 import TRACE_STYLE, _save  # noqa: E402
 from ddtp.reports import load_thesis_results, markdown_table  # noqa: E402
 from ddtp.tracking import stage_run  # noqa: E402
 
-GROUPS = {"letters": ("letter_u", "letter_r", "letter_c", "letter_h"), "airfoil": ("airfoil",)}
 
 
 def pooled_l2(contours: dict[str, Any], outputs: dict[str, np.ndarray]) -> float:

@@ -23,7 +23,7 @@ from ddtp.geometry.store import load_contours  # noqa: E402
 from ddtp.io import write_json  # noqa: E402
 from ddtp.optim.receding import solve_stage1_receding  # noqa: E402
 from ddtp.optim.two_stage import check_limits, stage1_problem  # noqa: E402
-from ddtp.pipeline.ch2_tradeoff import GROUPS  # noqa: E402
+from ddtp.names import CH2_GROUPS as GROUPS  # noqa: E402
 from ddtp.plotting.chapter2 import _save  # noqa: E402
 from ddtp.sysid import LTIModel  # noqa: E402
 from ddtp.tracking import stage_run  # noqa: E402

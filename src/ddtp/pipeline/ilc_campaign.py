@@ -27,13 +27,10 @@ from ddtp.errors import DataError
 from ddtp.ilc import ModelProcess, TwinProcess, init, run_trials
 from ddtp.ilc.gradients import ANNGradient
 from ddtp.io import atomic_path, write_json
+from ddtp.names import ilc_run_label as run_label
 from ddtp.pipeline.ilc_common import INITS_FILE, gradient_model, load_ann_pair, load_inits, settings
 from ddtp.plant import StageTwin
 from ddtp.tracking import stage_run
-
-
-def run_label(gradient: str, init: str, c: float) -> str:
-    return f"{gradient}/{init}/c{c:g}"
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:

@@ -18,7 +18,7 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import DataError
 from ddtp.io import atomic_path, write_json, write_text
-from ddtp.pipeline.ilc_campaign import run_label
+from ddtp.names import ilc_run_label as run_label
 from ddtp.plotting.chapter3 import fig_convergence, fig_detail, fig_error_time, fig_stepsize
 from ddtp.reports import fmt, load_thesis_results
 from ddtp.tracking import stage_run

@@ -57,7 +57,7 @@ LETTERS = ("letter_u", "letter_r", "letter_c", "letter_h")
 
 def letters_after_optimisation(cfg: Config, ctx: StageContext, linear: LTIModel, a_max: float) -> dict[str, dict[str, list[float]]]:
     """Prediction errors of both models on the letters' optimised inputs at ``a_max`` (twin outputs)."""
-    from ddtp.pipeline.ch2_results import tag
+    from ddtp.names import a_max_tag as tag
 
     npz = np.load(ctx.inp(cfg.paths.results_dir) / f"{tag(a_max)}.npz")
     names = [n for n in LETTERS if f"{n}/optimised/r" in npz]

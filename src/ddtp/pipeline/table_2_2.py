@@ -9,7 +9,7 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import DataError
 from ddtp.io import read_json, write_json, write_text
-from ddtp.pipeline.ch2_results import tag
+from ddtp.names import a_max_tag as tag
 from ddtp.reports import load_thesis_results, markdown_table
 from ddtp.tracking import stage_run
 
