@@ -165,3 +165,19 @@ def test_compiled_loop_equals_the_numpy_reference_bit_for_bit(cfg, batch_size):
     order = np.argsort([len(r) for r in batch], kind="stable")
     for pos, k in enumerate(order):
         np.testing.assert_array_equal(fast[k], ref[pos])
+
+
+@pytest.mark.parametrize("name, lo, hi", [("exp", -708.0, 0.0), ("exp", -1.0, 44.0), ("tanh", -0.6, 0.6), ("tanh", -30.0, 30.0),
+                                          ("tanh", -1e-3, 1e-3), ("sin", -80.0, 80.0), ("sin", -1.0, 1.0)])
+def test_vectorised_functions_within_two_ulp_of_numpy(name, lo, hi):
+    from ddtp.plant.fastmath import evaluate
+
+    x = np.random.default_rng(3).uniform(lo, hi, 200_000)
+    ref = getattr(np, name)(x)
+    got = evaluate(name, x)
+    ulp = np.abs(got - ref) / np.spacing(np.abs(ref))
+    assert ulp.max() <= 2.0, (name, x[np.argmax(ulp)])
+    if name == "exp":
+        assert evaluate("exp", np.array([-800.0]))[0] == 0.0     # below -708: 0 (the twin's Stribeck term)
+    if name == "tanh":
+        assert np.array_equal(evaluate("tanh", np.array([-50.0, 50.0])), [-1.0, 1.0])

@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 from tqdm.auto import tqdm
 
 from ddtp.config.schema import AxisConfig, PlantConfig
+from ddtp.plant import fastmath
 from ddtp.plant.limits import InputGuard
 
 FloatArray = NDArray[np.float64]
@@ -219,12 +220,9 @@ _X, _V, _MEAS, _MEAS_PREV, _V_EST, _INTEG, _DIST, _R_PREV = range(8)
 _N_STATE = 8
 _PARALLEL_MIN_BATCH = 8      # below this many trajectories one thread beats two
 _NOISE_CHUNK = 1 << 20       # noise samples drawn per call (8 MiB)
-# exp(x) is exactly 0.0 in double precision below this, and tanh(x) exactly +-1.0 beyond +-22
-_EXP_ZERO_BELOW = -746.0
-_TANH_ONE_BEYOND = 22.0
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(parallel=True, cache=True, error_model="numpy")
 def _control_loop(r, noise, state, params, dt, q, alpha_v, alpha_d, log_every, step0, log, blocks):  # pragma: no cover
     """The 10 kHz loop of every (trajectory, axis) pair over ``len(r)`` input samples, in place.
 
@@ -233,12 +231,12 @@ def _control_loop(r, noise, state, params, dt, q, alpha_v, alpha_d, log_every, s
     written at every ``log_every``-th control step, counting from ``step0``.  The pairs are split
     into ``blocks`` contiguous blocks run in parallel.
 
-    Operation for operation the equations of the module docstring, in numpy's order, so the
-    logged outputs are bit-identical to the former numpy loop (``tests/test_twin.py`` checks it
-    against that loop).  Each control step is three passes over a block's pairs: the controller
-    and the arguments of the transcendental functions, then those functions (libm calls, the
-    only part the compiler cannot vectorise), then the mechanics.  Compiled with numba because
-    the loop is sequential in time: numpy over a (b, 2) array per control step spent its time in
+    Operation for operation the equations of the module docstring, in numpy's order
+    (``tests/test_twin.py`` checks the logs against the former numpy loop).  Each control step is
+    three passes over a block's pairs, each vectorised by the compiler: the controller and the
+    arguments of the transcendental functions, those functions (:mod:`ddtp.plant.fastmath`, within
+    2 ulp of the C library's), the mechanics and the encoder.  Compiled with numba because the
+    loop is sequential in time: numpy over a (b, 2) array per control step spent its time in
     per-call overhead (117 us per step at b = 256).
     """
     n, npairs = r.shape
@@ -276,13 +274,11 @@ def _control_loop(r, noise, state, params, dt, q, alpha_v, alpha_d, log_every, s
                     f_stribeck[p] = -(v[p] * v[p]) / vs2[p]
                     f_sign[p] = v[p] * inv_eps[p]
                     f_cog[p] = cog_k[p] * x[p] + cog_ph[p]
-                for p in range(m):  # saturation, friction, cogging: the transcendental functions
-                    f_u[p] = np.tanh(f_u[p])
-                    ea = f_stribeck[p]
-                    f_stribeck[p] = np.exp(ea) if ea > _EXP_ZERO_BELOW else 0.0
-                    ta = f_sign[p]
-                    f_sign[p] = np.tanh(ta) if abs(ta) < _TANH_ONE_BEYOND else (1.0 if ta > 0.0 else -1.0)
-                    f_cog[p] = np.sin(f_cog[p])
+                for p in range(m):  # saturation, friction, cogging (ddtp.plant.fastmath: vectorised)
+                    f_u[p] = fastmath.tanh(f_u[p])
+                    f_stribeck[p] = fastmath.exp(f_stribeck[p])
+                    f_sign[p] = fastmath.tanh(f_sign[p])
+                    f_cog[p] = fastmath.sin(f_cog[p])
                 for p in range(m):  # mechanics and encoder
                     vp = v[p]
                     force = fmax[p] * f_u[p]
