@@ -1,6 +1,7 @@
 # @package _global_
 # smoke: the whole DAG in a few minutes (tests and CI).
 profile_name: smoke
+workers: 1                  # every stage in its own process only: the pieces are too small to pay for starting workers
 excitation:
   random: {count: 12}
   regular: {speeds_per_shape: 1}

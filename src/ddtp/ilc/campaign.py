@@ -9,6 +9,7 @@ fails ends the run with its status, the trials so far kept.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -30,6 +31,7 @@ class TrialRun:
     first: tuple[FloatArray, FloatArray] | None = None     # (u, y) of trial 0
     last: tuple[FloatArray, FloatArray] | None = None      # (u, y) of the last trial
     status: str = "max_iterations"
+    wall_s: float = 0.0                                     # the whole run: trials and SQP steps
 
     @property
     def reduction(self) -> float:
@@ -65,6 +67,37 @@ def run_trials(ilc: OBILC, process: Process, iterations: int,
     if ilc.converged:
         out.status = "converged"
     return out
+
+
+@dataclass
+class ILCJob:
+    """One OB-ILC run: start :func:`ddtp.ilc.init` from ``u0`` and take ``iterations`` steps on
+    ``process`` (which carries its own random generator, so a job gives the same run wherever it runs)."""
+
+    target: FloatArray
+    u0: FloatArray | None
+    model: object            # a GradientModel
+    settings: object         # ILCSettings
+    process: Process
+    iterations: int
+
+
+def run_job(job: ILCJob) -> TrialRun:
+    """:func:`run_trials` for one job."""
+    from ddtp.ilc.obilc import init
+
+    t0 = time.perf_counter()
+    ilc = init(job.target, job.model, job.settings, u0=job.u0)  # type: ignore[arg-type]
+    out = run_trials(ilc, job.process, job.iterations)
+    out.wall_s = time.perf_counter() - t0
+    return out
+
+
+def run_jobs(jobs: list[ILCJob], workers: int = 0) -> list[TrialRun]:
+    """The runs of a campaign side by side (:func:`ddtp.parallel.process_map`), results in order."""
+    from ddtp.parallel import process_map
+
+    return process_map(run_job, jobs, workers)
 
 
 class ModelProcess:

@@ -16,7 +16,6 @@ A run whose QP fails ends with that status; the runs and trials before it stay i
 from __future__ import annotations
 
 import json
-import time
 from typing import Any
 
 import numpy as np
@@ -24,7 +23,8 @@ import numpy as np
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import DataError
-from ddtp.ilc import ModelProcess, TwinProcess, init, run_trials
+from ddtp.ilc import ModelProcess, TwinProcess
+from ddtp.ilc.campaign import ILCJob, run_jobs
 from ddtp.ilc.gradients import ANNGradient
 from ddtp.io import atomic_path, write_json
 from ddtp.names import ilc_run_label as run_label
@@ -45,51 +45,51 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     rate = float(cfg.plant.input_rate_hz)
     models = {g: gradient_model(cfg, ctx.root, g) for g in camp.gradients}
     pc = ic.processes[camp.process]
-    rng = np.random.default_rng(pc.seed)
     if camp.process == "twin":
-        process: Any = TwinProcess(StageTwin(cfg.plant), rng)
+        twin = StageTwin(cfg.plant)
+        make_process: Any = lambda rng: TwinProcess(twin, rng)  # noqa: E731
     else:
         assert pc.model is not None and pc.disturbance_um is not None
         truth = ANNGradient(load_ann_pair(ctx.inp(pc.model), rate), name="NL2")
-        process = ModelProcess(truth.predict, pc.disturbance_um * 1e-6, rng)
+        make_process = lambda rng: ModelProcess(truth.predict, pc.disturbance_um * 1e-6, rng)  # noqa: E731
     c_values = list(camp.c) or [ic.step.c]
+    plan = [(g, init_name, c) for g in camp.gradients for init_name in camp.inits for c in c_values]
+    # every run its own noise stream, spawned from the process's seed in the order of the plan: the
+    # same numbers however many runs go side by side
+    streams = np.random.SeedSequence(pc.seed).spawn(len(plan))
+    jobs = [ILCJob(inits[f"{camp.duration}/{i}/target"], inits[f"{camp.duration}/{i}/u0"], models[g],
+                   settings(cfg, c=c, iterations=camp.iterations), make_process(np.random.default_rng(seq)), camp.iterations)
+            for (g, i, c), seq in zip(plan, streams)]
+    results = run_jobs(jobs, cfg.workers)
     arrays: dict[str, np.ndarray] = {}
     runs: dict[str, Any] = {}
     with stage_run(cfg, ctx, {"campaign": name}) as log:
-        for g in camp.gradients:
-            for init_name in camp.inits:
-                target = inits[f"{camp.duration}/{init_name}/target"]
-                u0 = inits[f"{camp.duration}/{init_name}/u0"]
-                arrays[f"{init_name}/target"] = target
-                for c in c_values:
-                    label = run_label(g, init_name, c)
-                    ilc = init(target, models[g], settings(cfg, c=c, iterations=camp.iterations), u0=u0)
-                    t0 = time.perf_counter()
-                    with log.child(label, {"gradient": g, "init": init_name, "c": c, "process": camp.process,
-                                           "campaign": name}) as child:
-                        res = run_trials(ilc, process, camp.iterations,
-                                         on_trial=lambda k, rms, child=child: child.metrics({"rms_um": rms}, step=k))
-                        wall = time.perf_counter() - t0
-                        recs = res.records
-                        summary = {
-                            "gradient": models[g].name, "init": init_name, "c": c, "status": res.status,
-                            "rms_um": res.rms_um, "rms_before_um": res.rms_um[0], "rms_after_um": res.rms_um[-1],
-                            "reduction": res.reduction, "trials": len(res.rms_um), "wall_s": wall,
-                            "jacobian_s_median": float(np.median([r.jacobian_s for r in recs])) if recs else None,
-                            "qp_s_median": float(np.median([r.qp_s for r in recs])) if recs else None,
-                            "qp_iterations_median": float(np.median([r.qp_iterations for r in recs])) if recs else None,
-                            "step_s_median": float(np.median([r.jacobian_s + r.qp_s for r in recs])) if recs else None,
-                            "qp_inaccurate": sum("inaccurate" in r.status for r in recs),
-                        }
-                        child.metrics({"rms_before_um": summary["rms_before_um"], "rms_after_um": summary["rms_after_um"],
-                                       "reduction": summary["reduction"]})
-                    runs[label] = summary
-                    arrays[f"{label}/rms_um"] = np.asarray(res.rms_um)
-                    assert res.first is not None and res.last is not None
-                    arrays[f"{label}/u_first"], arrays[f"{label}/y_first"] = res.first
-                    arrays[f"{label}/u_last"], arrays[f"{label}/y_last"] = res.last
-                    print(f"{name} {label}: rms {res.rms_um[0]:.1f} -> {res.rms_um[-1]:.1f} um in "
-                          f"{len(res.rms_um) - 1} iterations ({res.status}), {wall:.1f} s")
+        for (g, init_name, c), job, res in zip(plan, jobs, results):
+            label = run_label(g, init_name, c)
+            arrays[f"{init_name}/target"] = job.target
+            with log.child(label, {"gradient": g, "init": init_name, "c": c, "process": camp.process, "campaign": name}) as child:
+                for k, rms in enumerate(res.rms_um):
+                    child.metrics({"rms_um": rms}, step=k)
+                recs = res.records
+                summary = {
+                    "gradient": models[g].name, "init": init_name, "c": c, "status": res.status,
+                    "rms_um": res.rms_um, "rms_before_um": res.rms_um[0], "rms_after_um": res.rms_um[-1],
+                    "reduction": res.reduction, "trials": len(res.rms_um), "wall_s": res.wall_s,
+                    "jacobian_s_median": float(np.median([r.jacobian_s for r in recs])) if recs else None,
+                    "qp_s_median": float(np.median([r.qp_s for r in recs])) if recs else None,
+                    "qp_iterations_median": float(np.median([r.qp_iterations for r in recs])) if recs else None,
+                    "step_s_median": float(np.median([r.jacobian_s + r.qp_s for r in recs])) if recs else None,
+                    "qp_inaccurate": sum("inaccurate" in r.status for r in recs),
+                }
+                child.metrics({"rms_before_um": summary["rms_before_um"], "rms_after_um": summary["rms_after_um"],
+                               "reduction": summary["reduction"]})
+            runs[label] = summary
+            arrays[f"{label}/rms_um"] = np.asarray(res.rms_um)
+            assert res.first is not None and res.last is not None
+            arrays[f"{label}/u_first"], arrays[f"{label}/y_first"] = res.first
+            arrays[f"{label}/u_last"], arrays[f"{label}/y_last"] = res.last
+            print(f"{name} {label}: rms {res.rms_um[0]:.1f} -> {res.rms_um[-1]:.1f} um in "
+                  f"{len(res.rms_um) - 1} iterations ({res.status}), {res.wall_s:.1f} s")
         metrics = {"campaign": name, "process": camp.process, "duration": camp.duration,
                    "samples": int(len(next(iter(arrays.values())))), "runs": runs}
         arrays["summary_json"] = np.array(json.dumps(metrics))
