@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 export MLFLOW_DISABLE_TELEMETRY := true
 
-.PHONY: install repro test timing ui clean-multirun
+.PHONY: install repro test timing bench-stage2 ui clean-multirun
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -26,6 +26,11 @@ test: install
 
 timing: install   # the whole DAG from clean, stage by stage -> reports/metrics/pipeline_timing.json, benchmarks.md
 	PATH="$(CURDIR)/$(BIN):$$PATH" python scripts/time_pipeline.py
+	$(BIN)/python -m ddtp.tracking flush
+
+bench-stage2: install   # stage 2 against IPOPT, long: three shapes, both axes, 10 min of CPU per IPOPT solve (~2 h)
+	$(BIN)/python stages/bench_stage2.py benchmarks.ipopt_max_cpu_s=600 benchmarks.stage2.shapes=[letter_r,letter_h,airfoil] \
+	  benchmarks.stage2.report=benchmarks_stage2_long
 	$(BIN)/python -m ddtp.tracking flush
 
 ui: install

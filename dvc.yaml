@@ -290,7 +290,7 @@ stages:
       - ${paths.metrics_dir}/train_nl2_gen1.json
       - ${paths.metrics_dir}/ch2_results_a_max_1.json
       - ${paths.metrics_dir}/ch2_results_a_max_3.json
-      - ${paths.metrics_dir}/bench_stage2.json
+      - ${paths.metrics_dir}/benchmarks_stage2.json
       - ${paths.metrics_dir}/ilc_sim_models.json
       - ${paths.metrics_dir}/ilc_sim_inits.json
       - ${paths.metrics_dir}/ilc_sim_stepsize.json
@@ -316,8 +316,8 @@ stages:
       - ${paths.metrics_dir}/benchmarks.json:
           cache: false
 
-  # Stage 2 (2.10): our Gauss-Newton SQP against IPOPT (exact and limited-memory Hessian) on one
-  # instance (letter r, generation-1 ANN); writes reports/benchmarks_stage2.md.
+  # Stage 2 (2.10): our Gauss-Newton SQP against IPOPT (exact and limited-memory Hessian), the short
+  # version (conf/benchmarks stage2; `make bench-stage2` runs the long one outside the DAG)
   bench_stage2:
     cmd: python stages/bench_stage2.py
     deps:
@@ -336,12 +336,13 @@ stages:
           results.ann]
       - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [benchmarks, optim]
+      - conf/benchmarks/default.yaml: [stage2]
       - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
     outs:
       - ${paths.reports_dir}/benchmarks_stage2.md:
           cache: false
     metrics:
-      - ${paths.metrics_dir}/bench_stage2.json:
+      - ${paths.metrics_dir}/benchmarks_stage2.json:
           cache: false
 
   # Sec. 2.5: every test shape at one a_max (stage 1 -> stage 2 -> twin, with the baselines);

@@ -81,3 +81,29 @@ def test_input_smoothness_term_smooths_the_input_and_is_scored():
     assert smooth_p.merit(g, smooth.r_m * 1e6) > rough_p.merit(g)  # same output, plus w ||D2 r||^2 > 0
     with pytest.raises(ValueError, match="needs the input"):
         smooth_p.merit(g)
+
+
+def test_smoothed_jacobian_is_the_mean_of_the_jacobians_it_samples():
+    from ddtp.model.sensitivity import smoothed_jacobian
+
+    model = toy_model()
+    rng = np.random.default_rng(1)
+    r = 0.01 + np.cumsum(rng.normal(0.0, 2e-5, 50))
+    exact = output_and_jacobian(model, r, 3)[1]
+    np.testing.assert_allclose(smoothed_jacobian(model, r, 3, 1e-6, 1, np.random.default_rng(0)), exact, atol=1e-12)
+    sigma, k = 5e-6, 5
+    pts = np.random.default_rng(7).normal(0.0, sigma, size=(k - 1, len(r)))
+    by_hand = (exact + sum(output_and_jacobian(model, r + e, 3)[1] for e in pts)) / k
+    np.testing.assert_allclose(smoothed_jacobian(model, r, 3, sigma, k, np.random.default_rng(7)), by_hand, atol=1e-6)
+    # still offset-free on average: each row sums to one
+    np.testing.assert_allclose(smoothed_jacobian(model, r, 3, sigma, k, np.random.default_rng(7)).sum(axis=1), 1.0, atol=1e-5)
+
+
+def test_sqp_with_a_smoothed_jacobian_decreases_the_exact_merit():
+    ap = toy_problem()
+    sol = solve_axis(ap, Stage2Settings(jacobian_smoothing_um=0.5, jacobian_samples=4))
+    phis = [phi for _, phi in sol.stats["history"]]
+    assert all(b <= a + 1e-9 for a, b in zip(phis, phis[1:]))
+    g, _ = ap.gamma(sol.r_m * 1e6, jacobian=False)
+    assert sol.objective == ap.merit(g, sol.r_m * 1e6) < 0.5 * sol.stats["objective_initial_um2"]
+    assert sol.stats["criticality_um2"] is not None and sol.stats["criticality_um2"] >= 0

@@ -20,10 +20,12 @@ stage2:
   tolerance_penalty: 100.0    # per um of excess over mu (objective in um^2)
   limit_penalty: 100.0        # per um of violation of (2.10d-f); 1e4 makes OSQP take 15k iterations
   trust_radius_um: 100.0
-  osqp_eps_abs: 1.0e-3
-  osqp_eps_rel: 1.0e-4
+  osqp_eps_abs: 1.0e-2        # um; with 1e-3 / 1e-4 each QP took 2-3x the OSQP iterations, the objectives no better
+  osqp_eps_rel: 1.0e-3
   input_smoothness: 1.0       # + w ||D2 r||^2 (um^2 per um^2), not in (2.10) (0 is the thesis's problem): without it
                               # stage 2 exploits the ANN with chattering inputs (letter h a_max 1, gen-3 ANN: twin L2 51 -> 33 um)
+  jacobian_smoothing_um: 0.5  # the SQP's model takes the network's slope averaged over r + N(0, sigma^2) (ddtp.optim.stage2):
+  jacobian_samples: 4         # the exact slope holds only inside one linear region of the LeakyReLU network
 results:                      # the ch2_results stage (Table 2.2, Sec. 2.5)
   shapes: [letter_u, letter_r, letter_c, letter_h, airfoil]
   ann: models/ann/nl2_gen3    # generation 3 of the retraining cycle (dvc.yaml: retrain_inputs, train_opt)

@@ -13,7 +13,7 @@ train:
   max_windows: 2000000
   eval_windows: 200000
 benchmarks:
-  ipopt_max_cpu_s: 60.0      # bench_stage2: IPOPT's CPU budget per solve (4 solves)  # At 300 s (commit d77e7c5) L-BFGS ended 4 % below ours on x, 1 % above on y; exact 23 %, 18 % above
+  ipopt_max_cpu_s: 20.0      # bench_stage2: IPOPT's CPU budget per solve
 retrain: {}                 # conf/retrain/default.yaml as it is
 optim: {}                   # conf/optim/default.yaml as it is
 ilc: {}                     # conf/ilc/default.yaml as it is

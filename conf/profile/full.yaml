@@ -13,7 +13,7 @@ train:
   max_windows: 20000000
   eval_windows: 1000000
 benchmarks:
-  ipopt_max_cpu_s: 300.0      # bench_stage2: IPOPT's CPU budget per solve (4 solves)
+  ipopt_max_cpu_s: 600.0      # bench_stage2: IPOPT's CPU budget per solve
 retrain:
   a_max_m_s2: [0.5, 1.0, 2.0, 3.0]
 optim: {}

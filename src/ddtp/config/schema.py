@@ -253,6 +253,8 @@ class Stage2Config:
     osqp_eps_abs: float = _f(**POS)
     osqp_eps_rel: float = _f(**POS)
     input_smoothness: float = _f(**NONNEG)
+    jacobian_smoothing_um: float = _f(**NONNEG)
+    jacobian_samples: int = _f(ge=1)
 
 
 @dataclass
@@ -306,10 +308,19 @@ class ContourConfig:
 
 
 @dataclass
+class BenchStage2Config:
+    shapes: list[str] = _f()
+    a_max_m_s2: float = _f(**POS)
+    tolerance: float = _f(gt=0.0, le=1.0)     # "within 1 % of the best objective"
+    report: str = _f()                        # reports/<report>.md and metrics/<report>.json
+
+
+@dataclass
 class BenchmarksConfig:
     twin_batch_sizes: list[int] = _f(ge=1)
     seed: int = _f(ge=0)
     ipopt_max_cpu_s: float = _f(**POS)
+    stage2: BenchStage2Config = field(default_factory=BenchStage2Config)
 
 
 # ----------------------------------------------------------------------------------- ilc ----

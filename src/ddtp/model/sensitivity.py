@@ -80,3 +80,31 @@ def output_and_jacobian(model: AxisANN, r: FloatArray, tail: int = 0, jacobian: 
     rows = np.broadcast_to(np.arange(n_out)[:, None], idx.shape)
     np.add.at(jac, (rows, idx), gw.cpu().numpy())
     return gamma, jac
+
+
+def smoothed_jacobian(model: AxisANN, r: FloatArray, tail: int, sigma_m: float, samples: int,
+                      rng: np.random.Generator) -> FloatArray:
+    """The mean of dgamma/dr at r and at ``samples - 1`` perturbations r + e, e ~ N(0, sigma^2 I):
+    the slope of the network over a neighbourhood of r rather than inside the one linear region
+    of the LeakyReLU network that r falls in (a Monte-Carlo estimate of the Jacobian of the
+    network smoothed by a Gaussian).  All points go through the network in one batched pass.
+    """
+    r = np.asarray(r, dtype=float)
+    n, h = len(r), model.spec.history
+    n_out = n + tail
+    pts = np.vstack([r, r + rng.normal(0.0, sigma_m, size=(samples - 1, n))]) if samples > 1 else r[None, :]
+    idx = window_index(n, n_out, h)
+    device = model.device
+    inv = inverse_input_scale(model.scaling, device)
+    w = torch.as_tensor(pts, device=device)[:, torch.as_tensor(idx, device=device)].reshape(-1, h)   # (S n_out, h)
+    feats = ((w - w[:, -1:]) * inv).float().detach().requires_grad_(True)
+    model.net.eval()
+    with torch.enable_grad():
+        (g,) = torch.autograd.grad(model.net(feats).sum(), feats)
+    gw = g.double() * inv[None, :] * model.scaling.output_scale_m
+    gw[:, -1] += 1.0 - gw.sum(dim=1)
+    gw = gw.reshape(len(pts), n_out, h).mean(dim=0).cpu().numpy()
+    jac = np.zeros((n_out, n))
+    rows = np.broadcast_to(np.arange(n_out)[:, None], idx.shape)
+    np.add.at(jac, (rows, idx), gw)
+    return jac

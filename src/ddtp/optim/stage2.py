@@ -46,7 +46,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from ddtp.model.ann import AxisANN
-from ddtp.model.sensitivity import output_and_jacobian, window_index
+from ddtp.model.sensitivity import output_and_jacobian, smoothed_jacobian, window_index
 
 FloatArray = NDArray[np.float64]
 UM = 1e6  # metres -> micrometres inside the QPs
@@ -62,7 +62,10 @@ class Stage2Settings:
     limit_penalty: float = 100.0         # rho of (2.10e, f) and the workspace
     trust_radius_um: float = 100.0       # initial Delta
     min_trust_radius_um: float = 1.0e-3
-    rel_tolerance: float = 1.0e-6        # stop when the predicted decrease < rel_tolerance * phi
+    rel_tolerance: float = 1.0e-6        # first-order optimal when chi <= rel_tolerance * phi
+    criticality_radius_um: float = 1.0   # the step bound of the criticality measure chi (solve_axis)
+    jacobian_smoothing_um: float = 0.0   # sigma of the smoothed Jacobian (0: the exact one); see solve_axis
+    jacobian_samples: int = 4            # points it averages over (r and samples - 1 perturbations)
     accept_ratio: float = 0.1
     osqp_eps_abs: float = 1.0e-3
     osqp_eps_rel: float = 1.0e-4
@@ -344,19 +347,58 @@ def project_onto_input_limits(r_um: FloatArray, v_in_um: float, a_in_um: float) 
 
 
 def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisSolution:
-    """Trust-region Gauss-Newton SQP for one axis (module docstring)."""
+    """Trust-region Gauss-Newton SQP for one axis (module docstring).
+
+    Stops on a first-order optimality measure: the criticality chi(r) = phi(r) - min_{|d| <=
+    Delta_c} m_r(d), the decrease the model m_r (the QP's objective, exact L1 penalties included)
+    predicts within a fixed box Delta_c = ``criticality_radius_um``; r is first-order stationary
+    for phi exactly when chi = 0 (Yuan's measure for composite non-smooth problems).  The solve is
+    ``converged`` when chi <= ``rel_tolerance`` * phi: read off the iteration's own QP while the
+    trust radius is at least Delta_c (its predicted decrease bounds chi from above), from one more
+    QP at Delta_c once the radius is smaller.  A radius below ``min_trust_radius_um`` with chi
+    still above the tolerance is ``stalled`` (the model predicts a decrease that the network does
+    not deliver at any step size: a kink of the piecewise-linear network), reported as such.
+    ``stats["criticality_um2"]`` is the last chi, ``stats["criticality_history"]`` every one.
+
+    With ``jacobian_smoothing_um`` = sigma > 0 the model's slope J is the network's Jacobian
+    averaged over r and ``jacobian_samples`` - 1 fixed Gaussian perturbations of it
+    (:func:`ddtp.model.sensitivity.smoothed_jacobian`): the exact Jacobian of a LeakyReLU network
+    is the slope of the one linear region r lies in, regions a fraction of a micrometre wide, and
+    a step the trust region allows crosses many of them.  Measured on letters r and h and the
+    airfoil (gen-3 ANN, both axes), sigma 0.5 um ended on lower merits than the exact Jacobian
+    in 5 of 6 solves, in fewer QPs.  Steps are still accepted on the exact merit.
+    """
     s = settings or Stage2Settings()
     t0 = time.perf_counter()
     r = project_inputs(ap, ap.r_init_um.copy())
-    gamma, jac = ap.gamma(r)
+
+    def linearise(r_um: FloatArray) -> tuple[FloatArray, FloatArray]:
+        g, j = ap.gamma(r_um)
+        if s.jacobian_smoothing_um > 0 and s.jacobian_samples > 1:
+            rng = np.random.default_rng(0)        # the same perturbations at every iterate: a deterministic model
+            j = smoothed_jacobian(ap.model, r_um / UM, ap.tail, s.jacobian_smoothing_um / UM, s.jacobian_samples, rng)
+        return g, j
+
+    gamma, jac = linearise(r)
     phi = ap.merit(gamma, r)
     qp = _AxisQP(ap, s)
     radius = s.trust_radius_um
     history = [(0.0, phi)]
+    chis: list[tuple[int, float]] = []
     phi0 = phi
     status, success = "max_iterations", False
     it = qp_iter = rejected = 0
     t_jac = t_qp = 0.0
+
+    def criticality() -> float | None:
+        """chi at Delta_c, from a QP of its own; None if that QP failed."""
+        nonlocal t_qp, qp_iter
+        tq = time.perf_counter()
+        d_c, _, k_c = qp.solve(jac, gamma - ap.target_um, r, s.criticality_radius_um)
+        t_qp += time.perf_counter() - tq
+        qp_iter += k_c
+        return None if d_c is None else max(phi - ap.merit(gamma + jac @ d_c, r + d_c), 0.0)
+
     for it in range(1, s.max_iterations + 1):
         e0 = gamma - ap.target_um
         tq = time.perf_counter()
@@ -367,17 +409,19 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
             status = f"qp_failed: OSQP {qp_status} at iteration {it}"
             break
         pred = phi - ap.merit(gamma + jac @ d, r + d)
-        if pred <= s.rel_tolerance * max(phi, 1.0):
+        tol = s.rel_tolerance * max(phi, 1.0)
+        if radius >= s.criticality_radius_um and pred <= tol:
+            chis.append((it, max(pred, 0.0)))
             status, success = "converged", True
             break
         tj = time.perf_counter()
         g_new, _ = ap.gamma(r + d, jacobian=False)
         phi_new = ap.merit(g_new, r + d)
-        ratio = (phi - phi_new) / pred
+        ratio = (phi - phi_new) / pred if pred > 0 else -1.0
         step = float(np.max(np.abs(d)))
         if ratio >= s.accept_ratio:
             r = r + d
-            gamma, jac = ap.gamma(r)
+            gamma, jac = linearise(r)
             phi = phi_new
         else:
             rejected += 1
@@ -387,8 +431,16 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
         elif ratio > 0.75 and step >= 0.9 * radius:
             radius *= 2.0
         history.append((time.perf_counter() - t0, phi))
+        if radius < s.criticality_radius_um and ratio < s.accept_ratio:
+            chi = criticality()
+            if chi is not None:
+                chis.append((it, chi))
+                if chi <= s.rel_tolerance * max(phi, 1.0):
+                    status, success = "converged", True
+                    break
         if radius < s.min_trust_radius_um:
-            status, success = "converged (trust region below its minimum)", True
+            last = chis[-1][1] if chis else float("nan")
+            status = f"stalled: trust region below {s.min_trust_radius_um:g} um with criticality {last:.3g} um^2"
             break
         if time.perf_counter() - t0 > s.time_limit_s:
             status = "time_limit"
@@ -398,6 +450,7 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
         r_m=r / UM, gamma_m=gamma / UM, objective=phi, success=success, status=status,
         stats={"iterations": it, "rejected_steps": rejected, "qp_iterations": qp_iter, "solve_s": wall,
                "qp_s": t_qp, "model_s": t_jac, "objective_initial_um2": phi0, "objective_um2": phi,
+               "criticality_um2": chis[-1][1] if chis else None, "criticality_history": chis,
                "history": history},
     )
 

@@ -114,12 +114,13 @@ def casadi_network(model: AxisANN) -> Callable[[ca.MX], ca.MX]:
 
 
 class _IterationRecorder(ca.Callback):
-    """IPOPT's iteration callback: wall time and IPOPT's objective at each iterate."""
+    """IPOPT's iteration callback: wall time, IPOPT's objective and the input r at each iterate."""
 
-    def __init__(self, nx: int, ng: int, t0: list[float]) -> None:
+    def __init__(self, nx: int, ng: int, t0: list[float], n_r: int) -> None:
         ca.Callback.__init__(self)
-        self.nx, self.ng, self.t0 = nx, ng, t0
+        self.nx, self.ng, self.t0, self.n_r = nx, ng, t0, n_r
         self.history: list[tuple[float, float]] = []
+        self.inputs: list[FloatArray] = []
         self.construct("ddtp_ipopt_iterations", {})
 
     def get_n_in(self) -> int:
@@ -146,7 +147,21 @@ class _IterationRecorder(ca.Callback):
 
     def eval(self, arg: list[ca.DM]) -> list[ca.DM]:
         self.history.append((time.perf_counter() - self.t0[0], float(arg[ca.nlpsol_out().index("f")])))
+        self.inputs.append(np.asarray(arg[ca.nlpsol_out().index("x")], dtype=float).ravel()[: self.n_r].copy())
         return [ca.DM(0)]
+
+
+def _scored_history(ap: AxisProblem, recorder: _IterationRecorder) -> list[tuple[float, float]]:
+    """Every iterate scored as the SQP is scored (:meth:`AxisProblem.merit` of the torch model); an
+    iterate outside the machine's input limits (hard constraints, which IPOPT's interior iterates
+    may not yet meet) scores infinity."""
+    di1, di2 = input_difference_operators(ap.n)
+    out = []
+    for (t, _), r in zip(recorder.history, recorder.inputs):
+        ok = np.all(np.abs(di1 @ r) <= ap.v_in_um * (1 + 1e-9) + 1e-9) and np.all(np.abs(di2 @ r) <= ap.a_in_um * (1 + 1e-9) + 1e-9)
+        g, _ = ap.gamma(r, jacobian=False)
+        out.append((t, ap.merit(g, r) if ok else float("inf")))
+    return out
 
 
 def _scatter_jacobian(n: int, n_out: int, h: int, grad_w: ca.MX) -> ca.MX:
@@ -302,7 +317,7 @@ def solve_axis_ipopt(
     gamma_fn = ca.Function("gamma", [nlp.r], [nlp.gamma])
 
     t0 = [0.0]
-    recorder = _IterationRecorder(nx, nlp.g.size1(), t0)
+    recorder = _IterationRecorder(nx, nlp.g.size1(), t0, n)
     derivative_fns = dict(nlp.derivatives)
     if hessian != "exact":
         derivative_fns.pop("hess_lag", None)
@@ -345,7 +360,8 @@ def solve_axis_ipopt(
             "objective_ipopt_um2": float(sol["f"]),     # slack form, float64 CasADi network
             "objective_casadi_merit_um2": ap.merit(g_ca, r_opt),
             "gamma_float32_vs_float64_um": float(np.max(np.abs(g_torch - g_ca))),
-            "history": recorder.history,                # (wall s, IPOPT's f) per iterate
+            "history": _scored_history(ap, recorder),   # (wall s, the SQP's merit) per iterate: one scoring for both
+            "history_ipopt": recorder.history,          # (wall s, IPOPT's own f) per iterate
             "inf_pr": list(st.get("iterations", {}).get("inf_pr", [])),
             # where the time goes: CasADi's evaluations of the NLP's functions vs IPOPT itself
             **{f"{k[7:]}_s": float(v) for k, v in st.items() if k.startswith("t_wall_")},

@@ -102,7 +102,8 @@ def stage2_settings(cfg: OptimConfig) -> Stage2Settings:
     return Stage2Settings(
         max_iterations=s2.max_iterations, tolerance_penalty=s2.tolerance_penalty, limit_penalty=s2.limit_penalty,
         trust_radius_um=s2.trust_radius_um, osqp_eps_abs=s2.osqp_eps_abs, osqp_eps_rel=s2.osqp_eps_rel,
-        input_smoothness=s2.input_smoothness,
+        input_smoothness=s2.input_smoothness, jacobian_smoothing_um=s2.jacobian_smoothing_um,
+        jacobian_samples=s2.jacobian_samples,
     )
 
 

@@ -1,21 +1,26 @@
-"""Stage ``bench_stage2``: our Gauss-Newton SQP against IPOPT on the same stage-2 instance.
+"""Stage ``bench_stage2``: our Gauss-Newton SQP against IPOPT on the same stage-2 instances.
 
-The instance: letter r at a_max = ``optim.a_max_m_s2``, stage 1 with the linear model, the
-surrogate target (2.9) at 400 Hz, one axis at a time with the generation-1 ANN (117,322
-weights), held tail included.  Solvers, one run each on the same cores:
+Instances: each shape of ``benchmarks.stage2.shapes`` at ``benchmarks.stage2.a_max_m_s2``: stage 1
+with the linear model, the surrogate target (2.9) at the input rate, stage 1's input as the
+start, both axes, the held tail included, the ANN ``optim.results.ann``.  Solvers, one run each:
 
-- ours (:func:`ddtp.optim.stage2.solve_axis`), default settings;
-- IPOPT, exact Hessian, and IPOPT, limited-memory (L-BFGS) Hessian
-  (:func:`ddtp.optim.stage2_ipopt.solve_axis_ipopt`, lifted formulation, structured
-  derivatives: the fairest configuration found, see that module).
+- ours (:func:`ddtp.optim.stage2.solve_axis`), the pipeline's settings; it stops on its
+  first-order criticality measure (or reports that it stalled);
+- IPOPT with the exact Hessian and IPOPT with its limited-memory (L-BFGS) Hessian
+  (:func:`ddtp.optim.stage2_ipopt.solve_axis_ipopt`: lifted formulation, structured derivatives),
+  each with up to ``benchmarks.ipopt_max_cpu_s`` of CPU.
 
-Reported per axis: final objective (one scoring function for all: the exact penalty merit of
-the torch model), iterations, wall time, and the time each needed to reach the worse of the two
-final objectives within 0.1 % ("time to equal objective").
+Every iterate of every solver is scored by one function (the SQP's exact-penalty merit of the
+torch network; :func:`ddtp.optim.compare.compare`): per instance and axis the table gives the best
+objective any solver reached, each solver's gap to it and its time to come within
+``benchmarks.stage2.tolerance`` of it, and that time over ours.  The DAG runs the short version
+(the default profile's CPU budget); ``make bench-stage2`` runs the long one (10 min of CPU per
+IPOPT solve) into ``reports/benchmarks_stage2_long.md``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import platform
 from typing import Any
 
@@ -24,79 +29,94 @@ import torch
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
+from ddtp.errors import DataError
 from ddtp.geometry.store import load_contours
 from ddtp.io import write_json, write_text
 from ddtp.model.ann import AxisANN
+from ddtp.optim.compare import SolverRun, compare
 from ddtp.optim.stage1 import solve_stage1, surrogate_target
 from ddtp.optim.stage2 import Stage2Problem, axis_problems, solve_axis
 from ddtp.optim.stage2_ipopt import solve_axis_ipopt
-from ddtp.optim.two_stage import stage1_problem, stage2_settings, workspace_of
+from ddtp.optim.two_stage import project_input, stage1_problem, stage2_settings, workspace_of
 from ddtp.reports import markdown_table
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
-SHAPE = "letter_r"
-
-
-def time_to(history: list[tuple[float, float]], target: float) -> float | None:
-    """First wall time at which the objective history is at or below ``target``."""
-    for t, f in history:
-        if f <= target:
-            return float(t)
-    return None
+OURS = "ours (GN-SQP + OSQP)"
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
-    oc = cfg.optim
-    contour = load_contours(ctx.inp(cfg.paths.geometry))[SHAPE]
+    bc = cfg.benchmarks.stage2
+    oc = dataclasses.replace(cfg.optim, a_max_m_s2=bc.a_max_m_s2)
+    contours = load_contours(ctx.inp(cfg.paths.geometry))
+    missing = [s for s in bc.shapes if s not in contours]
+    if missing:
+        raise DataError(ctx.inp(cfg.paths.geometry), f"holds no contour named {missing} (benchmarks.stage2.shapes)")
     lti = LTIModel.load(ctx.inp(cfg.paths.linear_model))
     folder = ctx.inp(oc.results.ann)
-    models = (AxisANN.load(folder / "x.pt"), AxisANN.load(folder / "y.pt"))
-    res1 = solve_stage1(stage1_problem(contour, lti, oc, cfg.plant), {"ipopt.max_iter": oc.stage1.max_iter})
+    expect = {"history": cfg.model.history, "rate_hz": float(cfg.plant.input_rate_hz)}
+    models = (AxisANN.load(folder / "x.pt", expect), AxisANN.load(folder / "y.pt", expect))
     rate = float(cfg.plant.input_rate_hz)
-    xi_bar = surrogate_target(contour, res1, rate)
-    t = np.arange(len(xi_bar)) / rate
-    r1 = np.column_stack([np.interp(t, res1.t_s, res1.r_m[:, j]) for j in range(2)])
     settings = stage2_settings(oc)
-    p2 = Stage2Problem(xi_bar, r1, models, 1.0 / rate, oc.tolerance_m, workspace_of(cfg.plant), oc.v_max_m_s,
-                       oc.a_max_m_s2, oc.v_max_m_s, oc.input_limit_margin * cfg.plant.limits.a_abs_max_m_s2,
-                       tail=int(round(oc.settle_s * rate)))
     rows: list[dict[str, Any]] = []
-    for axis, ap in zip("xy", axis_problems(p2, settings)):
-        sols = {
-            "ours (GN-SQP + OSQP)": solve_axis(ap, settings),
-            "IPOPT exact Hessian": solve_axis_ipopt(ap, hessian="exact", max_cpu_time_s=cfg.benchmarks.ipopt_max_cpu_s),
-            "IPOPT limited-memory": solve_axis_ipopt(ap, hessian="limited-memory", max_cpu_time_s=cfg.benchmarks.ipopt_max_cpu_s),
-        }
-        ours = sols["ours (GN-SQP + OSQP)"]
-        for name, s in sols.items():
-            if name.startswith("IPOPT"):
-                level = max(s.objective, ours.objective) * 1.001
-                t_ours = time_to(ours.stats["history"], level)
-                t_ipopt = time_to(s.stats.get("history", []), level) if s.stats.get("history") else s.stats["solve_s"]
-            rows.append({
-                "axis": axis, "solver": name, "objective µm²": s.objective, "status": s.status,
-                "iterations": s.stats.get("iterations"), "wall s": s.stats["solve_s"],
-                "vs ours: time to equal objective (ours / theirs, s)": (
-                    "–" if name.startswith("ours") else f"{t_ours:.2f} / {t_ipopt:.2f}" if t_ours is not None and t_ipopt is not None else "not reached"),
-            })
-    info = {"M": len(xi_bar), "tail": p2.tail, "stage1_T_s": res1.duration_s, "stage1_status": res1.status,
-            "cpu": platform.processor() or platform.machine(), "torch_threads": torch.get_num_threads()}
-    text = (
-        "# Stage 2 (2.10): our Gauss-Newton SQP against IPOPT on one instance\n\n"
-        f"Letter r at a_max = {oc.a_max_m_s2:g} m/s², M = {info['M']} samples + {info['tail']} held, one axis at a time, "
-        f"ANN `{oc.results.ann}` (117,322 weights).  Same start, same objective (exact L1 penalty merit, scored by "
-        f"one function), {info['torch_threads']} threads, IPOPT stopped after {cfg.benchmarks.ipopt_max_cpu_s:g} s of CPU "
-        "per solve.  Generated by `python stages/bench_stage2.py`.\n\n"
-        + markdown_table(rows, list(rows[0].keys()), 1)
-    )
-    write_text(ctx.out(cfg.paths.reports_dir) / "benchmarks_stage2.md", text)
-    write_json(ctx.out(cfg.paths.metrics_dir) / "bench_stage2.json", {"rows": rows, **info})
+    instances: dict[str, Any] = {}
+    for shape in bc.shapes:
+        res1 = solve_stage1(stage1_problem(contours[shape], lti, oc, cfg.plant), {"ipopt.max_iter": oc.stage1.max_iter})
+        xi_bar = surrogate_target(contours[shape], res1, rate)
+        t = np.arange(len(xi_bar)) / rate
+        r1 = project_input(np.column_stack([np.interp(t, res1.t_s, res1.r_m[:, j]) for j in range(2)]), rate, oc, cfg.plant)
+        p2 = Stage2Problem(xi_bar, r1, models, 1.0 / rate, oc.tolerance_m, workspace_of(cfg.plant), oc.v_max_m_s,
+                           oc.a_max_m_s2, oc.v_max_m_s, oc.input_limit_margin * cfg.plant.limits.a_abs_max_m_s2,
+                           tail=int(round(oc.settle_s * rate)))
+        instances[shape] = {"M": len(xi_bar), "tail": p2.tail, "stage1_T_s": res1.duration_s, "stage1_status": res1.status}
+        for axis, ap in zip("xy", axis_problems(p2, settings)):
+            sols = {OURS: solve_axis(ap, settings)}
+            for hessian, label in (("exact", "IPOPT exact Hessian"), ("limited-memory", "IPOPT limited-memory")):
+                sols[label] = solve_axis_ipopt(ap, hessian=hessian, max_cpu_time_s=cfg.benchmarks.ipopt_max_cpu_s)
+            runs = [SolverRun(name, s.objective, s.status, int(s.stats.get("iterations", -1)), s.stats["solve_s"],
+                              s.stats.get("history", [])) for name, s in sols.items()]
+            for row in compare(runs, reference=OURS, tolerance=bc.tolerance):
+                chi = sols[row["solver"]].stats.get("criticality_um2")
+                rows.append({"shape": shape, "axis": axis, **row, "criticality_um2": chi})
+            print(f"bench_stage2 {shape} {axis}: " + "; ".join(f"{r['solver']} {r['objective']:.0f} ({r['status']})"
+                                                             for r in rows[-3:]), flush=True)
+    table = [{
+        "shape": r["shape"], "axis": r["axis"], "solver": r["solver"], "best objective µm²": r["best_objective"],
+        "objective µm²": r["objective"], "gap %": r["gap_pct"], "status": r["status"], "iterations": r["iterations"],
+        "wall s": r["wall_s"], f"time to within {100 * bc.tolerance:g} % of best, s": r["time_to_best_s"],
+        "vs ours": r["time_vs_reference"]} for r in rows]
+    ours = [r for r in rows if r["solver"] == OURS]
+    theirs = [r for r in rows if r["solver"] != OURS]
+    worst_gap = max(r["gap_pct"] for r in ours)
+    speedups = [r["time_vs_reference"] for r in theirs if r["time_vs_reference"] is not None]
+    not_reached = sum(r["time_to_best_s"] is None for r in theirs)
+    summary = {"instances": instances, "rows": rows, "ipopt_max_cpu_s": cfg.benchmarks.ipopt_max_cpu_s,
+               "ours_worst_gap_pct": worst_gap, "min_speedup": min(speedups) if speedups else None,
+               "ipopt_not_reached": not_reached,
+               "cpu": platform.processor() or platform.machine(), "torch_threads": torch.get_num_threads()}
+    text = "\n".join([
+        f"# Stage 2 (2.10): our Gauss-Newton SQP against IPOPT ({bc.report})",
+        "",
+        f"Shapes {', '.join(bc.shapes)} at a_max = {bc.a_max_m_s2:g} m/s², both axes, ANN `{oc.results.ann}`; same start "
+        f"(stage 1's input), same instance, every iterate scored by one function (the exact-penalty merit of the torch "
+        f"network); IPOPT stopped after {cfg.benchmarks.ipopt_max_cpu_s:g} s of CPU per solve; {summary['torch_threads']} "
+        f"torch threads, {summary['cpu']}.  Generated by `python stages/bench_stage2.py` (profile `{cfg.profile_name}`).",
+        "",
+        f"Ours ends within {worst_gap:.2f} % of the best objective any solver reached, on every instance and axis; "
+        + (f"IPOPT needs at least {min(speedups):.1f}x our time to come within {100 * bc.tolerance:g} % of it"
+           if speedups else "IPOPT never comes within the tolerance")
+        + (f" ({not_reached} of {len(theirs)} IPOPT runs never do)." if not_reached else "."),
+        "",
+        markdown_table(table, list(table[0].keys()), digits=2),
+    ])
+    name = bc.report
+    write_text(ctx.out(cfg.paths.reports_dir) / f"{name}.md", text + "\n")
+    write_json(ctx.out(cfg.paths.metrics_dir) / f"{name}.json", summary)
     with stage_run(cfg, ctx) as log:
-        keys = {"ours (GN-SQP + OSQP)": "ours", "IPOPT exact Hessian": "ipopt_exact", "IPOPT limited-memory": "ipopt_lbfgs"}
-        for row in rows:
-            k = f"{row['axis']}_{keys[row['solver']]}"
-            log.metrics({f"{k}_objective_um2": row["objective µm²"], f"{k}_wall_s": row["wall s"]})
-        log.artifact(ctx.out(cfg.paths.reports_dir) / "benchmarks_stage2.md")
+        log.metrics({"ours_worst_gap_pct": worst_gap, **({"min_speedup": min(speedups)} if speedups else {})})
+        for r in rows:
+            key = f"{r['shape']}_{r['axis']}_{'ours' if r['solver'] == OURS else 'ipopt_exact' if 'exact' in r['solver'] else 'ipopt_lbfgs'}"
+            log.metrics({f"{key}_objective_um2": r["objective"], f"{key}_wall_s": r["wall_s"]})
+        log.artifact(ctx.out(cfg.paths.reports_dir) / f"{name}.md")
     print(text)
-    return {"rows": rows, **info}
+    return summary

@@ -123,9 +123,14 @@ def _optimisation_section(cfg: Config, mdir: Any) -> list[str]:
                          "stage 1 iterations": c["stage1_iterations"], "stage 1 s": c["stage1_solve_s"],
                          "stage 2 samples M": c["samples"], "stage 2 iterations x / y": f"{it.get('x')} / {it.get('y')}",
                          "stage 2 s": c.get("stage2_solve_s"), "converged": "yes" if c["success"] else "no"})
-    b = read_json(mdir / "bench_stage2.json")
-    brows = [{k: r[k] for k in ("axis", "solver", "objective µm²", "status", "iterations", "wall s",
-                                "vs ours: time to equal objective (ours / theirs, s)")} for r in b["rows"]]
+    b = read_json(mdir / f"{cfg.benchmarks.stage2.report}.json")
+    tol = 100 * cfg.benchmarks.stage2.tolerance
+    brows = [{"shape": r["shape"], "axis": r["axis"], "solver": r["solver"], "objective µm²": r["objective"],
+              "gap to best %": r["gap_pct"], "status": r["status"], "wall s": r["wall_s"],
+              f"time to within {tol:g} % of best, s": r["time_to_best_s"], "vs ours": r["time_vs_reference"]}
+             for r in b["rows"]]
+    speed = (f"IPOPT needs at least {b['min_speedup']:.1f}x our time to come within {tol:g} % of the best objective"
+             if b["min_speedup"] is not None else f"IPOPT never comes within {tol:g} % of the best objective")
     return [
         "",
         "## Two-stage optimisation per shape (ch2_results)",
@@ -135,10 +140,12 @@ def _optimisation_section(cfg: Config, mdir: Any) -> list[str]:
         "as timed inside the `ch2_results` stages.",
         "",
         markdown_table(rows, list(rows[0].keys()), digits=2) if rows else "(no shapes)",
-        "## Stage 2 against IPOPT on one instance (bench_stage2)",
+        "## Stage 2 against IPOPT (bench_stage2)",
         "",
-        f"Letter r, a_max {cfg.optim.a_max_m_s2:g}, M = {b['M']} + {b['tail']} held samples, same start, same scoring "
-        "(details: `reports/benchmarks_stage2.md`).",
+        f"{', '.join(cfg.benchmarks.stage2.shapes)} at a_max {cfg.benchmarks.stage2.a_max_m_s2:g}, IPOPT stopped after "
+        f"{b['ipopt_max_cpu_s']:g} s of CPU per solve, every iterate scored by one function; ours ends within "
+        f"{b['ours_worst_gap_pct']:.2f} % of the best objective; {speed} (details: `reports/{cfg.benchmarks.stage2.report}.md`; "
+        "the long comparison, 10 min of CPU per IPOPT solve on three shapes: `reports/benchmarks_stage2_long.md`, `make bench-stage2`).",
         "",
         markdown_table(brows, list(brows[0].keys()), digits=2),
     ]
