@@ -18,8 +18,8 @@ defaults:
   - benchmarks: default
   - ilc: default
   - drone: default
-  - profile: ???
   - _self_
+  - profile: ???              # after _self_: a profile may set the keys below (workers)
   - override hydra/job_logging: stdout
 
 # processes a stage spreads its independent pieces over (shapes, ILC runs, the two axes' networks;

@@ -63,3 +63,24 @@ def test_profile_comes_from_params_yaml():
     from ddtp.config import read_profile
 
     assert read_profile(ROOT) in ("smoke", "default", "full")
+
+
+def test_load_caches_the_validated_config_and_sees_every_change(tmp_path):
+    """load() returns the cached Config for the same files and overrides, and composes again when
+    a YAML file or the overrides change (the cache key covers both)."""
+    import shutil
+
+    from ddtp.config import load
+    from ddtp.config.load import CACHE_DIR
+
+    shutil.copytree(ROOT / "conf", tmp_path / "conf")
+    (tmp_path / "params.yaml").write_text("profile: smoke\n")
+    first = load(tmp_path)
+    assert first.workers == 1                     # the profile's value (it follows _self_)
+    assert len(list((tmp_path / CACHE_DIR).glob("*.pkl"))) == 1
+    assert load(tmp_path) == first                # from the cache
+    assert load(tmp_path, ["workers=2"]).workers == 2
+    plant = tmp_path / "conf/plant/stage_twin.yaml"
+    plant.write_text(plant.read_text().replace("control_rate_hz: 10000", "control_rate_hz: 8000"))
+    assert load(tmp_path).plant.control_rate_hz == 8000
+    assert len(list((tmp_path / CACHE_DIR).glob("*.pkl"))) == 3

@@ -3,15 +3,22 @@
 :func:`validate` turns a composed Hydra ``DictConfig`` into a typed :class:`Config`: unknown
 keys and wrong types fail with the key's full name; range checks declared in the schema's field
 metadata follow.  :func:`compose` builds a config with Hydra's compose API (tests, notebooks).
+:func:`load` does both, and keeps the validated result in ``.ddtp-cache/config/`` under a hash of
+every file it was built from (``conf/``, ``params.yaml``, this package's sources) and the
+overrides: composing and validating cost about 1.5 s of every stage's start.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import os
+import pickle
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import omegaconf
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
@@ -182,15 +189,52 @@ def compose(root: Path, overrides: Sequence[str] = (), config_name: str = "confi
         return hydra_compose(config_name=config_name, overrides=ov)
 
 
-def load(root: Path, overrides: Sequence[str] = ()) -> Config:
-    """Compose and validate in one call."""
+CACHE_DIR = ".ddtp-cache/config"   # under the project root; ignored by git and DVC
+
+
+def cache_key(root: Path, overrides: Sequence[str] = ()) -> str:
+    """Hash of everything :func:`load` reads: the YAML under ``conf/``, ``params.yaml``, the sources
+    of this package (schema and checks), OmegaConf's version, and the overrides in order."""
+    root = Path(root).resolve()
+    h = hashlib.sha256(f"omegaconf {omegaconf.__version__}\0{list(overrides)!r}\0".encode())
+    here = Path(__file__).resolve().parent
+    files = [*sorted(conf_dir(root).rglob("*.yaml")), root / "params.yaml", *sorted(here.glob("*.py"))]
+    for f in files:
+        h.update(f"{f}\0".encode())
+        h.update(f.read_bytes() if f.is_file() else b"(none)")
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def load(root: Path, overrides: Sequence[str] = (), cache: bool = True) -> Config:
+    """Compose and validate in one call; the result is cached (see the module's docstring), so a
+    second call with the same files and overrides returns an equal Config without Hydra."""
+    path = Path(root).resolve() / CACHE_DIR / f"{cache_key(root, overrides)}.pkl" if cache else None
+    if path is not None and path.is_file():
+        try:
+            with path.open("rb") as fh:
+                cached = pickle.load(fh)
+            if isinstance(cached, Config):
+                return cached
+        except Exception:  # a truncated or stale file: compose again
+            pass
     try:
         cfg = compose(root, overrides)
     except ConfigError:
         raise
     except Exception as exc:  # Hydra raises several types for bad overrides
         raise ConfigError(_override_key(exc), _one_line(exc)) from exc
-    return validate(cfg)
+    out = validate(cfg)
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            with tmp.open("wb") as fh:
+                pickle.dump(out, fh, protocol=pickle.HIGHEST_PROTOCOL)
+            os.replace(tmp, path)
+        except OSError:  # a read-only checkout still runs, only without the cache
+            pass
+    return out
 
 
 def _override_key(exc: Exception) -> str:
