@@ -163,13 +163,14 @@ def test_obilc_with_an_ann_gradient_updates_its_qp_in_place():
     grad = ANNGradient(models)
     truth = stage_like_lti()
     target = letter_like_target(80)
-    ilc = init(target, grad, settings(max_iterations=4))
+    tight = settings(max_iterations=4, osqp_eps_rel=1e-3)   # both QPs solved to the same accuracy, well below the check's 0.05 um
+    ilc = init(target, grad, tight)
     res = run_trials(ilc, lambda u: truth.predict(u, 1.0 / RATE), 4)
     assert len(res.rms_um) == 5 and "did not solve" not in res.status
     assert len(ilc._solvers) == 1 and ilc._qp_pattern is not None  # noqa: SLF001 - one setup, then updates
     # the in-place-updated QP predicts the same next output as a fresh QP at the same state (the
     # output is what the QP determines; du itself is loose in directions F barely sees)
-    fresh = init(target, grad, settings(max_iterations=4), u0=ilc.u)
+    fresh = init(target, grad, tight, u0=ilc.u)
     fresh.p, fresh.k = ilc.p.copy(), ilc.k
     y = truth.predict(ilc.input, 1.0 / RATE)
     ilc.step(y)

@@ -18,7 +18,7 @@ step:                         # (3.11): eta_k = eta0 k^-c; stop when rms(dz*) < 
   eta0: 1.0
   c: 0.5                      # a campaign with its own `c` list sweeps it; `-m ilc.step.c=...` sweeps any campaign
   tolerance_um: 0.05
-osqp: {eps_abs: 1.0e-2, eps_rel: 1.0e-3, max_iter: 20000}   # um: 10 nm, far below the 2 um noise; 1e-4 makes each QP 3-5x slower
+osqp: {eps_abs: 1.0e-2, eps_rel: 1.0e-2, max_iter: 20000}   # um and relative: the du of a step to 1 %, far below the 2 um noise (reports/benchmarks.md times the QPs)
 processes:                    # the true process a campaign runs its trials on
   nl2:                        # the thesis's simulations: NL2 plus the non-repeating w of (3.1)
     model: models/ann/nl2_gen3

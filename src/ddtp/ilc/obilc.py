@@ -92,7 +92,7 @@ class ILCSettings:
     rest_padding: int = 3
     boundary_a_max: float = 38.8        # |d2 u| across the rest transitions at the start and end (the machine's limit)
     osqp_eps_abs: float = 1e-2   # micrometres
-    osqp_eps_rel: float = 1e-3
+    osqp_eps_rel: float = 1e-2
     osqp_max_iter: int = 20000
 
     def eta(self, k: int) -> float:
