@@ -8,7 +8,7 @@ sysid:
   max_points: 2000000
 train:
   continue_epochs: 10        # generations 2 and 3 continue from the previous one
-  epochs: 40
+  epochs: 30                # runs from the FIR warm start (gen1, NL1)
   lr_decay: 0.93
   max_windows: 2000000
   eval_windows: 200000
