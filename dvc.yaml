@@ -284,6 +284,12 @@ stages:
       - src/ddtp/experiments
       - src/ddtp/pipeline/train.py
       - src/ddtp/reports.py
+      - src/ddtp/timing.py
+      - src/ddtp/optim
+      - src/ddtp/geometry
+      - src/ddtp/sysid
+      - ${paths.geometry}
+      - ${paths.linear_model}
       - ${paths.inputs_dir}/gen1.parquet
       - ${paths.metrics_dir}/experiments_gen1.json
       - ${paths.metrics_dir}/sysid.json
@@ -302,13 +308,13 @@ stages:
     params:
       - conf/drone/default.yaml: [map, flight.rate_hz]
       - conf/config.yaml:
-      - conf/optim/default.yaml: [results.ann, results.table_a_max, settle_s, a_max_m_s2]
+      - conf/optim/default.yaml:
       - conf/ilc/default.yaml: [osqp]
       - conf/benchmarks/default.yaml:
       - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
           velocity_filter_hz, workspace, limits, noise, x, y]
       - params.yaml: [profile]
-      - conf/profile/${profile}.yaml: [drone]
+      - conf/profile/${profile}.yaml: [drone, optim, benchmarks]
     outs:
       - ${paths.reports_dir}/benchmarks.md:
           cache: false

@@ -14,7 +14,8 @@ train:
   max_windows: 40000
   eval_windows: 20000
 benchmarks:
-  ipopt_max_cpu_s: 5.0      # bench_stage2: IPOPT's CPU budget per solve (4 solves)
+  ipopt_max_cpu_s: 2.0      # bench_stage2: IPOPT's CPU budget per solve (4 solves)
+  stage1: {points: [40]}
 retrain:                    # one small shape per generation
   shapes: [circle_r2mm]
   a_max_m_s2: [3.0]

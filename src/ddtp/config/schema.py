@@ -316,9 +316,17 @@ class BenchStage2Config:
 
 
 @dataclass
+class BenchStage1Config:
+    shape: str = _f()
+    a_max_m_s2: float = _f(**POS)
+    points: list[int] = _f(ge=8)              # N of (2.8) timed, one solve each
+
+
+@dataclass
 class BenchmarksConfig:
     twin_batch_sizes: list[int] = _f(ge=1)
     seed: int = _f(ge=0)
+    stage1: BenchStage1Config = field(default_factory=BenchStage1Config)
     ipopt_max_cpu_s: float = _f(**POS)
     stage2: BenchStage2Config = field(default_factory=BenchStage2Config)
 

@@ -85,9 +85,11 @@ def workspace_of(plant: PlantConfig) -> tuple[float, float, float, float]:
     return (w.x_min_m, w.x_max_m, w.y_min_m, w.y_max_m)
 
 
-def stage1_problem(contour: Contour, lti: LTIModel, cfg: OptimConfig, plant: PlantConfig) -> Stage1Problem:
+def stage1_problem(contour: Contour, lti: LTIModel, cfg: OptimConfig, plant: PlantConfig,
+                   n_points: int | None = None) -> Stage1Problem:
+    """(2.8) for ``contour``: N from the point spacing in tolerances, or ``n_points`` when given."""
     s1 = cfg.stage1
-    n = int(np.ceil(contour.length / (s1.point_spacing_tolerances * cfg.tolerance_m))) + 1
+    n = n_points if n_points is not None else int(np.ceil(contour.length / (s1.point_spacing_tolerances * cfg.tolerance_m))) + 1
     return Stage1Problem(
         contour=contour, model=lti, n_points=max(n, 8), a_max_m_s2=cfg.a_max_m_s2, v_max_m_s=cfg.v_max_m_s,
         tolerance_m=cfg.tolerance_m, workspace_m=workspace_of(plant), initial_duration_s=1.0,

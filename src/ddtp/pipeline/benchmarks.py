@@ -3,13 +3,18 @@
 - the stage twin's speed (trajectory-seconds simulated per wall-second) over batch sizes,
   timed here on random excitation inputs, and as measured by the ``experiments`` stage;
 - the N4SID fit time (``sysid`` stage);
-- ANN training throughput (windows per second) and epoch time (``train`` stage).
+- stage 1 (2.8) alone at several N, timed here on the sysid stage's linear model;
+- ANN training throughput (windows per second) beside the matmul roofline measured with it, and
+  epoch time (``train`` stage);
+- the optimisation, ILC and drone timings the other stages measured, and the whole DAG stage by
+  stage as ``make timing`` last measured it (``reports/metrics/pipeline_timing.json``).
 
 Rerun with ``python stages/benchmarks.py`` (or ``dvc repro benchmarks``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import platform
 import time
@@ -23,10 +28,15 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import DataError
 from ddtp.experiments.dataset import TrajectorySet
+from ddtp.geometry.store import load_contours
+from ddtp.optim.stage1 import solve_stage1
+from ddtp.optim.two_stage import stage1_problem
 from ddtp.io import read_json, write_json, write_text
 from ddtp.pipeline.train import checkpoint_dir
 from ddtp.plant import StageTwin
 from ddtp.reports import markdown_table
+from ddtp.sysid import LTIModel
+from ddtp.timing import timing_section
 from ddtp.tracking import stage_run
 
 
@@ -53,6 +63,24 @@ def time_twin(cfg: Config, inputs: TrajectorySet) -> list[dict[str, Any]]:
     return rows
 
 
+def time_stage1(cfg: Config, ctx: StageContext) -> list[dict[str, Any]]:
+    """One stage-1 solve per N of ``benchmarks.stage1.points``."""
+    b = cfg.benchmarks.stage1
+    contours = load_contours(ctx.inp(cfg.paths.geometry))
+    if b.shape not in contours:
+        raise DataError(ctx.inp(cfg.paths.geometry), f"holds no contour named {b.shape!r} (benchmarks.stage1.shape)")
+    lti = LTIModel.load(ctx.inp(cfg.paths.linear_model))
+    oc = dataclasses.replace(cfg.optim, a_max_m_s2=b.a_max_m_s2)
+    rows = []
+    for n in b.points:
+        t0 = time.perf_counter()
+        res = solve_stage1(stage1_problem(contours[b.shape], lti, oc, cfg.plant, n_points=n),
+                           {"ipopt.max_iter": oc.stage1.max_iter})
+        rows.append({"N": n, "T s": res.duration_s, "IPOPT iterations": res.stats["iterations"],
+                     "IPOPT s": res.stats["solve_s"], "total s": time.perf_counter() - t0, "status": res.status})
+    return rows
+
+
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     mdir = ctx.inp(cfg.paths.metrics_dir)
     exp = read_json(mdir / f"experiments_{cfg.experiments.set}.json")
@@ -63,8 +91,12 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     twin_rows = time_twin(cfg, inputs)
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs, torch {torch.__version__} ({torch.get_num_threads()} threads)"
     train_rows = [{"axis": ax, "device": train["device"], "windows per epoch": train[ax]["train_windows"],
-                   "epochs": train[ax]["epochs"], "samples per s": train[ax]["samples_per_s"], "s per epoch": train[ax]["epoch_s"],
+                   "epochs": train[ax]["epochs"], "samples per s": train[ax]["samples_per_s"],
+                   "roofline samples per s": train[ax]["roofline_samples_per_s"],
+                   "% of roofline": 100.0 * train[ax]["samples_per_s"] / train[ax]["roofline_samples_per_s"],
+                   "s per epoch": train[ax]["epoch_s"],
                    "best validation σ [µm]": train[ax]["best_val_sigma_um"]} for ax in ("x", "y")]
+    stage1_rows = time_stage1(cfg, ctx)
     lines = [
         "# Benchmarks",
         "",
@@ -74,7 +106,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "## Stage twin",
         "",
         "Timed here: the random excitation inputs (reused cyclically for large batches), simulated at "
-        f"{cfg.plant.control_rate_hz} Hz (numpy, batches vectorised).",
+        f"{cfg.plant.control_rate_hz} Hz (the compiled loop of `ddtp.plant.twin`, its threads splitting the batch).",
         "",
         markdown_table(twin_rows, list(twin_rows[0].keys()), digits=2),
         f"In the `experiments` stage: {exp['trajectories']} trajectories, {exp['simulated_s']:.0f} trajectory-s in "
@@ -85,18 +117,30 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         f"{sysid['training_points']} points (2 inputs, 2 outputs, order 4): **{sysid['n4sid_s']:.2f} s** "
         f"({sysid['points_per_s']:.0f} points per s), including the least-squares fit of B, D.",
         "",
+        "## Stage 1 alone (2.8)",
+        "",
+        f"`{cfg.benchmarks.stage1.shape}` at a_max {cfg.benchmarks.stage1.a_max_m_s2:g} m/s², the sysid stage's linear "
+        "model, one solve per N (CasADi graph and IPOPT/MUMPS; *total* includes building the problem).",
+        "",
+        markdown_table(stage1_rows, list(stage1_rows[0].keys()), digits=2),
         f"## ANN training ({name})",
+        "",
+        "Samples (windows) per second of the training loop, forward and backward, beside the roofline: the same "
+        "matrix products timed alone on this CPU in the same process (`ddtp.model.mixed_precision.matmul_roofline`).",
         "",
         markdown_table(train_rows, list(train_rows[0].keys()), digits=2),
         *_optimisation_section(cfg, mdir),
         *_ilc_section(cfg, mdir),
         *_drone_section(cfg, mdir),
+        *_timing_section(mdir),
     ]
     out = ctx.out(cfg.paths.reports_dir) / "benchmarks.md"
     write_text(out, "\n".join(lines) + "\n")
     metrics = {"twin": twin_rows, "twin_speed_experiments": exp["twin_speed_traj_s_per_s"], "n4sid_s": sysid["n4sid_s"],
                "train_samples_per_s": {ax: train[ax]["samples_per_s"] for ax in ("x", "y")},
-               "train_epoch_s": {ax: train[ax]["epoch_s"] for ax in ("x", "y")}}
+               "train_epoch_s": {ax: train[ax]["epoch_s"] for ax in ("x", "y")},
+               "train_roofline_pct": {ax: r["% of roofline"] for ax, r in zip(("x", "y"), train_rows)},
+               "stage1": stage1_rows}
     metrics_file = ctx.out(cfg.paths.metrics_dir) / "benchmarks.json"
     write_json(metrics_file, metrics)
     with stage_run(cfg, ctx) as log:
@@ -187,7 +231,7 @@ def _ilc_section(cfg: Config, mdir: Any) -> list[str]:
         "As timed inside the `ilc_campaign` stages, per campaign and gradient model: the median over its runs of each "
         "run's median per iteration, and the slowest run's median. *Jacobian*: the gradient model's F (2N x 2N, both "
         "axes; LM is constant, built once); *QP*: (3.10) by OSQP (condensed, warm-started; "
-        f"eps_abs {cfg.ilc.osqp.eps_abs:g} µm). *trial*: the rest of the wall time per iteration, mostly the process "
+        f"eps_abs {cfg.ilc.osqp.eps_abs:g} µm, eps_rel {cfg.ilc.osqp.eps_rel:g}). *trial*: the rest of the wall time per iteration, mostly the process "
         f"(NL2's forward pass, or the stage twin at {cfg.plant.control_rate_hz} Hz).",
         "",
         markdown_table(rows, list(rows[0].keys()), digits=1),
@@ -256,3 +300,10 @@ def _drone_section(cfg: Config, mdir: Any) -> list[str]:
             markdown_table(rows, list(rows[0].keys()), digits=1),
         ]
     return lines
+
+
+def _timing_section(mdir: Any) -> list[str]:
+    """The whole DAG's stage times as ``make timing`` last wrote them (it rewrites this section
+    after its run; the file is not a dependency, so that timing the DAG does not rerun it)."""
+    path = mdir / "pipeline_timing.json"
+    return ["", *timing_section(read_json(path))] if path.is_file() else []
