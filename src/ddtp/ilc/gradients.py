@@ -79,20 +79,27 @@ class LiftedLinearGradient:
         h = markov_parameters(self.lti, self.rate_hz, n)
         big = np.abs(h).max(axis=(1, 2))
         taps = int(np.nonzero(big >= self.rtol * big.max())[0].max()) + 1
-        blocks = [[None, None], [None, None]]
-        for a in range(2):
-            for b in range(2):
-                diags = [h[k, a, b] * np.ones(n - k) for k in range(taps)]
-                blocks[a][b] = sp.diags(diags, [-k for k in range(taps)], shape=(n, n))
-        g = sp.bmat(blocks, format="lil")
+        # block (a, b) is lower-triangular Toeplitz, G_ab(i, j) = h_{i-j, a, b} for 0 <= i - j < taps;
         # offset-free (the stage rests at u(0) before the start): y_a(i) = u_a(0) + sum_b,j G_ab(i, j) (u_b(j) - u_b(0)),
-        # so column 0 of each block gains delta_ab - sum_j G_ab(i, j)
+        # so column 0 of each block becomes h_i + delta_ab - sum_{k <= min(i, taps-1)} h_k (built as triplets:
+        # a sparse matrix indexed entry by entry took minutes for the validation set's long trajectories)
+        i = np.arange(n)
+        k = np.arange(taps)
+        j = i[:, None] - k[None, :]
+        inside = j >= 0
+        bi, bj, bk = np.broadcast_to(i[:, None], j.shape)[inside], j[inside], np.broadcast_to(k[None, :], j.shape)[inside]
+        band = bj >= 1
+        rows, cols, vals = [], [], []
         for a in range(2):
             for b in range(2):
-                rows = slice(a * n, (a + 1) * n)
-                block_sum = np.asarray(g[rows, b * n:(b + 1) * n].tocsr().sum(axis=1)).ravel()
-                col = np.asarray(g[rows, b * n].toarray()).ravel()
-                g[rows, b * n] = (col + (1.0 if a == b else 0.0) - block_sum)[:, None]
+                toeplitz = sp.csr_matrix((h[bk, a, b], (bi, bj)), shape=(n, n))
+                toeplitz.sort_indices()
+                col0 = (np.where(i < taps, h[np.minimum(i, taps - 1), a, b], 0.0) + (1.0 if a == b else 0.0)) - np.asarray(toeplitz.sum(axis=1)).ravel()
+                rows += [a * n + bi[band], a * n + i]
+                cols += [b * n + bj[band], np.full(n, b * n)]
+                vals += [h[bk[band], a, b], col0]
+        g = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * n, 2 * n))
+        g.eliminate_zeros()
         g = g.tocsc()
         g.sort_indices()
         self._cache[n] = g

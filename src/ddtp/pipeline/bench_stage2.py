@@ -25,7 +25,6 @@ import platform
 from typing import Any
 
 import numpy as np
-import torch
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
@@ -38,11 +37,21 @@ from ddtp.optim.stage1 import solve_stage1, surrogate_target
 from ddtp.optim.stage2 import Stage2Problem, axis_problems, solve_axis
 from ddtp.optim.stage2_ipopt import solve_axis_ipopt
 from ddtp.optim.two_stage import project_input, stage1_problem, stage2_settings, workspace_of
+from ddtp.parallel import call, cores, process_map, worker_count
 from ddtp.reports import markdown_table
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
 OURS = "ours (GN-SQP + OSQP)"
+SOLVERS = (OURS, "IPOPT exact Hessian", "IPOPT limited-memory")
+
+
+def solve_with(label: str, ap: Any, settings: Any, ipopt_max_cpu_s: float) -> Any:
+    """One solver of :data:`SOLVERS` on one axis problem (a worker's piece)."""
+    if label == OURS:
+        return solve_axis(ap, settings)
+    hessian = "exact" if "exact" in label else "limited-memory"
+    return solve_axis_ipopt(ap, hessian=hessian, max_cpu_time_s=ipopt_max_cpu_s)
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
@@ -60,6 +69,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     settings = stage2_settings(oc)
     rows: list[dict[str, Any]] = []
     instances: dict[str, Any] = {}
+    jobs: list[tuple[tuple[str, str], str, Any]] = []
     for shape in bc.shapes:
         res1 = solve_stage1(stage1_problem(contours[shape], lti, oc, cfg.plant), {"ipopt.max_iter": oc.stage1.max_iter})
         xi_bar = surrogate_target(contours[shape], res1, rate)
@@ -70,16 +80,19 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                            tail=int(round(oc.settle_s * rate)))
         instances[shape] = {"M": len(xi_bar), "tail": p2.tail, "stage1_T_s": res1.duration_s, "stage1_status": res1.status}
         for axis, ap in zip("xy", axis_problems(p2, settings)):
-            sols = {OURS: solve_axis(ap, settings)}
-            for hessian, label in (("exact", "IPOPT exact Hessian"), ("limited-memory", "IPOPT limited-memory")):
-                sols[label] = solve_axis_ipopt(ap, hessian=hessian, max_cpu_time_s=cfg.benchmarks.ipopt_max_cpu_s)
-            runs = [SolverRun(name, s.objective, s.status, int(s.stats.get("iterations", -1)), s.stats["solve_s"],
-                              s.stats.get("history", [])) for name, s in sols.items()]
-            for row in compare(runs, reference=OURS, tolerance=bc.tolerance):
-                chi = sols[row["solver"]].stats.get("criticality_um2")
-                rows.append({"shape": shape, "axis": axis, **row, "criticality_um2": chi})
-            print(f"bench_stage2 {shape} {axis}: " + "; ".join(f"{r['solver']} {r['objective']:.0f} ({r['status']})"
-                                                             for r in rows[-3:]), flush=True)
+            jobs += [((shape, axis), label, ap) for label in SOLVERS]
+    # every solve in a worker of its own (one core each; ddtp.parallel), the solvers of one instance side by side
+    sols = process_map(call, [(solve_with, (label, ap, settings, cfg.benchmarks.ipopt_max_cpu_s)) for _, label, ap in jobs],
+                       cfg.workers)
+    for (shape, axis) in dict.fromkeys(key for key, _, _ in jobs):
+        mine = {label: sol for (key, label, _), sol in zip(jobs, sols) if key == (shape, axis)}
+        runs = [SolverRun(name, s.objective, s.status, int(s.stats.get("iterations", -1)), s.stats["solve_s"],
+                          s.stats.get("history", [])) for name, s in mine.items()]
+        for row in compare(runs, reference=OURS, tolerance=bc.tolerance):
+            chi = mine[row["solver"]].stats.get("criticality_um2")
+            rows.append({"shape": shape, "axis": axis, **row, "criticality_um2": chi})
+        print(f"bench_stage2 {shape} {axis}: " + "; ".join(f"{r['solver']} {r['objective']:.0f} ({r['status']})"
+                                                         for r in rows[-3:]), flush=True)
     table = [{
         "shape": r["shape"], "axis": r["axis"], "solver": r["solver"], "best objective µm²": r["best_objective"],
         "objective µm²": r["objective"], "gap %": r["gap_pct"], "status": r["status"], "iterations": r["iterations"],
@@ -93,14 +106,15 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     summary = {"instances": instances, "rows": rows, "ipopt_max_cpu_s": cfg.benchmarks.ipopt_max_cpu_s,
                "ours_worst_gap_pct": worst_gap, "min_speedup": min(speedups) if speedups else None,
                "ipopt_not_reached": not_reached,
-               "cpu": platform.processor() or platform.machine(), "torch_threads": torch.get_num_threads()}
+               "cpu": platform.processor() or platform.machine(),
+               "torch_threads": max(1, cores() // worker_count(len(jobs), cfg.workers))}
     text = "\n".join([
         f"# Stage 2 (2.10): our Gauss-Newton SQP against IPOPT ({bc.report})",
         "",
         f"Shapes {', '.join(bc.shapes)} at a_max = {bc.a_max_m_s2:g} m/s², both axes, ANN `{oc.results.ann}`; same start "
         f"(stage 1's input), same instance, every iterate scored by one function (the exact-penalty merit of the torch "
         f"network); IPOPT stopped after {cfg.benchmarks.ipopt_max_cpu_s:g} s of CPU per solve; {summary['torch_threads']} "
-        f"torch threads, {summary['cpu']}.  Generated by `python stages/bench_stage2.py` (profile `{cfg.profile_name}`).",
+        f"torch thread(s) per solve, each solve in a process of its own, {summary['cpu']}.  Generated by `python stages/bench_stage2.py` (profile `{cfg.profile_name}`).",
         "",
         f"Ours ends within {worst_gap:.2f} % of the best objective any solver reached, on every instance and axis; "
         + (f"IPOPT needs at least {min(speedups):.1f}x our time to come within {100 * bc.tolerance:g} % of it"
