@@ -90,10 +90,13 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     inputs = TrajectorySet.read(ctx.inp(cfg.paths.inputs_dir) / f"{cfg.experiments.set}.parquet")
     twin_rows = time_twin(cfg, inputs)
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs, torch {torch.__version__} ({torch.get_num_threads()} threads)"
+    # both axes' networks have the same products: the roofline is the better of the two measurements (each
+    # worker measured it while the other did whatever it did then; the two logical CPUs may share a core)
+    roof = max(train[ax]["roofline_samples_per_s"] for ax in ("x", "y"))
     train_rows = [{"axis": ax, "device": train["device"], "windows per epoch": train[ax]["train_windows"],
                    "epochs": train[ax]["epochs"], "samples per s": train[ax]["samples_per_s"],
-                   "roofline samples per s": train[ax]["roofline_samples_per_s"],
-                   "% of roofline": 100.0 * train[ax]["samples_per_s"] / train[ax]["roofline_samples_per_s"],
+                   "roofline measured beside it": train[ax]["roofline_samples_per_s"],
+                   "% of the roofline (best of both)": 100.0 * train[ax]["samples_per_s"] / roof,
                    "s per epoch": train[ax]["epoch_s"],
                    "best validation σ [µm]": train[ax]["best_val_sigma_um"]} for ax in ("x", "y")]
     stage1_rows = time_stage1(cfg, ctx)
@@ -110,7 +113,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "",
         markdown_table(twin_rows, list(twin_rows[0].keys()), digits=2),
         f"In the `experiments` stage: {exp['trajectories']} trajectories, {exp['simulated_s']:.0f} trajectory-s in "
-        f"{exp['wall_s']:.1f} s = **{exp['twin_speed_traj_s_per_s']:.0f} trajectory-s per s** (batch {exp['batch_size']}).",
+        f"{exp['wall_s']:.1f} s = **{exp['twin_speed_traj_s_per_s']:.0f} trajectory-s per s** (batch {exp['batch_size']}; this wall "
+        "time includes numba compiling the loop on a fresh clone, the batches' unequal lengths and building the logs).",
         "",
         "## N4SID (sysid stage)",
         "",
@@ -126,7 +130,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         f"## ANN training ({name})",
         "",
         "Samples (windows) per second of the training loop, forward and backward, beside the roofline: the same "
-        "matrix products timed alone on this CPU in the same process (`ddtp.model.mixed_precision.matmul_roofline`).",
+        "matrix products timed alone on this CPU in the same process (`ddtp.model.train.matmul_roofline`), the better "
+        "of the two axes' measurements taken as the roofline of both.",
         "",
         markdown_table(train_rows, list(train_rows[0].keys()), digits=2),
         *_optimisation_section(cfg, mdir),
@@ -139,7 +144,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     metrics = {"twin": twin_rows, "twin_speed_experiments": exp["twin_speed_traj_s_per_s"], "n4sid_s": sysid["n4sid_s"],
                "train_samples_per_s": {ax: train[ax]["samples_per_s"] for ax in ("x", "y")},
                "train_epoch_s": {ax: train[ax]["epoch_s"] for ax in ("x", "y")},
-               "train_roofline_pct": {ax: r["% of roofline"] for ax, r in zip(("x", "y"), train_rows)},
+               "train_roofline_pct": {ax: r["% of the roofline (best of both)"] for ax, r in zip(("x", "y"), train_rows)},
                "stage1": stage1_rows}
     metrics_file = ctx.out(cfg.paths.metrics_dir) / "benchmarks.json"
     write_json(metrics_file, metrics)
