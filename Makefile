@@ -28,7 +28,7 @@ timing: install   # the whole DAG from clean, stage by stage -> reports/metrics/
 	PATH="$(CURDIR)/$(BIN):$$PATH" python scripts/time_pipeline.py
 	$(BIN)/python -m ddtp.tracking flush
 
-bench-stage2: install   # stage 2 against IPOPT, long: three shapes, both axes, 10 min of CPU per IPOPT solve (~2 h)
+bench-stage2: install   # stage 2 against IPOPT, long: three shapes, both axes, 10 min of CPU per IPOPT solve (~1 h on 2 cores)
 	$(BIN)/python stages/bench_stage2.py benchmarks.ipopt_max_cpu_s=600 benchmarks.stage2.shapes=[letter_r,letter_h,airfoil] \
 	  benchmarks.stage2.report=benchmarks_stage2_long
 	$(BIN)/python -m ddtp.tracking flush
