@@ -107,3 +107,8 @@ def test_sqp_with_a_smoothed_jacobian_decreases_the_exact_merit():
     g, _ = ap.gamma(sol.r_m * 1e6, jacobian=False)
     assert sol.objective == ap.merit(g, sol.r_m * 1e6) < 0.5 * sol.stats["objective_initial_um2"]
     assert sol.stats["criticality_um2"] is not None and sol.stats["criticality_um2"] >= 0
+    # it stops on its first-order measure (the smoothing shrinks with the trust radius, so the
+    # model agrees with the merit near r), not on a collapsed trust region
+    s = Stage2Settings(jacobian_smoothing_um=0.5, jacobian_samples=4)
+    assert sol.success and sol.status == "converged", sol.status
+    assert sol.stats["criticality_um2"] <= s.rel_tolerance * max(sol.objective, 1.0)
