@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 from numpy.typing import NDArray
 
 from ddtp.errors import ModelFileError
@@ -46,6 +45,8 @@ class DiscreteLTI:
         Uses one IIR filter per input-output pair (``scipy.signal.lfilter``), which is exact for
         a zero initial state and much faster than a Python loop over samples.
         """
+        import scipy.signal  # here, not at the top: it takes ~0.8 s to import, and every stage that loads a model paid it
+
         u = np.atleast_2d(np.asarray(u, dtype=float))
         n_out, n_in = self.C.shape[0], self.Bd.shape[1]
         y = u @ self.D.T

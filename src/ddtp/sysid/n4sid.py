@@ -27,7 +27,6 @@ from collections.abc import Sequence
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
@@ -157,6 +156,8 @@ def _fit_b_d(a: FloatArray, c: FloatArray, exps: Sequence[tuple[FloatArray, Floa
     n, l = a.shape[0], c.shape[0]
     m = exps[0][0].shape[1]
     p = n * m + l * m
+    import scipy.signal  # here, not at the top: it takes ~0.8 s to import, and every stage that loads a model paid it
+
     ata = np.zeros((p, p))
     atb = np.zeros(p)
     # transfer functions C (qI - A)^{-1} e_k, one denominator shared by all
