@@ -464,6 +464,7 @@ stages:
     deps:
       - stages/horizon_study.py
       - src/ddtp/pipeline/horizon_study.py
+      - src/ddtp/parallel.py
       - src/ddtp/optim
       - src/ddtp/sysid
       - src/ddtp/geometry
