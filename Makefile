@@ -22,7 +22,7 @@ repro: install
 	$(BIN)/python -m ddtp.tracking flush   # the stages' MLflow runs, written by a detached process
 
 test: install
-	PATH="$(CURDIR)/$(BIN):$$PATH" MLFLOW_SUPPRESS_PRINTING_URL_TO_STDOUT=true python -m pytest -q
+	PATH="$(CURDIR)/$(BIN):$$PATH" MLFLOW_SUPPRESS_PRINTING_URL_TO_STDOUT=true python -m pytest -q -n auto --dist loadfile   # one worker per core, a test file per worker (the smoke DAG on one, the rest beside it)
 
 timing: install   # the whole DAG from clean, stage by stage -> reports/metrics/pipeline_timing.json, benchmarks.md
 	PATH="$(CURDIR)/$(BIN):$$PATH" python scripts/time_pipeline.py

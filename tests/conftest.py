@@ -21,3 +21,10 @@ def smoke_config(*overrides: str):
 @pytest.fixture(scope="session")
 def cfg():
     return smoke_config()
+
+
+def pytest_collection_modifyitems(items):
+    """The tests on the smoke DAG (the ``project`` fixture, minutes of `dvc repro`) first: under
+    ``pytest -n`` (the Makefile's ``make test``) one worker then runs the DAG while the others take
+    the unit tests, instead of the DAG starting after them."""
+    items.sort(key=lambda item: "project" not in getattr(item, "fixturenames", ()))
