@@ -13,7 +13,7 @@ train:
   max_windows: 2000000
   eval_windows: 200000
 benchmarks:
-  ipopt_max_cpu_s: 20.0      # bench_stage2: IPOPT's CPU budget per solve
+  ipopt_max_cpu_s: 10.0      # bench_stage2 (the short version in the DAG): IPOPT's CPU budget per solve
 retrain: {}                 # conf/retrain/default.yaml as it is
 optim: {}                   # conf/optim/default.yaml as it is
 ilc: {}                     # conf/ilc/default.yaml as it is
