@@ -1,5 +1,6 @@
 # The two commands of the README:
-#   make repro   create .venv if needed, install, and run the whole pipeline (dvc repro)
+#   make repro   create .venv if needed, install, and run the whole pipeline (dvc repro, independent
+#                stages side by side: python -m ddtp.repro; a plain `dvc repro` gives the same results)
 #   make test    install if needed and run the test suite (what CI runs, via .ci/run)
 PYTHON ?= python3.11
 VENV   := .venv
@@ -18,7 +19,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 repro: install
-	PATH="$(CURDIR)/$(BIN):$$PATH" dvc repro
+	PATH="$(CURDIR)/$(BIN):$$PATH" python -m ddtp.repro
 	$(BIN)/python -m ddtp.tracking flush   # the stages' MLflow runs, written by a detached process
 
 test: install

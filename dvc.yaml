@@ -5,6 +5,8 @@
 # deps list the library subpackages each stage imports for its results; the plumbing every
 # stage shares (ddtp.cli, ddtp.config, ddtp.tracking, ddtp.io, ddtp.errors) is left out so that
 # a logging or error-message change does not retrain the models (use `dvc repro -f` if needed).
+# `meta: {timed: true}`: the stage measures a time or a speed that reports/benchmarks.md reports;
+# `python -m ddtp.repro` (make repro), which runs independent stages side by side, runs it alone.
 vars:
   - conf/paths.yaml
   - conf/optim/default.yaml     # tradeoff.a_max: the a_max sweep ch2_results fans out over
@@ -55,6 +57,7 @@ stages:
           cache: false
 
   experiments:
+    meta: {timed: true}
     cmd: python stages/experiments.py experiments.set=gen1
     deps:
       - stages/experiments.py
@@ -102,6 +105,7 @@ stages:
           cache: false
 
   sysid:
+    meta: {timed: true}
     cmd: python stages/sysid.py
     deps:
       - stages/sysid.py
@@ -129,6 +133,7 @@ stages:
           cache: false
 
   train_gen1:
+    meta: {timed: true}
     cmd: python stages/train.py
     deps:
       - stages/train.py
@@ -276,6 +281,7 @@ stages:
           cache: false
 
   benchmarks:
+    meta: {timed: true}
     cmd: python stages/benchmarks.py
     deps:
       - stages/benchmarks.py
@@ -325,6 +331,7 @@ stages:
   # Stage 2 (2.10): our Gauss-Newton SQP against IPOPT (exact and limited-memory Hessian), the short
   # version (conf/benchmarks stage2; `make bench-stage2` runs the long one outside the DAG)
   bench_stage2:
+    meta: {timed: true}
     cmd: python stages/bench_stage2.py
     deps:
       - stages/bench_stage2.py
@@ -356,6 +363,7 @@ stages:
   ch2_results:
     foreach: ${tradeoff.a_max}
     do:
+      meta: {timed: true}
       cmd: python stages/ch2_results.py optim.a_max_m_s2=${item}
       deps:
         - stages/ch2_results.py
@@ -574,6 +582,7 @@ stages:
   ilc_campaign:
     foreach: ${campaigns}
     do:
+      meta: {timed: true}
       cmd: python stages/ilc_campaign.py ilc.campaign=${key}
       deps:
         - stages/ilc_campaign.py
@@ -686,6 +695,7 @@ stages:
   drone_flight:
     foreach: [square_wave, greedy, receding_horizon]
     do:
+      meta: {timed: true}
       cmd: python stages/drone_flight.py drone.planner=${item}
       deps:
         - stages/drone_flight.py

@@ -1,7 +1,8 @@
 """The DVC DAG on the smoke profile, in a temporary copy of the project.
 
-`dvc repro` runs every stage; a second `dvc repro` runs none; a changed conf value reruns only the
-stages that read it and shows in `dvc params diff`; a stage is a Hydra app that sweeps with `-m`
+`python -m ddtp.repro` (what `make repro` runs: `dvc repro` with independent stages side by side)
+runs every stage; a plain `dvc repro` after it runs none (the same `dvc.lock`); a changed conf value
+reruns only the stages that read it and shows in `dvc params diff`; a stage is a Hydra app that sweeps with `-m`
 and logs MLflow child runs; a missing input stops a stage before it writes anything.
 """
 
@@ -75,7 +76,8 @@ def project(tmp_path_factory):
     sh(["git", "init", "-q"], dst)
     sh(["git", "add", "-A"], dst)
     sh(["git", "commit", "-qm", "copy"], dst)
-    first = sh([sys.executable, "-m", "dvc", "repro"], dst)
+    # smoke timings are read by nobody: the timed stages may run beside others too
+    first = sh([sys.executable, "-m", "ddtp.repro", "--all-parallel"], dst)
     from ddtp.tracking import flush
 
     flush(dst)  # the stages' runs, spooled for the detached writer: all in MLflow from here on
@@ -194,7 +196,7 @@ def test_changed_value_reruns_only_its_readers(project):
     diff = json.loads(sh([sys.executable, "-m", "dvc", "params", "diff", "--json"], root).stdout)
     change = diff["conf/ilc/default.yaml"]["processes.nl2.disturbance_um"]
     assert (change["old"], change["new"]) == (2.0, 1.0)
-    res = sh([sys.executable, "-m", "dvc", "repro"], root)
+    res = sh([sys.executable, "-m", "ddtp.repro", "--all-parallel"], root)
     # the simulated campaigns read it; the figures and the benchmarks read what they wrote
     assert ran(res.stdout) == {"ilc_campaign@sim_models", "ilc_campaign@sim_inits", "ilc_campaign@sim_stepsize",
                                "ilc_figures", "benchmarks"}

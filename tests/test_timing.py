@@ -1,21 +1,8 @@
-"""Stage wall times read off `dvc repro`'s output, and the benchmarks section they make."""
+"""The benchmarks section made from `make timing`'s per-stage wall times."""
 
 from __future__ import annotations
 
-from ddtp.timing import SECTION_END, SECTION_START, parse_repro_output, replace_section, timing_section
-
-
-def test_each_stage_lasts_until_the_next_one_starts():
-    lines = [
-        (0.5, "Running stage 'geometry':\n"), (0.6, "> python stages/geometry.py\n"), (3.0, "Updating lock file 'dvc.lock'\n"),
-        (3.5, "Stage 'excitation' didn't change, skipping\n"),
-        (4.0, "Running stage 'ch2_results@0.1':\n"), (40.0, "some output\n"),
-    ]
-    t = parse_repro_output(lines, end_s=50.0)
-    assert t.stages == {"geometry": 3.5, "ch2_results@0.1": 46.0}
-    assert t.skipped == ["excitation"]
-    assert t.total_s == 50.0
-    assert t.top(1) == [("ch2_results@0.1", 46.0)]
+from ddtp.timing import SECTION_END, SECTION_START, replace_section, timing_section
 
 
 def test_the_section_is_replaced_not_appended_twice():
@@ -30,3 +17,12 @@ def test_the_section_is_replaced_not_appended_twice():
     assert second.count(SECTION_START) == 1 and second.count(SECTION_END) == 1
     assert "**1 min 1 s**" in second and "2 min 5 s" not in second
     assert second.startswith("# Benchmarks\n\ntext\n")
+
+
+def test_stages_side_by_side_show_their_sum_beside_the_total():
+    data = {"stages": {"a": 60.0, "b": 60.0}, "total_s": 70.0, "forced": True, "command": "python -m ddtp.repro --force",
+            "profile": "smoke", "git_commit": "abc", "machine": "x86_64, 2 logical CPUs", "date": "2026-12-15 10:00",
+            "max_parallel": 2}
+    text = "\n".join(timing_section(data))
+    assert "**1 min 10 s** for 2 stages" in text and "up to 2 stages at once, the stage times add up to 2.0 min" in text
+    assert "| a | 60.0 | 50.0 |" in text     # share of the summed stage time, not of the shorter total

@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
 
-_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -60,7 +60,7 @@ def process_map(fn: Callable[[T], R], items: Iterable[T], workers: int = 0) -> l
     ctx = multiprocessing.get_context("spawn")
     # the BLAS and OpenMP pools of numpy, IPOPT's MUMPS and torch read these when they load: without
     # them an idle pool thread of each worker spins (sched_yield) on the core another worker needs
-    env = {name: str(threads) for name in _THREAD_VARIABLES}
+    env = {name: str(threads) for name in THREAD_VARIABLES}
     saved = {name: os.environ.get(name) for name in env}
     os.environ.update(env)
     try:

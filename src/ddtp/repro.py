@@ -1,0 +1,325 @@
+"""``dvc repro`` with independent stages side by side: ``python -m ddtp.repro [-j N] [-f] [targets ...]``.
+
+DVC runs one stage at a time; most of this DAG's stages use one core for their imports, figures
+and serial steps, so on a 2-core laptop half the machine waits.  DVC's documented way to run
+stages in parallel is several ``dvc repro`` processes on different stages: each takes read locks
+on its dependencies and write locks on its outputs (``.dvc/tmp/rwlock``) and the repository lock
+only to read the DAG and to write ``dvc.lock``.  This module is the scheduler for that:
+
+- the DAG is DVC's own (``Repo.index.graph``); the stages to run are the changed ones
+  (``dvc status``) and everything downstream of them, or every stage with ``--force``;
+- a stage starts, as ``dvc --wait-for-lock repro --single-item <stage>``, once every stage it
+  depends on has finished; at most ``jobs`` run at once (one per core by default), longest
+  remaining path first (the path lengths from the last ``make timing`` of the same profile, else
+  one per stage); each runs on its own share of the cores, or on all of them when it is the only
+  one that can start (:func:`run_dag`);
+- a stage marked ``meta: {timed: true}`` in ``dvc.yaml`` (it measures a time or a speed that
+  ``reports/benchmarks.md`` reports) runs alone, so its timings are its own (``--all-parallel``
+  drops that, for runs whose timings nobody reads, such as the tests' smoke DAG);
+- a failed stage stops the run (no new stage starts, the running ones finish) with exit code 1.
+
+The result is the one ``dvc repro`` gives: the same commands on the same inputs, the same
+``dvc.lock`` (a plain ``dvc repro`` afterwards finds nothing to do).  Each stage's output is printed
+in one piece when it ends.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ddtp.parallel import THREAD_VARIABLES, cores
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A node of the DAG: its DVC address, the stages it depends on, and whether it runs alone."""
+
+    name: str
+    upstream: frozenset[str] = frozenset()
+    timed: bool = False
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How one stage's run ended: exit code, its merged stdout/stderr, start and end (s since the run began)."""
+
+    returncode: int
+    output: str
+    start_s: float
+    end_s: float
+
+    @property
+    def wall_s(self) -> float:
+        return self.end_s - self.start_s
+
+
+@dataclass
+class RunReport:
+    """What :func:`run_dag` did: each stage's outcome in the order they ended, the wall time of
+    the whole run, the most stages that ran at once, and the stage that failed (if any)."""
+
+    outcomes: dict[str, Outcome] = field(default_factory=dict)
+    total_s: float = 0.0
+    max_parallel: int = 0
+    failed: str | None = None
+
+    @property
+    def stage_s(self) -> dict[str, float]:
+        return {name: o.wall_s for name, o in self.outcomes.items()}
+
+    def top(self, n: int = 5) -> list[tuple[str, float]]:
+        """The ``n`` slowest stages, slowest first."""
+        return sorted(self.stage_s.items(), key=lambda kv: -kv[1])[:n]
+
+
+def downstream_closure(stages: Mapping[str, Stage], seeds: Iterable[str]) -> set[str]:
+    """``seeds`` and every stage that depends on one of them, directly or not."""
+    below: dict[str, set[str]] = {name: set() for name in stages}
+    for s in stages.values():
+        for u in s.upstream:
+            below.setdefault(u, set()).add(s.name)
+    out: set[str] = set()
+    todo = [s for s in seeds if s in stages]
+    while todo:
+        s = todo.pop()
+        if s not in out:
+            out.add(s)
+            todo.extend(below.get(s, ()))
+    return out
+
+
+def upstream_closure(stages: Mapping[str, Stage], seeds: Iterable[str]) -> set[str]:
+    """``seeds`` and every stage they depend on, directly or not."""
+    out: set[str] = set()
+    todo = list(seeds)
+    while todo:
+        s = todo.pop()
+        if s not in out:
+            if s not in stages:
+                raise KeyError(f"no stage {s!r} in the DAG")
+            out.add(s)
+            todo.extend(stages[s].upstream)
+    return out
+
+
+def path_lengths(stages: Mapping[str, Stage], weights: Mapping[str, float]) -> dict[str, float]:
+    """Each stage's longest path to the end of the DAG: its weight plus the longest of the stages
+    that depend on it (the critical-path priority of list scheduling)."""
+    below: dict[str, list[str]] = {name: [] for name in stages}
+    for s in stages.values():
+        for u in s.upstream:
+            if u in below:
+                below[u].append(s.name)
+    memo: dict[str, float] = {}
+
+    def length(name: str) -> float:
+        if name not in memo:
+            memo[name] = weights.get(name, 1.0) + max((length(d) for d in below[name]), default=0.0)
+        return memo[name]
+
+    for name in stages:
+        length(name)
+    return memo
+
+
+def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], tuple[int, str]],
+            cpus: Iterable[int], jobs: int = 0, weights: Mapping[str, float] | None = None, timed_alone: bool = True,
+            on_start: Callable[[str, tuple[int, ...]], None] | None = None,
+            on_end: Callable[[str, Outcome], None] | None = None) -> RunReport:
+    """Run every stage of ``stages`` after the ones it depends on, up to ``jobs`` at once, each on its own cores.
+
+    A stage gets ``len(cpus) // jobs`` of the cores while others may run beside it; it gets all of
+    them, and runs alone, when it is the only stage that can start (nothing runs, nothing else is
+    ready: no other stage can become ready before it ends) or when it is ``timed`` and
+    ``timed_alone`` holds (the stages running then finish first).
+
+    Parameters
+    ----------
+    stages
+        The stages to run; an ``upstream`` name outside ``stages`` counts as done.
+    run
+        ``run(name, cpus) -> (exit code, output)``: runs one stage on the cores ``cpus`` (called
+        from worker threads).
+    cpus
+        The cores to spread the stages over.
+    jobs
+        How many stages may run at once: 1 to ``len(cpus)`` (0: ``len(cpus)``).
+    weights
+        Expected seconds per stage for the priority (missing: 1).
+    timed_alone
+        Whether a ``timed`` stage runs with no other stage beside it.
+    on_start, on_end
+        Called in the scheduling thread when a stage starts (with its cores) and when it ends.
+    """
+    cpus = tuple(cpus)
+    jobs = jobs or len(cpus)
+    if not 1 <= jobs <= len(cpus):
+        raise ValueError(f"jobs must be 1 to {len(cpus)} (one stage per core at most), got {jobs}")
+    width = len(cpus) // jobs
+    prio = path_lengths(stages, weights or {})
+    report = RunReport()
+    pending = set(stages)
+    done: set[str] = set()
+    free = list(cpus)
+    running: dict[Future, tuple[str, float, tuple[int, ...], bool]] = {}   # name, start, cores, alone
+    t0 = time.perf_counter()
+
+    def work(name: str, mine: tuple[int, ...]) -> tuple[int, str]:
+        try:
+            return run(name, mine)
+        except Exception as exc:  # noqa: BLE001 - reported as the stage's failure
+            return 1, f"{type(exc).__name__}: {exc}\n"
+
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        while True:
+            if report.failed is None:
+                ready = sorted((s for s in pending if all(u in done or u not in stages for u in stages[s].upstream)),
+                               key=lambda s: (-prio[s], s))
+                for name in ready:
+                    if len(running) >= jobs or any(solo for *_, solo in running.values()):
+                        break
+                    solo = (timed_alone and stages[name].timed) or (not running and len(ready) == 1)
+                    if solo and running:
+                        break    # the running stages finish first, then this one runs by itself
+                    mine = tuple(free) if solo else tuple(free[:width])
+                    del free[:len(mine)]
+                    pending.discard(name)
+                    running[pool.submit(work, name, mine)] = (name, time.perf_counter() - t0, mine, solo)
+                    report.max_parallel = max(report.max_parallel, len(running))
+                    if on_start is not None:
+                        on_start(name, mine)
+            if not running:
+                break
+            finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
+            for fut in finished:
+                name, start, mine, _ = running.pop(fut)
+                free.extend(mine)
+                rc, output = fut.result()
+                outcome = Outcome(rc, output, start, time.perf_counter() - t0)
+                report.outcomes[name] = outcome
+                if on_end is not None:
+                    on_end(name, outcome)
+                if rc == 0:
+                    done.add(name)
+                elif report.failed is None:
+                    report.failed = name
+    report.total_s = time.perf_counter() - t0
+    return report
+
+
+# --- DVC -------------------------------------------------------------------------------------
+
+def dvc_stages(root: Path) -> dict[str, Stage]:
+    """The DAG of the DVC project at ``root``, as DVC builds it (``Repo.index.graph``: an edge
+    from a stage to each stage whose outputs it reads)."""
+    from dvc.repo import Repo
+
+    with Repo(str(root)) as repo:
+        graph = repo.index.graph
+        return {st.addressing: Stage(st.addressing, frozenset(u.addressing for u in graph.successors(st)),
+                                     bool((getattr(st, "meta", None) or {}).get("timed", False)))
+                for st in graph.nodes}
+
+
+def dvc_changed(root: Path) -> set[str]:
+    """The stages ``dvc status`` reports as changed (their own dependencies or outputs differ from ``dvc.lock``)."""
+    res = subprocess.run([sys.executable, "-m", "dvc", "status", "--json"], cwd=root, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise RuntimeError(f"dvc status failed ({res.returncode}): {res.stderr.strip()}")
+    text = res.stdout.strip()
+    return set(json.loads(text[text.index("{"):]) if "{" in text else {})
+
+
+def last_timing(root: Path, profile: str, metrics_file: Path) -> dict[str, float]:
+    """Per-stage seconds of the last ``make timing`` of ``profile`` (the priorities), else ``{}``."""
+    try:
+        data = json.loads(metrics_file.read_text())
+    except (OSError, ValueError):
+        return {}
+    return dict(data.get("stages", {})) if data.get("profile") == profile else {}
+
+
+def dvc_runner(root: Path, force: bool) -> Callable[[str, tuple[int, ...]], tuple[int, str]]:
+    """``run(name, cpus)``: ``dvc --wait-for-lock repro --single-item [--force] <name>`` in ``root``,
+    pinned to the cores ``cpus`` (its affinity mask, which :func:`ddtp.parallel.cores` and the stage's
+    worker processes inherit) with the BLAS/OpenMP pools sized to them (an idle pool thread spins
+    on a core that another stage needs)."""
+
+    def run(name: str, cpus: tuple[int, ...]) -> tuple[int, str]:
+        dvc = [sys.executable, "-m", "dvc", "--wait-for-lock", "repro", "--single-item", *(["--force"] if force else []), name]
+        pin = f"import os, sys; os.sched_setaffinity(0, {set(cpus)!r}); os.execv(sys.executable, {dvc!r})"
+        env = {**os.environ, **{v: str(len(cpus)) for v in THREAD_VARIABLES}}
+        res = subprocess.run([sys.executable, "-c", pin] if hasattr(os, "sched_setaffinity") else dvc, cwd=root, env=env,
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        return res.returncode, res.stdout
+
+    return run
+
+
+def repro(root: Path, targets: Iterable[str] = (), force: bool = False, jobs: int = 0, timed_alone: bool = True,
+          weights: Mapping[str, float] | None = None, echo: Callable[[str], None] = print) -> RunReport:
+    """Reproduce the DVC pipeline at ``root`` (or only ``targets`` and what they depend on) with
+    up to ``jobs`` stages at once (0: one per core).  The stages that run are the changed ones and
+    everything downstream of them (every stage with ``force``)."""
+    root = Path(root)
+    dag = dvc_stages(root)
+    scope = upstream_closure(dag, targets) if targets else set(dag)
+    todo = scope if force else downstream_closure(dag, dvc_changed(root)) & scope
+    stages = {n: dag[n] for n in todo}
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else list(range(cores()))
+    jobs = jobs or len(cpus)
+    if not stages:
+        echo("Data and pipelines are up to date.")
+        return RunReport()
+    echo(f"ddtp.repro: {len(stages)} stage(s) to run, up to {jobs} at once"
+         + ("" if timed_alone else " (timed stages too)"))
+
+    def started(name: str, mine: tuple[int, ...]) -> None:
+        echo(f"ddtp.repro: started {name} on core{'s' if len(mine) > 1 else ''} {','.join(map(str, mine))}")
+
+    def ended(name: str, o: Outcome) -> None:
+        echo(o.output.rstrip("\n"))
+        echo(f"ddtp.repro: {name} {'done' if o.returncode == 0 else f'FAILED (exit code {o.returncode})'} "
+             f"in {o.wall_s:.1f} s\n")
+
+    report = run_dag(stages, dvc_runner(root, force), cpus, jobs, weights, timed_alone, started, ended)
+    m, s = divmod(report.total_s, 60.0)
+    echo(f"ddtp.repro: {len(report.outcomes)} stage(s) in {int(m)} min {s:.0f} s, up to {report.max_parallel} at once"
+         + (f"; {report.failed} failed, {len(stages) - len(report.outcomes)} not started" if report.failed else ""))
+    return report
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m ddtp.repro", description=__doc__.splitlines()[0])
+    ap.add_argument("targets", nargs="*", help="stages to reproduce, with what they depend on (default: all)")
+    ap.add_argument("-f", "--force", action="store_true", help="run every stage, changed or not (dvc repro --force)")
+    ap.add_argument("-j", "--jobs", type=int, default=0, help="stages at once (default 0: one per core)")
+    ap.add_argument("--all-parallel", action="store_true",
+                    help="run the timed stages beside others too (their reported timings are then not their own)")
+    args = ap.parse_args(argv)
+    root = Path.cwd()
+    weights: dict[str, float] = {}
+    try:
+        from ddtp.config import load, read_profile
+
+        profile = read_profile(root)
+        cfg = load(root, [f"profile={profile}"])
+        weights = last_timing(root, profile, root / cfg.paths.metrics_dir / "pipeline_timing.json")
+    except Exception:  # noqa: BLE001 - priorities are a hint: without them every stage weighs 1
+        pass
+    report = repro(root, args.targets, args.force, args.jobs, not args.all_parallel, weights)
+    return 1 if report.failed else 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""The stage scheduler of `python -m ddtp.repro`, on made-up DAGs with a fake stage runner."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+from ddtp.repro import Stage, downstream_closure, path_lengths, run_dag, upstream_closure
+
+
+def dag(**edges: str) -> dict[str, Stage]:
+    """``a="b c"``: stage a depends on b and c; a name ending in ``_t`` is timed."""
+    stages = {}
+    for name, ups in edges.items():
+        timed = name.endswith("_t")
+        stages[name] = Stage(name, frozenset(ups.split()), timed)
+    return stages
+
+
+class Recorder:
+    """A fake runner: each stage sleeps ``seconds[name]`` and records when it ran and on which cores."""
+
+    def __init__(self, seconds: dict[str, float], fail: set[str] = frozenset()):
+        self.seconds, self.fail = seconds, fail
+        self.spans: dict[str, tuple[float, float, tuple[int, ...]]] = {}
+        self.lock = threading.Lock()
+        self.t0 = time.perf_counter()
+
+    def __call__(self, name: str, cpus: tuple[int, ...]) -> tuple[int, str]:
+        start = time.perf_counter() - self.t0
+        time.sleep(self.seconds.get(name, 0.05))
+        with self.lock:
+            self.spans[name] = (start, time.perf_counter() - self.t0, cpus)
+        return (1 if name in self.fail else 0), f"ran {name}\n"
+
+    def overlap(self, a: str, b: str) -> bool:
+        (s1, e1, _), (s2, e2, _) = self.spans[a], self.spans[b]
+        return s1 < e2 and s2 < e1
+
+
+#   a -> b -> d
+#   a -> c -> d      e (independent)
+DIAMOND = dict(a="", b="a", c="a", d="b c", e="")
+
+
+def test_every_stage_runs_after_what_it_depends_on_and_independent_ones_side_by_side():
+    stages = dag(**DIAMOND)
+    rec = Recorder({"b": 0.3, "c": 0.3, "e": 0.2})
+    report = run_dag(stages, rec, cpus=(0, 1))
+    assert report.failed is None and set(report.outcomes) == set(stages)
+    for name, st in stages.items():
+        for up in st.upstream:
+            assert rec.spans[up][1] <= rec.spans[name][0] + 1e-3, (up, name)
+    assert rec.overlap("b", "c") and report.max_parallel == 2
+    assert report.outcomes["d"].output == "ran d\n"
+    # side by side each has one core of its own; serially the stages would take >= 0.8 s
+    assert rec.spans["b"][2] != rec.spans["c"][2] and len(rec.spans["b"][2]) == 1
+    assert report.total_s < 0.8
+
+
+def test_a_stage_that_is_the_only_one_able_to_start_gets_every_core():
+    rec = Recorder({})
+    run_dag(dag(a="", b="a", c="b"), rec, cpus=(0, 1, 2, 3))
+    assert all(rec.spans[n][2] == (0, 1, 2, 3) for n in "abc")
+
+
+def test_timed_stages_run_alone_unless_told_otherwise():
+    stages = dag(a="", b_t="a", c="a", d="a", e="b_t c d")
+    rec = Recorder({"b_t": 0.2, "c": 0.2, "d": 0.2})
+    run_dag(stages, rec, cpus=(0, 1))
+    assert not rec.overlap("b_t", "c") and not rec.overlap("b_t", "d")
+    assert rec.spans["b_t"][2] == (0, 1)
+    assert rec.overlap("c", "d")
+    rec = Recorder({"b_t": 0.2, "c": 0.2, "d": 0.2})
+    run_dag(stages, rec, cpus=(0, 1), timed_alone=False)
+    assert rec.overlap("b_t", "c") or rec.overlap("b_t", "d")
+
+
+def test_the_longest_remaining_path_starts_first():
+    # x heads a long chain, y and z are short leaves: with one slot, x must go first
+    stages = dag(x="", x2="x", x3="x2", y="", z="")
+    assert path_lengths(stages, {})["x"] == 3.0
+    assert path_lengths(stages, {"x3": 10.0})["x"] == 12.0
+    rec = Recorder({})
+    run_dag(stages, rec, cpus=(0,))
+    assert min(rec.spans, key=lambda n: rec.spans[n][0]) == "x"
+
+
+def test_a_failed_stage_stops_what_depends_on_it_and_every_later_start():
+    stages = dag(**DIAMOND)
+    rec = Recorder({"b": 0.05, "c": 0.3, "e": 0.05}, fail={"b"})
+    report = run_dag(stages, rec, cpus=(0, 1))
+    assert report.failed == "b"
+    assert "d" not in rec.spans                      # it depends on b
+    assert "c" in rec.spans                          # already running when b failed: finishes
+    assert report.outcomes["b"].returncode == 1
+
+
+def test_a_runner_exception_is_the_stage_failing():
+    def boom(name, cpus):
+        raise OSError("no such command")
+
+    report = run_dag(dag(a=""), boom, cpus=(0,))
+    assert report.failed == "a" and "no such command" in report.outcomes["a"].output
+
+
+def test_closures_and_bad_arguments():
+    stages = dag(**DIAMOND)
+    assert downstream_closure(stages, ["b"]) == {"b", "d"}
+    assert upstream_closure(stages, ["d"]) == {"a", "b", "c", "d"}
+    with pytest.raises(KeyError):
+        upstream_closure(stages, ["nope"])
+    with pytest.raises(ValueError):
+        run_dag(stages, Recorder({}), cpus=(0, 1), jobs=3)
