@@ -78,6 +78,33 @@ def test_timed_stages_run_alone_unless_told_otherwise():
     assert rec.overlap("b_t", "c") or rec.overlap("b_t", "d")
 
 
+def test_a_stage_with_only_timed_ones_beside_it_gets_every_core():
+    # after a: c (the longer path) could share only with the timed b_t, which runs alone
+    rec = Recorder({})
+    run_dag(dag(a="", b_t="a", c="a", c2="c"), rec, cpus=(0, 1))
+    assert rec.spans["c"][2] == (0, 1) and not rec.overlap("c", "b_t")
+
+
+def test_with_known_durations_only_stages_of_a_like_length_share_the_machine():
+    seconds = {"long": 0.4, "short": 0.05}
+    rec = Recorder(seconds)
+    run_dag(dag(long="", short=""), rec, cpus=(0, 1), weights=seconds)
+    assert rec.spans["long"][2] == (0, 1) and not rec.overlap("long", "short")
+    seconds = {"p": 0.2, "q": 0.15}
+    rec = Recorder(seconds)
+    run_dag(dag(p="", q=""), rec, cpus=(0, 1), weights=seconds)
+    assert rec.overlap("p", "q") and len(rec.spans["p"][2]) == 1
+
+
+def test_a_waiting_timed_stage_lets_only_a_shorter_stage_take_the_free_core():
+    # priorities a > t_t > b: a starts, t_t waits for it, b (shorter than what a has left) backfills
+    seconds = {"a": 0.3, "t_t": 0.25, "b": 0.2}
+    rec = Recorder(seconds)
+    run_dag(dag(a="", t_t="", b=""), rec, cpus=(0, 1), weights=seconds)
+    assert rec.overlap("a", "b")
+    assert not rec.overlap("t_t", "a") and not rec.overlap("t_t", "b") and rec.spans["t_t"][2] == (0, 1)
+
+
 def test_the_longest_remaining_path_starts_first():
     # x heads a long chain, y and z are short leaves: with one slot, x must go first
     stages = dag(x="", x2="x", x3="x2", y="", z="")

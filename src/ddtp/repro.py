@@ -137,10 +137,16 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
             on_end: Callable[[str, Outcome], None] | None = None) -> RunReport:
     """Run every stage of ``stages`` after the ones it depends on, up to ``jobs`` at once, each on its own cores.
 
-    A stage gets ``len(cpus) // jobs`` of the cores while others may run beside it; it gets all of
-    them, and runs alone, when it is the only stage that can start (nothing runs, nothing else is
-    ready: no other stage can become ready before it ends) or when it is ``timed`` and
-    ``timed_alone`` holds (the stages running then finish first).
+    List scheduling, longest remaining path first.  A stage gets ``len(cpus) // jobs`` of the
+    cores when it shares the machine, and all of them, running alone, when nothing runs and no
+    other ready stage may share with it (none can become ready before it ends) or, with known
+    durations (``weights``), when it is more than twice as long as the others ready beside it.  A
+    free core beside running stages takes the first ready stage that is at most twice as long as
+    what they have left (a long stage on a share would run on for long after them on half the
+    machine; it waits for every core).  With ``timed_alone`` a ``timed`` stage runs alone: the
+    running stages finish first, and meanwhile a free core takes only a stage expected to end
+    before them (backfilling), so the timed stage is not put off.  Without ``weights`` the stages
+    share the machine as they come.
 
     Parameters
     ----------
@@ -165,7 +171,15 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
     if not 1 <= jobs <= len(cpus):
         raise ValueError(f"jobs must be 1 to {len(cpus)} (one stage per core at most), got {jobs}")
     width = len(cpus) // jobs
-    prio = path_lengths(stages, weights or {})
+    weights = weights or {}
+    prio = path_lengths(stages, weights)
+
+    def expect(name: str) -> float:
+        return weights.get(name, 1.0)
+
+    def known(*names: str) -> bool:   # durations to compare (else stages share the machine as they come)
+        return all(n in weights for n in names)
+
     report = RunReport()
     pending = set(stages)
     done: set[str] = set()
@@ -179,32 +193,55 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
         except Exception as exc:  # noqa: BLE001 - reported as the stage's failure
             return 1, f"{type(exc).__name__}: {exc}\n"
 
+    def shares(name: str) -> bool:   # may run beside other stages
+        return not (timed_alone and stages[name].timed)
+
+    def start(name: str, mine: tuple[int, ...], alone: bool) -> None:
+        del free[:len(mine)]
+        pending.discard(name)
+        running[pool.submit(work, name, mine)] = (name, time.perf_counter() - t0, mine, alone)
+        report.max_parallel = max(report.max_parallel, len(running))
+        if on_start is not None:
+            on_start(name, mine)
+
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         while True:
             if report.failed is None:
                 ready = sorted((s for s in pending if all(u in done or u not in stages for u in stages[s].upstream)),
                                key=lambda s: (-prio[s], s))
+                draining = False
                 for name in ready:
-                    if len(running) >= jobs or any(solo for *_, solo in running.values()):
+                    if len(running) >= jobs or any(alone for *_, alone in running.values()):
                         break
-                    solo = (timed_alone and stages[name].timed) or (not running and len(ready) == 1)
-                    if solo and running:
-                        break    # the running stages finish first, then this one runs by itself
-                    mine = tuple(free) if solo else tuple(free[:width])
-                    del free[:len(mine)]
-                    pending.discard(name)
-                    running[pool.submit(work, name, mine)] = (name, time.perf_counter() - t0, mine, solo)
-                    report.max_parallel = max(report.max_parallel, len(running))
-                    if on_start is not None:
-                        on_start(name, mine)
+                    if not shares(name):
+                        if running:
+                            draining = True    # it waits for the running stages; backfill meanwhile
+                            continue
+                        start(name, tuple(free), alone=True)
+                        continue
+                    now = time.perf_counter() - t0
+                    if running:
+                        left = max(began + expect(n) - now for n, began, *_ in running.values())
+                        if draining and expect(name) > left:
+                            continue       # only a stage that ends before them may take the free core
+                        if known(name, *(n for n, *_ in running.values())) and expect(name) > 2.0 * max(left, 0.0):
+                            continue       # on its share it would run on long after them: it waits for every core
+                        start(name, tuple(free[:width]), alone=False)
+                        continue
+                    beside = [s for s in ready if s != name and s in pending and shares(s)][:jobs - 1]
+                    if not beside or (known(name, *beside) and expect(name) > 2.0 * sum(expect(b) for b in beside)):
+                        start(name, tuple(free), alone=True)   # no other stage of a like length to share with
+                    else:
+                        start(name, tuple(free[:width]), alone=False)
             if not running:
                 break
             finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
             for fut in finished:
-                name, start, mine, _ = running.pop(fut)
+                name, began, mine, _ = running.pop(fut)
                 free.extend(mine)
+                free.sort()
                 rc, output = fut.result()
-                outcome = Outcome(rc, output, start, time.perf_counter() - t0)
+                outcome = Outcome(rc, output, began, time.perf_counter() - t0)
                 report.outcomes[name] = outcome
                 if on_end is not None:
                     on_end(name, outcome)
