@@ -105,6 +105,16 @@ def test_a_waiting_timed_stage_lets_only_a_shorter_stage_take_the_free_core():
     assert not rec.overlap("t_t", "a") and not rec.overlap("t_t", "b") and rec.spans["t_t"][2] == (0, 1)
 
 
+def test_a_stage_runs_alone_when_what_would_share_with_it_is_too_short_or_must_wait():
+    # r heads the longest path; the timed t_t comes next, so h (longer than r) would have to wait
+    # for it and c alone is far shorter than r: r gets every core instead of one of them
+    seconds = {"r": 0.3, "r2": 0.3, "t_t": 0.2, "t2": 0.15, "h": 0.31, "c": 0.06}
+    rec = Recorder(seconds)
+    run_dag(dag(r="", r2="r", t_t="", t2="t_t", h="", c=""), rec, cpus=(0, 1), weights=seconds)
+    assert rec.spans["r"][2] == (0, 1)
+    assert not any(rec.overlap("r", other) for other in ("t_t", "h", "c"))
+
+
 def test_the_longest_remaining_path_starts_first():
     # x heads a long chain, y and z are short leaves: with one slot, x must go first
     stages = dag(x="", x2="x", x3="x2", y="", z="")

@@ -180,6 +180,13 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
     def known(*names: str) -> bool:   # durations to compare (else stages share the machine as they come)
         return all(n in weights for n in names)
 
+    def fits(name: str, left: float, draining: bool, *others: str) -> bool:
+        """Whether ``name`` may take a free core beside ``others``, which have ``left`` s to go."""
+        if draining and expect(name) > left:
+            return False       # a timed stage waits for them: only a stage that ends before them
+        # on its share a much longer stage would run on for long after them on part of the machine
+        return not known(name, *others) or expect(name) <= 2.0 * max(left, 0.0)
+
     report = RunReport()
     pending = set(stages)
     done: set[str] = set()
@@ -222,13 +229,17 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
                     now = time.perf_counter() - t0
                     if running:
                         left = max(began + expect(n) - now for n, began, *_ in running.values())
-                        if draining and expect(name) > left:
-                            continue       # only a stage that ends before them may take the free core
-                        if known(name, *(n for n, *_ in running.values())) and expect(name) > 2.0 * max(left, 0.0):
-                            continue       # on its share it would run on long after them: it waits for every core
-                        start(name, tuple(free[:width]), alone=False)
+                        if fits(name, left, draining, *(n for n, *_ in running.values())):
+                            start(name, tuple(free[:width]), alone=False)
                         continue
-                    beside = [s for s in ready if s != name and s in pending and shares(s)][:jobs - 1]
+                    beside, drain = [], False          # who would take the other cores: the same test
+                    for other in ready[ready.index(name) + 1:]:
+                        if len(beside) == jobs - 1:
+                            break
+                        if not shares(other):
+                            drain = True
+                        elif fits(other, expect(name), drain, name):
+                            beside.append(other)
                     if not beside or (known(name, *beside) and expect(name) > 2.0 * sum(expect(b) for b in beside)):
                         start(name, tuple(free), alone=True)   # no other stage of a like length to share with
                     else:
