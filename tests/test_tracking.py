@@ -7,7 +7,7 @@ import time
 
 from conftest import smoke_config
 from ddtp.cli import StageContext
-from ddtp.tracking import SPOOL_DIR, flush, stage_run
+from ddtp.tracking import EXPERIMENT_KIND, SPOOL_DIR, flush, stage_run
 
 
 def _runs(root):
@@ -59,5 +59,17 @@ def test_a_deferred_run_is_written_by_the_detached_writer(tmp_path):
 
 def test_an_immediate_run_is_written_before_the_block_ends(tmp_path):
     _log_a_stage(tmp_path, deferred=False)
-    _, runs = _runs(tmp_path)
+    client, runs = _runs(tmp_path)
     assert sorted(r.info.run_name for r in runs) == ["demo", "point/a"]
+    # a model-training experiment, so that the MLflow UI opens it on its runs table
+    assert client.get_experiment_by_name("ddtp").tags[EXPERIMENT_KIND[0]] == "custom_model_development"
+
+
+def test_an_experiment_made_before_the_kind_tag_gets_it(tmp_path):
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")
+    client.create_experiment("ddtp", artifact_location=(tmp_path / "mlartifacts").as_uri())
+    assert EXPERIMENT_KIND[0] not in client.get_experiment_by_name("ddtp").tags
+    _log_a_stage(tmp_path, deferred=False)
+    assert client.get_experiment_by_name("ddtp").tags[EXPERIMENT_KIND[0]] == EXPERIMENT_KIND[1]

@@ -39,6 +39,9 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 
 PARENT_RUN_FILE = "mlflow_parent_run_id"
+# the experiment tag MLflow 3's UI reads to choose an experiment's first page: a model-training
+# experiment opens on its runs table (without it, a new experiment opens on the GenAI overview)
+EXPERIMENT_KIND = ("mlflow.experimentKind", "custom_model_development")
 SPOOL_DIR = ".mlflow-spool"        # at the project root, gitignored
 _LOCK = "writer.lock"
 
@@ -243,8 +246,13 @@ def write_record(record: RunRecord, target: Mapping[str, Any], parent_run_id: st
 
     client = MlflowClient(tracking_uri=target["uri"])
     exp = client.get_experiment_by_name(target["experiment"])
-    exp_id = exp.experiment_id if exp is not None else client.create_experiment(
-        target["experiment"], artifact_location=target["artifact_location"])
+    if exp is None:
+        exp_id = client.create_experiment(target["experiment"], artifact_location=target["artifact_location"],
+                                          tags=dict([EXPERIMENT_KIND]))
+    else:
+        exp_id = exp.experiment_id
+        if EXPERIMENT_KIND[0] not in exp.tags:   # made before the tag was set: tagged now, once
+            client.set_experiment_tag(exp_id, *EXPERIMENT_KIND)
 
     def write(rec: RunRecord, parent: str | None) -> str:
         tags = dict(rec.tags)
