@@ -34,8 +34,8 @@ def main(argv: list[str] | None = None) -> int:
     cfg = load(ROOT, [f"profile={read_profile(ROOT)}"])
     commit = git_commit(ROOT)
     timing_file = ROOT / cfg.paths.metrics_dir / "pipeline_timing.json"
-    report = repro(ROOT, force=not args.no_force, jobs=args.jobs,
-                   weights=last_timing(ROOT, cfg.profile_name, timing_file))
+    weights, wide = last_timing(cfg.profile_name, timing_file)
+    report = repro(ROOT, force=not args.no_force, jobs=args.jobs, weights=weights, wide=wide)
     if report.failed:
         print(f"error: stage {report.failed} failed; no timing written", file=sys.stderr)
         return 1
@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         "machine": f"{platform.machine()}, {os.cpu_count()} logical CPUs",
         "date": dt.datetime.now().strftime("%Y-%m-%d %H:%M"),
         "stages": report.stage_s, "total_s": report.total_s, "max_parallel": report.max_parallel,
-        "stage_sum_s": sum(report.stage_s.values()),
+        "stage_sum_s": sum(report.stage_s.values()), "stage_cpu_s": report.stage_cpu_s,
     }
     write_json(timing_file, data)
     bench = ROOT / cfg.paths.reports_dir / "benchmarks.md"

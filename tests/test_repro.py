@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
+import os
+import sys
 import threading
 import time
 
 import pytest
 
-from ddtp.repro import Stage, downstream_closure, path_lengths, run_dag, upstream_closure
+from ddtp.repro import Stage, downstream_closure, last_timing, path_lengths, run_dag, run_pinned, upstream_closure
 
 
 def dag(**edges: str) -> dict[str, Stage]:
@@ -151,3 +154,28 @@ def test_closures_and_bad_arguments():
         upstream_closure(stages, ["nope"])
     with pytest.raises(ValueError):
         run_dag(stages, Recorder({}), cpus=(0, 1), jobs=3)
+
+
+def test_a_wide_stage_runs_alone_like_a_timed_one():
+    rec = Recorder({"b": 0.2, "c": 0.2, "d": 0.2})
+    run_dag(dag(a="", b="a", c="a", d="a"), rec, cpus=(0, 1), wide={"b"})
+    assert rec.spans["b"][2] == (0, 1) and not rec.overlap("b", "c") and not rec.overlap("b", "d")
+
+
+def test_the_last_timing_gives_the_weights_and_the_stages_that_used_every_core(tmp_path):
+    f = tmp_path / "pipeline_timing.json"
+    f.write_text(json.dumps({"profile": "default", "stages": {"train": 100.0, "figures": 10.0},
+                             "stage_cpu_s": {"train": 190.0, "figures": 11.0}}))
+    assert last_timing("default", f) == ({"train": 100.0, "figures": 10.0}, {"train"})
+    assert last_timing("smoke", f) == ({}, set())               # another profile's times say nothing
+    assert last_timing("default", tmp_path / "none.json") == ({}, set())
+
+
+def test_a_pinned_command_runs_on_its_cores_and_its_cpu_time_is_measured(tmp_path):
+    burn = "import os, time\nt = time.process_time()\nwhile time.process_time() - t < 0.3: pass\nprint(sorted(os.sched_getaffinity(0)), os.environ['OMP_NUM_THREADS'])"
+    core = sorted(os.sched_getaffinity(0))[-1]
+    rc, out, cpu = run_pinned([sys.executable, "-c", burn], [core], tmp_path)
+    assert rc == 0 and out.split() == [f"[{core}]", "1"]
+    assert 0.3 <= cpu < 1.5      # the loop's 0.3 s plus the interpreter's start
+    rc, _, _ = run_pinned([sys.executable, "-c", "raise SystemExit(3)"], [core], tmp_path)
+    assert rc == 3

@@ -50,12 +50,14 @@ class Stage:
 
 @dataclass(frozen=True)
 class Outcome:
-    """How one stage's run ended: exit code, its merged stdout/stderr, start and end (s since the run began)."""
+    """How one stage's run ended: exit code, its merged stdout/stderr, start and end (s since the
+    run began), and the CPU seconds it used (its processes', user + system; ``None`` if unknown)."""
 
     returncode: int
     output: str
     start_s: float
     end_s: float
+    cpu_s: float | None = None
 
     @property
     def wall_s(self) -> float:
@@ -75,6 +77,10 @@ class RunReport:
     @property
     def stage_s(self) -> dict[str, float]:
         return {name: o.wall_s for name, o in self.outcomes.items()}
+
+    @property
+    def stage_cpu_s(self) -> dict[str, float]:
+        return {name: o.cpu_s for name, o in self.outcomes.items() if o.cpu_s is not None}
 
     def top(self, n: int = 5) -> list[tuple[str, float]]:
         """The ``n`` slowest stages, slowest first."""
@@ -131,9 +137,9 @@ def path_lengths(stages: Mapping[str, Stage], weights: Mapping[str, float]) -> d
     return memo
 
 
-def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], tuple[int, str]],
+def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], tuple],
             cpus: Iterable[int], jobs: int = 0, weights: Mapping[str, float] | None = None, timed_alone: bool = True,
-            on_start: Callable[[str, tuple[int, ...]], None] | None = None,
+            wide: Iterable[str] = (), on_start: Callable[[str, tuple[int, ...]], None] | None = None,
             on_end: Callable[[str, Outcome], None] | None = None) -> RunReport:
     """Run every stage of ``stages`` after the ones it depends on, up to ``jobs`` at once, each on its own cores.
 
@@ -153,8 +159,8 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
     stages
         The stages to run; an ``upstream`` name outside ``stages`` counts as done.
     run
-        ``run(name, cpus) -> (exit code, output)``: runs one stage on the cores ``cpus`` (called
-        from worker threads).
+        ``run(name, cpus) -> (exit code, output[, cpu seconds])``: runs one stage on the cores
+        ``cpus`` (called from worker threads).
     cpus
         The cores to spread the stages over.
     jobs
@@ -163,10 +169,14 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
         Expected seconds per stage for the priority (missing: 1).
     timed_alone
         Whether a ``timed`` stage runs with no other stage beside it.
+    wide
+        Stages that use every core themselves (their pieces spread over worker processes): they
+        run alone as a timed stage does, since on a share they would only slow down.
     on_start, on_end
         Called in the scheduling thread when a stage starts (with its cores) and when it ends.
     """
     cpus = tuple(cpus)
+    wide = set(wide)
     jobs = jobs or len(cpus)
     if not 1 <= jobs <= len(cpus):
         raise ValueError(f"jobs must be 1 to {len(cpus)} (one stage per core at most), got {jobs}")
@@ -194,14 +204,14 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
     running: dict[Future, tuple[str, float, tuple[int, ...], bool]] = {}   # name, start, cores, alone
     t0 = time.perf_counter()
 
-    def work(name: str, mine: tuple[int, ...]) -> tuple[int, str]:
+    def work(name: str, mine: tuple[int, ...]) -> tuple:
         try:
             return run(name, mine)
         except Exception as exc:  # noqa: BLE001 - reported as the stage's failure
             return 1, f"{type(exc).__name__}: {exc}\n"
 
     def shares(name: str) -> bool:   # may run beside other stages
-        return not (timed_alone and stages[name].timed)
+        return not (timed_alone and stages[name].timed) and name not in wide
 
     def start(name: str, mine: tuple[int, ...], alone: bool) -> None:
         del free[:len(mine)]
@@ -251,8 +261,8 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
                 name, began, mine, _ = running.pop(fut)
                 free.extend(mine)
                 free.sort()
-                rc, output = fut.result()
-                outcome = Outcome(rc, output, began, time.perf_counter() - t0)
+                rc, output, *cpu = fut.result()
+                outcome = Outcome(rc, output, began, time.perf_counter() - t0, cpu[0] if cpu else None)
                 report.outcomes[name] = outcome
                 if on_end is not None:
                     on_end(name, outcome)
@@ -287,34 +297,52 @@ def dvc_changed(root: Path) -> set[str]:
     return set(json.loads(text[text.index("{"):]) if "{" in text else {})
 
 
-def last_timing(root: Path, profile: str, metrics_file: Path) -> dict[str, float]:
-    """Per-stage seconds of the last ``make timing`` of ``profile`` (the priorities), else ``{}``."""
+def last_timing(profile: str, metrics_file: Path) -> tuple[dict[str, float], set[str]]:
+    """From the last ``make timing`` of ``profile``: each stage's wall seconds (the priorities) and
+    the stages that used more than 1.5 cores on average (their CPU seconds over their wall
+    seconds: they run alone); ``({}, set())`` when there is none."""
     try:
         data = json.loads(metrics_file.read_text())
     except (OSError, ValueError):
-        return {}
-    return dict(data.get("stages", {})) if data.get("profile") == profile else {}
+        return {}, set()
+    if data.get("profile") != profile:
+        return {}, set()
+    wall, cpu = dict(data.get("stages", {})), data.get("stage_cpu_s", {})
+    return wall, {s for s, c in cpu.items() if wall.get(s) and c / wall[s] > 1.5}
 
 
-def dvc_runner(root: Path, force: bool) -> Callable[[str, tuple[int, ...]], tuple[int, str]]:
-    """``run(name, cpus)``: ``dvc --wait-for-lock repro --single-item [--force] <name>`` in ``root``,
-    pinned to the cores ``cpus`` (its affinity mask, which :func:`ddtp.parallel.cores` and the stage's
-    worker processes inherit) with the BLAS/OpenMP pools sized to them (an idle pool thread spins
-    on a core that another stage needs)."""
+def run_pinned(cmd: list[str], cpus: Iterable[int], cwd: Path) -> tuple[int, str, float]:
+    """Run ``cmd`` in ``cwd`` on the cores ``cpus`` (its affinity mask, which :func:`ddtp.parallel.cores`
+    and its worker processes inherit) with the BLAS/OpenMP pools sized to them (an idle pool thread
+    spins on a core another stage needs).  Returns its exit code, merged stdout/stderr, and the CPU
+    seconds (user + system) of it and of the processes it waited for."""
+    cpus = sorted(set(cpus))
+    pin = f"import os; os.sched_setaffinity(0, {set(cpus)!r}); os.execvp({cmd[0]!r}, {cmd!r})"
+    argv = [sys.executable, "-c", pin] if hasattr(os, "sched_setaffinity") else cmd
+    env = {**os.environ, **{v: str(len(cpus)) for v in THREAD_VARIABLES}}
+    proc = subprocess.Popen(argv, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert proc.stdout is not None
+    output = proc.stdout.read()
+    proc.stdout.close()
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return proc.returncode, output, usage.ru_utime + usage.ru_stime
 
-    def run(name: str, cpus: tuple[int, ...]) -> tuple[int, str]:
-        dvc = [sys.executable, "-m", "dvc", "--wait-for-lock", "repro", "--single-item", *(["--force"] if force else []), name]
-        pin = f"import os, sys; os.sched_setaffinity(0, {set(cpus)!r}); os.execv(sys.executable, {dvc!r})"
-        env = {**os.environ, **{v: str(len(cpus)) for v in THREAD_VARIABLES}}
-        res = subprocess.run([sys.executable, "-c", pin] if hasattr(os, "sched_setaffinity") else dvc, cwd=root, env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        return res.returncode, res.stdout
+
+def dvc_runner(root: Path, force: bool) -> Callable[[str, tuple[int, ...]], tuple[int, str, float]]:
+    """``run(name, cpus)``: ``dvc --wait-for-lock repro --single-item [--force] <name>`` in ``root``
+    on the cores ``cpus`` (:func:`run_pinned`)."""
+
+    def run(name: str, cpus: tuple[int, ...]) -> tuple[int, str, float]:
+        return run_pinned([sys.executable, "-m", "dvc", "--wait-for-lock", "repro", "--single-item",
+                           *(["--force"] if force else []), name], cpus, root)
 
     return run
 
 
 def repro(root: Path, targets: Iterable[str] = (), force: bool = False, jobs: int = 0, timed_alone: bool = True,
-          weights: Mapping[str, float] | None = None, echo: Callable[[str], None] = print) -> RunReport:
+          weights: Mapping[str, float] | None = None, wide: Iterable[str] = (),
+          echo: Callable[[str], None] = print) -> RunReport:
     """Reproduce the DVC pipeline at ``root`` (or only ``targets`` and what they depend on) with
     up to ``jobs`` stages at once (0: one per core).  The stages that run are the changed ones and
     everything downstream of them (every stage with ``force``)."""
@@ -339,7 +367,7 @@ def repro(root: Path, targets: Iterable[str] = (), force: bool = False, jobs: in
         echo(f"ddtp.repro: {name} {'done' if o.returncode == 0 else f'FAILED (exit code {o.returncode})'} "
              f"in {o.wall_s:.1f} s\n")
 
-    report = run_dag(stages, dvc_runner(root, force), cpus, jobs, weights, timed_alone, started, ended)
+    report = run_dag(stages, dvc_runner(root, force), cpus, jobs, weights, timed_alone, wide, started, ended)
     m, s = divmod(report.total_s, 60.0)
     echo(f"ddtp.repro: {len(report.outcomes)} stage(s) in {int(m)} min {s:.0f} s, up to {report.max_parallel} at once"
          + (f"; {report.failed} failed, {len(stages) - len(report.outcomes)} not started" if report.failed else ""))
@@ -356,15 +384,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     root = Path.cwd()
     weights: dict[str, float] = {}
+    wide: set[str] = set()
     try:
         from ddtp.config import load, read_profile
 
         profile = read_profile(root)
         cfg = load(root, [f"profile={profile}"])
-        weights = last_timing(root, profile, root / cfg.paths.metrics_dir / "pipeline_timing.json")
-    except Exception:  # noqa: BLE001 - priorities are a hint: without them every stage weighs 1
+        weights, wide = last_timing(profile, root / cfg.paths.metrics_dir / "pipeline_timing.json")
+    except Exception:  # noqa: BLE001 - a hint: without it every stage weighs 1 and may share the machine
         pass
-    report = repro(root, args.targets, args.force, args.jobs, not args.all_parallel, weights)
+    report = repro(root, args.targets, args.force, args.jobs, not args.all_parallel, weights, wide)
     return 1 if report.failed else 0
 
 
