@@ -34,7 +34,8 @@ bench-stage2: install   # stage 2 against IPOPT, long: three shapes, both axes, 
 	  benchmarks.stage2.report=benchmarks_stage2_long
 	$(BIN)/python -m ddtp.tracking flush
 
-ui: install
+ui: install   # the runs table: http://127.0.0.1:5000/#/experiments/1?workflowType=machine_learning
+	@echo "runs: http://127.0.0.1:5000/#/experiments/1?workflowType=machine_learning (MLflow 3.18 opens the GenAI overview without ?workflowType)"
 	$(BIN)/mlflow ui --backend-store-uri sqlite:///mlflow.db --port 5000
 
 clean-multirun:

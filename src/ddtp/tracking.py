@@ -39,8 +39,10 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 
 PARENT_RUN_FILE = "mlflow_parent_run_id"
-# the experiment tag MLflow 3's UI reads to choose an experiment's first page: a model-training
-# experiment opens on its runs table (without it, a new experiment opens on the GenAI overview)
+# the experiment's kind as MLflow 3 records it (its UI sets the same tag when a user picks one): a
+# model-training experiment.  The page the 3.18 UI opens is its own switch, not this tag: a link with
+# ``?workflowType=machine_learning`` (README, ``make ui``) opens the runs table, a plain one the GenAI
+# overview until the user picks "Model training" once (the browser remembers it)
 EXPERIMENT_KIND = ("mlflow.experimentKind", "custom_model_development")
 SPOOL_DIR = ".mlflow-spool"        # at the project root, gitignored
 _LOCK = "writer.lock"
