@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import os
 import sys
 import threading
@@ -179,3 +180,32 @@ def test_a_pinned_command_runs_on_its_cores_and_its_cpu_time_is_measured(tmp_pat
     assert 0.3 <= cpu < 1.5      # the loop's 0.3 s plus the interpreter's start
     rc, _, _ = run_pinned([sys.executable, "-c", "raise SystemExit(3)"], [core], tmp_path)
     assert rc == 3
+
+
+def test_a_toy_dvc_project_runs_side_by_side_and_then_is_up_to_date(tmp_path):
+    import subprocess
+
+    def sh(*args):
+        return subprocess.run([sys.executable, *args], cwd=tmp_path, capture_output=True, text=True)
+
+    assert sh("-m", "dvc", "init", "--no-scm", "-q").returncode == 0
+    # mk.py OUT [IN ...]: OUT holds the inputs' text, or its own name without inputs
+    (tmp_path / "mk.py").write_text("import sys\nout, *ins = sys.argv[1:]\n"
+                                    "open(out, 'w').write(''.join(open(f).read() for f in ins) or out[0])\n")
+    (tmp_path / "dvc.yaml").write_text(
+        "stages:\n"
+        "  a: {cmd: python mk.py a.txt, deps: [mk.py], outs: [a.txt]}\n"
+        "  b: {cmd: python mk.py b.txt, deps: [mk.py], outs: [b.txt]}\n"
+        "  c: {cmd: python mk.py c.txt a.txt b.txt, deps: [mk.py, a.txt, b.txt], outs: [c.txt]}\n")
+    first = sh("-m", "ddtp.repro")
+    assert first.returncode == 0, first.stdout + first.stderr
+    assert (tmp_path / "c.txt").read_text() == "ab"
+    assert set(re.findall(r"Running stage '([^']+)'", first.stdout)) == {"a", "b", "c"}
+    again = sh("-m", "dvc", "repro")                 # the lock it wrote is the one dvc repro expects
+    assert "Running stage" not in again.stdout and again.returncode == 0
+    assert "up to date" in sh("-m", "ddtp.repro").stdout
+    bad = sh("-m", "ddtp.repro", "nope")
+    assert bad.returncode == 2 and bad.stderr.strip().splitlines() == ["error: no stage 'nope' in the DAG"]
+    (tmp_path / "dvc.yaml").write_text("stages:\n  a: {cmd: [\n")
+    bad = sh("-m", "ddtp.repro")
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "dvc.yaml" in bad.stderr

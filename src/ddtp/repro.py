@@ -393,7 +393,13 @@ def main(argv: list[str] | None = None) -> int:
         weights, wide = last_timing(profile, root / cfg.paths.metrics_dir / "pipeline_timing.json")
     except Exception:  # noqa: BLE001 - a hint: without it every stage weighs 1 and may share the machine
         pass
-    report = repro(root, args.targets, args.force, args.jobs, not args.all_parallel, weights, wide)
+    from dvc.exceptions import DvcException
+
+    try:
+        report = repro(root, args.targets, args.force, args.jobs, not args.all_parallel, weights, wide)
+    except (KeyError, ValueError, DvcException, RuntimeError) as exc:   # a bad target, -j or dvc.yaml: nothing ran
+        print(f"error: {str(exc.args[0] if isinstance(exc, KeyError) else exc).splitlines()[0]}", file=sys.stderr)
+        return 2
     return 1 if report.failed else 0
 
 
