@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ddtp.config import load, read_profile
 from ddtp.io import write_json, write_text
-from ddtp.repro import last_timing, repro
+from ddtp.repro import repro, timing_hints
 from ddtp.timing import replace_section, timing_section
 from ddtp.tracking import git_commit
 
@@ -34,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg = load(ROOT, [f"profile={read_profile(ROOT)}"])
     commit = git_commit(ROOT)
     timing_file = ROOT / cfg.paths.metrics_dir / "pipeline_timing.json"
-    weights, wide = last_timing(cfg.profile_name, timing_file)
+    weights, wide = timing_hints(ROOT)
     report = repro(ROOT, force=not args.no_force, jobs=args.jobs, weights=weights, wide=wide)
     if report.failed:
         print(f"error: stage {report.failed} failed; no timing written", file=sys.stderr)

@@ -11,11 +11,12 @@ only to read the DAG and to write ``dvc.lock``.  This module is the scheduler fo
 - a stage starts, as ``dvc --wait-for-lock repro --single-item <stage>``, once every stage it
   depends on has finished; at most ``jobs`` run at once (one per core by default), longest
   remaining path first (the path lengths from the last ``make timing`` of the same profile, else
-  one per stage); each runs on its own share of the cores, or on all of them when it is the only
-  one that can start (:func:`run_dag`);
+  one per stage); each runs on its own share of the cores, or on all of them when no stage of a
+  like length can run beside it (:func:`run_dag`);
 - a stage marked ``meta: {timed: true}`` in ``dvc.yaml`` (it measures a time or a speed that
   ``reports/benchmarks.md`` reports) runs alone, so its timings are its own (``--all-parallel``
-  drops that, for runs whose timings nobody reads, such as the tests' smoke DAG);
+  drops that, for runs whose timings nobody reads, such as the tests' smoke DAG), and so does a
+  stage that the last ``make timing`` measured using more than 1.5 cores;
 - a failed stage stops the run (no new stage starts, the running ones finish) with exit code 1.
 
 The result is the one ``dvc repro`` gives: the same commands on the same inputs, the same
@@ -329,6 +330,19 @@ def run_pinned(cmd: list[str], cpus: Iterable[int], cwd: Path) -> tuple[int, str
     return proc.returncode, output, usage.ru_utime + usage.ru_stime
 
 
+def timing_hints(root: Path) -> tuple[dict[str, float], set[str]]:
+    """:func:`last_timing` for the profile in ``params.yaml`` (``({}, set())`` if it cannot be read:
+    the hints only order and place the stages)."""
+    try:
+        from ddtp.config import load, read_profile
+
+        profile = read_profile(root)
+        cfg = load(root, [f"profile={profile}"])
+        return last_timing(profile, root / cfg.paths.metrics_dir / "pipeline_timing.json")
+    except Exception:  # noqa: BLE001 - without them every stage weighs 1 and may share the machine
+        return {}, set()
+
+
 def dvc_runner(root: Path, force: bool) -> Callable[[str, tuple[int, ...]], tuple[int, str, float]]:
     """``run(name, cpus)``: ``dvc --wait-for-lock repro --single-item [--force] <name>`` in ``root``
     on the cores ``cpus`` (:func:`run_pinned`)."""
@@ -383,16 +397,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="run the timed stages beside others too (their reported timings are then not their own)")
     args = ap.parse_args(argv)
     root = Path.cwd()
-    weights: dict[str, float] = {}
-    wide: set[str] = set()
-    try:
-        from ddtp.config import load, read_profile
-
-        profile = read_profile(root)
-        cfg = load(root, [f"profile={profile}"])
-        weights, wide = last_timing(profile, root / cfg.paths.metrics_dir / "pipeline_timing.json")
-    except Exception:  # noqa: BLE001 - a hint: without it every stage weighs 1 and may share the machine
-        pass
+    weights, wide = timing_hints(root)
     from dvc.exceptions import DvcException
 
     try:
