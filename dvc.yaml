@@ -1,757 +1,398 @@
-# The DAG of Chapter 2's foundation.  Every stage is a Hydra app (stages/<name>.py) reading
-# conf/; the conf files (or the keys of them a stage reads) are declared as params, so a changed
-# value reruns exactly the stages that read it and shows in `dvc params diff`.  The profile is
-# chosen once, in params.yaml; its sizes are read from conf/profile/<profile>.yaml.
-# deps list the library subpackages each stage imports for its results; the plumbing every
-# stage shares (ddtp.cli, ddtp.config, ddtp.tracking, ddtp.io, ddtp.errors) is left out so that
-# a logging or error-message change does not retrain the models (use `dvc repro -f` if needed).
-# `meta: {timed: true}`: the stage measures a time or a speed that reports/benchmarks.md reports;
-# `python -m ddtp.repro` (make repro), which runs independent stages side by side, runs it alone.
+# The DAG.  Every stage is a Hydra app (stages/<name>.py) given the profile (params.yaml, the one
+# place it is chosen) on its command line: a profile change reruns every stage, whose sizes come from
+# conf/profile/<profile>.yaml.  params: the conf files, or the keys of them, a stage reads (a changed
+# value reruns exactly those stages and shows in `dvc params diff`); conf/config.yaml only picks the
+# groups and the worker count, which changes no result.  deps: every ddtp module a stage imports
+# except the plumbing all stages share (tests/test_dvc_deps.py checks it), so that a log message
+# does not retrain the models (`dvc repro -f` if it must).  `meta: {timed: true}`: the stage
+# measures a time or a speed for reports/benchmarks.md; `python -m ddtp.repro` runs it alone.
 vars:
   - conf/paths.yaml
   - conf/optim/default.yaml     # tradeoff.a_max: the a_max sweep ch2_results fans out over
   - conf/ilc/default.yaml       # campaigns: ilc_campaign fans out over their names
 
 stages:
+  # ------------------------------------------------------------------------------ Chapter 2 ----
   geometry:
-    cmd: python stages/geometry.py
-    deps:
-      - stages/geometry.py
-      - src/ddtp/pipeline/geometry.py
-      - src/ddtp/geometry
-      - src/ddtp/plotting/chapter2.py
-      - ${paths.airfoil_dat}
+    cmd: python stages/geometry.py profile=${profile}
+    deps: [stages/geometry.py, src/ddtp/pipeline/geometry.py, src/ddtp/geometry, src/ddtp/experiments,
+      src/ddtp/plotting/chapter2.py, "${paths.airfoil_dat}"]
     params:
-      - conf/config.yaml:
       - conf/geometry/default.yaml:
       - conf/plant/stage_twin.yaml: [workspace]
-    outs:
-      - ${paths.geometry}
-    plots:
-      - ${paths.figures_dir}/fig_2_2_test_cases.png:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/geometry.json:
-          cache: false
+    outs: ["${paths.geometry}"]
+    plots: [{"${paths.figures_dir}/fig_2_2_test_cases.png": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/geometry.json": {cache: false}}]
 
   excitation:
-    cmd: python stages/excitation.py
-    deps:
-      - stages/excitation.py
-      - src/ddtp/pipeline/excitation.py
-      - src/ddtp/excitation
-      - src/ddtp/experiments
-      - src/ddtp/geometry
-      - src/ddtp/plant
-      - ${paths.geometry}
+    cmd: python stages/excitation.py profile=${profile}
+    deps: [stages/excitation.py, src/ddtp/pipeline/excitation.py, src/ddtp/excitation, src/ddtp/experiments,
+      src/ddtp/geometry, src/ddtp/plant, "${paths.geometry}"]
     params:
-      - conf/config.yaml:
       - conf/excitation/default.yaml:
       - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
-      - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [excitation]
-    outs:
-      - ${paths.inputs_dir}/gen1.parquet
-    metrics:
-      - ${paths.metrics_dir}/excitation.json:
-          cache: false
+    outs: ["${paths.inputs_dir}/gen1.parquet"]
+    metrics: [{"${paths.metrics_dir}/excitation.json": {cache: false}}]
 
+  # the input sets on the twin: gen1 (the excitation, Sec. 2.3), then each generation's optimised inputs
   experiments:
-    meta: {timed: true}
-    cmd: python stages/experiments.py experiments.set=gen1
-    deps:
-      - stages/experiments.py
-      - src/ddtp/pipeline/experiments.py
-      - src/ddtp/plant
-      - src/ddtp/experiments
-      - src/ddtp/plotting/chapter2.py
-      - ${paths.inputs_dir}/gen1.parquet
-    params:
-      - conf/config.yaml:
-      - conf/experiments/default.yaml: [seed, batch_size, validation_fraction, sample_figure_count]
-      - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
-          velocity_filter_hz, workspace, limits, noise, x, y]
-    outs:
-      - ${paths.logs_dir}/gen1.parquet
-    plots:
-      - ${paths.figures_dir}/fig_2_5_training_data_gen1.png:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/experiments_gen1.json:
-          cache: false
+    foreach: [gen1, gen2, gen3]
+    do:
+      meta: {timed: true}
+      cmd: python stages/experiments.py profile=${profile} experiments.set=${item}
+      deps: [stages/experiments.py, src/ddtp/pipeline/experiments.py, src/ddtp/plant, src/ddtp/experiments,
+        src/ddtp/geometry, src/ddtp/plotting/chapter2.py, "${paths.inputs_dir}/${item}.parquet"]
+      params:
+        - conf/experiments/default.yaml: [seed, batch_size, validation_fraction, sample_figure_count]
+        # &twin: the plant keys the twin reads (all but its calibration targets)
+        - conf/plant/stage_twin.yaml: &twin [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
+            velocity_filter_hz, workspace, limits, noise, x, y]
+      outs: ["${paths.logs_dir}/${item}.parquet"]
+      plots: [{"${paths.figures_dir}/fig_2_5_training_data_${item}.png": {cache: false}}]
+      metrics: [{"${paths.metrics_dir}/experiments_${item}.json": {cache: false}}]
 
   twin_calibration:
-    cmd: python stages/twin_calibration.py
-    deps:
-      - stages/twin_calibration.py
-      - src/ddtp/pipeline/twin_calibration.py
-      - src/ddtp/plant
-      - src/ddtp/geometry
-      - src/ddtp/plotting/chapter2.py
-      - src/ddtp/reports.py
-      - ${paths.thesis_results}
-      - ${paths.geometry}
+    cmd: python stages/twin_calibration.py profile=${profile}
+    deps: [stages/twin_calibration.py, src/ddtp/pipeline/twin_calibration.py, src/ddtp/plant, src/ddtp/geometry,
+      src/ddtp/experiments, src/ddtp/plotting/chapter2.py, src/ddtp/reports.py, "${paths.thesis_results}",
+      "${paths.geometry}"]
     params:
-      - conf/config.yaml:
       - conf/plant/stage_twin.yaml:
-    outs:
-      - ${paths.reports_dir}/twin_calibration.md:
-          cache: false
-    plots:
-      - ${paths.figures_dir}/twin_calibration.png:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/twin_calibration.json:
-          cache: false
+    outs: [{"${paths.reports_dir}/twin_calibration.md": {cache: false}}]
+    plots: [{"${paths.figures_dir}/twin_calibration.png": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/twin_calibration.json": {cache: false}}]
 
   sysid:
     meta: {timed: true}
-    cmd: python stages/sysid.py
-    deps:
-      - stages/sysid.py
-      - src/ddtp/pipeline/sysid.py
-      - src/ddtp/sysid
-      - src/ddtp/experiments
-      - src/ddtp/plotting/chapter2.py
-      - src/ddtp/reports.py
-      - ${paths.logs_dir}/gen1.parquet
+    cmd: python stages/sysid.py profile=${profile}
+    deps: [stages/sysid.py, src/ddtp/pipeline/sysid.py, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry,
+      src/ddtp/plotting/chapter2.py, src/ddtp/reports.py, "${paths.logs_dir}/gen1.parquet"]
     params:
-      - conf/config.yaml:
       - conf/sysid/n4sid.yaml:
       - conf/plant/stage_twin.yaml: [log_rate_hz]
-      - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [sysid]
-    outs:
-      - ${paths.linear_model}
-      - ${paths.reports_dir}/sysid.md:
-          cache: false
-    plots:
-      - ${paths.figures_dir}/sysid_singular_values.png:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/sysid.json:
-          cache: false
+    outs: ["${paths.linear_model}", {"${paths.reports_dir}/sysid.md": {cache: false}}]
+    plots: [{"${paths.figures_dir}/sysid_singular_values.png": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/sysid.json": {cache: false}}]
 
   train_gen1:
     meta: {timed: true}
-    cmd: python stages/train.py
-    deps:
-      - stages/train.py
-      - src/ddtp/pipeline/train.py
-      - src/ddtp/model
-      - src/ddtp/experiments
-      - ${paths.logs_dir}/gen1.parquet
+    cmd: python stages/train.py profile=${profile}
+    deps: [stages/train.py, src/ddtp/pipeline/train.py, src/ddtp/model, src/ddtp/experiments,
+      "${paths.logs_dir}/gen1.parquet"]
     params:
-      - conf/config.yaml:
       - conf/model/nl2.yaml:
       - conf/train/default.yaml:
-      - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [train]
-    outs:
-      - ${paths.ann_dir}/nl2_gen1
-    metrics:
-      - ${paths.metrics_dir}/train_nl2_gen1.json:
-          cache: false
+    outs: ["${paths.ann_dir}/nl2_gen1"]
+    metrics: [{"${paths.metrics_dir}/train_nl2_gen1.json": {cache: false}}]
 
-  # The retraining cycle (Sec. 2.3-2.4): generation k optimises the training shapes, the inputs
-  # run on the twin, generation k+1 continues from generation k on all logs so far; each
-  # optimised trajectory counts 25 times in training (32 s beside gen1's 3,575 s).
+  # The retraining cycle (Sec. 2.3-2.4): generation k optimises the training shapes, the inputs run on
+  # the twin, generation k+1 continues from k on all logs so far (each optimised trajectory 25 times)
   retrain_inputs:
     foreach:
       gen2: {k: 2, prev: gen1}
       gen3: {k: 3, prev: gen2}
     do:
-      cmd: python stages/retrain_inputs.py retrain.generation=${item.k}
-      deps:
-        - stages/retrain_inputs.py
-        - src/ddtp/pipeline/retrain_inputs.py
-        - src/ddtp/optim
-        - src/ddtp/model
-        - src/ddtp/sysid
-        - src/ddtp/geometry
-        - ${paths.geometry}
-        - ${paths.linear_model}
-        - ${paths.ann_dir}/nl2_${item.prev}
+      cmd: python stages/retrain_inputs.py profile=${profile} retrain.generation=${item.k}
+      deps: [stages/retrain_inputs.py, src/ddtp/pipeline/retrain_inputs.py, src/ddtp/optim, src/ddtp/model,
+        src/ddtp/sysid, src/ddtp/geometry, src/ddtp/experiments, "${paths.geometry}", "${paths.linear_model}",
+        "${paths.ann_dir}/nl2_${item.prev}"]
       params:
-        - conf/config.yaml:
         - conf/retrain/default.yaml:
-        - conf/optim/default.yaml: [tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
+        # &two_stage: the problems (2.8) and (2.10) and their solvers' settings
+        - conf/optim/default.yaml: &two_stage [tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
         - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
         - conf/model/nl2.yaml: [history]
-        - params.yaml: [profile]
         - conf/profile/${profile}.yaml: [retrain, optim]
-      outs:
-        - ${paths.inputs_dir}/${key}.parquet
-      metrics:
-        - ${paths.metrics_dir}/retrain_inputs_${key}.json:
-            cache: false
-
-  experiments_opt:
-    foreach: [gen2, gen3]
-    do:
-      cmd: python stages/experiments.py experiments.set=${item}
-      deps:
-        - stages/experiments.py
-        - src/ddtp/pipeline/experiments.py
-        - src/ddtp/plant
-        - src/ddtp/experiments
-        - src/ddtp/plotting/chapter2.py
-        - ${paths.inputs_dir}/${item}.parquet
-      params:
-        - conf/config.yaml:
-        - conf/experiments/default.yaml: [seed, batch_size, validation_fraction, sample_figure_count]
-        - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
-            velocity_filter_hz, workspace, limits, noise, x, y]
-      outs:
-        - ${paths.logs_dir}/${item}.parquet
-      plots:
-        - ${paths.figures_dir}/fig_2_5_training_data_${item}.png:
-            cache: false
-      metrics:
-        - ${paths.metrics_dir}/experiments_${item}.json:
-            cache: false
+      outs: ["${paths.inputs_dir}/${key}.parquet"]
+      metrics: [{"${paths.metrics_dir}/retrain_inputs_${key}.json": {cache: false}}]
 
   train_opt:
     foreach:
       gen2: {k: 2, prev: gen1, sets: "[gen1,gen2]", repeat: "+train.repeat.gen2=25"}
       gen3: {k: 3, prev: gen2, sets: "[gen1,gen2,gen3]", repeat: "+train.repeat.gen2=25 +train.repeat.gen3=25"}
     do:
-      cmd: python stages/train.py train.generation=${item.k} train.datasets=${item.sets}
+      cmd: python stages/train.py profile=${profile} train.generation=${item.k} train.datasets=${item.sets}
         train.init_from=${paths.ann_dir}/nl2_${item.prev} ${item.repeat}
-      deps:
-        - stages/train.py
-        - src/ddtp/pipeline/train.py
-        - src/ddtp/model
-        - src/ddtp/experiments
-        - ${paths.logs_dir}/gen1.parquet
-        - ${paths.logs_dir}/gen2.parquet
-        - ${paths.logs_dir}/${key}.parquet
-        - ${paths.ann_dir}/nl2_${item.prev}
+      deps: [stages/train.py, src/ddtp/pipeline/train.py, src/ddtp/model, src/ddtp/experiments,
+        "${paths.logs_dir}/gen1.parquet", "${paths.logs_dir}/gen2.parquet", "${paths.logs_dir}/${key}.parquet",
+        "${paths.ann_dir}/nl2_${item.prev}"]
       params:
-        - conf/config.yaml:
         - conf/model/nl2.yaml:
         - conf/train/default.yaml:
-        - params.yaml: [profile]
         - conf/profile/${profile}.yaml: [train]
-      outs:
-        - ${paths.ann_dir}/nl2_${key}
-      metrics:
-        - ${paths.metrics_dir}/train_nl2_${key}.json:
-            cache: false
+      outs: ["${paths.ann_dir}/nl2_${key}"]
+      metrics: [{"${paths.metrics_dir}/train_nl2_${key}.json": {cache: false}}]
 
+  # Table 2.1 and Fig. 2.6's training curve
   model_accuracy:
-    cmd: python stages/model_accuracy.py
-    deps:
-      - stages/model_accuracy.py
-      - src/ddtp/pipeline/model_accuracy.py
-      - src/ddtp/model
-      - src/ddtp/sysid
-      - src/ddtp/experiments
-      - src/ddtp/pipeline/train.py
-      - src/ddtp/pipeline/sysid.py
-      - src/ddtp/reports.py
-      - src/ddtp/plotting/chapter2.py
-      - ${paths.thesis_results}
-      - ${paths.logs_dir}/gen1.parquet
-      - ${paths.linear_model}
-      - ${paths.ann_dir}/nl2_gen1
-      - ${paths.metrics_dir}/train_nl2_gen1.json
-      - ${paths.ann_dir}/nl2_gen3
-      - ${paths.results_dir}/a_max_1.npz
-      - ${paths.results_dir}/a_max_3.npz
+    cmd: python stages/model_accuracy.py profile=${profile}
+    deps: [stages/model_accuracy.py, src/ddtp/pipeline/model_accuracy.py, src/ddtp/pipeline/train.py,
+      src/ddtp/pipeline/sysid.py, src/ddtp/model, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry,
+      src/ddtp/reports.py, src/ddtp/plotting/chapter2.py, "${paths.thesis_results}", "${paths.logs_dir}/gen1.parquet",
+      "${paths.linear_model}", "${paths.ann_dir}/nl2_gen1", "${paths.metrics_dir}/train_nl2_gen1.json",
+      "${paths.ann_dir}/nl2_gen3", "${paths.results_dir}/a_max_1.npz", "${paths.results_dir}/a_max_3.npz"]
     params:
-      - conf/config.yaml:
       - conf/optim/default.yaml: [results.ann, results.table_a_max]
       - conf/plant/stage_twin.yaml: [log_rate_hz, input_rate_hz, calibration.lti_over_ann_min]
       - conf/sysid/n4sid.yaml: [dataset]
       - conf/profile/${profile}.yaml: [sysid]
       - conf/model/nl2.yaml: [name, history, rate_hz]
       - conf/train/default.yaml: [generation]
-      - params.yaml: [profile]
     outs:
-      - ${paths.tables_dir}/table_2_1.md:
-          cache: false
-      - ${paths.tables_dir}/table_2_1.csv:
-          cache: false
-    plots:
-      - ${paths.figures_dir}/train_nl2_gen1.png:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/model_accuracy.json:
-          cache: false
+      - ${paths.tables_dir}/table_2_1.md: {cache: false}
+      - ${paths.tables_dir}/table_2_1.csv: {cache: false}
+    plots: [{"${paths.figures_dir}/train_nl2_gen1.png": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/model_accuracy.json": {cache: false}}]
 
+  # reports/benchmarks.md: the twin, the solvers, training, the OB-ILC step and the drone's loop
   benchmarks:
     meta: {timed: true}
-    cmd: python stages/benchmarks.py
-    deps:
-      - stages/benchmarks.py
-      - src/ddtp/pipeline/benchmarks.py
-      - src/ddtp/plant
-      - src/ddtp/experiments
-      - src/ddtp/pipeline/train.py
-      - src/ddtp/reports.py
-      - src/ddtp/timing.py
-      - src/ddtp/optim
-      - src/ddtp/geometry
-      - src/ddtp/sysid
-      - ${paths.geometry}
-      - ${paths.linear_model}
-      - ${paths.inputs_dir}/gen1.parquet
-      - ${paths.metrics_dir}/experiments_gen1.json
-      - ${paths.metrics_dir}/sysid.json
-      - ${paths.metrics_dir}/train_nl2_gen1.json
-      - ${paths.metrics_dir}/ch2_results_a_max_1.json
-      - ${paths.metrics_dir}/ch2_results_a_max_3.json
-      - ${paths.metrics_dir}/benchmarks_stage2.json
-      - ${paths.metrics_dir}/ilc_sim_models.json
-      - ${paths.metrics_dir}/ilc_sim_inits.json
-      - ${paths.metrics_dir}/ilc_sim_stepsize.json
-      - ${paths.metrics_dir}/ilc_twin_inits.json
-      - src/ddtp/drone/fusion.py
-      - ${paths.metrics_dir}/drone_flight_square_wave.json
-      - ${paths.metrics_dir}/drone_flight_greedy.json
-      - ${paths.metrics_dir}/drone_flight_receding_horizon.json
+    cmd: python stages/benchmarks.py profile=${profile}
+    deps: [stages/benchmarks.py, src/ddtp/pipeline/benchmarks.py, src/ddtp/pipeline/train.py, src/ddtp/plant,
+      src/ddtp/experiments, src/ddtp/optim, src/ddtp/geometry, src/ddtp/sysid, src/ddtp/model, src/ddtp/drone,
+      src/ddtp/reports.py, src/ddtp/timing.py, "${paths.geometry}", "${paths.linear_model}",
+      "${paths.inputs_dir}/gen1.parquet", "${paths.metrics_dir}/experiments_gen1.json",
+      "${paths.metrics_dir}/sysid.json", "${paths.metrics_dir}/train_nl2_gen1.json",
+      "${paths.metrics_dir}/ch2_results_a_max_1.json", "${paths.metrics_dir}/ch2_results_a_max_3.json",
+      "${paths.metrics_dir}/benchmarks_stage2.json", "${paths.metrics_dir}/ilc_sim_models.json",
+      "${paths.metrics_dir}/ilc_sim_inits.json", "${paths.metrics_dir}/ilc_sim_stepsize.json",
+      "${paths.metrics_dir}/ilc_twin_inits.json", "${paths.metrics_dir}/drone_flight_square_wave.json",
+      "${paths.metrics_dir}/drone_flight_greedy.json", "${paths.metrics_dir}/drone_flight_receding_horizon.json"]
     params:
-      - conf/drone/default.yaml: [map, flight.rate_hz]
-      - conf/config.yaml:
       - conf/optim/default.yaml:
-      - conf/ilc/default.yaml: [osqp]
       - conf/benchmarks/default.yaml:
-      - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
-          velocity_filter_hz, workspace, limits, noise, x, y]
-      - params.yaml: [profile]
+      - conf/drone/default.yaml: [map, flight.rate_hz]
+      - conf/ilc/default.yaml: [osqp]
+      - conf/plant/stage_twin.yaml: *twin
       - conf/profile/${profile}.yaml: [drone, optim, benchmarks]
-    outs:
-      - ${paths.reports_dir}/benchmarks.md:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/benchmarks.json:
-          cache: false
+    outs: [{"${paths.reports_dir}/benchmarks.md": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/benchmarks.json": {cache: false}}]
 
   # Stage 2 (2.10): our Gauss-Newton SQP against IPOPT (exact and limited-memory Hessian), the short
   # version (conf/benchmarks stage2; `make bench-stage2` runs the long one outside the DAG)
   bench_stage2:
     meta: {timed: true}
-    cmd: python stages/bench_stage2.py
-    deps:
-      - stages/bench_stage2.py
-      - src/ddtp/pipeline/bench_stage2.py
-      - src/ddtp/optim
-      - src/ddtp/model
-      - src/ddtp/sysid
-      - src/ddtp/geometry
-      - ${paths.geometry}
-      - ${paths.linear_model}
-      - ${paths.ann_dir}/nl2_gen3
+    cmd: python stages/bench_stage2.py profile=${profile}
+    deps: [stages/bench_stage2.py, src/ddtp/pipeline/bench_stage2.py, src/ddtp/optim, src/ddtp/model, src/ddtp/sysid,
+      src/ddtp/geometry, src/ddtp/reports.py, "${paths.geometry}", "${paths.linear_model}", "${paths.ann_dir}/nl2_gen3"]
     params:
-      - conf/config.yaml:
-      - conf/optim/default.yaml: [tolerance_m, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1, stage2,
-          results.ann]
-      - params.yaml: [profile]
+      - conf/optim/default.yaml: [a_max_m_s2, results.ann, tolerance_m, v_max_m_s, input_limit_margin, settle_s,
+          stage1, stage2]
       - conf/profile/${profile}.yaml: [benchmarks, optim]
       - conf/benchmarks/default.yaml: [stage2]
       - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
-    outs:
-      - ${paths.reports_dir}/benchmarks_stage2.md:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/benchmarks_stage2.json:
-          cache: false
+    outs: [{"${paths.reports_dir}/benchmarks_stage2.md": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/benchmarks_stage2.json": {cache: false}}]
 
-  # Sec. 2.5: every test shape at one a_max (stage 1 -> stage 2 -> twin, with the baselines);
-  # fanned out over the a_max sweep (conf/optim/default.yaml tradeoff.a_max, which holds Table 2.2's 1 and 3)
+  # Sec. 2.5: every test shape at one a_max (stage 1 -> stage 2 -> twin, with the baselines), fanned
+  # out over the a_max sweep (conf/optim/default.yaml tradeoff.a_max, which holds Table 2.2's 1 and 3)
   ch2_results:
     foreach: ${tradeoff.a_max}
     do:
       meta: {timed: true}
-      cmd: python stages/ch2_results.py optim.a_max_m_s2=${item}
-      deps:
-        - stages/ch2_results.py
-        - src/ddtp/pipeline/ch2_results.py
-        - src/ddtp/optim
-        - src/ddtp/model
-        - src/ddtp/sysid
-        - src/ddtp/geometry
-        - src/ddtp/plant
-        - ${paths.geometry}
-        - ${paths.linear_model}
-        - ${paths.ann_dir}/nl2_gen3
+      cmd: python stages/ch2_results.py profile=${profile} optim.a_max_m_s2=${item}
+      deps: [stages/ch2_results.py, src/ddtp/pipeline/ch2_results.py, src/ddtp/optim, src/ddtp/model, src/ddtp/sysid,
+        src/ddtp/geometry, src/ddtp/plant, src/ddtp/experiments, "${paths.geometry}", "${paths.linear_model}",
+        "${paths.ann_dir}/nl2_gen3"]
       params:
-        - conf/config.yaml:
-        - conf/optim/default.yaml: [tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2, results]
-        - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
-            velocity_filter_hz, workspace, limits, noise, x, y]
+        - conf/optim/default.yaml: [results, tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
+        - conf/plant/stage_twin.yaml: *twin
         - conf/model/nl2.yaml: [history]
-        - params.yaml: [profile]
         - conf/profile/${profile}.yaml: [optim]
-      outs:
-        - ${paths.results_dir}/a_max_${item}.npz
-      metrics:
-        - ${paths.metrics_dir}/ch2_results_a_max_${item}.json:
-            cache: false
+      outs: ["${paths.results_dir}/a_max_${item}.npz"]
+      metrics: [{"${paths.metrics_dir}/ch2_results_a_max_${item}.json": {cache: false}}]
 
   table_2_2:
-    cmd: python stages/table_2_2.py
-    deps:
-      - stages/table_2_2.py
-      - src/ddtp/pipeline/table_2_2.py
-      - src/ddtp/reports.py
-      - ${paths.thesis_results}
-      - ${paths.metrics_dir}/ch2_results_a_max_1.json
-      - ${paths.metrics_dir}/ch2_results_a_max_3.json
-      - ${paths.metrics_dir}/train_nl2_gen2.json
-      - ${paths.metrics_dir}/train_nl2_gen3.json
+    cmd: python stages/table_2_2.py profile=${profile}
+    deps: [stages/table_2_2.py, src/ddtp/pipeline/table_2_2.py, src/ddtp/reports.py, "${paths.thesis_results}",
+      "${paths.metrics_dir}/ch2_results_a_max_1.json", "${paths.metrics_dir}/ch2_results_a_max_3.json",
+      "${paths.metrics_dir}/train_nl2_gen2.json", "${paths.metrics_dir}/train_nl2_gen3.json"]
     params:
-      - conf/config.yaml:
       - conf/optim/default.yaml: [results.table_a_max]
-    outs:
-      - ${paths.tables_dir}/table_2_2.md:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/table_2_2.json:
-          cache: false
+    outs: [{"${paths.tables_dir}/table_2_2.md": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/table_2_2.json": {cache: false}}]
 
+  # Figs 2.6, 2.8 and 2.10 from the ch2_results sweep
   ch2_figures:
-    cmd: python stages/ch2_figures.py
-    deps:
-      - stages/ch2_figures.py
-      - src/ddtp/pipeline/ch2_figures.py
-      - src/ddtp/plotting/chapter2.py
-      - ${paths.geometry}
-      - src/ddtp/model
-      - ${paths.results_dir}
-      - ${paths.ann_dir}/nl2_gen3
+    cmd: python stages/ch2_figures.py profile=${profile}
+    deps: [stages/ch2_figures.py, src/ddtp/pipeline/ch2_figures.py, src/ddtp/plotting/chapter2.py, src/ddtp/model,
+      src/ddtp/geometry, src/ddtp/experiments, "${paths.geometry}", "${paths.results_dir}", "${paths.ann_dir}/nl2_gen3"]
     params:
-      - conf/config.yaml:
       - conf/optim/default.yaml: [tolerance_m, results.shapes, results.ann, results.table_a_max, tradeoff.a_max]
       - conf/plant/stage_twin.yaml: [input_rate_hz]
       - conf/model/nl2.yaml: [history]
-      - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [optim]
     plots:
-      - ${paths.figures_dir}/fig_2_6_ann_sigma.png:
-          cache: false
-      - ${paths.figures_dir}/fig_2_8_letter_r.png:
-          cache: false
-      - ${paths.figures_dir}/fig_2_10_letter_r.png:
-          cache: false
+      - ${paths.figures_dir}/fig_2_6_ann_sigma.png: {cache: false}
+      - ${paths.figures_dir}/fig_2_8_letter_r.png: {cache: false}
+      - ${paths.figures_dir}/fig_2_10_letter_r.png: {cache: false}
 
   # Fig. 2.11 and the headline numbers, from the whole ch2_results sweep
   ch2_tradeoff:
-    cmd: python stages/ch2_tradeoff.py
-    deps:
-      - stages/ch2_tradeoff.py
-      - src/ddtp/pipeline/ch2_tradeoff.py
-      - src/ddtp/plant
-      - src/ddtp/geometry
-      - src/ddtp/plotting/chapter2.py
-      - src/ddtp/reports.py
-      - ${paths.thesis_results}
-      - ${paths.geometry}
-      - ${paths.results_dir}
+    cmd: python stages/ch2_tradeoff.py profile=${profile}
+    deps: [stages/ch2_tradeoff.py, src/ddtp/pipeline/ch2_tradeoff.py, src/ddtp/plant, src/ddtp/geometry, src/ddtp/optim,
+      src/ddtp/model, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/plotting/chapter2.py, src/ddtp/reports.py,
+      "${paths.thesis_results}", "${paths.geometry}", "${paths.results_dir}"]
     params:
-      - conf/config.yaml:
       - conf/optim/default.yaml: [tradeoff, results.shapes, results.seed, settle_s, v_max_m_s, input_limit_margin]
-      - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
-          velocity_filter_hz, workspace, limits, noise, x, y]
-      - params.yaml: [profile]
+      - conf/plant/stage_twin.yaml: *twin
       - conf/profile/${profile}.yaml: [optim]
-    outs:
-      - ${paths.tables_dir}/ch2_tradeoff.md:
-          cache: false
-    plots:
-      - ${paths.figures_dir}/fig_2_11_tradeoff.png:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/ch2_tradeoff.json:
-          cache: false
+    outs: [{"${paths.tables_dir}/ch2_tradeoff.md": {cache: false}}]
+    plots: [{"${paths.figures_dir}/fig_2_11_tradeoff.png": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/ch2_tradeoff.json": {cache: false}}]
 
   # Fig. 2.12: stage 1 with a receding horizon against the one-shot solve
   horizon_study:
-    cmd: python stages/horizon_study.py
-    deps:
-      - stages/horizon_study.py
-      - src/ddtp/pipeline/horizon_study.py
-      - src/ddtp/parallel.py
-      - src/ddtp/optim
-      - src/ddtp/sysid
-      - src/ddtp/geometry
-      - src/ddtp/plotting/chapter2.py
-      - ${paths.geometry}
-      - ${paths.linear_model}
+    cmd: python stages/horizon_study.py profile=${profile}
+    deps: [stages/horizon_study.py, src/ddtp/pipeline/horizon_study.py, src/ddtp/optim, src/ddtp/sysid,
+      src/ddtp/geometry, src/ddtp/model, src/ddtp/experiments, src/ddtp/plotting/chapter2.py, "${paths.geometry}",
+      "${paths.linear_model}"]
     params:
-      - conf/config.yaml:
-      - conf/optim/default.yaml: [horizon_study, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1, results.shapes]
+      - conf/optim/default.yaml: [horizon_study, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1,
+          results.shapes]
       - conf/plant/stage_twin.yaml: [workspace, limits]
-      - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [optim]
-    plots:
-      - ${paths.figures_dir}/fig_2_12_horizon.png:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/horizon_study.json:
-          cache: false
+    plots: [{"${paths.figures_dir}/fig_2_12_horizon.png": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/horizon_study.json": {cache: false}}]
 
   # NL1 (80-sample history) for Chapter 3, on the data of all three generations
   train_nl1:
-    cmd: python stages/train.py model=nl1 train.generation=3 train.datasets=[gen1,gen2,gen3]
+    cmd: python stages/train.py profile=${profile} model=nl1 train.generation=3 train.datasets=[gen1,gen2,gen3]
       +train.repeat.gen2=25 +train.repeat.gen3=25
-    deps:
-      - stages/train.py
-      - src/ddtp/pipeline/train.py
-      - src/ddtp/model
-      - src/ddtp/experiments
-      - ${paths.logs_dir}/gen1.parquet
-      - ${paths.logs_dir}/gen2.parquet
-      - ${paths.logs_dir}/gen3.parquet
+    deps: [stages/train.py, src/ddtp/pipeline/train.py, src/ddtp/model, src/ddtp/experiments,
+      "${paths.logs_dir}/gen1.parquet", "${paths.logs_dir}/gen2.parquet", "${paths.logs_dir}/gen3.parquet"]
     params:
-      - conf/config.yaml:
       - conf/model/nl1.yaml:
       - conf/train/default.yaml:
-      - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [train]
-    outs:
-      - ${paths.ann_dir}/nl1_gen3
-    metrics:
-      - ${paths.metrics_dir}/train_nl1_gen3.json:
-          cache: false
+    outs: ["${paths.ann_dir}/nl1_gen3"]
+    metrics: [{"${paths.metrics_dir}/train_nl1_gen3.json": {cache: false}}]
 
   # ------------------------------------------------------------------------------ Chapter 3 ----
   # Table 3.1 (the three models' sigma on held-out twin data) and Fig. 3.10 (NL1 along a ramp family)
   ilc_models:
-    cmd: python stages/ilc_models.py
-    deps:
-      - stages/ilc_models.py
-      - src/ddtp/pipeline/ilc_models.py
-      - src/ddtp/pipeline/ilc_common.py
-      - src/ddtp/ilc
-      - src/ddtp/model
-      - src/ddtp/sysid
-      - src/ddtp/experiments
-      - src/ddtp/plotting/chapter3.py
-      - src/ddtp/reports.py
-      - ${paths.thesis_results}
-      - ${paths.logs_dir}/gen1.parquet
-      - ${paths.logs_dir}/gen2.parquet
-      - ${paths.logs_dir}/gen3.parquet
-      - ${paths.linear_model}
-      - ${paths.ann_dir}/nl1_gen3
-      - ${paths.ann_dir}/nl2_gen3
+    cmd: python stages/ilc_models.py profile=${profile}
+    deps: [stages/ilc_models.py, src/ddtp/pipeline/ilc_models.py, src/ddtp/pipeline/ilc_common.py, src/ddtp/ilc,
+      src/ddtp/optim, src/ddtp/model, src/ddtp/sysid, src/ddtp/geometry, src/ddtp/experiments,
+      src/ddtp/plotting/chapter3.py, src/ddtp/reports.py, "${paths.thesis_results}", "${paths.logs_dir}/gen1.parquet",
+      "${paths.logs_dir}/gen2.parquet", "${paths.logs_dir}/gen3.parquet", "${paths.linear_model}",
+      "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
     params:
       - conf/ilc/default.yaml: [table_3_1, staircase, processes.nl2.model, gradients.nl1, gradients.lm]
       - conf/plant/stage_twin.yaml: [input_rate_hz]
-    outs:
-      - ${paths.tables_dir}/table_3_1.md:
-          cache: false
-    plots:
-      - ${paths.figures_dir}/fig_3_10_nl1_staircase.png:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/ilc_models.json:
-          cache: false
+    outs: [{"${paths.tables_dir}/table_3_1.md": {cache: false}}]
+    plots: [{"${paths.figures_dir}/fig_3_10_nl1_staircase.png": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/ilc_models.json": {cache: false}}]
 
-  # the campaigns' targets and initial inputs: constant speed, stage 1 (at the a_max whose T is the
-  # duration), stage 2 with NL1 and with NL2
+  # the campaigns' targets and initial inputs: constant speed, stage 1, stage 2 with NL1 and with NL2
   ilc_inits:
-    cmd: python stages/ilc_inits.py
-    deps:
-      - stages/ilc_inits.py
-      - src/ddtp/pipeline/ilc_inits.py
-      - src/ddtp/pipeline/ilc_common.py
-      - src/ddtp/optim
-      - src/ddtp/model
-      - src/ddtp/sysid
-      - src/ddtp/geometry
-      - ${paths.geometry}
-      - ${paths.linear_model}
-      - ${paths.ann_dir}/nl1_gen3
-      - ${paths.ann_dir}/nl2_gen3
+    cmd: python stages/ilc_inits.py profile=${profile}
+    deps: [stages/ilc_inits.py, src/ddtp/pipeline/ilc_inits.py, src/ddtp/pipeline/ilc_common.py, src/ddtp/ilc,
+      src/ddtp/optim, src/ddtp/model, src/ddtp/sysid, src/ddtp/geometry, "${paths.geometry}", "${paths.linear_model}",
+      "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
     params:
       - conf/ilc/default.yaml: [shape, durations_s, inits, campaigns, limits.a_max]
       - conf/optim/default.yaml: [tolerance_m, v_max_m_s, settle_s, stage1, stage2]
       - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
-      - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [optim, ilc]
-    outs:
-      - ${paths.ilc_dir}/inits.npz
-    metrics:
-      - ${paths.metrics_dir}/ilc_inits.json:
-          cache: false
+    outs: ["${paths.ilc_dir}/inits.npz"]
+    metrics: [{"${paths.metrics_dir}/ilc_inits.json": {cache: false}}]
 
   # one OB-ILC campaign per entry of conf/ilc/default.yaml campaigns (simulation: NL2 true; twin)
   ilc_campaign:
     foreach: ${campaigns}
     do:
       meta: {timed: true}
-      cmd: python stages/ilc_campaign.py ilc.campaign=${key}
-      deps:
-        - stages/ilc_campaign.py
-        - src/ddtp/pipeline/ilc_campaign.py
-        - src/ddtp/pipeline/ilc_common.py
-        - src/ddtp/ilc
-        - src/ddtp/model
-        - src/ddtp/sysid
-        - src/ddtp/plant
-        - ${paths.ilc_dir}/inits.npz
-        - ${paths.linear_model}
-        - ${paths.ann_dir}/nl1_gen3
-        - ${paths.ann_dir}/nl2_gen3
+      cmd: python stages/ilc_campaign.py profile=${profile} ilc.campaign=${key}
+      deps: [stages/ilc_campaign.py, src/ddtp/pipeline/ilc_campaign.py, src/ddtp/pipeline/ilc_common.py, src/ddtp/ilc,
+        src/ddtp/optim, src/ddtp/model, src/ddtp/sysid, src/ddtp/geometry, src/ddtp/plant, "${paths.ilc_dir}/inits.npz",
+        "${paths.linear_model}", "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
       params:
         - conf/ilc/default.yaml: [cost, limits, step, osqp, gradients, "campaigns.${key}", "processes.${item.process}"]
-        - conf/plant/stage_twin.yaml: [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
-            velocity_filter_hz, workspace, limits, noise, x, y]
-        - params.yaml: [profile]
+        - conf/plant/stage_twin.yaml: *twin
         - conf/profile/${profile}.yaml: [ilc]
-      outs:
-        - ${paths.ilc_dir}/${key}.npz
-      metrics:
-        - ${paths.metrics_dir}/ilc_${key}.json:
-            cache: false
+      outs: ["${paths.ilc_dir}/${key}.npz"]
+      metrics: [{"${paths.metrics_dir}/ilc_${key}.json": {cache: false}}]
 
   # Figs 3.3-3.9, 3.11, 3.12 and the campaigns' table beside the thesis
   ilc_figures:
-    cmd: python stages/ilc_figures.py
-    deps:
-      - stages/ilc_figures.py
-      - src/ddtp/pipeline/ilc_figures.py
-      - src/ddtp/plotting/chapter3.py
-      - src/ddtp/reports.py
-      - ${paths.thesis_results}
-      - ${paths.ilc_dir}
+    cmd: python stages/ilc_figures.py profile=${profile}
+    deps: [stages/ilc_figures.py, src/ddtp/pipeline/ilc_figures.py, src/ddtp/plotting/chapter3.py, src/ddtp/reports.py,
+      "${paths.thesis_results}", "${paths.ilc_dir}"]
     params:
       - conf/ilc/default.yaml: [durations_s, step, processes.nl2.disturbance_um, campaigns]
       - conf/plant/stage_twin.yaml: [input_rate_hz]
-      - params.yaml: [profile]
-    outs:
-      - ${paths.tables_dir}/ilc_campaigns.md:
-          cache: false
+    outs: [{"${paths.tables_dir}/ilc_campaigns.md": {cache: false}}]
     plots:
-      - ${paths.figures_dir}/fig_3_3_sim_models.png:
-          cache: false
-      - ${paths.figures_dir}/fig_3_4_sim_inits.png:
-          cache: false
-      - ${paths.figures_dir}/fig_3_5_sim_error_lm.png:
-          cache: false
-      - ${paths.figures_dir}/fig_3_6_sim_error_nl1.png:
-          cache: false
-      - ${paths.figures_dir}/fig_3_7_sim_detail.png:
-          cache: false
-      - ${paths.figures_dir}/fig_3_8_sim_stepsize.png:
-          cache: false
-      - ${paths.figures_dir}/fig_3_9_sim_stepsize_c.png:
-          cache: false
-      - ${paths.figures_dir}/fig_3_11_twin_inits.png:
-          cache: false
-      - ${paths.figures_dir}/fig_3_12_twin_models.png:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/ilc_figures.json:
-          cache: false
+      - ${paths.figures_dir}/fig_3_3_sim_models.png: {cache: false}
+      - ${paths.figures_dir}/fig_3_4_sim_inits.png: {cache: false}
+      - ${paths.figures_dir}/fig_3_5_sim_error_lm.png: {cache: false}
+      - ${paths.figures_dir}/fig_3_6_sim_error_nl1.png: {cache: false}
+      - ${paths.figures_dir}/fig_3_7_sim_detail.png: {cache: false}
+      - ${paths.figures_dir}/fig_3_8_sim_stepsize.png: {cache: false}
+      - ${paths.figures_dir}/fig_3_9_sim_stepsize_c.png: {cache: false}
+      - ${paths.figures_dir}/fig_3_11_twin_inits.png: {cache: false}
+      - ${paths.figures_dir}/fig_3_12_twin_models.png: {cache: false}
+    metrics: [{"${paths.metrics_dir}/ilc_figures.json": {cache: false}}]
 
-  # ---- Chapter 4: volume estimation by quadcopter ----------------------------------------------
+  # ------------------------------------------------------------------------------ Chapter 4 ----
   # the pile in the hall: true volume (4.1), slope distribution and sigma_t (Fig 4.4)
   drone_terrain:
-    cmd: python stages/drone_terrain.py
-    deps:
-      - stages/drone_terrain.py
-      - src/ddtp/pipeline/drone_terrain.py
-      - src/ddtp/pipeline/drone_common.py
-      - src/ddtp/drone/terrain.py
-      - src/ddtp/plotting/chapter4.py
+    cmd: python stages/drone_terrain.py profile=${profile}
+    deps: [stages/drone_terrain.py, src/ddtp/pipeline/drone_terrain.py, src/ddtp/pipeline/drone_common.py,
+      src/ddtp/drone, src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py]
     params:
       - conf/drone/default.yaml: [terrain]
-      - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [drone]
-    outs:
-      - ${paths.drone_dir}/terrain.npz
-    plots:
-      - ${paths.figures_dir}/fig_4_4_slopes.png:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/drone_terrain.json:
-          cache: false
+    outs: ["${paths.drone_dir}/terrain.npz"]
+    plots: [{"${paths.figures_dir}/fig_4_4_slopes.png": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/drone_terrain.json": {cache: false}}]
 
   # Sigma^chi (4.6), q_pos and C_free (4.7) over the hall at the flight altitude and yaw
   drone_localisation:
-    cmd: python stages/drone_localisation.py
-    deps:
-      - stages/drone_localisation.py
-      - src/ddtp/pipeline/drone_localisation.py
-      - src/ddtp/pipeline/drone_common.py
-      - src/ddtp/drone/localisation.py
-      - src/ddtp/drone/planning.py
-      - ${paths.drone_dir}/terrain.npz
+    cmd: python stages/drone_localisation.py profile=${profile}
+    deps: [stages/drone_localisation.py, src/ddtp/pipeline/drone_localisation.py, src/ddtp/pipeline/drone_common.py,
+      src/ddtp/drone, "${paths.drone_dir}/terrain.npz"]
     params:
       - conf/drone/default.yaml: [camera, features, localisation, start_xy]
-      - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [drone]
-    outs:
-      - ${paths.drone_dir}/free_space.npz
-    metrics:
-      - ${paths.metrics_dir}/drone_localisation.json:
-          cache: false
+    outs: ["${paths.drone_dir}/free_space.npz"]
+    metrics: [{"${paths.metrics_dir}/drone_localisation.json": {cache: false}}]
 
   # the flights of one planner, once per seed: twin, LiDAR, fusion (4.15), GP (4.13), volume (4.14)
   drone_flight:
     foreach: [square_wave, greedy, receding_horizon]
     do:
       meta: {timed: true}
-      cmd: python stages/drone_flight.py drone.planner=${item}
-      deps:
-        - stages/drone_flight.py
-        - src/ddtp/pipeline/drone_flight.py
-        - src/ddtp/pipeline/drone_common.py
-        - src/ddtp/drone
-        - ${paths.drone_dir}/terrain.npz
-        - ${paths.drone_dir}/free_space.npz
+      cmd: python stages/drone_flight.py profile=${profile} drone.planner=${item}
+      deps: [stages/drone_flight.py, src/ddtp/pipeline/drone_flight.py, src/ddtp/pipeline/drone_common.py,
+        src/ddtp/drone, "${paths.drone_dir}/terrain.npz", "${paths.drone_dir}/free_space.npz"]
       params:
         - conf/drone/default.yaml: [camera, localisation, flight, lidar, map, budget, start_xy, planners, seeds]
-        - params.yaml: [profile]
         - conf/profile/${profile}.yaml: [drone]
-      outs:
-        - ${paths.drone_dir}/flight_${item}.npz
-      metrics:
-        - ${paths.metrics_dir}/drone_flight_${item}.json:
-            cache: false
+      outs: ["${paths.drone_dir}/flight_${item}.npz"]
+      metrics: [{"${paths.metrics_dir}/drone_flight_${item}.json": {cache: false}}]
 
-  # Figs 4.1, 4.5-4.8 and the volume table beside the thesis
+  # Figs 4.1, 4.5-4.8 and the volume table beside the thesis, from the terrain, C_free and every flight
   drone_report:
-    cmd: python stages/drone_report.py
-    deps:
-      - stages/drone_report.py
-      - src/ddtp/pipeline/drone_report.py
-      - src/ddtp/pipeline/drone_common.py
-      - src/ddtp/plotting/chapter4.py
-      - src/ddtp/drone/planning.py
-      - src/ddtp/reports.py
-      - ${paths.thesis_results}
-      - ${paths.drone_dir}/terrain.npz
-      - ${paths.drone_dir}/free_space.npz
-      - ${paths.drone_dir}/flight_square_wave.npz
-      - ${paths.drone_dir}/flight_greedy.npz
-      - ${paths.drone_dir}/flight_receding_horizon.npz
+    cmd: python stages/drone_report.py profile=${profile}
+    deps: [stages/drone_report.py, src/ddtp/pipeline/drone_report.py, src/ddtp/pipeline/drone_common.py,
+      src/ddtp/drone, src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py, src/ddtp/reports.py,
+      "${paths.thesis_results}", "${paths.drone_dir}"]
     params:
       - conf/drone/default.yaml: [terrain, localisation, lidar, budget, start_xy]
-      - params.yaml: [profile]
       - conf/profile/${profile}.yaml: [drone]
     outs:
-      - ${paths.tables_dir}/volume.md:
-          cache: false
-      - ${paths.tables_dir}/volume.csv:
-          cache: false
+      - ${paths.tables_dir}/volume.md: {cache: false}
+      - ${paths.tables_dir}/volume.csv: {cache: false}
     plots:
-      - ${paths.figures_dir}/fig_4_1_scene.png:
-          cache: false
-      - ${paths.figures_dir}/fig_4_5_truth_qpos.png:
-          cache: false
-      - ${paths.figures_dir}/fig_4_6_maps_square_wave.png:
-          cache: false
-      - ${paths.figures_dir}/fig_4_7_maps_greedy.png:
-          cache: false
-      - ${paths.figures_dir}/fig_4_7b_maps_receding_horizon.png:
-          cache: false
-      - ${paths.figures_dir}/fig_4_8_volume.png:
-          cache: false
-    metrics:
-      - ${paths.metrics_dir}/drone_report.json:
-          cache: false
+      - ${paths.figures_dir}/fig_4_1_scene.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_5_truth_qpos.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_6_maps_square_wave.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_7_maps_greedy.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_7b_maps_receding_horizon.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_8_volume.png: {cache: false}
+    metrics: [{"${paths.metrics_dir}/drone_report.json": {cache: false}}]

@@ -22,8 +22,8 @@ from conftest import ROOT
 
 pytestmark = pytest.mark.slow
 
-STAGES = {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train_gen1", "model_accuracy", "benchmarks",
-          "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3", "experiments_opt@gen2", "experiments_opt@gen3",
+STAGES = {"geometry", "excitation", "experiments@gen1", "twin_calibration", "sysid", "train_gen1", "model_accuracy",
+          "benchmarks", "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3", "experiments@gen2", "experiments@gen3",
           "train_opt@gen2", "train_opt@gen3", "ch2_results@1", "ch2_results@3", "table_2_2", "ch2_figures", "ch2_tradeoff",
           "horizon_study", "train_nl1", "ilc_models", "ilc_inits", "ilc_campaign@sim_models", "ilc_campaign@sim_inits",
           "ilc_campaign@sim_stepsize", "ilc_campaign@twin_inits", "ilc_campaign@twin_models", "ilc_figures",
@@ -54,6 +54,19 @@ def ran(output: str) -> set[str]:
     return set(re.findall(r"Running stage '([^']+)'", output))
 
 
+def set_param(path: Path, key: str, value) -> None:
+    """Set one value in a YAML params file, comments kept: what ``dvc exp run -S <path>:<key>=<value>`` does
+    (DVC's own ``modify_yaml``)."""
+    from dvc.utils.serialize import modify_yaml
+
+    with modify_yaml(path) as data:
+        *parents, last = key.split(".")
+        for k in parents:
+            data = data[k]
+        assert last in data, key
+        data[last] = value
+
+
 @pytest.fixture(scope="module")
 def project(tmp_path_factory):
     dst = tmp_path_factory.mktemp("project")
@@ -65,13 +78,10 @@ def project(tmp_path_factory):
         if src.is_file() and not rel.startswith(generated):
             (dst / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dst / rel)
-    (dst / "params.yaml").write_text("profile: smoke\n")
+    set_param(dst / "params.yaml", "profile", "smoke")
     # the a_max sweep of Fig. 2.11 fans ch2_results out in dvc.yaml (from conf/optim/default.yaml, not
     # the profile): in CI it is Table 2.2's two points, which also exercises the sweep's fan-out
-    optim = dst / "conf/optim/default.yaml"
-    text = optim.read_text()
-    assert "  a_max: [0.1, 0.3, 1, 2, 3, 10]" in text
-    optim.write_text(text.replace("  a_max: [0.1, 0.3, 1, 2, 3, 10]", "  a_max: [1, 3]"))
+    set_param(dst / "conf/optim/default.yaml", "tradeoff.a_max", [1, 3])
     (dst / "dvc.lock").unlink(missing_ok=True)  # the committed lock is the default profile's: start from nothing
     sh(["git", "init", "-q"], dst)
     sh(["git", "add", "-A"], dst)
@@ -189,10 +199,7 @@ def test_second_repro_does_nothing(project):
 
 def test_changed_value_reruns_only_its_readers(project):
     root, _ = project
-    f = root / "conf/ilc/default.yaml"
-    text = f.read_text()
-    assert "    disturbance_um: 2.0 " in text
-    f.write_text(text.replace("    disturbance_um: 2.0 ", "    disturbance_um: 1.0 "))
+    set_param(root / "conf/ilc/default.yaml", "processes.nl2.disturbance_um", 1.0)
     diff = json.loads(sh([sys.executable, "-m", "dvc", "params", "diff", "--json"], root).stdout)
     change = diff["conf/ilc/default.yaml"]["processes.nl2.disturbance_um"]
     assert (change["old"], change["new"]) == (2.0, 1.0)
@@ -201,8 +208,7 @@ def test_changed_value_reruns_only_its_readers(project):
     assert ran(res.stdout) == {"ilc_campaign@sim_models", "ilc_campaign@sim_inits", "ilc_campaign@sim_stepsize",
                                "ilc_figures", "benchmarks"}
 
-    f = root / "conf/plant/stage_twin.yaml"
-    f.write_text(f.read_text().replace("slow_factor: 8.0", "slow_factor: 7.0"))
+    set_param(root / "conf/plant/stage_twin.yaml", "calibration.slow_factor", 7.0)
     res = sh([sys.executable, "-m", "dvc", "repro"], root)
     assert ran(res.stdout) == {"twin_calibration"}
 
