@@ -1,14 +1,15 @@
 # The two commands of the README:
 #   make repro   create .venv if needed, install, and run the whole pipeline (dvc repro, independent
 #                stages side by side: python -m ddtp.repro; a plain `dvc repro` gives the same results)
-#   make test    install if needed and run the test suite (what CI runs, via .ci/run)
+#   make test    install if needed, check the code with ruff and run the test suite (what CI runs, via .ci/run)
 PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+CODE   := src stages tests scripts
 export MLFLOW_DISABLE_TELEMETRY := true
 
-.PHONY: install repro test timing bench-stage2 ui clean-multirun
+.PHONY: install lint repro test timing bench-stage2 ui clean-multirun
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,7 +23,11 @@ repro: install
 	PATH="$(CURDIR)/$(BIN):$$PATH" python -m ddtp.repro
 	$(BIN)/python -m ddtp.tracking flush   # the stages' MLflow runs, written by a detached process
 
-test: install
+lint: install   # ruff (pyproject.toml [tool.ruff]): the lint rules and the formatting, checked, never rewritten
+	$(BIN)/ruff check $(CODE)
+	$(BIN)/ruff format --check $(CODE)
+
+test: install lint
 	PATH="$(CURDIR)/$(BIN):$$PATH" MLFLOW_SUPPRESS_PRINTING_URL_TO_STDOUT=true python -m pytest -q -n auto --dist loadfile   # one worker per core, a test file per worker (the smoke DAG on one, the rest beside it)
 
 timing: install   # the whole DAG from clean, stage by stage -> reports/metrics/pipeline_timing.json, benchmarks.md

@@ -40,12 +40,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: stage {report.failed} failed; no timing written", file=sys.stderr)
         return 1
     data = {
-        "command": "python -m ddtp.repro" + ("" if args.no_force else " --force") + (f" -j {args.jobs}" if args.jobs else ""),
-        "forced": not args.no_force, "profile": cfg.profile_name, "git_commit": commit,
+        "command": "python -m ddtp.repro"
+        + ("" if args.no_force else " --force")
+        + (f" -j {args.jobs}" if args.jobs else ""),
+        "forced": not args.no_force,
+        "profile": cfg.profile_name,
+        "git_commit": commit,
         "machine": f"{platform.machine()}, {os.cpu_count()} logical CPUs",
         "date": dt.datetime.now().strftime("%Y-%m-%d %H:%M"),
-        "stages": report.stage_s, "total_s": report.total_s, "max_parallel": report.max_parallel,
-        "stage_sum_s": sum(report.stage_s.values()), "stage_cpu_s": report.stage_cpu_s,
+        "stages": report.stage_s,
+        "total_s": report.total_s,
+        "max_parallel": report.max_parallel,
+        "stage_sum_s": sum(report.stage_s.values()),
+        "stage_cpu_s": report.stage_cpu_s,
     }
     write_json(timing_file, data)
     bench = ROOT / cfg.paths.reports_dir / "benchmarks.md"
@@ -53,8 +60,10 @@ def main(argv: list[str] | None = None) -> int:
         write_text(bench, replace_section(bench.read_text(), timing_section(data)))
         subprocess.run(["dvc", "commit", "--force", "benchmarks"], cwd=ROOT, check=True)
     minutes, seconds = divmod(report.total_s, 60.0)
-    print(f"time_pipeline: {len(report.outcomes)} stages in {int(minutes)} min {seconds:.0f} s; slowest: "
-          + ", ".join(f"{n} {s:.0f} s" for n, s in report.top(5)))
+    print(
+        f"time_pipeline: {len(report.outcomes)} stages in {int(minutes)} min {seconds:.0f} s; slowest: "
+        + ", ".join(f"{n} {s:.0f} s" for n, s in report.top(5))
+    )
     return 0
 
 

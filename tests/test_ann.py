@@ -61,10 +61,26 @@ def train_cfg(cfg, **kw):
 
 def test_fir_warm_start_is_the_linear_least_squares_fit(cfg):
     ins, outs = toy_data(12, nonlinear=False, seed=1)
-    res = train_axis(spec(), ins[:10], outs[:10], ins[10:], outs[10:], train_cfg(cfg, epochs=1, learning_rate=1e-9), torch.device("cpu"))
+    res = train_axis(
+        spec(),
+        ins[:10],
+        outs[:10],
+        ins[10:],
+        outs[10:],
+        train_cfg(cfg, epochs=1, learning_rate=1e-9),
+        torch.device("cpu"),
+    )
     # a linear plant: the warm start alone predicts it almost exactly (sub-micrometre)
     assert res.epochs[0]["val_sigma_um"] < 0.5
-    rand = train_axis(spec(), ins[:10], outs[:10], ins[10:], outs[10:], train_cfg(cfg, epochs=1, learning_rate=1e-9, init="random"), torch.device("cpu"))
+    rand = train_axis(
+        spec(),
+        ins[:10],
+        outs[:10],
+        ins[10:],
+        outs[10:],
+        train_cfg(cfg, epochs=1, learning_rate=1e-9, init="random"),
+        torch.device("cpu"),
+    )
     assert rand.epochs[0]["val_sigma_um"] > 10 * res.epochs[0]["val_sigma_um"]
 
 
@@ -72,14 +88,18 @@ def test_training_learns_the_nonlinearity_and_resumes(cfg, tmp_path):
     ins, outs = toy_data(14, nonlinear=True, seed=2)
     tr, va = (ins[:11], outs[:11]), (ins[11:], outs[11:])
     first = train_axis(spec(), *tr, *va, train_cfg(cfg, epochs=1, learning_rate=1e-9), torch.device("cpu"))
-    trained = train_axis(spec(), *tr, *va, train_cfg(cfg, epochs=8, batch_size=1024, learning_rate=3e-4), torch.device("cpu"))
+    trained = train_axis(
+        spec(), *tr, *va, train_cfg(cfg, epochs=8, batch_size=1024, learning_rate=3e-4), torch.device("cpu")
+    )
     # the warm start is the best linear FIR; training must beat it on held-out data
     assert min(e["val_sigma_um"] for e in trained.epochs) < 0.85 * first.epochs[0]["val_sigma_um"]
     path = tmp_path / "x.pt"
     trained.model.save(path)
     loaded = AxisANN.load(path, expect={"history": 200, "rate_hz": 400.0})
     np.testing.assert_allclose(loaded.predict(va[0])[0], trained.model.predict(va[0])[0], atol=1e-12)
-    resumed = train_axis(spec(generation=2), *tr, *va, train_cfg(cfg, epochs=1, learning_rate=1e-9), torch.device("cpu"), init=loaded)
+    resumed = train_axis(
+        spec(generation=2), *tr, *va, train_cfg(cfg, epochs=1, learning_rate=1e-9), torch.device("cpu"), init=loaded
+    )
     assert resumed.epochs[0]["val_sigma_um"] == pytest.approx(min(e["val_sigma_um"] for e in trained.epochs), rel=1e-3)
 
 
@@ -124,7 +144,11 @@ def test_mixed_precision_pass_is_the_torch_chain_with_bf16_backward_products():
         elif name == "reference":
             h = x
             for layer in net.net:
-                h = _Bf16BackwardLinear.apply(h, layer.weight, layer.bias) if isinstance(layer, torch.nn.Linear) else layer(h)
+                h = (
+                    _Bf16BackwardLinear.apply(h, layer.weight, layer.bias)
+                    if isinstance(layer, torch.nn.Linear)
+                    else layer(h)
+                )
             out = h.squeeze(-1)
         else:
             out = net(x)
@@ -134,7 +158,7 @@ def test_mixed_precision_pass_is_the_torch_chain_with_bf16_backward_products():
     out_r, g_r = grads["reference"]
     out_f, g_f = grads["float32"]
     assert torch.equal(out_m, out_f)  # the forward pass is float32, bit for bit
-    for a, b in zip(g_m, g_r):         # the same rounding as the reference chain
+    for a, b in zip(g_m, g_r):  # the same rounding as the reference chain
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-7)
-    for a, b in zip(g_m, g_f):         # and within bfloat16's rounding of float32's gradients
+    for a, b in zip(g_m, g_f):  # and within bfloat16's rounding of float32's gradients
         assert float((a - b).norm() / b.norm()) < 0.03

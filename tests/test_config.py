@@ -20,13 +20,13 @@ def test_smoke_profile_composes(cfg):
 @pytest.mark.parametrize(
     "override, key",
     [
-        ("+plant.x.friction=1", "plant.x.friction"),          # unknown key
-        ("plant.x.mass_kg=heavy", "plant.x.mass_kg"),         # wrong type
+        ("+plant.x.friction=1", "plant.x.friction"),  # unknown key
+        ("plant.x.mass_kg=heavy", "plant.x.mass_kg"),  # wrong type
         ("plant.limits.a_abs_max_m_s2=-1", "plant.limits.a_abs_max_m_s2"),  # negative limit
-        ("plant.x.force_max_n=0", "plant.x.force_max_n"),     # zero limit
+        ("plant.x.force_max_n=0", "plant.x.force_max_n"),  # zero limit
         ("excitation.random.a_max_m_s2=[3.0,1.0]", "excitation.random.a_max_m_s2"),  # decreasing range
-        ("sysid.focus=both", "sysid.focus"),                  # not a choice
-        ("plant.log_rate_hz=300", "plant.log_rate_hz"),       # not a multiple of the input rate
+        ("sysid.focus=both", "sysid.focus"),  # not a choice
+        ("plant.log_rate_hz=300", "plant.log_rate_hz"),  # not a multiple of the input rate
         ("plant.workspace.x_min_m=0.5", "plant.workspace.x_min_m"),  # min above max
         ("plant.limits.a_recommended_m_s2=50", "plant.limits.a_recommended_m_s2"),  # above the absolute limit
     ],
@@ -40,14 +40,23 @@ def test_bad_config_values_are_refused_with_the_key(override, key):
 def run_stage(tmp_path, *args: str):
     # outputs redirected to tmp_path, so a regression cannot overwrite the project's files
     outs = [f"paths.geometry={tmp_path}/c.parquet", f"paths.figures_dir={tmp_path}", f"paths.metrics_dir={tmp_path}"]
-    return subprocess.run([sys.executable, str(ROOT / "stages" / "geometry.py"), *outs, *args],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, str(ROOT / "stages" / "geometry.py"), *outs, *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 @pytest.mark.parametrize(
     "override, key",
-    [("plant.workspace.x_max_m=abc", "plant.workspace.x_max_m"), ("geometry.letters.font_size_m=0", "geometry.letters.font_size_m"),
-     ("+geometry.colour=red", "geometry.colour"), ("geometry.nope=1", "geometry.nope")],
+    [
+        ("plant.workspace.x_max_m=abc", "plant.workspace.x_max_m"),
+        ("geometry.letters.font_size_m=0", "geometry.letters.font_size_m"),
+        ("+geometry.colour=red", "geometry.colour"),
+        ("geometry.nope=1", "geometry.nope"),
+    ],
 )
 def test_stage_cli_prints_one_error_line_and_exits_nonzero(override, key, tmp_path):
     res = run_stage(tmp_path, "profile=smoke", "tracking.enabled=false", override)
@@ -76,9 +85,9 @@ def test_load_caches_the_validated_config_and_sees_every_change(tmp_path):
     shutil.copytree(ROOT / "conf", tmp_path / "conf")
     (tmp_path / "params.yaml").write_text("profile: smoke\n")
     first = load(tmp_path)
-    assert first.workers == 1                     # the profile's value (it follows _self_)
+    assert first.workers == 1  # the profile's value (it follows _self_)
     assert len(list((tmp_path / CACHE_DIR).glob("*.pkl"))) == 1
-    assert load(tmp_path) == first                # from the cache
+    assert load(tmp_path) == first  # from the cache
     assert load(tmp_path, ["workers=2"]).workers == 2
     plant = tmp_path / "conf/plant/stage_twin.yaml"
     plant.write_text(plant.read_text().replace("control_rate_hz: 10000", "control_rate_hz: 8000"))

@@ -14,8 +14,15 @@ def make_set(n=10, outputs=True):
     trajs = []
     for k in range(n):
         r = 0.1 + 0.001 * rng.standard_normal((50 + k, 2))
-        meta = {"source": "random" if k % 2 else "regular", "shape": "random" if k % 2 else "circle_r2mm",
-                "speed_m_s": np.nan, "a_max_m_s2": 1.0, "generation": 1, "seed": k, "rate_hz": 400.0}
+        meta = {
+            "source": "random" if k % 2 else "regular",
+            "shape": "random" if k % 2 else "circle_r2mm",
+            "speed_m_s": np.nan,
+            "a_max_m_s2": 1.0,
+            "generation": 1,
+            "seed": k,
+            "rate_hz": 400.0,
+        }
         trajs.append(Trajectory(r, meta, r + 1e-6 if outputs else None))
     return TrajectorySet(trajs)
 

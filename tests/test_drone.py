@@ -5,7 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ddtp.drone import Camera, FlightBox, Terrain, cone, estimate_pose, feasible, from_dem, from_file, pose_covariance, q_pos, wall_features
+from ddtp.drone import (
+    Camera,
+    FlightBox,
+    Terrain,
+    cone,
+    estimate_pose,
+    feasible,
+    from_dem,
+    from_file,
+    pose_covariance,
+    q_pos,
+    wall_features,
+)
 from ddtp.errors import DataError
 
 
@@ -76,11 +88,13 @@ def test_q_pos_falls_with_distance_and_c_free_needs_features():
     assert pose_covariance(cam, facing_away, feats)[0] is None  # no feature in view
     assert not feasible(cam, facing_away, feats, box, tau=1.0, min_features=4)
     assert feasible(cam, np.array([15.0, 10.0, 7.0, np.pi / 2, 0, 0]), feats, box, tau=0.5 * far, min_features=4)
-    assert not feasible(cam, np.array([15.0, 29.5, 7.0, np.pi / 2, 0, 0]), feats, box, tau=0.0, min_features=4)  # outside C
+    assert not feasible(
+        cam, np.array([15.0, 29.5, 7.0, np.pi / 2, 0, 0]), feats, box, tau=0.0, min_features=4
+    )  # outside C
 
 
 def test_lidar_hits_lie_on_the_surface_and_a_ridge_casts_a_shadow():
-    from ddtp.drone.lidar import Lidar, beam_directions, cast
+    from ddtp.drone.lidar import beam_directions, cast
 
     x = np.linspace(-6, 6, 241)
     xx, yy = np.meshgrid(x, x)
@@ -101,7 +115,7 @@ def test_lidar_hits_lie_on_the_surface_and_a_ridge_casts_a_shadow():
 
 
 def test_hit_covariance_matches_the_scatter_from_pose_angle_and_range_noise():
-    from ddtp.drone.lidar import hit_covariance, hit_points, height_variance
+    from ddtp.drone.lidar import height_variance, hit_covariance, hit_points
 
     rng = np.random.default_rng(1)
     chi = np.array([1.0, 2.0, 7.0, 0.3, 0.02, -0.01])
@@ -150,7 +164,9 @@ def test_fused_scan_of_a_cone_recovers_its_volume():
     t, exact = cone(radius_m=3.0, repose_deg=35.0, spacing_m=0.05, margin_m=1.0)
     lidar = Lidar(range_sigma_m=0.01, angle_sigma_rad=0.001)
     x0, x1, y0, y1 = t.extent_m
-    grid = HeightGrid(np.linspace(x0, x1, 41), np.linspace(y0, y1, 41), 0.0, 2.0, lengthscale_m=0.25, sigma_t=t.slope_sigma())
+    grid = HeightGrid(
+        np.linspace(x0, x1, 41), np.linspace(y0, y1, 41), 0.0, 2.0, lengthscale_m=0.25, sigma_t=t.slope_sigma()
+    )
     rng = np.random.default_rng(0)
     sig = np.diag([1e-3] * 3 + [1e-4] * 3) ** 2
     time = 0.0
@@ -175,7 +191,9 @@ def test_reference_segment_keeps_its_bounds_and_the_twin_follows_it():
     dur = segment_duration(float(np.linalg.norm(b - a)), st.v_max_m_s, st.a_max_m_s2)
     t = np.linspace(0, dur, 4001)
     p, v, acc = reference(a, b, dur, t)
-    assert np.allclose(p[0], a) and np.allclose(p[-1], b) and np.allclose(v[[0, -1]], 0) and np.allclose(acc[[0, -1]], 0)
+    assert (
+        np.allclose(p[0], a) and np.allclose(p[-1], b) and np.allclose(v[[0, -1]], 0) and np.allclose(acc[[0, -1]], 0)
+    )
     speed, accel = np.linalg.norm(v, axis=1).max(), np.linalg.norm(acc, axis=1).max()
     assert speed <= st.v_max_m_s + 1e-9 and accel <= st.a_max_m_s2 + 1e-9
     assert max(speed / st.v_max_m_s, accel / st.a_max_m_s2) > 0.999  # the shortest such duration: one bound is active
@@ -188,11 +206,11 @@ def test_reference_segment_keeps_its_bounds_and_the_twin_follows_it():
     from ddtp.drone.flight import Track
 
     tr = Track.concat(tracks)
-    assert np.abs(tr.chi_true[:, :3] - tr.p_ref).max() < 0.1           # the controller follows r closely
-    assert np.linalg.norm(tr.chi_true[-1, :3] - a) < 0.05               # and comes to rest at the waypoint
+    assert np.abs(tr.chi_true[:, :3] - tr.p_ref).max() < 0.1  # the controller follows r closely
+    assert np.linalg.norm(tr.chi_true[-1, :3] - a) < 0.05  # and comes to rest at the waypoint
     err = tr.chi_est[:, :3] - tr.chi_true[:, :3]
     nees = np.einsum("ni,nij,nj->n", err, np.linalg.inv(tr.sigma_x[:, :3, :3]), err)
-    assert 1.0 < nees.mean() < 9.0   # the filter's covariance matches its errors (3 for a consistent filter)
+    assert 1.0 < nees.mean() < 9.0  # the filter's covariance matches its errors (3 for a consistent filter)
 
 
 def test_local_sparse_gp_equals_the_dense_gp_when_the_cutoff_covers_the_grid():
@@ -209,14 +227,16 @@ def test_local_sparse_gp_equals_the_dense_gp_when_the_cutoff_covers_the_grid():
     d = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
     k = gp.k(d)
     a = k + np.diag(var)
-    mean = 0.3 + k @ np.linalg.solve(a, mu - 0.3)                         # (4.13a)
-    cov = k - k @ np.linalg.solve(a, k)                                   # (4.13b)
+    mean = 0.3 + k @ np.linalg.solve(a, mu - 0.3)  # (4.13a)
+    cov = k - k @ np.linalg.solve(a, k)  # (4.13b)
     assert np.allclose(pred.mean_m, mean, atol=1e-10) and np.allclose(pred.var_m2, np.diag(cov), atol=1e-10)
-    assert pred.volume_m3 == pytest.approx(0.25 * mean.sum()) and pred.volume_sd_m3 == pytest.approx(0.25 * np.sqrt(np.diag(cov).sum()))
+    assert pred.volume_m3 == pytest.approx(0.25 * mean.sum()) and pred.volume_sd_m3 == pytest.approx(
+        0.25 * np.sqrt(np.diag(cov).sum())
+    )
     assert gp.volume_sd_full(var) == pytest.approx(0.25 * np.sqrt(cov.sum()), rel=1e-9)
     from sklearn.gaussian_process.kernels import Matern
 
-    r = np.clip(d / 8.0, 0, 1)                                            # (4.12), scikit-learn's, times the taper
+    r = np.clip(d / 8.0, 0, 1)  # (4.12), scikit-learn's, times the taper
     assert np.allclose(k, Matern(length_scale=0.8, nu=1.5)(pts) * (1 - r) ** 4 * (4 * r + 1))
 
 
@@ -230,11 +250,11 @@ def test_the_tapered_kernel_is_a_covariance_where_the_cut_off_one_is_not():
     xx, yy = np.meshgrid(x, x)
     pts = np.column_stack([xx.ravel(), yy.ravel()])
     d = cdist(pts, pts)
-    cut = np.where(d <= 2.0, Matern(length_scale=1.0, nu=1.5)(pts), 0.0)   # set to zero beyond gamma l = 2 m
+    cut = np.where(d <= 2.0, Matern(length_scale=1.0, nu=1.5)(pts), 0.0)  # set to zero beyond gamma l = 2 m
     assert np.linalg.eigvalsh(cut).min() < -1e-3
     gp = SparseGP(pts, 0.25, lengthscale_m=1.0, nu=1.5, cutoff=2.0, prior_mean_m=0.0, prior_sigma_m=1.0)
     assert np.linalg.eigvalsh(gp.K.toarray()).min() > 0
-    assert gp.K.nnz == np.count_nonzero(d < 2.0)                          # zero beyond gamma l all the same
+    assert gp.K.nnz == np.count_nonzero(d < 2.0)  # zero beyond gamma l all the same
 
 
 def test_gp_interpolates_an_unseen_cell_from_its_neighbours():
@@ -247,7 +267,7 @@ def test_gp_interpolates_an_unseen_cell_from_its_neighbours():
     var = np.full(len(pts), 1e-4)
     hole = np.argmin(np.linalg.norm(pts - [2.25, 2.25], axis=1))
     mu = h.copy()
-    mu[hole], var[hole] = 0.3, 1.0                                         # never measured: the prior
+    mu[hole], var[hole] = 0.3, 1.0  # never measured: the prior
     pred = SparseGP(pts, 0.25, 1.0, 1.5, 2.0, prior_mean_m=0.3, prior_sigma_m=1.0).predict(mu, var)
     # the neighbours pull the prediction more than halfway from the prior to the truth, and the variance down
     assert abs(pred.mean_m[hole] - h[hole]) < 0.5 * abs(mu[hole] - h[hole])
@@ -259,7 +279,9 @@ def _free(q: float = 50.0, no_fly=()):
 
     xs, ys = np.arange(0, 20.01, 1.0), np.arange(0, 20.01, 1.0)
     sig = np.broadcast_to(np.diag([1e-4] * 3 + [1e-6] * 3), (len(ys), len(xs), 6, 6)).copy()
-    return FreeSpace(xs, ys, np.full((len(ys), len(xs)), q), sig, 10.0, FlightBox((1, 19), (1, 19), (5, 9)), list(no_fly), 7.0, 0.0)
+    return FreeSpace(
+        xs, ys, np.full((len(ys), len(xs)), q), sig, 10.0, FlightBox((1, 19), (1, 19), (5, 9)), list(no_fly), 7.0, 0.0
+    )
 
 
 def test_square_wave_resamples_its_legs_and_checks_c_free():
@@ -269,7 +291,7 @@ def test_square_wave_resamples_its_legs_and_checks_c_free():
     sw = SquareWave((2.0, 18.0, 2.0, 18.0), legs=3, steps=16)
     assert sw.length_m == pytest.approx(3 * 16 + 16)
     steps = np.linalg.norm(np.diff(sw.waypoints, axis=0), axis=1)
-    assert sw.step_m == pytest.approx(4.0) and np.allclose(steps, 4.0)   # the corners fall on multiples of R here
+    assert sw.step_m == pytest.approx(4.0) and np.allclose(steps, 4.0)  # the corners fall on multiples of R here
     assert np.allclose(sw.waypoints[[0, -1]], [[2, 2], [18, 18]])
     sw.check(_free())
     with pytest.raises(ConfigError, match="leaves C_free"):
@@ -284,17 +306,17 @@ def test_greedy_goes_where_the_map_is_unknown_and_receding_horizon_looks_ahead()
 
     grid = HeightGrid.over((0.0, 20.0, 0.0, 20.0), 1.0, mu0_m=0.3, sigma0_m=1.0, lengthscale_m=1.0, sigma_t=0.2)
     known = grid.points[:, 0] < 10.0
-    grid.var[known] = 1e-4                                                 # the west half is mapped
+    grid.var[known] = 1e-4  # the west half is mapped
     free = _free()
     pred = ScanPredictor(grid, Lidar(d_max_m=9.0), free, 0.3, 0.2, segment_s=4.0)
     here = np.array([10.0, 10.0])
     nxt = Greedy(pred, 3.0, 8).next(0, here, 1.0 / grid.var)
-    assert nxt[0] > here[0] + 2.0        # east, into the unknown, along x: the scan plane (y-z) sweeps a swath across y
+    assert nxt[0] > here[0] + 2.0  # east, into the unknown, along x: the scan plane (y-z) sweeps a swath across y
     info = pred.info(here, here + [3.0, 0.0])
     assert info.sum() > 0 and np.all(info >= 0)
     rh1 = RecedingHorizon(pred, 3.0, 8, horizon=1, beam=4)
     rh1.steps = 10
-    assert np.allclose(rh1.next(0, here, 1.0 / grid.var), nxt)          # horizon 1 is the greedy choice
+    assert np.allclose(rh1.next(0, here, 1.0 / grid.var), nxt)  # horizon 1 is the greedy choice
     rh3 = RecedingHorizon(pred, 3.0, 8, horizon=3, beam=3)
     rh3.steps = 10
     assert free.segment_free(here, rh3.next(0, here, 1.0 / grid.var))
@@ -314,7 +336,7 @@ def test_a_short_mission_over_a_cone_and_its_bad_inputs():
 
     t, exact = cone(radius_m=6.0, repose_deg=20.0, spacing_m=0.1, margin_m=4.0)
     x0, x1, y0, y1 = t.extent_m
-    t = Terrain(t.heights_m, t.dx_m, t.dy_m, 0.0, 0.0)                     # the hall's corner at the origin
+    t = Terrain(t.heights_m, t.dx_m, t.dy_m, 0.0, 0.0)  # the hall's corner at the origin
     free = _free()
     yy, zz = np.meshgrid(np.linspace(0, 20, 8), np.linspace(1, 9, 5))
     feats = np.column_stack([np.full(yy.size, 25.0), yy.ravel(), zz.ravel()])
@@ -322,11 +344,26 @@ def test_a_short_mission_over_a_cone_and_its_bad_inputs():
     gp = SparseGP(grid.points, grid.area_m2, 1.0, 1.5, 2.0, 0.5, 1.0)
     sw = SquareWave((2.0, 18.0, 3.0, 17.0), legs=3, steps=12)
     lidar = Lidar(samples_per_s=2000.0)
-    twin = FlightTwin(Camera(pixel_sigma=0.5), feats, np.random.default_rng(1), settings=FlightSettings(v_max_m_s=2.0, a_max_m_s2=1.5))
-    res = fly(sw, twin, lidar, t, grid, gp, free, sw.start, 12, t.slope_sigma(), np.random.default_rng(2), snapshot_steps=(6, 12))
+    twin = FlightTwin(
+        Camera(pixel_sigma=0.5), feats, np.random.default_rng(1), settings=FlightSettings(v_max_m_s=2.0, a_max_m_s2=1.5)
+    )
+    res = fly(
+        sw,
+        twin,
+        lidar,
+        t,
+        grid,
+        gp,
+        free,
+        sw.start,
+        12,
+        t.slope_sigma(),
+        np.random.default_rng(2),
+        snapshot_steps=(6, 12),
+    )
     assert len(res.volume_m3) == 13 and sorted(res.snapshots) == [6, 12] and res.samples[-1] > 20_000
-    assert abs(res.volume_m3[-1] - exact) / exact < 0.05                  # the cone's closed-form volume
-    assert res.volume_sd_m3[-1] < res.volume_sd_m3[0] / 10                # the flight took the prior's uncertainty away
+    assert abs(res.volume_m3[-1] - exact) / exact < 0.05  # the cone's closed-form volume
+    assert res.volume_sd_m3[-1] < res.volume_sd_m3[0] / 10  # the flight took the prior's uncertainty away
     assert np.allclose(res.waypoints, sw.waypoints)
     with pytest.raises(ConfigError, match="at least one step"):
         fly(sw, twin, lidar, t, grid, gp, free, sw.start, 0, t.slope_sigma(), np.random.default_rng(2))
@@ -355,6 +392,6 @@ def test_volume_sigma_matches_the_scatter_on_a_flat_floor_with_white_noise():
 
 def test_c_free_between_lattice_nodes_takes_the_worst_node():
     free = _free()
-    free.q[5, 5] = 1.0                                                   # one node below tau = 10
+    free.q[5, 5] = 1.0  # one node below tau = 10
     assert not free.free(np.array([5.5, 5.5]))[0] and not free.free(np.array([4.5, 4.5]))[0]
     assert free.free(np.array([6.5, 6.5]))[0] and free.free(np.array([3.5, 5.0]))[0]

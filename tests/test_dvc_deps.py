@@ -51,7 +51,7 @@ def direct_imports(name: str) -> frozenset[str]:
                 parts = package.split(".")[: len(package.split(".")) - node.level + 1]
                 base = ".".join(parts + ([base] if base else []))
             found.add(base)
-            found.update(f"{base}.{a.name}" for a in node.names)   # `from pkg import submodule`
+            found.update(f"{base}.{a.name}" for a in node.names)  # `from pkg import submodule`
     out = set()
     for m in found:
         parts = m.split(".")
@@ -87,9 +87,13 @@ def _inert(name: str) -> bool:
     if f.name != "__init__.py":
         return False
     body = ast.parse(f.read_text()).body
-    return all(isinstance(s, ast.Expr) and isinstance(s.value, ast.Constant)
-               or isinstance(s, ast.Assign) and [t.id for t in s.targets if isinstance(t, ast.Name)] == ["__version__"]
-               for s in body)
+    return all(
+        isinstance(s, ast.Expr)
+        and isinstance(s.value, ast.Constant)
+        or isinstance(s, ast.Assign)
+        and [t.id for t in s.targets if isinstance(t, ast.Name)] == ["__version__"]
+        for s in body
+    )
 
 
 def missing_deps(cmd: str, deps: list[str]) -> list[str]:

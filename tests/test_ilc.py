@@ -7,8 +7,17 @@ import pytest
 import scipy.linalg
 
 from ddtp.errors import ConfigError
-from ddtp.ilc import (ANNGradient, ILCSettings, ILCSolveError, LiftedLinearGradient, ModelProcess, SmoothedANNGradient,
-                      init, rms_error_um, run_trials)
+from ddtp.ilc import (
+    ANNGradient,
+    ILCSettings,
+    ILCSolveError,
+    LiftedLinearGradient,
+    ModelProcess,
+    SmoothedANNGradient,
+    init,
+    rms_error_um,
+    run_trials,
+)
 from ddtp.model.ann import AxisANN, ModelSpec, Scaling
 from ddtp.model.sensitivity import output_and_jacobian
 from ddtp.sysid import LTIModel
@@ -19,7 +28,7 @@ RATE = 400.0
 def stage_like_lti() -> LTIModel:
     """A 4-state, two-axis closed-loop-like model: per axis a damped second-order lag, weakly coupled."""
     wn, z = 2 * np.pi * 40.0, 0.7
-    a1 = np.array([[0.0, 1.0], [-wn**2, -2 * z * wn]])
+    a1 = np.array([[0.0, 1.0], [-(wn**2), -2 * z * wn]])
     a = scipy.linalg.block_diag(a1, a1 * 1.2)
     b = np.array([[0.0, 0.0], [wn**2, 0.01 * wn**2], [0.0, 0.0], [0.0, 1.44 * wn**2]])
     c = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
@@ -37,7 +46,9 @@ def letter_like_target(n: int = 160) -> np.ndarray:
 def tiny_ann(axis: str, seed: int, history: int = 8) -> AxisANN:
     torch = pytest.importorskip("torch")
     torch.manual_seed(seed)
-    spec = ModelSpec(name="t", axis=axis, history=history, hidden=[16, 8], negative_slope=0.01, rate_hz=RATE, generation=1)
+    spec = ModelSpec(
+        name="t", axis=axis, history=history, hidden=[16, 8], negative_slope=0.01, rate_hz=RATE, generation=1
+    )
     return AxisANN(spec, Scaling([1e-3] * history, 0.0, 1e-5))
 
 
@@ -53,7 +64,9 @@ def test_lifted_matrix_reproduces_the_model_and_is_its_exact_gradient():
     assert np.max(np.abs(np.column_stack([y[:120], y[120:]]) + u[0] - pred)) < 1e-12
     du = rng.normal(0, 1e-6, (120, 2))
     change = lti.predict(u + du, 1.0 / RATE) - pred
-    assert np.allclose(np.concatenate([change[:, 0], change[:, 1]]), g @ np.concatenate([du[:, 0], du[:, 1]]), atol=1e-15)
+    assert np.allclose(
+        np.concatenate([change[:, 0], change[:, 1]]), g @ np.concatenate([du[:, 0], du[:, 1]]), atol=1e-15
+    )
     assert lm.jacobian(u) is g  # constant: built once per N
 
 
@@ -67,7 +80,7 @@ def test_ann_gradient_matches_the_dense_jacobian_with_a_fixed_pattern():
     dense = f1.toarray()
     for k, m in enumerate(models):
         _, jac = output_and_jacobian(m, u1[:, k])
-        assert np.allclose(dense[k * 40:(k + 1) * 40, k * 40:(k + 1) * 40], jac)
+        assert np.allclose(dense[k * 40 : (k + 1) * 40, k * 40 : (k + 1) * 40], jac)
     assert np.all(dense[:40, 40:] == 0) and np.all(dense[40:, :40] == 0)  # per-axis networks
 
 
@@ -106,7 +119,7 @@ def test_obilc_converges_on_a_mismatched_linear_process_and_keeps_the_limits():
     assert np.abs(np.diff(u, 2, axis=0)).max() / dt**2 <= s.a_max * 1.01
     assert np.abs(np.diff(u, 3, axis=0)).max() / dt**3 <= s.j_max * 1.01
     assert [r.k for r in ilc.history] == list(range(1, 9))
-    assert ilc.history[1].eta == pytest.approx(2 ** -0.5)  # eta_k = eta_0 k^-c
+    assert ilc.history[1].eta == pytest.approx(2**-0.5)  # eta_k = eta_0 k^-c
 
 
 def test_obilc_stops_when_the_step_is_small():
@@ -163,7 +176,9 @@ def test_obilc_with_an_ann_gradient_updates_its_qp_in_place():
     grad = ANNGradient(models)
     truth = stage_like_lti()
     target = letter_like_target(80)
-    tight = settings(max_iterations=4, osqp_eps_rel=1e-3)   # both QPs solved to the same accuracy, well below the check's 0.05 um
+    tight = settings(
+        max_iterations=4, osqp_eps_rel=1e-3
+    )  # both QPs solved to the same accuracy, well below the check's 0.05 um
     ilc = init(target, grad, tight)
     res = run_trials(ilc, lambda u: truth.predict(u, 1.0 / RATE), 4)
     assert len(res.rms_um) == 5 and "did not solve" not in res.status

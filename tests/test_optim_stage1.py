@@ -16,8 +16,18 @@ WORKSPACE = (0.0, 0.3, 0.0, 0.25)
 def problem(a_max=1.0, tol=20e-6, n=40, penalty=None):
     c = circle(0.005, n=400).transformed(offset=(0.1, 0.1))
     # (2.8h) as a hard constraint: the formulation exactly as the thesis writes it
-    return Stage1Problem(c, known_system(), n, a_max, 1.5, tol, WORKSPACE, initial_duration_s=1.0,
-                         smoothness_weight=0.0, tolerance_penalty=penalty)
+    return Stage1Problem(
+        c,
+        known_system(),
+        n,
+        a_max,
+        1.5,
+        tol,
+        WORKSPACE,
+        initial_duration_s=1.0,
+        smoothness_weight=0.0,
+        tolerance_penalty=penalty,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -46,11 +56,11 @@ def test_output_matches_an_exact_simulation_of_the_model(solved):
     for k, h in enumerate(np.diff(res.t_s)):
         # exact solution for an input linear in time: augment the state with r and dr/dt
         block = np.zeros((nz + 4, nz + 4))
-        block[:nz, :nz], block[:nz, nz:nz + 2] = m.A, m.B
-        block[nz:nz + 2, nz + 2:] = np.eye(2)
+        block[:nz, :nz], block[:nz, nz : nz + 2] = m.A, m.B
+        block[nz : nz + 2, nz + 2 :] = np.eye(2)
         e = scipy.linalg.expm(block * h)
         rate = (res.r_m[k + 1] - res.r_m[k]) / h
-        z = e[:nz, :nz] @ z + e[:nz, nz:nz + 2] @ res.r_m[k] + e[:nz, nz + 2:] @ rate
+        z = e[:nz, :nz] @ z + e[:nz, nz : nz + 2] @ res.r_m[k] + e[:nz, nz + 2 :] @ rate
         out.append(m.C @ z + m.D @ res.r_m[k + 1])
     # the RK4 discretisation error must be negligible against the band: below 1 % of mu
     assert np.abs(np.array(out) - res.gamma_m).max() < 0.01 * p.tolerance_m
@@ -159,5 +169,5 @@ def test_rk4_as_a_polynomial_in_the_step_equals_the_recursion():
         poly = sum(tau**k * c @ u for k, c in enumerate(polys[-1]))
         np.testing.assert_allclose(poly, zs[1], rtol=1e-12, atol=1e-12 * np.abs(zs[1]).max())
         one, _ = rk4_simulate(m, np.vstack([r0, r0 + (r1 - r0) / substeps]), np.array([tau / substeps]), z0, 1)
-        first = sum(tau**k * c @ u for k, c in enumerate(polys[0]))   # after one substep
+        first = sum(tau**k * c @ u for k, c in enumerate(polys[0]))  # after one substep
         np.testing.assert_allclose(first, one[1], rtol=1e-12, atol=1e-12 * np.abs(one[1]).max())

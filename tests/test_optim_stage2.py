@@ -26,7 +26,9 @@ def test_jacobian_matches_finite_differences_and_is_causal():
         rp, rm = r.copy(), r.copy()
         rp[k] += eps
         rm[k] -= eps
-        fd[:, k] = (output_and_jacobian(model, rp, tail, False)[0] - output_and_jacobian(model, rm, tail, False)[0]) / (2 * eps)
+        fd[:, k] = (output_and_jacobian(model, rp, tail, False)[0] - output_and_jacobian(model, rm, tail, False)[0]) / (
+            2 * eps
+        )
     assert np.abs(fd - jac).max() < 2e-3 * np.abs(jac).max()
     # causal and banded: gamma_i depends on r_{i-h} .. r_{i-1} only (r_0 repeats before the start)
     for i in range(1, len(r)):
@@ -96,7 +98,9 @@ def test_smoothed_jacobian_is_the_mean_of_the_jacobians_it_samples():
     by_hand = (exact + sum(output_and_jacobian(model, r + e, 3)[1] for e in pts)) / k
     np.testing.assert_allclose(smoothed_jacobian(model, r, 3, sigma, k, np.random.default_rng(7)), by_hand, atol=1e-6)
     # still offset-free on average: each row sums to one
-    np.testing.assert_allclose(smoothed_jacobian(model, r, 3, sigma, k, np.random.default_rng(7)).sum(axis=1), 1.0, atol=1e-5)
+    np.testing.assert_allclose(
+        smoothed_jacobian(model, r, 3, sigma, k, np.random.default_rng(7)).sum(axis=1), 1.0, atol=1e-5
+    )
 
 
 def test_sqp_with_a_smoothed_jacobian_decreases_the_exact_merit():

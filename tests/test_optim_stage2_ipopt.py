@@ -22,12 +22,12 @@ def toy_model(seed: int = 0, nonlinear: float = 0.3) -> AxisANN:
     spec = ModelSpec(name="toy", axis="x", history=H, hidden=[16, 8], negative_slope=0.01, rate_hz=400.0, generation=1)
     model = AxisANN(spec, Scaling(input_scale_m=[1e-3] * H, output_mean_m=0.0, output_scale_m=1e-4))
     gen = torch.Generator().manual_seed(seed)
-    age = np.arange(H)[::-1]                     # 0 for the latest input r_{i-1}
+    age = np.arange(H)[::-1]  # 0 for the latest input r_{i-1}
     c = np.exp(-age / 3.0)
     c /= c.sum()
     # features are mm (scale 1e-3 m), the output is in 0.1 mm: gamma - r_{i-1} = sum c_j (w_j - w_last)
     a = torch.tensor(10.0 * c, dtype=torch.float32)
-    s = 1.0 + spec.negative_slope                # leaky(z) - leaky(-z) = s z
+    s = 1.0 + spec.negative_slope  # leaky(z) - leaky(-z) = s z
     l0, l1, l2 = model.net.net[0], model.net.net[2], model.net.net[4]
     with torch.no_grad():
         l0.weight.copy_(0.3 * torch.randn(16, H, generator=gen))
@@ -55,9 +55,19 @@ def toy_problem(seed: int = 0, nonlinear: float = 0.3) -> AxisProblem:
     t[8:24] = 300.0
     s = Stage2Settings()
     return AxisProblem(
-        model=toy_model(seed, nonlinear), target_um=np.concatenate([t, np.full(tail, t[-1])]), r_init_um=t.copy(),
-        tol_um=20.0, lo_um=-30.0, hi_um=400.0, v_out_um=80.0, a_out_um=40.0, v_in_um=150.0, a_in_um=60.0,
-        tail=tail, rho_tol=s.tolerance_penalty, rho_lim=s.limit_penalty,
+        model=toy_model(seed, nonlinear),
+        target_um=np.concatenate([t, np.full(tail, t[-1])]),
+        r_init_um=t.copy(),
+        tol_um=20.0,
+        lo_um=-30.0,
+        hi_um=400.0,
+        v_out_um=80.0,
+        a_out_um=40.0,
+        v_in_um=150.0,
+        a_in_um=60.0,
+        tail=tail,
+        rho_tol=s.tolerance_penalty,
+        rho_lim=s.limit_penalty,
     )
 
 
@@ -85,10 +95,14 @@ def hard_violation(ap: AxisProblem, r_m: np.ndarray, gamma_m: np.ndarray) -> flo
     """Largest violation (um) of the hard constraints: workspace and the input limits."""
     r, g = r_m * 1e6, gamma_m * 1e6
     d1, d2 = input_difference_operators(ap.n)
-    return float(max(
-        np.max(ap.lo_um - g), np.max(g - ap.hi_um),
-        np.max(np.abs(d1 @ r)) - ap.v_in_um, np.max(np.abs(d2 @ r)) - ap.a_in_um,
-    ))
+    return float(
+        max(
+            np.max(ap.lo_um - g),
+            np.max(g - ap.hi_um),
+            np.max(np.abs(d1 @ r)) - ap.v_in_um,
+            np.max(np.abs(d2 @ r)) - ap.a_in_um,
+        )
+    )
 
 
 def test_casadi_network_matches_torch_model(ap):
@@ -115,8 +129,11 @@ def test_structured_derivatives_match_casadi_ad(ap, formulation):
     x = np.concatenate([np.cumsum(rng.normal(0.0, 40.0, ap.n)), rng.uniform(0.0, 50.0, nx - ap.n)])
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
     lag = lam_f * ad.f + ca.dot(lam_g, ad.g)
-    ref = ca.Function("ref", [ad.x, lam_f, lam_g], [ad.f, ad.g, ca.gradient(ad.f, ad.x), ca.jacobian(ad.g, ad.x),
-                                                     ca.hessian(lag, ad.x)[0]])
+    ref = ca.Function(
+        "ref",
+        [ad.x, lam_f, lam_g],
+        [ad.f, ad.g, ca.gradient(ad.f, ad.x), ca.jacobian(ad.g, ad.x), ca.hessian(lag, ad.x)[0]],
+    )
     lf, lg = 0.7, rng.normal(size=ng)
     f0, g0, grad0, jac0, hess0 = (np.array(v) for v in ref(x, lf, lg))
     p = ca.DM(0, 1)

@@ -41,9 +41,15 @@ def models(tmp_path_factory):
 
 
 def config(tmp_path, models, part, *extra):
-    return smoke_config(f"contour.path={part}", f"contour.linear_model={models / 'lti.json'}",
-                        f"contour.ann={models / 'ann'}", f"contour.output_dir={tmp_path / 'out'}",
-                        "tracking.enabled=false", "optim.a_max_m_s2=3.0", *extra)
+    return smoke_config(
+        f"contour.path={part}",
+        f"contour.linear_model={models / 'lti.json'}",
+        f"contour.ann={models / 'ann'}",
+        f"contour.output_dir={tmp_path / 'out'}",
+        "tracking.enabled=false",
+        "optim.a_max_m_s2=3.0",
+        *extra,
+    )
 
 
 def test_optimises_a_new_part_and_writes_a_runnable_reference(tmp_path, models):

@@ -22,13 +22,44 @@ from conftest import ROOT
 
 pytestmark = pytest.mark.slow
 
-STAGES = {"geometry", "excitation", "experiments@gen1", "twin_calibration", "sysid", "train_gen1", "model_accuracy",
-          "benchmarks", "bench_stage2", "retrain_inputs@gen2", "retrain_inputs@gen3", "experiments@gen2", "experiments@gen3",
-          "train_opt@gen2", "train_opt@gen3", "ch2_results@1", "ch2_results@3", "table_2_2", "ch2_figures", "ch2_tradeoff",
-          "horizon_study", "train_nl1", "ilc_models", "ilc_inits", "ilc_campaign@sim_models", "ilc_campaign@sim_inits",
-          "ilc_campaign@sim_stepsize", "ilc_campaign@twin_inits", "ilc_campaign@twin_models", "ilc_figures",
-          "drone_terrain", "drone_localisation", "drone_flight@square_wave", "drone_flight@greedy",
-          "drone_flight@receding_horizon", "drone_report"}
+STAGES = {
+    "geometry",
+    "excitation",
+    "experiments@gen1",
+    "twin_calibration",
+    "sysid",
+    "train_gen1",
+    "model_accuracy",
+    "benchmarks",
+    "bench_stage2",
+    "retrain_inputs@gen2",
+    "retrain_inputs@gen3",
+    "experiments@gen2",
+    "experiments@gen3",
+    "train_opt@gen2",
+    "train_opt@gen3",
+    "ch2_results@1",
+    "ch2_results@3",
+    "table_2_2",
+    "ch2_figures",
+    "ch2_tradeoff",
+    "horizon_study",
+    "train_nl1",
+    "ilc_models",
+    "ilc_inits",
+    "ilc_campaign@sim_models",
+    "ilc_campaign@sim_inits",
+    "ilc_campaign@sim_stepsize",
+    "ilc_campaign@twin_inits",
+    "ilc_campaign@twin_models",
+    "ilc_figures",
+    "drone_terrain",
+    "drone_localisation",
+    "drone_flight@square_wave",
+    "drone_flight@greedy",
+    "drone_flight@receding_horizon",
+    "drone_report",
+}
 
 
 def sh(args, cwd, check=True, timeout=900):
@@ -70,8 +101,13 @@ def set_param(path: Path, key: str, value) -> None:
 @pytest.fixture(scope="module")
 def project(tmp_path_factory):
     dst = tmp_path_factory.mktemp("project")
-    files = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
-                           capture_output=True, text=True, check=True).stdout.split()
+    files = subprocess.run(
+        ["git", "ls-files", "--cached", "--others", "--exclude-standard"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
     generated = ("data/processed/", "data/raw/experiments/", "models/", "multirun/", "mlflow.db", "mlartifacts/")
     for rel in files:
         src = ROOT / rel
@@ -105,10 +141,18 @@ def test_repro_runs_every_stage_and_writes_the_reports(project):
         assert float(cells[3]) > 0 and float(cells[5]) > 0
     bench = (root / "reports/benchmarks.md").read_text()
     assert "trajectory-s per s" in bench and "samples per s" in bench
-    for f in ("models/ann/nl2_gen1/x.pt", "models/ann/nl2_gen1/y.pt", "models/linear/lti.json",
-              "data/raw/experiments/gen1.parquet", "reports/figures/fig_2_5_training_data_gen1.png",
-              "models/ann/nl2_gen3/x.pt", "data/raw/experiments/gen3.parquet", "reports/figures/fig_2_8_letter_r.png",
-              "reports/figures/fig_2_10_letter_r.png", "reports/figures/fig_2_6_ann_sigma.png"):
+    for f in (
+        "models/ann/nl2_gen1/x.pt",
+        "models/ann/nl2_gen1/y.pt",
+        "models/linear/lti.json",
+        "data/raw/experiments/gen1.parquet",
+        "reports/figures/fig_2_5_training_data_gen1.png",
+        "models/ann/nl2_gen3/x.pt",
+        "data/raw/experiments/gen3.parquet",
+        "reports/figures/fig_2_8_letter_r.png",
+        "reports/figures/fig_2_10_letter_r.png",
+        "reports/figures/fig_2_6_ann_sigma.png",
+    ):
         assert (root / f).is_file(), f
 
 
@@ -159,17 +203,43 @@ def test_every_stage_logged_an_mlflow_run(project):
     assert exp.artifact_location.startswith((root / "mlartifacts").as_uri())
     runs = client.search_runs([exp.experiment_id])
     stages = {r.data.tags["stage"] for r in runs}
-    assert stages == {"geometry", "excitation", "experiments", "twin_calibration", "sysid", "train", "model_accuracy", "benchmarks",
-                      "bench_stage2", "retrain_inputs", "ch2_results", "table_2_2", "ch2_figures", "ch2_tradeoff", "horizon_study",
-                      "ilc_models", "ilc_inits", "ilc_campaign", "ilc_figures", "drone_terrain", "drone_localisation",
-                      "drone_flight", "drone_report"}
+    assert stages == {
+        "geometry",
+        "excitation",
+        "experiments",
+        "twin_calibration",
+        "sysid",
+        "train",
+        "model_accuracy",
+        "benchmarks",
+        "bench_stage2",
+        "retrain_inputs",
+        "ch2_results",
+        "table_2_2",
+        "ch2_figures",
+        "ch2_tradeoff",
+        "horizon_study",
+        "ilc_models",
+        "ilc_inits",
+        "ilc_campaign",
+        "ilc_figures",
+        "drone_terrain",
+        "drone_localisation",
+        "drone_flight",
+        "drone_report",
+    }
     points = [r for r in runs if "campaign_point" in r.data.tags]
     runs = [r for r in runs if "campaign_point" not in r.data.tags]
     for r in runs:  # every stage run carries the config, its metrics and at least one artifact
         assert r.data.params["profile_name"] == "smoke" and r.data.metrics, r.data.tags["stage"]
         assert client.list_artifacts(r.info.run_id), r.data.tags["stage"]
-    train = next(r for r in runs if r.data.tags["stage"] == "train" and r.data.params["model.name"] == "nl2"
-                 and r.data.params["train.generation"] == "1")
+    train = next(
+        r
+        for r in runs
+        if r.data.tags["stage"] == "train"
+        and r.data.params["model.name"] == "nl2"
+        and r.data.params["train.generation"] == "1"
+    )
     nl1 = next(r for r in runs if r.data.tags["stage"] == "train" and r.data.params["model.name"] == "nl1")
     assert nl1.data.params["model.history"] == "80"
     assert train.data.tags["git_commit"] and train.data.params["model.history"] == "200"
@@ -205,8 +275,13 @@ def test_changed_value_reruns_only_its_readers(project):
     assert (change["old"], change["new"]) == (2.0, 1.0)
     res = sh([sys.executable, "-m", "ddtp.repro", "--all-parallel"], root)
     # the simulated campaigns read it; the figures and the benchmarks read what they wrote
-    assert ran(res.stdout) == {"ilc_campaign@sim_models", "ilc_campaign@sim_inits", "ilc_campaign@sim_stepsize",
-                               "ilc_figures", "benchmarks"}
+    assert ran(res.stdout) == {
+        "ilc_campaign@sim_models",
+        "ilc_campaign@sim_inits",
+        "ilc_campaign@sim_stepsize",
+        "ilc_figures",
+        "benchmarks",
+    }
 
     set_param(root / "conf/plant/stage_twin.yaml", "calibration.slow_factor", 7.0)
     res = sh([sys.executable, "-m", "dvc", "repro"], root)
@@ -257,8 +332,11 @@ def test_chapter_4_reports(project):
 
     root, _ = project
     table = (root / "reports/tables/volume.md").read_text()
-    rows = {ln.split("|")[1].strip(): [c.strip() for c in ln.strip().strip("|").split("|")] for ln in table.splitlines()
-            if ln.startswith(("| square wave", "| greedy", "| receding horizon"))}
+    rows = {
+        ln.split("|")[1].strip(): [c.strip() for c in ln.strip().strip("|").split("|")]
+        for ln in table.splitlines()
+        if ln.startswith(("| square wave", "| greedy", "| receding horizon"))
+    }
     assert sorted(rows) == ["greedy", "receding horizon", "square wave"]
     assert rows["greedy"][4] == "2.53" and rows["square wave"][6] == "2.42"  # the thesis's values beside ours
     assert rows["receding horizon"][4] == "–"
@@ -269,16 +347,25 @@ def test_chapter_4_reports(project):
         inside = [abs(p["volume_m3"] - m["true_volume_m3"]) <= 2 * p["sigma_v_m3"] for p in m["per_seed"]]
         assert m["coverage_2sigma"] == pytest.approx(np.mean(inside)) and m["fusion_measurements_per_s"] > 0
         assert f"| {name.replace('_', ' ')} |" in table and f"{sum(inside)}/2" in rows[name.replace("_", " ")]
-    for f in ("fig_4_1_scene", "fig_4_4_slopes", "fig_4_5_truth_qpos", "fig_4_6_maps_square_wave", "fig_4_7_maps_greedy",
-              "fig_4_8_volume"):
+    for f in (
+        "fig_4_1_scene",
+        "fig_4_4_slopes",
+        "fig_4_5_truth_qpos",
+        "fig_4_6_maps_square_wave",
+        "fig_4_7_maps_greedy",
+        "fig_4_8_volume",
+    ):
         assert (root / f"reports/figures/{f}.png").stat().st_size > 10_000, f
     assert "measurements per s" in (root / "reports/benchmarks.md").read_text()
 
 
-@pytest.mark.parametrize("override, key", [
-    ("drone.start_xy=[14.0,30.0]", "drone.start_xy"),                       # inside the no-fly rectangle
-    ("drone.features.wall_x_m=-5.0", "drone.features"),                     # features behind the camera: no feasible start
-])
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("drone.start_xy=[14.0,30.0]", "drone.start_xy"),  # inside the no-fly rectangle
+        ("drone.features.wall_x_m=-5.0", "drone.features"),  # features behind the camera: no feasible start
+    ],
+)
 def test_drone_localisation_refuses_before_writing(project, override, key):
     root, _ = project
     out = root / "data/processed/drone/free_space.npz"
@@ -293,7 +380,9 @@ def test_drone_flight_refuses_a_zero_budget_before_writing(project):
     root, _ = project
     out = root / "data/processed/drone/flight_greedy.npz"
     before = out.stat().st_mtime_ns
-    res = sh([sys.executable, "stages/drone_flight.py", "drone.planner=greedy", "drone.budget.steps=0"], root, check=False)
+    res = sh(
+        [sys.executable, "stages/drone_flight.py", "drone.planner=greedy", "drone.budget.steps=0"], root, check=False
+    )
     line = one_line_error(res)
     assert "drone.budget.steps" in line and "at least one step" in line
     assert out.stat().st_mtime_ns == before
@@ -308,8 +397,16 @@ def test_drone_terrain_refuses_a_nan_heightmap(project):
     np.save(root / "data/raw/pile_nan.npy", h)
     out = root / "data/processed/drone/terrain.npz"
     before = out.stat().st_mtime_ns
-    res = sh([sys.executable, "stages/drone_terrain.py", "drone.terrain.source=file", "drone.terrain.file=data/raw/pile_nan.npy"],
-             root, check=False)
+    res = sh(
+        [
+            sys.executable,
+            "stages/drone_terrain.py",
+            "drone.terrain.source=file",
+            "drone.terrain.file=data/raw/pile_nan.npy",
+        ],
+        root,
+        check=False,
+    )
     line = one_line_error(res)
     assert "pile_nan.npy" in line and "row 4, column 7" in line
     assert out.stat().st_mtime_ns == before
@@ -333,8 +430,17 @@ def test_stage_sweeps_with_hydra_multirun(project):
 
 def test_ilc_step_size_sweeps_with_hydra_multirun(project):
     root, _ = project
-    sh([sys.executable, "stages/ilc_campaign.py", "-m", "ilc.campaign=sim_models", "ilc.campaigns.sim_models.gradients=[lm]",
-        "ilc.step.c=0.2,0.9"], root)
+    sh(
+        [
+            sys.executable,
+            "stages/ilc_campaign.py",
+            "-m",
+            "ilc.campaign=sim_models",
+            "ilc.campaigns.sim_models.gradients=[lm]",
+            "ilc.step.c=0.2,0.9",
+        ],
+        root,
+    )
     assert len(sorted(root.glob("multirun/*/*/*/data/processed/ilc/sim_models.npz"))) == 2
     from mlflow.tracking import MlflowClient
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import json
-import re
 import os
+import re
 import sys
 import threading
 import time
@@ -134,8 +134,8 @@ def test_a_failed_stage_stops_what_depends_on_it_and_every_later_start():
     rec = Recorder({"b": 0.05, "c": 0.3, "e": 0.05}, fail={"b"})
     report = run_dag(stages, rec, cpus=(0, 1))
     assert report.failed == "b"
-    assert "d" not in rec.spans                      # it depends on b
-    assert "c" in rec.spans                          # already running when b failed: finishes
+    assert "d" not in rec.spans  # it depends on b
+    assert "c" in rec.spans  # already running when b failed: finishes
     assert report.outcomes["b"].returncode == 1
 
 
@@ -165,10 +165,17 @@ def test_a_wide_stage_runs_alone_like_a_timed_one():
 
 def test_the_last_timing_gives_the_weights_and_the_stages_that_used_every_core(tmp_path):
     f = tmp_path / "pipeline_timing.json"
-    f.write_text(json.dumps({"profile": "default", "stages": {"train": 100.0, "figures": 10.0},
-                             "stage_cpu_s": {"train": 190.0, "figures": 11.0}}))
+    f.write_text(
+        json.dumps(
+            {
+                "profile": "default",
+                "stages": {"train": 100.0, "figures": 10.0},
+                "stage_cpu_s": {"train": 190.0, "figures": 11.0},
+            }
+        )
+    )
     assert last_timing("default", f) == ({"train": 100.0, "figures": 10.0}, {"train"})
-    assert last_timing("smoke", f) == ({}, set())               # another profile's times say nothing
+    assert last_timing("smoke", f) == ({}, set())  # another profile's times say nothing
     assert last_timing("default", tmp_path / "none.json") == ({}, set())
 
 
@@ -177,7 +184,7 @@ def test_a_pinned_command_runs_on_its_cores_and_its_cpu_time_is_measured(tmp_pat
     core = sorted(os.sched_getaffinity(0))[-1]
     rc, out, cpu = run_pinned([sys.executable, "-c", burn], [core], tmp_path)
     assert rc == 0 and out.split() == [f"[{core}]", "1"]
-    assert 0.3 <= cpu < 1.5      # the loop's 0.3 s plus the interpreter's start
+    assert 0.3 <= cpu < 1.5  # the loop's 0.3 s plus the interpreter's start
     rc, _, _ = run_pinned([sys.executable, "-c", "raise SystemExit(3)"], [core], tmp_path)
     assert rc == 3
 
@@ -190,18 +197,20 @@ def test_a_toy_dvc_project_runs_side_by_side_and_then_is_up_to_date(tmp_path):
 
     assert sh("-m", "dvc", "init", "--no-scm", "-q").returncode == 0
     # mk.py OUT [IN ...]: OUT holds the inputs' text, or its own name without inputs
-    (tmp_path / "mk.py").write_text("import sys\nout, *ins = sys.argv[1:]\n"
-                                    "open(out, 'w').write(''.join(open(f).read() for f in ins) or out[0])\n")
+    (tmp_path / "mk.py").write_text(
+        "import sys\nout, *ins = sys.argv[1:]\nopen(out, 'w').write(''.join(open(f).read() for f in ins) or out[0])\n"
+    )
     (tmp_path / "dvc.yaml").write_text(
         "stages:\n"
         "  a: {cmd: python mk.py a.txt, deps: [mk.py], outs: [a.txt]}\n"
         "  b: {cmd: python mk.py b.txt, deps: [mk.py], outs: [b.txt]}\n"
-        "  c: {cmd: python mk.py c.txt a.txt b.txt, deps: [mk.py, a.txt, b.txt], outs: [c.txt]}\n")
+        "  c: {cmd: python mk.py c.txt a.txt b.txt, deps: [mk.py, a.txt, b.txt], outs: [c.txt]}\n"
+    )
     first = sh("-m", "ddtp.repro")
     assert first.returncode == 0, first.stdout + first.stderr
     assert (tmp_path / "c.txt").read_text() == "ab"
     assert set(re.findall(r"Running stage '([^']+)'", first.stdout)) == {"a", "b", "c"}
-    again = sh("-m", "dvc", "repro")                 # the lock it wrote is the one dvc repro expects
+    again = sh("-m", "dvc", "repro")  # the lock it wrote is the one dvc repro expects
     assert "Running stage" not in again.stdout and again.returncode == 0
     assert "up to date" in sh("-m", "ddtp.repro").stdout
     bad = sh("-m", "ddtp.repro", "nope")

@@ -65,7 +65,7 @@ def test_agrees_with_nfoursid():
     import pandas as pd
 
     true = known_system()
-    (u, y), = experiments(true, count=1, n=4000, noise=1e-4, seed=2)
+    ((u, y),) = experiments(true, count=1, n=4000, noise=1e-4, seed=2)
     frame = pd.DataFrame({"u0": u[:, 0], "u1": u[:, 1], "y0": y[:, 0], "y1": y[:, 1]})
     ref = nfoursid.NFourSID(frame, output_columns=["y0", "y1"], input_columns=["u0", "u1"], num_block_rows=10)
     ref.subspace_identification()
@@ -73,7 +73,9 @@ def test_agrees_with_nfoursid():
     ours = N4SID(order=4, block_rows=10, focus="prediction", dt=DT).fit([(u, y)]).model_
     theirs = DiscreteLTI(ss.a, ss.b, ss.c, ss.d, DT)
     freqs = np.array([1.0, 5.0, 10.0, 30.0])
-    np.testing.assert_allclose(np.abs(ours.frequency_response(freqs)), np.abs(theirs.frequency_response(freqs)), atol=0.02)
+    np.testing.assert_allclose(
+        np.abs(ours.frequency_response(freqs)), np.abs(theirs.frequency_response(freqs)), atol=0.02
+    )
     np.testing.assert_allclose(np.sort(np.abs(ours.poles())), np.sort(np.abs(theirs.poles())), atol=2e-3)
 
 

@@ -6,12 +6,20 @@ from ddtp.timing import SECTION_END, SECTION_START, replace_section, timing_sect
 
 
 def test_the_section_is_replaced_not_appended_twice():
-    data = {"stages": {"a": 30.0, "b": 90.0}, "total_s": 125.0, "forced": True, "command": "dvc repro --force",
-            "profile": "smoke", "git_commit": "abc", "machine": "x86_64, 2 logical CPUs", "date": "2026-12-15 10:00"}
+    data = {
+        "stages": {"a": 30.0, "b": 90.0},
+        "total_s": 125.0,
+        "forced": True,
+        "command": "dvc repro --force",
+        "profile": "smoke",
+        "git_commit": "abc",
+        "machine": "x86_64, 2 logical CPUs",
+        "date": "2026-12-15 10:00",
+    }
     first = replace_section("# Benchmarks\n\ntext\n", timing_section(data))
     assert first.count(SECTION_START) == 1 and "**2 min 5 s** for 2 stages" in first
     body = first.split(SECTION_START)[1]
-    assert body.index("| b |") < body.index("| a |")   # slowest first
+    assert body.index("| b |") < body.index("| a |")  # slowest first
     data["total_s"] = 61.0
     second = replace_section(first, timing_section(data))
     assert second.count(SECTION_START) == 1 and second.count(SECTION_END) == 1
@@ -20,9 +28,17 @@ def test_the_section_is_replaced_not_appended_twice():
 
 
 def test_stages_side_by_side_show_their_sum_beside_the_total():
-    data = {"stages": {"a": 60.0, "b": 60.0}, "total_s": 70.0, "forced": True, "command": "python -m ddtp.repro --force",
-            "profile": "smoke", "git_commit": "abc", "machine": "x86_64, 2 logical CPUs", "date": "2026-12-15 10:00",
-            "max_parallel": 2}
+    data = {
+        "stages": {"a": 60.0, "b": 60.0},
+        "total_s": 70.0,
+        "forced": True,
+        "command": "python -m ddtp.repro --force",
+        "profile": "smoke",
+        "git_commit": "abc",
+        "machine": "x86_64, 2 logical CPUs",
+        "date": "2026-12-15 10:00",
+        "max_parallel": 2,
+    }
     text = "\n".join(timing_section(data))
     assert "**1 min 10 s** for 2 stages" in text and "up to 2 stages at once, the stage times add up to 2.0 min" in text
-    assert "| a | 60.0 | 50.0 |" in text     # share of the summed stage time, not of the shorter total
+    assert "| a | 60.0 | 50.0 |" in text  # share of the summed stage time, not of the shorter total

@@ -31,14 +31,14 @@ def _log_a_stage(root, deferred: bool):
         log.artifact(table, "tables")
         with log.child("point/a", {"c": 0.5}) as child:
             child.metrics({"rms_um": 9.0}, step=0)
-    table.write_text("rewritten after the stage\n")   # the run keeps what was logged
+    table.write_text("rewritten after the stage\n")  # the run keeps what was logged
     return started
 
 
 def test_a_deferred_run_is_written_by_the_detached_writer(tmp_path):
     started = _log_a_stage(tmp_path, deferred=True)
-    assert list((tmp_path / SPOOL_DIR).glob("*.json")) or _runs(tmp_path)[1]   # spooled (or already written)
-    for _ in range(60):                       # the detached writer, or this flush, writes it
+    assert list((tmp_path / SPOOL_DIR).glob("*.json")) or _runs(tmp_path)[1]  # spooled (or already written)
+    for _ in range(60):  # the detached writer, or this flush, writes it
         flush(tmp_path)
         client, runs = _runs(tmp_path)
         if len(runs) == 2:
@@ -51,7 +51,7 @@ def test_a_deferred_run_is_written_by_the_detached_writer(tmp_path):
     assert parent.data.tags["stage"] == "demo" and parent.data.tags["campaign"] == "c1"
     assert parent.data.params["profile_name"] == "smoke" and child.data.params["c"] == "0.5"
     assert [m.value for m in client.get_metric_history(parent.info.run_id, "loss")] == [2.0, 1.0]
-    assert abs(parent.info.start_time / 1000 - started) < 0.01      # the run spans the stage's work
+    assert abs(parent.info.start_time / 1000 - started) < 0.01  # the run spans the stage's work
     assert parent.info.end_time >= parent.info.start_time + 2000 and parent.info.status == "FINISHED"
     art = client.download_artifacts(parent.info.run_id, "tables/table.md", str(tmp_path / "dl"))
     assert open(art).read().startswith("| a |")

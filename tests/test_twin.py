@@ -66,7 +66,9 @@ def test_same_seed_same_output_and_batching_is_transparent(cfg):
 
 
 def test_calibration_targets_hold(cfg):
-    contours = dict((c.name, c) for c, _ in build_geometries(cfg.geometry, cfg.plant, str(ROOT / cfg.paths.airfoil_dat)))
+    contours = dict(
+        (c.name, c) for c, _ in build_geometries(cfg.geometry, cfg.plant, str(ROOT / cfg.paths.airfoil_dat))
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         values, _ = measure(cfg, contours[cfg.plant.calibration.letter])
@@ -79,7 +81,9 @@ def test_calibration_targets_hold(cfg):
 
 
 def test_constant_speed_reference_has_the_requested_duration(cfg):
-    contours = dict((c.name, c) for c, _ in build_geometries(cfg.geometry, cfg.plant, str(ROOT / cfg.paths.airfoil_dat)))
+    contours = dict(
+        (c.name, c) for c, _ in build_geometries(cfg.geometry, cfg.plant, str(ROOT / cfg.paths.airfoil_dat))
+    )
     r = constant_speed(contours["letter_r"], 0.783, 400)
     assert len(r) == pytest.approx(0.783 * 400, abs=1)
 
@@ -108,12 +112,21 @@ def _reference_loop(twin, batch, rng):
     n_max, b = max(lengths), len(batch)
     r = np.empty((n_max, b, 2))
     for k, traj in enumerate(batch):
-        r[: len(traj), k], r[len(traj):, k] = traj, traj[-1]
+        r[: len(traj), k], r[len(traj) :, k] = traj, traj[-1]
     m, fmax = _stack(ax, "mass"), _stack(ax, "force_max")
     kp, ki, kd = _stack(ax, "kp"), _stack(ax, "ki"), _stack(ax, "kd")
-    fc, fs, vs, visc = _stack(ax, "coulomb"), _stack(ax, "stiction"), _stack(ax, "stribeck_velocity"), _stack(ax, "viscous")
+    fc, fs, vs, visc = (
+        _stack(ax, "coulomb"),
+        _stack(ax, "stiction"),
+        _stack(ax, "stribeck_velocity"),
+        _stack(ax, "viscous"),
+    )
     drag, veps = _stack(ax, "drag"), _stack(ax, "friction_smoothing_velocity")
-    cog_a, cog_k, cog_ph = _stack(ax, "cogging_amplitude"), 2.0 * np.pi / _stack(ax, "cogging_pitch"), _stack(ax, "cogging_phase")
+    cog_a, cog_k, cog_ph = (
+        _stack(ax, "cogging_amplitude"),
+        2.0 * np.pi / _stack(ax, "cogging_pitch"),
+        _stack(ax, "cogging_phase"),
+    )
     q, dt, nsub = cfg.encoder_resolution_m, twin.dt_control, twin.substeps
     alpha_v = 1.0 - np.exp(-2.0 * np.pi * cfg.velocity_filter_hz * dt)
     alpha_d = np.exp(-2.0 * np.pi * cfg.noise.force_bandwidth_hz * dt)
@@ -136,7 +149,9 @@ def _reference_loop(twin, batch, rng):
             u = kp * err + ki * integ - kd * v_est
             integ += np.where((np.abs(u) >= fmax) & (np.sign(u) == np.sign(err)), 0.0, err * dt)
             force = fmax * np.tanh(u / fmax)
-            friction = (fc + (fs - fc) * np.exp(-(v * v) / vs**2)) * np.tanh(v * (1.0 / veps)) + (visc + drag * np.abs(v)) * v
+            friction = (fc + (fs - fc) * np.exp(-(v * v) / vs**2)) * np.tanh(v * (1.0 / veps)) + (
+                visc + drag * np.abs(v)
+            ) * v
             dist = alpha_d * dist + noise[j]
             v += dt * (force - friction - cog_a * np.sin(cog_k * x + cog_ph) + dist) / m
             x += dt * v
@@ -161,14 +176,26 @@ def test_compiled_loop_equals_the_numpy_reference_bit_for_bit(cfg, batch_size):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         fast = twin.run(batch, np.random.default_rng(5), batch_size=batch_size)
-    ref = _reference_loop(twin, [batch[k] for k in np.argsort([len(r) for r in batch], kind="stable")], np.random.default_rng(5))
+    ref = _reference_loop(
+        twin, [batch[k] for k in np.argsort([len(r) for r in batch], kind="stable")], np.random.default_rng(5)
+    )
     order = np.argsort([len(r) for r in batch], kind="stable")
     for pos, k in enumerate(order):
         np.testing.assert_array_equal(fast[k], ref[pos])
 
 
-@pytest.mark.parametrize("name, lo, hi", [("exp", -708.0, 0.0), ("exp", -1.0, 44.0), ("tanh", -0.6, 0.6), ("tanh", -30.0, 30.0),
-                                          ("tanh", -1e-3, 1e-3), ("sin", -80.0, 80.0), ("sin", -1.0, 1.0)])
+@pytest.mark.parametrize(
+    "name, lo, hi",
+    [
+        ("exp", -708.0, 0.0),
+        ("exp", -1.0, 44.0),
+        ("tanh", -0.6, 0.6),
+        ("tanh", -30.0, 30.0),
+        ("tanh", -1e-3, 1e-3),
+        ("sin", -80.0, 80.0),
+        ("sin", -1.0, 1.0),
+    ],
+)
 def test_vectorised_functions_within_two_ulp_of_numpy(name, lo, hi):
     from ddtp.plant.fastmath import evaluate
 
@@ -178,6 +205,6 @@ def test_vectorised_functions_within_two_ulp_of_numpy(name, lo, hi):
     ulp = np.abs(got - ref) / np.spacing(np.abs(ref))
     assert ulp.max() <= 2.0, (name, x[np.argmax(ulp)])
     if name == "exp":
-        assert evaluate("exp", np.array([-800.0]))[0] == 0.0     # below -708: 0 (the twin's Stribeck term)
+        assert evaluate("exp", np.array([-800.0]))[0] == 0.0  # below -708: 0 (the twin's Stribeck term)
     if name == "tanh":
         assert np.array_equal(evaluate("tanh", np.array([-50.0, 50.0])), [-1.0, 1.0])

@@ -98,7 +98,9 @@ def test_csv_closedness_comment_repeat_and_override(tmp_path):
 # ------------------------------------------------------------------------------------------
 def test_bow_tie_is_refused_as_self_intersecting():
     bow = Contour(np.array([[0, 0], [10, 10], [10, 0], [0, 10]]) * 1e-3, closed=True, name="bowtie")
-    with pytest.raises(GeometryError, match=r"'bowtie' intersects itself: segments 0 and 2 cross at about \(5\.000, 5\.000\) mm"):
+    with pytest.raises(
+        GeometryError, match=r"'bowtie' intersects itself: segments 0 and 2 cross at about \(5\.000, 5\.000\) mm"
+    ):
         validate_contour(bow)
 
 
@@ -140,7 +142,9 @@ def test_valid_concave_and_dense_contours_pass():
 # ------------------------------------------------------------------------------------------
 def test_too_big_contour_is_refused_and_a_fitting_one_is_centred():
     big = Contour(np.array([[0, 0], [0.15, 0], [0.15, 0.02], [0, 0.02]]), closed=True, name="big")
-    with pytest.raises(GeometryError, match=r"contour 'big' is 150\.000 x 20\.000 mm, workspace with margin is 90\.000 x 90\.000 mm"):
+    with pytest.raises(
+        GeometryError, match=r"contour 'big' is 150\.000 x 20\.000 mm, workspace with margin is 90\.000 x 90\.000 mm"
+    ):
         place_contour(big, WORKSPACE, margin_m=0.005)
     small = Contour(np.array([[-0.3, 0.2], [-0.26, 0.2], [-0.26, 0.23]]), closed=True, name="small")
     placed = place_contour(small, WORKSPACE, margin_m=0.005)
@@ -154,7 +158,9 @@ def test_too_big_contour_is_refused_and_a_fitting_one_is_centred():
 
 
 def test_load_user_contour_reads_validates_and_places(tmp_path):
-    c = load_user_contour(_write(tmp_path, "bracket.csv", "# closed: true\n" + SQUARE_MM), WORKSPACE, centre_m=(0.03, 0.07))
+    c = load_user_contour(
+        _write(tmp_path, "bracket.csv", "# closed: true\n" + SQUARE_MM), WORKSPACE, centre_m=(0.03, 0.07)
+    )
     assert c.name == "bracket" and c.closed
     x0, x1, y0, y1 = c.bounds
     assert ((x0 + x1) / 2, (y0 + y1) / 2) == pytest.approx((0.03, 0.07))
@@ -216,17 +222,23 @@ def test_svg_quadratic_smooth_arc_and_transform(tmp_path):
     first = _bezier(np.array([[0, 0], [5, -10], [10, 0]]) * 1e-3)
     second = _bezier(np.array([[10, 0], [15, 10], [20, 0]]) * 1e-3)  # T reflects the control point
     assert _max_distance(first, q) <= tol and _max_distance(second, q) <= tol
-    arc = read_contour(_write(tmp_path, "arc.svg", _svg('<path d="M 0 0 A 10 10 0 0 1 20 0 Z"/>')), curve_tolerance_m=tol)
+    arc = read_contour(
+        _write(tmp_path, "arc.svg", _svg('<path d="M 0 0 A 10 10 0 0 1 20 0 Z"/>')), curve_tolerance_m=tol
+    )
     r = np.hypot(arc.vertices[:, 0] - 0.010, arc.vertices[:, 1])
     np.testing.assert_allclose(r, 0.010, atol=1e-15)
     assert arc.bounds[3] == pytest.approx(0.010)  # sweep 1 in y-down SVG: the arc bulges up here
     th = np.linspace(0.0, np.pi, 4001)
     assert _max_distance(np.c_[0.010 + 0.010 * np.cos(th), 0.010 * np.sin(th)], arc) <= tol
     # quarter-circle end points: the flags pick the centre (0, 10) or (10, 0) in SVG units
-    small = read_contour(_write(tmp_path, "small.svg", _svg('<path d="M 0 0 A 10 10 0 0 1 10 10"/>')), curve_tolerance_m=tol)
+    small = read_contour(
+        _write(tmp_path, "small.svg", _svg('<path d="M 0 0 A 10 10 0 0 1 10 10"/>')), curve_tolerance_m=tol
+    )
     np.testing.assert_allclose(np.hypot(small.vertices[:, 0], small.vertices[:, 1] + 0.010), 0.010, atol=1e-15)
     assert small.length == pytest.approx(np.pi / 2 * 0.010, rel=1e-4)
-    large = read_contour(_write(tmp_path, "large.svg", _svg('<path d="M 0 0 A 10 10 0 1 1 10 10"/>')), curve_tolerance_m=tol)
+    large = read_contour(
+        _write(tmp_path, "large.svg", _svg('<path d="M 0 0 A 10 10 0 1 1 10 10"/>')), curve_tolerance_m=tol
+    )
     np.testing.assert_allclose(np.hypot(large.vertices[:, 0] - 0.010, large.vertices[:, 1]), 0.010, atol=1e-15)
     assert large.length == pytest.approx(1.5 * np.pi * 0.010, rel=1e-4)
     moved = read_contour(

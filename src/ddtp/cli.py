@@ -50,7 +50,7 @@ class StageContext:
     root: Path
     out_root: Path
     sweep_dir: Path | None = None
-    started_s: float = 0.0      # time.time() when the stage started (its MLflow run starts then)
+    started_s: float = 0.0  # time.time() when the stage started (its MLflow run starts then)
 
     def inp(self, relative: str) -> Path:
         return self.root / relative

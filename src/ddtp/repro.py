@@ -138,10 +138,17 @@ def path_lengths(stages: Mapping[str, Stage], weights: Mapping[str, float]) -> d
     return memo
 
 
-def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], tuple],
-            cpus: Iterable[int], jobs: int = 0, weights: Mapping[str, float] | None = None, timed_alone: bool = True,
-            wide: Iterable[str] = (), on_start: Callable[[str, tuple[int, ...]], None] | None = None,
-            on_end: Callable[[str, Outcome], None] | None = None) -> RunReport:
+def run_dag(
+    stages: Mapping[str, Stage],
+    run: Callable[[str, tuple[int, ...]], tuple],
+    cpus: Iterable[int],
+    jobs: int = 0,
+    weights: Mapping[str, float] | None = None,
+    timed_alone: bool = True,
+    wide: Iterable[str] = (),
+    on_start: Callable[[str, tuple[int, ...]], None] | None = None,
+    on_end: Callable[[str, Outcome], None] | None = None,
+) -> RunReport:
     """Run every stage of ``stages`` after the ones it depends on, up to ``jobs`` at once, each on its own cores.
 
     List scheduling, longest remaining path first.  A stage gets ``len(cpus) // jobs`` of the
@@ -188,13 +195,13 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
     def expect(name: str) -> float:
         return weights.get(name, 1.0)
 
-    def known(*names: str) -> bool:   # durations to compare (else stages share the machine as they come)
+    def known(*names: str) -> bool:  # durations to compare (else stages share the machine as they come)
         return all(n in weights for n in names)
 
     def fits(name: str, left: float, draining: bool, *others: str) -> bool:
         """Whether ``name`` may take a free core beside ``others``, which have ``left`` s to go."""
         if draining and expect(name) > left:
-            return False       # a timed stage waits for them: only a stage that ends before them
+            return False  # a timed stage waits for them: only a stage that ends before them
         # on its share a much longer stage would run on for long after them on part of the machine
         return not known(name, *others) or expect(name) <= 2.0 * max(left, 0.0)
 
@@ -202,7 +209,7 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
     pending = set(stages)
     done: set[str] = set()
     free = list(cpus)
-    running: dict[Future, tuple[str, float, tuple[int, ...], bool]] = {}   # name, start, cores, alone
+    running: dict[Future, tuple[str, float, tuple[int, ...], bool]] = {}  # name, start, cores, alone
     t0 = time.perf_counter()
 
     def work(name: str, mine: tuple[int, ...]) -> tuple:
@@ -211,11 +218,11 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
         except Exception as exc:  # noqa: BLE001 - reported as the stage's failure
             return 1, f"{type(exc).__name__}: {exc}\n"
 
-    def shares(name: str) -> bool:   # may run beside other stages
+    def shares(name: str) -> bool:  # may run beside other stages
         return not (timed_alone and stages[name].timed) and name not in wide
 
     def start(name: str, mine: tuple[int, ...], alone: bool) -> None:
-        del free[:len(mine)]
+        del free[: len(mine)]
         pending.discard(name)
         running[pool.submit(work, name, mine)] = (name, time.perf_counter() - t0, mine, alone)
         report.max_parallel = max(report.max_parallel, len(running))
@@ -225,15 +232,17 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         while True:
             if report.failed is None:
-                ready = sorted((s for s in pending if all(u in done or u not in stages for u in stages[s].upstream)),
-                               key=lambda s: (-prio[s], s))
+                ready = sorted(
+                    (s for s in pending if all(u in done or u not in stages for u in stages[s].upstream)),
+                    key=lambda s: (-prio[s], s),
+                )
                 draining = False
                 for name in ready:
                     if len(running) >= jobs or any(alone for *_, alone in running.values()):
                         break
                     if not shares(name):
                         if running:
-                            draining = True    # it waits for the running stages; backfill meanwhile
+                            draining = True  # it waits for the running stages; backfill meanwhile
                             continue
                         start(name, tuple(free), alone=True)
                         continue
@@ -243,8 +252,8 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
                         if fits(name, left, draining, *(n for n, *_ in running.values())):
                             start(name, tuple(free[:width]), alone=False)
                         continue
-                    beside, drain = [], False          # who would take the other cores: the same test
-                    for other in ready[ready.index(name) + 1:]:
+                    beside, drain = [], False  # who would take the other cores: the same test
+                    for other in ready[ready.index(name) + 1 :]:
                         if len(beside) == jobs - 1:
                             break
                         if not shares(other):
@@ -252,7 +261,7 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
                         elif fits(other, expect(name), drain, name):
                             beside.append(other)
                     if not beside or (known(name, *beside) and expect(name) > 2.0 * sum(expect(b) for b in beside)):
-                        start(name, tuple(free), alone=True)   # no other stage of a like length to share with
+                        start(name, tuple(free), alone=True)  # no other stage of a like length to share with
                     else:
                         start(name, tuple(free[:width]), alone=False)
             if not running:
@@ -277,6 +286,7 @@ def run_dag(stages: Mapping[str, Stage], run: Callable[[str, tuple[int, ...]], t
 
 # --- DVC -------------------------------------------------------------------------------------
 
+
 def dvc_stages(root: Path) -> dict[str, Stage]:
     """The DAG of the DVC project at ``root``, as DVC builds it (``Repo.index.graph``: an edge
     from a stage to each stage whose outputs it reads)."""
@@ -284,9 +294,14 @@ def dvc_stages(root: Path) -> dict[str, Stage]:
 
     with Repo(str(root)) as repo:
         graph = repo.index.graph
-        return {st.addressing: Stage(st.addressing, frozenset(u.addressing for u in graph.successors(st)),
-                                     bool((getattr(st, "meta", None) or {}).get("timed", False)))
-                for st in graph.nodes}
+        return {
+            st.addressing: Stage(
+                st.addressing,
+                frozenset(u.addressing for u in graph.successors(st)),
+                bool((getattr(st, "meta", None) or {}).get("timed", False)),
+            )
+            for st in graph.nodes
+        }
 
 
 def dvc_changed(root: Path) -> set[str]:
@@ -295,7 +310,7 @@ def dvc_changed(root: Path) -> set[str]:
     if res.returncode != 0:
         raise RuntimeError(f"dvc status failed ({res.returncode}): {res.stderr.strip()}")
     text = res.stdout.strip()
-    return set(json.loads(text[text.index("{"):]) if "{" in text else {})
+    return set(json.loads(text[text.index("{") :]) if "{" in text else {})
 
 
 def last_timing(profile: str, metrics_file: Path) -> tuple[dict[str, float], set[str]]:
@@ -348,15 +363,34 @@ def dvc_runner(root: Path, force: bool) -> Callable[[str, tuple[int, ...]], tupl
     on the cores ``cpus`` (:func:`run_pinned`)."""
 
     def run(name: str, cpus: tuple[int, ...]) -> tuple[int, str, float]:
-        return run_pinned([sys.executable, "-m", "dvc", "--wait-for-lock", "repro", "--single-item",
-                           *(["--force"] if force else []), name], cpus, root)
+        return run_pinned(
+            [
+                sys.executable,
+                "-m",
+                "dvc",
+                "--wait-for-lock",
+                "repro",
+                "--single-item",
+                *(["--force"] if force else []),
+                name,
+            ],
+            cpus,
+            root,
+        )
 
     return run
 
 
-def repro(root: Path, targets: Iterable[str] = (), force: bool = False, jobs: int = 0, timed_alone: bool = True,
-          weights: Mapping[str, float] | None = None, wide: Iterable[str] = (),
-          echo: Callable[[str], None] = print) -> RunReport:
+def repro(
+    root: Path,
+    targets: Iterable[str] = (),
+    force: bool = False,
+    jobs: int = 0,
+    timed_alone: bool = True,
+    weights: Mapping[str, float] | None = None,
+    wide: Iterable[str] = (),
+    echo: Callable[[str], None] = print,
+) -> RunReport:
     """Reproduce the DVC pipeline at ``root`` (or only ``targets`` and what they depend on) with
     up to ``jobs`` stages at once (0: one per core).  The stages that run are the changed ones and
     everything downstream of them (every stage with ``force``)."""
@@ -370,21 +404,27 @@ def repro(root: Path, targets: Iterable[str] = (), force: bool = False, jobs: in
     if not stages:
         echo("Data and pipelines are up to date.")
         return RunReport()
-    echo(f"ddtp.repro: {len(stages)} stage(s) to run, up to {jobs} at once"
-         + ("" if timed_alone else " (timed stages too)"))
+    echo(
+        f"ddtp.repro: {len(stages)} stage(s) to run, up to {jobs} at once"
+        + ("" if timed_alone else " (timed stages too)")
+    )
 
     def started(name: str, mine: tuple[int, ...]) -> None:
         echo(f"ddtp.repro: started {name} on core{'s' if len(mine) > 1 else ''} {','.join(map(str, mine))}")
 
     def ended(name: str, o: Outcome) -> None:
         echo(o.output.rstrip("\n"))
-        echo(f"ddtp.repro: {name} {'done' if o.returncode == 0 else f'FAILED (exit code {o.returncode})'} "
-             f"in {o.wall_s:.1f} s\n")
+        echo(
+            f"ddtp.repro: {name} {'done' if o.returncode == 0 else f'FAILED (exit code {o.returncode})'} "
+            f"in {o.wall_s:.1f} s\n"
+        )
 
     report = run_dag(stages, dvc_runner(root, force), cpus, jobs, weights, timed_alone, wide, started, ended)
     m, s = divmod(report.total_s, 60.0)
-    echo(f"ddtp.repro: {len(report.outcomes)} stage(s) in {int(m)} min {s:.0f} s, up to {report.max_parallel} at once"
-         + (f"; {report.failed} failed, {len(stages) - len(report.outcomes)} not started" if report.failed else ""))
+    echo(
+        f"ddtp.repro: {len(report.outcomes)} stage(s) in {int(m)} min {s:.0f} s, up to {report.max_parallel} at once"
+        + (f"; {report.failed} failed, {len(stages) - len(report.outcomes)} not started" if report.failed else "")
+    )
     return report
 
 
@@ -393,8 +433,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("targets", nargs="*", help="stages to reproduce, with what they depend on (default: all)")
     ap.add_argument("-f", "--force", action="store_true", help="run every stage, changed or not (dvc repro --force)")
     ap.add_argument("-j", "--jobs", type=int, default=0, help="stages at once (default 0: one per core)")
-    ap.add_argument("--all-parallel", action="store_true",
-                    help="run the timed stages beside others too (their reported timings are then not their own)")
+    ap.add_argument(
+        "--all-parallel",
+        action="store_true",
+        help="run the timed stages beside others too (their reported timings are then not their own)",
+    )
     args = ap.parse_args(argv)
     root = Path.cwd()
     weights, wide = timing_hints(root)
@@ -402,7 +445,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         report = repro(root, args.targets, args.force, args.jobs, not args.all_parallel, weights, wide)
-    except (KeyError, ValueError, DvcException, RuntimeError) as exc:   # a bad target, -j or dvc.yaml: nothing ran
+    except (KeyError, ValueError, DvcException, RuntimeError) as exc:  # a bad target, -j or dvc.yaml: nothing ran
         print(f"error: {str(exc.args[0] if isinstance(exc, KeyError) else exc).splitlines()[0]}", file=sys.stderr)
         return 2
     return 1 if report.failed else 0

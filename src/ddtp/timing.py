@@ -22,8 +22,10 @@ def timing_section(data: dict[str, Any]) -> list[str]:
     stages = data["stages"]
     total = data["total_s"]
     busy = sum(stages.values())
-    rows = [{"stage": name, "wall s": s, "share of the stage time %": 100.0 * s / busy if busy else None}
-            for name, s in sorted(stages.items(), key=lambda kv: -kv[1])]
+    rows = [
+        {"stage": name, "wall s": s, "share of the stage time %": 100.0 * s / busy if busy else None}
+        for name, s in sorted(stages.items(), key=lambda kv: -kv[1])
+    ]
     minutes, seconds = divmod(total, 60.0)
     how = "from clean (every stage forced)" if data.get("forced") else "of the stages that had changed"
     lines = [
@@ -33,7 +35,11 @@ def timing_section(data: dict[str, Any]) -> list[str]:
         f"`{data['command']}` {how}, profile `{data['profile']}`, commit `{data['git_commit']}`, on {data['machine']}, "
         f"{data['date']}: **{int(minutes)} min {seconds:.0f} s** for {len(stages)} stages "
         f"(`reports/metrics/pipeline_timing.json`; a stage's time includes DVC hashing its outputs"
-        + (f"; up to {data['max_parallel']} stages at once, the stage times add up to {busy / 60.0:.1f} min" if data.get("max_parallel", 1) > 1 else "")
+        + (
+            f"; up to {data['max_parallel']} stages at once, the stage times add up to {busy / 60.0:.1f} min"
+            if data.get("max_parallel", 1) > 1
+            else ""
+        )
         + ").",
         "",
         markdown_table(rows, ["stage", "wall s", "share of the stage time %"], digits=1),

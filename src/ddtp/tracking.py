@@ -44,7 +44,7 @@ PARENT_RUN_FILE = "mlflow_parent_run_id"
 # ``?workflowType=machine_learning`` (README, ``make ui``) opens the runs table, a plain one the GenAI
 # overview until the user picks "Model training" once (the browser remembers it)
 EXPERIMENT_KIND = ("mlflow.experimentKind", "custom_model_development")
-SPOOL_DIR = ".mlflow-spool"        # at the project root, gitignored
+SPOOL_DIR = ".mlflow-spool"  # at the project root, gitignored
 _LOCK = "writer.lock"
 
 
@@ -70,7 +70,9 @@ def git_commit(root: Path) -> str:
         dirty = subprocess.run(
             # the pipeline's own committed outputs (dvc.lock, reports/) change during a repro
             ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", ":!dvc.lock", ":!reports"],
-            cwd=root, capture_output=True, text=True
+            cwd=root,
+            capture_output=True,
+            text=True,
         ).stdout.strip()
         return sha + ("-dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
@@ -96,8 +98,8 @@ class RunRecord:
     name: str
     tags: dict[str, str] = field(default_factory=dict)
     params: dict[str, str] = field(default_factory=dict)
-    metrics: list[tuple[str, float, int, int]] = field(default_factory=list)   # key, value, step, time (ms)
-    artifacts: list[tuple[str, str | None]] = field(default_factory=list)      # file, artifact folder
+    metrics: list[tuple[str, float, int, int]] = field(default_factory=list)  # key, value, step, time (ms)
+    artifacts: list[tuple[str, str | None]] = field(default_factory=list)  # file, artifact folder
     children: list[RunRecord] = field(default_factory=list)
     start_ms: int = field(default_factory=_now_ms)
     end_ms: int | None = None
@@ -108,10 +110,17 @@ class RunRecord:
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> RunRecord:
-        return cls(name=d["name"], tags=dict(d["tags"]), params=dict(d["params"]),
-                   metrics=[tuple(m) for m in d["metrics"]], artifacts=[tuple(a) for a in d["artifacts"]],  # type: ignore[misc]
-                   children=[cls.from_json(c) for c in d["children"]], start_ms=d["start_ms"], end_ms=d["end_ms"],
-                   status=d["status"])
+        return cls(
+            name=d["name"],
+            tags=dict(d["tags"]),
+            params=dict(d["params"]),
+            metrics=[tuple(m) for m in d["metrics"]],
+            artifacts=[tuple(a) for a in d["artifacts"]],  # type: ignore[misc]
+            children=[cls.from_json(c) for c in d["children"]],
+            start_ms=d["start_ms"],
+            end_ms=d["end_ms"],
+            status=d["status"],
+        )
 
 
 class RunLogger:
@@ -121,7 +130,7 @@ class RunLogger:
     def __init__(self, record: RunRecord | None, files: Path | None = None) -> None:
         self.record = record
         self.active = record is not None
-        self._files = files          # where artifact copies go (deferred runs), else None
+        self._files = files  # where artifact copies go (deferred runs), else None
 
     def metrics(self, values: Mapping[str, float], step: int | None = None) -> None:
         if self.record is None:
@@ -133,7 +142,7 @@ class RunLogger:
         if self.record is None:
             return
         src = Path(path)
-        if self._files is not None:   # a copy: the file may be rewritten before the run is written
+        if self._files is not None:  # a copy: the file may be rewritten before the run is written
             dst = self._files / uuid.uuid4().hex / src.name
             dst.parent.mkdir(parents=True)
             shutil.copy2(src, dst)
@@ -150,7 +159,10 @@ class RunLogger:
         if self.record is None:
             yield RunLogger(None)
             return
-        tags = {"campaign_point": name, **{k: v for k, v in self.record.tags.items() if k in ("stage", "git_commit", "profile")}}
+        tags = {
+            "campaign_point": name,
+            **{k: v for k, v in self.record.tags.items() if k in ("stage", "git_commit", "profile")},
+        }
         sub = RunRecord(name=name, tags=tags, params={k: str(v)[:500] for k, v in (params or {}).items()})
         self.record.children.append(sub)
         try:
@@ -171,8 +183,12 @@ def stage_run(cfg: Config, ctx: StageContext, extra_tags: Mapping[str, str] | No
         yield RunLogger(None)
         return
     tags = {"stage": ctx.stage, "git_commit": git_commit(ctx.root), "profile": cfg.profile_name, **(extra_tags or {})}
-    record = RunRecord(name=ctx.stage, tags=tags, params={k: str(v)[:500] for k, v in flatten(cfg).items()},
-                       start_ms=int(ctx.started_s * 1000) if ctx.started_s else _now_ms())
+    record = RunRecord(
+        name=ctx.stage,
+        tags=tags,
+        params={k: str(v)[:500] for k, v in flatten(cfg).items()},
+        start_ms=int(ctx.started_s * 1000) if ctx.started_s else _now_ms(),
+    )
     deferred = cfg.tracking.deferred and ctx.sweep_dir is None
     spool = Path(ctx.root) / SPOOL_DIR
     files = spool / "files" if deferred else None
@@ -183,9 +199,13 @@ def stage_run(cfg: Config, ctx: StageContext, extra_tags: Mapping[str, str] | No
         raise
     finally:
         record.end_ms = _now_ms()
-        target = {"uri": tracking_uri(cfg, ctx.root), "experiment": cfg.tracking.experiment,
-                  "artifact_location": None if os.environ.get("MLFLOW_TRACKING_URI")
-                  else (Path(ctx.root) / cfg.tracking.artifact_dir).resolve().as_uri()}
+        target = {
+            "uri": tracking_uri(cfg, ctx.root),
+            "experiment": cfg.tracking.experiment,
+            "artifact_location": None
+            if os.environ.get("MLFLOW_TRACKING_URI")
+            else (Path(ctx.root) / cfg.tracking.artifact_dir).resolve().as_uri(),
+        }
         if deferred:
             _spool(spool, record, target)
         else:
@@ -203,9 +223,15 @@ def _spool(spool: Path, record: RunRecord, target: dict[str, Any]) -> None:
     name = f"{time.time_ns():020d}-{record.name.replace('/', '_')}.json"
     write_text(spool / name, json.dumps({"target": target, "run": record.to_json()}))
     log = open(spool / "writer.log", "a")
-    subprocess.Popen([sys.executable, "-m", "ddtp.tracking", "flush", str(spool.parent)], stdin=subprocess.DEVNULL,
-                     stdout=log, stderr=log, start_new_session=True, close_fds=True,
-                     env={**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"})
+    subprocess.Popen(
+        [sys.executable, "-m", "ddtp.tracking", "flush", str(spool.parent)],
+        stdin=subprocess.DEVNULL,
+        stdout=log,
+        stderr=log,
+        start_new_session=True,
+        close_fds=True,
+        env={**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"},
+    )
 
 
 @contextlib.contextmanager
@@ -249,11 +275,12 @@ def write_record(record: RunRecord, target: Mapping[str, Any], parent_run_id: st
     client = MlflowClient(tracking_uri=target["uri"])
     exp = client.get_experiment_by_name(target["experiment"])
     if exp is None:
-        exp_id = client.create_experiment(target["experiment"], artifact_location=target["artifact_location"],
-                                          tags=dict([EXPERIMENT_KIND]))
+        exp_id = client.create_experiment(
+            target["experiment"], artifact_location=target["artifact_location"], tags=dict([EXPERIMENT_KIND])
+        )
     else:
         exp_id = exp.experiment_id
-        if EXPERIMENT_KIND[0] not in exp.tags:   # made before the tag was set: tagged now, once
+        if EXPERIMENT_KIND[0] not in exp.tags:  # made before the tag was set: tagged now, once
             client.set_experiment_tag(exp_id, *EXPERIMENT_KIND)
 
     def write(rec: RunRecord, parent: str | None) -> str:
@@ -264,7 +291,7 @@ def write_record(record: RunRecord, target: Mapping[str, Any], parent_run_id: st
         rid = run.info.run_id
         params = [Param(k, v) for k, v in rec.params.items()]
         metrics = [Metric(k, v, t, s) for k, v, s, t in rec.metrics]
-        for lo in range(0, len(params), 100):      # MLflow's limits per batch: 100 params, 1000 metrics
+        for lo in range(0, len(params), 100):  # MLflow's limits per batch: 100 params, 1000 metrics
             client.log_batch(rid, params=params[lo : lo + 100])
         for lo in range(0, len(metrics), 1000):
             client.log_batch(rid, metrics=metrics[lo : lo + 1000])
@@ -288,8 +315,10 @@ def _sweep_parent(ctx: StageContext, target: Mapping[str, Any]) -> str | None:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if marker.is_file():
             return marker.read_text().strip()
-        parent = RunRecord(name=f"{ctx.stage}-sweep", tags={"stage": ctx.stage, "sweep_dir": str(ctx.sweep_dir),
-                                                             "git_commit": git_commit(ctx.root)})
+        parent = RunRecord(
+            name=f"{ctx.stage}-sweep",
+            tags={"stage": ctx.stage, "sweep_dir": str(ctx.sweep_dir), "git_commit": git_commit(ctx.root)},
+        )
         parent.end_ms = parent.start_ms
         rid = write_record(parent, target)
         marker.write_text(rid)

@@ -63,24 +63,39 @@ def _check_consistency(cfg: Config) -> None:
     """Cross-field rules that single-field ranges cannot express."""
     p = cfg.plant
     if p.control_rate_hz % p.input_rate_hz:
-        raise ConfigError("plant.input_rate_hz", f"must divide plant.control_rate_hz ({p.control_rate_hz}), got {p.input_rate_hz}")
+        raise ConfigError(
+            "plant.input_rate_hz", f"must divide plant.control_rate_hz ({p.control_rate_hz}), got {p.input_rate_hz}"
+        )
     if p.control_rate_hz % p.log_rate_hz or p.log_rate_hz % p.input_rate_hz:
-        raise ConfigError("plant.log_rate_hz", f"must be a multiple of plant.input_rate_hz ({p.input_rate_hz}) that divides "
-                          f"plant.control_rate_hz ({p.control_rate_hz}), got {p.log_rate_hz}")
+        raise ConfigError(
+            "plant.log_rate_hz",
+            f"must be a multiple of plant.input_rate_hz ({p.input_rate_hz}) that divides "
+            f"plant.control_rate_hz ({p.control_rate_hz}), got {p.log_rate_hz}",
+        )
     w = p.workspace
     for axis, lo, hi in (("x", w.x_min_m, w.x_max_m), ("y", w.y_min_m, w.y_max_m)):
         if lo >= hi:
-            raise ConfigError(f"plant.workspace.{axis}_min_m", f"must be below plant.workspace.{axis}_max_m ({hi}), got {lo}")
+            raise ConfigError(
+                f"plant.workspace.{axis}_min_m", f"must be below plant.workspace.{axis}_max_m ({hi}), got {lo}"
+            )
     if p.limits.a_recommended_m_s2 > p.limits.a_abs_max_m_s2:
-        raise ConfigError("plant.limits.a_recommended_m_s2",
-                          f"must not exceed plant.limits.a_abs_max_m_s2 ({p.limits.a_abs_max_m_s2}), got {p.limits.a_recommended_m_s2}")
+        raise ConfigError(
+            "plant.limits.a_recommended_m_s2",
+            f"must not exceed plant.limits.a_abs_max_m_s2 ({p.limits.a_abs_max_m_s2}), got {p.limits.a_recommended_m_s2}",
+        )
     a = cfg.optim.a_max_m_s2
     if not a > 0 or a > p.limits.a_abs_max_m_s2:
-        raise ConfigError("optim.a_max_m_s2", f"must be > 0 and at most the machine's absolute limit "
-                          f"plant.limits.a_abs_max_m_s2 ({p.limits.a_abs_max_m_s2} m/s^2), got {a}")
+        raise ConfigError(
+            "optim.a_max_m_s2",
+            f"must be > 0 and at most the machine's absolute limit "
+            f"plant.limits.a_abs_max_m_s2 ({p.limits.a_abs_max_m_s2} m/s^2), got {a}",
+        )
     _check_ilc(cfg)
     if cfg.model.rate_hz != p.log_rate_hz:
-        raise ConfigError("model.rate_hz", f"must equal plant.log_rate_hz ({p.log_rate_hz}): the models learn from the logs, got {cfg.model.rate_hz}")
+        raise ConfigError(
+            "model.rate_hz",
+            f"must equal plant.log_rate_hz ({p.log_rate_hz}): the models learn from the logs, got {cfg.model.rate_hz}",
+        )
 
 
 ILC_INITS = ("constant_speed", "stage1")
@@ -101,7 +116,9 @@ def _check_ilc(cfg: Config) -> None:
                 raise ConfigError(f"{key}.inits", f"must name inits among {list(ILC_INITS + stage2)}, got {init!r}")
         for g in camp.gradients:
             if g not in c.gradients:
-                raise ConfigError(f"{key}.gradients", f"must name models among {sorted(c.gradients)} (ilc.gradients), got {g!r}")
+                raise ConfigError(
+                    f"{key}.gradients", f"must name models among {sorted(c.gradients)} (ilc.gradients), got {g!r}"
+                )
     if set(c.processes) != {"nl2", "twin"}:
         raise ConfigError("ilc.processes", f"must define exactly nl2 and twin, got {sorted(c.processes)}")
     nl2 = c.processes["nl2"]
@@ -189,7 +206,7 @@ def compose(root: Path, overrides: Sequence[str] = (), config_name: str = "confi
         return hydra_compose(config_name=config_name, overrides=ov)
 
 
-CACHE_DIR = ".ddtp-cache/config"   # under the project root; ignored by git and DVC
+CACHE_DIR = ".ddtp-cache/config"  # under the project root; ignored by git and DVC
 
 
 def cache_key(root: Path, overrides: Sequence[str] = ()) -> str:

@@ -215,12 +215,12 @@ class TrainConfig:
     learning_rate: float = _f(**POS)
     lr_decay: float = _f(gt=0.0, le=1.0)
     grad_clip: float = _f(ge=0.0)
-    backward_precision: str = _f(choices=("bf16", "fp32"))   # the backward matrix products (ddtp.model.train)
+    backward_precision: str = _f(choices=("bf16", "fp32"))  # the backward matrix products (ddtp.model.train)
     max_windows: int = _f(ge=1)
     eval_windows: int = _f(ge=1)
     seed: int = _f(ge=0)
     device: str = _f(choices=("auto", "cpu", "cuda"))
-    continue_epochs: int = _f(ge=1)       # epochs when continuing from init_from (the retraining cycle)
+    continue_epochs: int = _f(ge=1)  # epochs when continuing from init_from (the retraining cycle)
     continue_learning_rate: float = _f(**POS)
     repeat: dict[str, int] = _f()  # log set -> times each of its trajectories counts
 
@@ -282,7 +282,7 @@ class HorizonStudyConfig:
 @dataclass
 class OptimConfig:
     tolerance_m: float = _f(**POS)
-    a_max_m_s2: float = _f()            # > 0 and <= plant.limits.a_abs_max_m_s2, checked with a clear message
+    a_max_m_s2: float = _f()  # > 0 and <= plant.limits.a_abs_max_m_s2, checked with a clear message
     v_max_m_s: float = _f(**POS)
     input_limit_margin: float = _f(gt=0.0, le=1.0)
     settle_s: float = _f(**NONNEG)
@@ -311,15 +311,15 @@ class ContourConfig:
 class BenchStage2Config:
     shapes: list[str] = _f()
     a_max_m_s2: float = _f(**POS)
-    tolerance: float = _f(gt=0.0, le=1.0)     # "within 1 % of the best objective"
-    report: str = _f()                        # reports/<report>.md and metrics/<report>.json
+    tolerance: float = _f(gt=0.0, le=1.0)  # "within 1 % of the best objective"
+    report: str = _f()  # reports/<report>.md and metrics/<report>.json
 
 
 @dataclass
 class BenchStage1Config:
     shape: str = _f()
     a_max_m_s2: float = _f(**POS)
-    points: list[int] = _f(ge=8)              # N of (2.8) timed, one solve each
+    points: list[int] = _f(ge=8)  # N of (2.8) timed, one solve each
 
 
 @dataclass
@@ -573,7 +573,7 @@ class DroneConfig:
 @dataclass
 class TrackingConfig:
     enabled: bool = _f()
-    deferred: bool = _f()       # a single run is written to MLflow by a detached process (ddtp.tracking)
+    deferred: bool = _f()  # a single run is written to MLflow by a detached process (ddtp.tracking)
     experiment: str = _f()
     db_file: str = _f()
     artifact_dir: str = _f()
@@ -602,7 +602,7 @@ class Config:
     """The composed configuration of every stage (``conf/config.yaml``)."""
 
     profile_name: str = _f(choices=("smoke", "default", "full"))
-    workers: int = _f(ge=0)   # processes a stage may run its independent pieces on (ddtp.parallel); 0: one per core
+    workers: int = _f(ge=0)  # processes a stage may run its independent pieces on (ddtp.parallel); 0: one per core
     paths: PathsConfig = field(default_factory=PathsConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     plant: PlantConfig = field(default_factory=PlantConfig)

@@ -43,7 +43,7 @@ def _smoothstep7() -> tuple[float, float]:
     return float(ds.max()), float(np.abs(dds).max())
 
 
-_PEAK_V, _PEAK_A = _smoothstep7()   # 35/16 and 7.51: peak ds/dtau and |d2s/dtau2| of s(tau)
+_PEAK_V, _PEAK_A = _smoothstep7()  # 35/16 and 7.51: peak ds/dtau and |d2s/dtau2| of s(tau)
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,7 @@ class FlightSettings:
     kp_att: float = 150.0
     kd_att: float = 24.0
     accel_sigma_m_s2: float = 0.05
-    gyro_walk_rad: float = 2e-3      # attitude random walk of the gyro integration, rad / sqrt(s)
+    gyro_walk_rad: float = 2e-3  # attitude random walk of the gyro integration, rad / sqrt(s)
     min_features: int = 6
 
 
@@ -77,7 +77,9 @@ def segment_duration(length_m: float, v_max: float, a_max: float) -> float:
     return max(_PEAK_V * length_m / v_max, float(np.sqrt(_PEAK_A * length_m / a_max)))
 
 
-def reference(p_from: FloatArray, p_to: FloatArray, duration_s: float, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+def reference(
+    p_from: FloatArray, p_to: FloatArray, duration_s: float, t: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Position, velocity and acceleration of the segment's reference at times t in [0, duration]."""
     tau = np.clip(np.asarray(t, dtype=float) / duration_s, 0.0, 1.0)[:, None]
     s = 35 * tau**4 - 84 * tau**5 + 70 * tau**6 - 20 * tau**7
@@ -99,8 +101,13 @@ class Track:
     p_ref: FloatArray
 
     @staticmethod
-    def concat(tracks: list["Track"]) -> "Track":
-        return Track(*(np.concatenate([getattr(tr, f) for tr in tracks]) for f in ("t_s", "chi_true", "chi_est", "sigma_x", "p_ref")))
+    def concat(tracks: list[Track]) -> Track:
+        return Track(
+            *(
+                np.concatenate([getattr(tr, f) for tr in tracks])
+                for f in ("t_s", "chi_true", "chi_est", "sigma_x", "p_ref")
+            )
+        )
 
 
 @dataclass
@@ -119,7 +126,7 @@ class FlightTwin:
         self.t = 0.0
         self.p = np.array(p0, dtype=float)
         self.v = np.zeros(3)
-        self.ang = np.array([self.yaw, 0.0, 0.0])          # psi, theta, phi
+        self.ang = np.array([self.yaw, 0.0, 0.0])  # psi, theta, phi
         self.w = np.zeros(3)
         self.x_hat = np.concatenate([self.p, self.v])
         self.P = np.diag([0.05**2] * 3 + [0.01**2] * 3)
@@ -141,7 +148,7 @@ class FlightTwin:
         k = np.linalg.solve(s, h @ self.P).T
         self.x_hat = self.x_hat + k @ (z - self.x_hat[:3])
         ikh = np.eye(6) - k @ h
-        self.P = ikh @ self.P @ ikh.T + k @ r @ k.T           # Joseph form: stays symmetric positive definite
+        self.P = ikh @ self.P @ ikh.T + k @ r @ k.T  # Joseph form: stays symmetric positive definite
         self.P = 0.5 * (self.P + self.P.T)
         # attitude: the gyro-propagated estimate's error, corrected by the fix's (a Kalman filter per axis)
         r_att = np.diag(sigma)[3:]
@@ -166,7 +173,7 @@ class FlightTwin:
         qa = st.accel_sigma_m_s2**2
         F = np.eye(6)
         F[:3, 3:] = dt * np.eye(3)
-        B = np.vstack([dt**2 * np.eye(3), dt * np.eye(3)])   # the semi-implicit Euler step of the truth
+        B = np.vstack([dt**2 * np.eye(3), dt * np.eye(3)])  # the semi-implicit Euler step of the truth
         Qk = qa * B @ B.T
         out_t, out_true, out_est, out_sig = np.empty(n), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6, 6))
         for k in range(n):
@@ -202,7 +209,9 @@ class FlightTwin:
             self.t += dt
             # estimator: IMU prediction, vision update
             a_meas = acc + self.rng.normal(0.0, st.accel_sigma_m_s2, 3)
-            a_world = rotation(*ang_hat) @ r_gb.T @ (a_meas + G * e3) - G * e3   # specific force in the body frame, rotated back
+            a_world = (
+                rotation(*ang_hat) @ r_gb.T @ (a_meas + G * e3) - G * e3
+            )  # specific force in the body frame, rotated back
             self.x_hat = F @ self.x_hat + B @ a_world
             self.P = F @ self.P @ F.T + Qk
             self.p_att = self.p_att + st.gyro_walk_rad**2 * dt

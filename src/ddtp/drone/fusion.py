@@ -23,8 +23,16 @@ FloatArray = NDArray[np.float64]
 class HeightGrid:
     """(4.11) on the grid x (M,), y (N,): mean and variance per point, and the update (4.15)."""
 
-    def __init__(self, x_m: FloatArray, y_m: FloatArray, mu0_m: float, sigma0_m: float, lengthscale_m: float,
-                 sigma_t: float, cutoff: float = 2.0) -> None:
+    def __init__(
+        self,
+        x_m: FloatArray,
+        y_m: FloatArray,
+        mu0_m: float,
+        sigma0_m: float,
+        lengthscale_m: float,
+        sigma_t: float,
+        cutoff: float = 2.0,
+    ) -> None:
         self.x_m, self.y_m = np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float)
         xx, yy = np.meshgrid(self.x_m, self.y_m)
         self.points = np.column_stack([xx.ravel(), yy.ravel()])
@@ -83,7 +91,7 @@ class HeightGrid:
         return float((self.x_m[1] - self.x_m[0]) * (self.y_m[1] - self.y_m[0]))
 
     @classmethod
-    def over(cls, extent_m: tuple[float, float, float, float], spacing_m: float, **kw: float) -> "HeightGrid":
+    def over(cls, extent_m: tuple[float, float, float, float], spacing_m: float, **kw: float) -> HeightGrid:
         """A grid of cell centres partitioning D = [x-, x+] x [y-, y+] into cells of about ``spacing_m``:
         A sum over the cells is the midpoint rule of (4.14b) over D."""
         x0, x1, y0, y1 = extent_m

@@ -41,17 +41,25 @@ FloatArray = NDArray[np.float64]
 
 @dataclass
 class GPPrediction:
-    mean_m: FloatArray      # M^f* at the grid points
-    var_m2: FloatArray      # diag Sigma^f*
-    volume_m3: float        # (4.14b)
-    volume_sd_m3: float     # sqrt of (4.14c)
+    mean_m: FloatArray  # M^f* at the grid points
+    var_m2: FloatArray  # diag Sigma^f*
+    volume_m3: float  # (4.14b)
+    volume_sd_m3: float  # sqrt of (4.14c)
 
 
 class SparseGP:
     """(4.12)-(4.14) over the points of a :class:`~ddtp.drone.fusion.HeightGrid` (cell area ``area_m2``)."""
 
-    def __init__(self, points_m: FloatArray, area_m2: float, lengthscale_m: float, nu: float, cutoff: float,
-                 prior_mean_m: float, prior_sigma_m: float) -> None:
+    def __init__(
+        self,
+        points_m: FloatArray,
+        area_m2: float,
+        lengthscale_m: float,
+        nu: float,
+        cutoff: float,
+        prior_mean_m: float,
+        prior_sigma_m: float,
+    ) -> None:
         self.points = np.asarray(points_m, dtype=float)
         self.area = float(area_m2)
         self.mu0, self.s0 = float(prior_mean_m), float(prior_sigma_m)
@@ -60,7 +68,7 @@ class SparseGP:
         tree = cKDTree(self.points)
         n = len(self.points)
         dist = tree.sparse_distance_matrix(tree, cutoff * lengthscale_m, output_type="coo_matrix")
-        off = dist.row != dist.col            # the diagonal (distance 0) comes as explicit entries: set it once
+        off = dist.row != dist.col  # the diagonal (distance 0) comes as explicit entries: set it once
         vals = self.k(dist.data[off])
         self.K = (sp.coo_matrix((vals, (dist.row[off], dist.col[off])), shape=(n, n)) + self.s0**2 * sp.eye(n)).tocsc()
         # the neighbourhood of each point (itself first), padded to a common length with -1
@@ -74,7 +82,9 @@ class SparseGP:
         safe = np.where(valid, self.nb, 0)
         d_local = np.linalg.norm(self.points[safe][:, :, None, :] - self.points[safe][:, None, :, :], axis=-1)
         self._k_local = np.where(valid[:, :, None] & valid[:, None, :], self.k(d_local), 0.0)
-        self._k_star = np.where(valid, self.k(np.linalg.norm(self.points[safe] - self.points[:, None, :], axis=-1)), 0.0)
+        self._k_star = np.where(
+            valid, self.k(np.linalg.norm(self.points[safe] - self.points[:, None, :], axis=-1)), 0.0
+        )
         self._valid, self._safe = valid, safe
 
     def k(self, s: FloatArray) -> FloatArray:
@@ -91,7 +101,7 @@ class SparseGP:
         var = np.asarray(var_m2, dtype=float)
         a = self._k_local.copy()
         w = a.shape[1]
-        diag_noise = np.where(self._valid, var[self._safe], 1.0)   # padding: unit noise, zero kernel
+        diag_noise = np.where(self._valid, var[self._safe], 1.0)  # padding: unit noise, zero kernel
         a[:, np.arange(w), np.arange(w)] += diag_noise
         rhs = np.stack([np.where(self._valid, z[self._safe], 0.0), self._k_star], axis=-1)
         sol = np.linalg.solve(a, rhs)

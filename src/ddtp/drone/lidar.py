@@ -55,8 +55,15 @@ def beam_directions(alpha: FloatArray) -> FloatArray:
     return np.column_stack([np.zeros_like(alpha), np.sin(alpha), -np.cos(alpha)])
 
 
-def cast(terrain: Terrain, origin: FloatArray, directions_g: FloatArray, d_min: float, d_max: float, step: float,
-         bisections: int = 8) -> FloatArray:
+def cast(
+    terrain: Terrain,
+    origin: FloatArray,
+    directions_g: FloatArray,
+    d_min: float,
+    d_max: float,
+    step: float,
+    bisections: int = 8,
+) -> FloatArray:
     """Range to the first terrain crossing along each ray (nan: no hit within [d_min, d_max]).
 
     ``origin`` is one point (3,) or one per ray (n, 3).  The march at ``step`` finds the first sample
@@ -77,7 +84,7 @@ def cast(terrain: Terrain, origin: FloatArray, directions_g: FloatArray, d_min: 
         inside_slab = (o[:, 2] >= h_lo) & (o[:, 2] <= h_hi)
         t_enter[flat] = np.where(inside_slab[flat], -np.inf, np.inf)
     t0 = np.maximum(d_min, t_enter - step)  # a step above the slab, so a ray entering it on a top is caught
-    t1 = np.minimum(d_max, t_exit + step)   # past the slab by a step: rounding at z = min h must not lose the hit
+    t1 = np.minimum(d_max, t_exit + step)  # past the slab by a step: rounding at z = min h must not lose the hit
     out = np.full(n, np.nan)
     active = np.nonzero(t0 <= t1)[0]
     lo = t0[active]
@@ -92,7 +99,7 @@ def cast(terrain: Terrain, origin: FloatArray, directions_g: FloatArray, d_min: 
 
     idx = np.arange(len(active))
     g0 = gap(idx, lo)
-    alive = g0 > 0                       # a ray that starts at or below the surface has no return
+    alive = g0 > 0  # a ray that starts at or below the surface has no return
     idx, prev = idx[alive], lo[alive]
     end = t1[active]
     hit_idx, hit_lo, hit_hi = [], [], []
@@ -128,8 +135,15 @@ def hit_points(chi: FloatArray, alpha: FloatArray, ranges: FloatArray) -> FloatA
     return c[:, :3] + np.einsum("nij,nj->ni", r, ranges[:, None] * beam_directions(alpha))
 
 
-def hit_covariance(chi: FloatArray, alpha: FloatArray, ranges: FloatArray, sigma_chi: FloatArray,
-                   angle_sigma: float, range_sigma: float, eps: float = 1e-6) -> FloatArray:
+def hit_covariance(
+    chi: FloatArray,
+    alpha: FloatArray,
+    ranges: FloatArray,
+    sigma_chi: FloatArray,
+    angle_sigma: float,
+    range_sigma: float,
+    eps: float = 1e-6,
+) -> FloatArray:
     """(4.9): Sigma^m (n, 3, 3) of the hit points, from the pose covariance ((6, 6) or (n, 6, 6)), angle and
     range noise; the attitude columns of the pose Jacobian by central differences."""
     n = len(alpha)
@@ -142,8 +156,10 @@ def hit_covariance(chi: FloatArray, alpha: FloatArray, ranges: FloatArray, sigma
         dm[:, 3 + k] -= eps
         j_x[:, :, 3 + k] = (hit_points(dp, alpha, ranges) - hit_points(dm, alpha, ranges)) / (2 * eps)
     r = rotations(c[:, 3], c[:, 4], c[:, 5])
-    j_d = np.einsum("nij,nj->ni", r, beam_directions(alpha))                                     # dz/dd
-    j_a = np.einsum("nij,nj->ni", r, ranges[:, None] * np.column_stack([np.zeros(n), np.cos(alpha), np.sin(alpha)]))  # dz/dalpha
+    j_d = np.einsum("nij,nj->ni", r, beam_directions(alpha))  # dz/dd
+    j_a = np.einsum(
+        "nij,nj->ni", r, ranges[:, None] * np.column_stack([np.zeros(n), np.cos(alpha), np.sin(alpha)])
+    )  # dz/dalpha
     sig = np.asarray(sigma_chi, dtype=float)
     cov = np.einsum("nij,jk,nlk->nil", j_x, sig, j_x) if sig.ndim == 2 else np.einsum("nij,njk,nlk->nil", j_x, sig, j_x)
     cov += angle_sigma**2 * np.einsum("ni,nj->nij", j_a, j_a) + range_sigma**2 * np.einsum("ni,nj->nij", j_d, j_d)
@@ -161,13 +177,21 @@ class Scan:
     """LiDAR returns: hit points from the estimated pose, their height variance, and (for checks) where
     the beams really hit."""
 
-    points_m: FloatArray        # (n, 3)
-    height_var_m2: FloatArray   # (n,)
-    true_points_m: FloatArray   # (n, 3)
+    points_m: FloatArray  # (n, 3)
+    height_var_m2: FloatArray  # (n,)
+    true_points_m: FloatArray  # (n, 3)
 
 
-def scan(terrain: Terrain, lidar: Lidar, chi_true: FloatArray, chi_est: FloatArray, sigma_chi: FloatArray,
-         alpha: FloatArray, sigma_t: float, rng: np.random.Generator) -> Scan:
+def scan(
+    terrain: Terrain,
+    lidar: Lidar,
+    chi_true: FloatArray,
+    chi_est: FloatArray,
+    sigma_chi: FloatArray,
+    alpha: FloatArray,
+    sigma_t: float,
+    rng: np.random.Generator,
+) -> Scan:
     """Cast the beams from the true pose(s), add range and angle noise, and map them with the estimate(s).
 
     Poses are one (6,) for the chunk or one per beam (n, 6); ``sigma_chi`` (6, 6) or (n, 6, 6)."""

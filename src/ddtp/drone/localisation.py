@@ -71,12 +71,21 @@ class Camera:
         safe = np.where(z > 1e-9, z, 1.0)
         f = self.focal_px
         uv = np.column_stack([f * pc[:, 0] / safe + self.width_px / 2, f * pc[:, 1] / safe + self.height_px / 2])
-        vis = (z > 1e-9) & (uv[:, 0] >= 0) & (uv[:, 0] <= self.width_px) & (uv[:, 1] >= 0) & (uv[:, 1] <= self.height_px)
+        vis = (
+            (z > 1e-9) & (uv[:, 0] >= 0) & (uv[:, 0] <= self.width_px) & (uv[:, 1] >= 0) & (uv[:, 1] <= self.height_px)
+        )
         return uv, vis
 
 
-def wall_features(x_range: tuple[float, float], z_range: tuple[float, float], y_wall: float, nx: int, nz: int,
-                  jitter_m: float = 0.0, seed: int = 0) -> FloatArray:
+def wall_features(
+    x_range: tuple[float, float],
+    z_range: tuple[float, float],
+    y_wall: float,
+    nx: int,
+    nz: int,
+    jitter_m: float = 0.0,
+    seed: int = 0,
+) -> FloatArray:
     """Features on the wall plane y = y_wall (Fig. 4.1): an nx x nz grid, optionally jittered."""
     xs, zs = np.linspace(*x_range, nx), np.linspace(*z_range, nz)
     xx, zz = np.meshgrid(xs, zs)
@@ -100,7 +109,9 @@ def projection_jacobian(camera: Camera, chi: FloatArray, points_g: FloatArray, s
     return np.column_stack(cols)
 
 
-def pose_covariance(camera: Camera, chi: FloatArray, features_g: FloatArray, min_features: int = 4) -> tuple[FloatArray | None, int]:
+def pose_covariance(
+    camera: Camera, chi: FloatArray, features_g: FloatArray, min_features: int = 4
+) -> tuple[FloatArray | None, int]:
     """(4.6): Sigma^chi = sigma^2 (J'J)^-1 at the true pose, from the features in view (None if too few)."""
     _, vis = camera.project(chi, features_g)
     n = int(vis.sum())
@@ -120,8 +131,11 @@ def q_pos(sigma: FloatArray | None) -> float:
     return float(1.0 / np.sqrt(np.trace(sigma[:3, :3])))
 
 
-def estimate_pose(camera: Camera, measured_uv: FloatArray, features_g: FloatArray, chi0: FloatArray) -> tuple[FloatArray, FloatArray]:
+def estimate_pose(
+    camera: Camera, measured_uv: FloatArray, features_g: FloatArray, chi0: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """(4.5): chi_hat = argmin sum ||P_im(chi) - measured||^2, and sigma^2 (J'J)^-1 at chi_hat."""
+
     def residual(chi: FloatArray) -> FloatArray:
         uv, _ = camera.project(chi, features_g)
         return (uv - measured_uv).ravel()
@@ -140,10 +154,14 @@ class FlightBox:
     z: tuple[float, float]
 
     def contains(self, p: FloatArray) -> bool:
-        return bool(self.x[0] <= p[0] <= self.x[1] and self.y[0] <= p[1] <= self.y[1] and self.z[0] <= p[2] <= self.z[1])
+        return bool(
+            self.x[0] <= p[0] <= self.x[1] and self.y[0] <= p[1] <= self.y[1] and self.z[0] <= p[2] <= self.z[1]
+        )
 
 
-def feasible(camera: Camera, chi: FloatArray, features_g: FloatArray, box: FlightBox, tau: float, min_features: int) -> bool:
+def feasible(
+    camera: Camera, chi: FloatArray, features_g: FloatArray, box: FlightBox, tau: float, min_features: int
+) -> bool:
     """chi in C_free (4.7): inside the box, enough features in view, q_pos above tau."""
     if not box.contains(np.asarray(chi[:3])):
         return False
@@ -151,8 +169,9 @@ def feasible(camera: Camera, chi: FloatArray, features_g: FloatArray, box: Fligh
     return q_pos(sigma) > tau
 
 
-def q_pos_map(camera: Camera, features_g: FloatArray, xs: FloatArray, ys: FloatArray, z: float, yaw: float,
-              min_features: int = 4) -> tuple[FloatArray, FloatArray]:
+def q_pos_map(
+    camera: Camera, features_g: FloatArray, xs: FloatArray, ys: FloatArray, z: float, yaw: float, min_features: int = 4
+) -> tuple[FloatArray, FloatArray]:
     """q_pos (len(ys), len(xs)) over a horizontal grid at height z and yaw (Fig. 4.5, right), and
     Sigma^chi (len(ys), len(xs), 6, 6) there (1e6 * identity where the pose is not observable)."""
     q = np.zeros((len(ys), len(xs)))

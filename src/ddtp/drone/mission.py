@@ -30,23 +30,35 @@ class MissionResult:
     """The flight's waypoints, its true path (decimated), and the volume after every step."""
 
     planner: str
-    waypoints: FloatArray                 # (steps + 1, 2)
-    path_xy: FloatArray                   # true positions, 10 Hz
-    volume_m3: FloatArray                 # (steps + 1,) GP mean (4.14b); index 0: the prior
-    volume_sd_m3: FloatArray              # (steps + 1,) sqrt (4.14c)
-    samples: FloatArray                   # (steps + 1,) LiDAR returns fused so far
-    snapshots: dict[int, dict[str, FloatArray]] = field(default_factory=dict)   # step -> GP mean, sd
-    final_mean_m: FloatArray | None = None                                       # GP mean at the end (grid shape)
-    volume_sd_full_m3: float = float("nan")                                     # with the GP's covariances
+    waypoints: FloatArray  # (steps + 1, 2)
+    path_xy: FloatArray  # true positions, 10 Hz
+    volume_m3: FloatArray  # (steps + 1,) GP mean (4.14b); index 0: the prior
+    volume_sd_m3: FloatArray  # (steps + 1,) sqrt (4.14c)
+    samples: FloatArray  # (steps + 1,) LiDAR returns fused so far
+    snapshots: dict[int, dict[str, FloatArray]] = field(default_factory=dict)  # step -> GP mean, sd
+    final_mean_m: FloatArray | None = None  # GP mean at the end (grid shape)
+    volume_sd_full_m3: float = float("nan")  # with the GP's covariances
     flight_s: float = 0.0
     path_length_m: float = 0.0
     timings_s: dict[str, float] = field(default_factory=dict)
-    checks: dict[str, float] = field(default_factory=dict)   # filled by the caller (e.g. errors against the truth)
+    checks: dict[str, float] = field(default_factory=dict)  # filled by the caller (e.g. errors against the truth)
 
 
-def fly(planner: object, twin: FlightTwin, lidar: Lidar, terrain: Terrain, grid: HeightGrid, gp: SparseGP,
-        free: FreeSpace, start_xy: FloatArray, steps: int, sigma_t: float, rng: np.random.Generator,
-        snapshot_steps: tuple[int, ...] = (), chunk: int = 60_000) -> MissionResult:
+def fly(
+    planner: object,
+    twin: FlightTwin,
+    lidar: Lidar,
+    terrain: Terrain,
+    grid: HeightGrid,
+    gp: SparseGP,
+    free: FreeSpace,
+    start_xy: FloatArray,
+    steps: int,
+    sigma_t: float,
+    rng: np.random.Generator,
+    snapshot_steps: tuple[int, ...] = (),
+    chunk: int = 60_000,
+) -> MissionResult:
     """Fly ``steps`` segments chosen by ``planner`` (``next(k, here, precision)``) from ``start_xy``."""
     if steps < 1:
         raise ConfigError("drone.budget.steps", f"the planner budget must be at least one step, got {steps}")
@@ -66,10 +78,19 @@ def fly(planner: object, twin: FlightTwin, lidar: Lidar, terrain: Terrain, grid:
         sds.append(pred.volume_sd_m3)
         result.final_mean_m = pred.mean_m.reshape(grid.shape)
         if k in snapshot_steps:
-            result.snapshots[k] = {"mean": pred.mean_m.reshape(grid.shape), "sd": np.sqrt(pred.var_m2).reshape(grid.shape)}
+            result.snapshots[k] = {
+                "mean": pred.mean_m.reshape(grid.shape),
+                "sd": np.sqrt(pred.var_m2).reshape(grid.shape),
+            }
 
-    result = MissionResult(getattr(planner, "name", type(planner).__name__), np.zeros((0, 2)), np.zeros((0, 2)),
-                           np.zeros(0), np.zeros(0), np.zeros(0))
+    result = MissionResult(
+        getattr(planner, "name", type(planner).__name__),
+        np.zeros((0, 2)),
+        np.zeros((0, 2)),
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros(0),
+    )
     record(0)
     t_lidar = 0.0
     for k in range(steps):

@@ -38,8 +38,8 @@ class FreeSpace:
 
     xs: FloatArray
     ys: FloatArray
-    q: FloatArray             # q_pos (ny, nx), 0 where too few features
-    sigma: FloatArray         # Sigma^chi (ny, nx, 6, 6), 1e6 * identity where unobservable
+    q: FloatArray  # q_pos (ny, nx), 0 where too few features
+    sigma: FloatArray  # Sigma^chi (ny, nx, 6, 6), 1e6 * identity where unobservable
     tau: float
     box: FlightBox
     no_fly: list[tuple[float, float, float, float]]
@@ -53,7 +53,7 @@ class FreeSpace:
         fx = (p[:, 0] - self.xs[0]) / (self.xs[1] - self.xs[0])
         fy = (p[:, 1] - self.ys[0]) / (self.ys[1] - self.ys[0])
         inside = (fx >= 0) & (fx <= len(self.xs) - 1) & (fy >= 0) & (fy <= len(self.ys) - 1)
-        fx, fy = np.round(fx, 9), np.round(fy, 9)   # a point on a node (up to rounding) takes that node alone
+        fx, fy = np.round(fx, 9), np.round(fy, 9)  # a point on a node (up to rounding) takes that node alone
         j0 = np.clip(np.floor(fx).astype(int), 0, len(self.xs) - 1)
         i0 = np.clip(np.floor(fy).astype(int), 0, len(self.ys) - 1)
         j1 = np.clip(np.ceil(fx).astype(int), 0, len(self.xs) - 1)
@@ -63,8 +63,13 @@ class FreeSpace:
 
     def free(self, xy: FloatArray) -> NDArray[np.bool_]:
         p = np.atleast_2d(np.asarray(xy, dtype=float))
-        ok = ((p[:, 0] >= self.box.x[0]) & (p[:, 0] <= self.box.x[1]) & (p[:, 1] >= self.box.y[0]) & (p[:, 1] <= self.box.y[1])
-              & (self.box.z[0] <= self.z <= self.box.z[1]))
+        ok = (
+            (p[:, 0] >= self.box.x[0])
+            & (p[:, 0] <= self.box.x[1])
+            & (p[:, 1] >= self.box.y[0])
+            & (p[:, 1] <= self.box.y[1])
+            & (self.box.z[0] <= self.z <= self.box.z[1])
+        )
         for x0, x1, y0, y1 in self.no_fly:
             ok &= ~((p[:, 0] >= x0) & (p[:, 0] <= x1) & (p[:, 1] >= y0) & (p[:, 1] <= y1))
         return ok & (self.q_at(p) > self.tau)
@@ -85,24 +90,55 @@ class FreeSpace:
         return float(self.free(np.column_stack([xx.ravel(), yy.ravel()])).mean())
 
 
-def free_space(camera: Camera, features_g: FloatArray, xs: FloatArray, ys: FloatArray, z: float, yaw: float,
-               box: FlightBox, no_fly: list, tau: float, min_features: int) -> FreeSpace:
+def free_space(
+    camera: Camera,
+    features_g: FloatArray,
+    xs: FloatArray,
+    ys: FloatArray,
+    z: float,
+    yaw: float,
+    box: FlightBox,
+    no_fly: list,
+    tau: float,
+    min_features: int,
+) -> FreeSpace:
     """Sigma^chi (4.6) and q_pos at every lattice point (Fig. 4.5, right), and C_free (4.7) from them."""
     q, sig = q_pos_map(camera, features_g, xs, ys, z, yaw, min_features)
-    return FreeSpace(np.asarray(xs, float), np.asarray(ys, float), q, sig, float(tau), box,
-                     [tuple(map(float, r)) for r in no_fly], float(z), float(yaw))
+    return FreeSpace(
+        np.asarray(xs, float),
+        np.asarray(ys, float),
+        q,
+        sig,
+        float(tau),
+        box,
+        [tuple(map(float, r)) for r in no_fly],
+        float(z),
+        float(yaw),
+    )
 
 
 class ScanPredictor:
     """The information a straight segment's scan adds to the grid, under the planning assumptions 1-4."""
 
-    def __init__(self, grid: HeightGrid, lidar: Lidar, free: FreeSpace, nominal_height_m: float, sigma_t: float,
-                 segment_s: float, positions: int = 8, beams: int = 48) -> None:
+    def __init__(
+        self,
+        grid: HeightGrid,
+        lidar: Lidar,
+        free: FreeSpace,
+        nominal_height_m: float,
+        sigma_t: float,
+        segment_s: float,
+        positions: int = 8,
+        beams: int = 48,
+    ) -> None:
         self.grid, self.free, self.sigma_t = grid, free, sigma_t
         depth = free.z - nominal_height_m
         if depth <= lidar.d_min_m:
-            raise ConfigError("drone.flight.altitude_m", f"drone altitude {free.z} m is within d_min of the nominal surface {nominal_height_m} m")
-        a_max = np.arccos(min(depth / lidar.d_max_m, 1.0))   # beams that reach the flat surface within d_max
+            raise ConfigError(
+                "drone.flight.altitude_m",
+                f"drone altitude {free.z} m is within d_min of the nominal surface {nominal_height_m} m",
+            )
+        a_max = np.arccos(min(depth / lidar.d_max_m, 1.0))  # beams that reach the flat surface within d_max
         edges = np.linspace(-a_max, a_max, beams + 1)
         self.alpha = 0.5 * (edges[1:] + edges[:-1])
         self.ranges = depth / np.cos(self.alpha)
@@ -122,8 +158,12 @@ class ScanPredictor:
         chi[:, 2], chi[:, 3] = self.free.z, self.free.yaw
         alpha, ranges = np.tile(self.alpha, len(xy)), np.tile(self.ranges, len(xy))
         pts = hit_points(chi, alpha, ranges)
-        hv = height_variance(hit_covariance(chi, alpha, ranges, np.repeat(sig, nb, axis=0), self.lidar.angle_sigma_rad,
-                                            self.lidar.range_sigma_m), self.sigma_t)
+        hv = height_variance(
+            hit_covariance(
+                chi, alpha, ranges, np.repeat(sig, nb, axis=0), self.lidar.angle_sigma_rad, self.lidar.range_sigma_m
+            ),
+            self.sigma_t,
+        )
         return self.grid.information(pts, hv) * self.weight
 
     def sigma_v(self, precision: FloatArray) -> float:
@@ -142,11 +182,15 @@ class SquareWave:
 
     name = "square_wave"
 
-    def __init__(self, rect: tuple[float, float, float, float], legs: int, steps: int,
-                 start: tuple[float, float] | None = None) -> None:
+    def __init__(
+        self, rect: tuple[float, float, float, float], legs: int, steps: int, start: tuple[float, float] | None = None
+    ) -> None:
         x0, x1, y0, y1 = rect
         if legs < 2 or steps < 1:
-            raise ConfigError("drone.planners.square_wave", f"square wave needs >= 2 legs and >= 1 step, got {legs} legs, {steps} steps")
+            raise ConfigError(
+                "drone.planners.square_wave",
+                f"square wave needs >= 2 legs and >= 1 step, got {legs} legs, {steps} steps",
+            )
         ys = np.linspace(y0, y1, legs)
         corners = [] if start is None or np.allclose(start, (x0, y0)) else [tuple(start)]
         for k, y in enumerate(ys):
@@ -167,7 +211,10 @@ class SquareWave:
     def check(self, free: FreeSpace) -> None:
         for a, b in zip(self.waypoints[:-1], self.waypoints[1:]):
             if not free.segment_free(a, b):
-                raise ConfigError("drone.planners.square_wave.rect", f"square wave leaves C_free between ({a[0]:.1f}, {a[1]:.1f}) and ({b[0]:.1f}, {b[1]:.1f}) m")
+                raise ConfigError(
+                    "drone.planners.square_wave.rect",
+                    f"square wave leaves C_free between ({a[0]:.1f}, {a[1]:.1f}) and ({b[0]:.1f}, {b[1]:.1f}) m",
+                )
 
     def next(self, k: int, here: FloatArray, precision: FloatArray) -> FloatArray:
         return self.waypoints[k + 1]
@@ -188,7 +235,10 @@ class Greedy:
             if self.pred.free.segment_free(here, b):
                 out.append(b)
         if not out:
-            raise ConfigError("drone.planners", f"no waypoint within R = {self.radius} m of ({here[0]:.1f}, {here[1]:.1f}) lies in C_free")
+            raise ConfigError(
+                "drone.planners",
+                f"no waypoint within R = {self.radius} m of ({here[0]:.1f}, {here[1]:.1f}) lies in C_free",
+            )
         return out
 
     def next(self, k: int, here: FloatArray, precision: FloatArray) -> FloatArray:
@@ -205,11 +255,14 @@ class RecedingHorizon(Greedy):
     def __init__(self, predictor: ScanPredictor, radius_m: float, headings: int, horizon: int, beam: int) -> None:
         super().__init__(predictor, radius_m, headings)
         if horizon < 1 or beam < 1:
-            raise ConfigError("drone.planners.receding_horizon", f"receding horizon needs horizon >= 1 and beam >= 1, got {horizon}, {beam}")
+            raise ConfigError(
+                "drone.planners.receding_horizon",
+                f"receding horizon needs horizon >= 1 and beam >= 1, got {horizon}, {beam}",
+            )
         self.horizon, self.beam = int(horizon), int(beam)
 
     def next(self, k: int, here: FloatArray, precision: FloatArray) -> FloatArray:
-        plans = [(0.0, here, precision, None)]     # (score, end, precision, first step)
+        plans = [(0.0, here, precision, None)]  # (score, end, precision, first step)
         for depth in range(min(self.horizon, self._left(k))):
             grown = []
             for _, end, prec, first in plans:

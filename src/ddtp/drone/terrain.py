@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from ddtp.errors import DataError
 
 FloatArray = NDArray[np.float64]
-EARTH_M_PER_DEG = 111_320.0    # metres per degree of latitude (and of longitude at the equator)
+EARTH_M_PER_DEG = 111_320.0  # metres per degree of latitude (and of longitude at the equator)
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,10 @@ class Terrain:
             raise DataError("terrain", f"heights must be a 2-D grid of at least 2 x 2, got shape {h.shape}")
         if not np.all(np.isfinite(h)):
             i, j = np.argwhere(~np.isfinite(h))[0]
-            raise DataError("terrain", f"heights hold {int(np.sum(~np.isfinite(h)))} non-finite values (first at row {i}, column {j})")
+            raise DataError(
+                "terrain",
+                f"heights hold {int(np.sum(~np.isfinite(h)))} non-finite values (first at row {i}, column {j})",
+            )
         if not (self.dx_m > 0 and self.dy_m > 0):
             raise DataError("terrain", f"grid spacing must be > 0, got dx {self.dx_m}, dy {self.dy_m}")
         object.__setattr__(self, "heights_m", h)
@@ -96,7 +99,10 @@ class Terrain:
         ax, ay = fx - j, fy - i
         k = i * nx + j
         flat = h.ravel()
-        return (flat[k] * (1 - ax) + flat[k + 1] * ax) * (1 - ay) + (flat[k + nx] * (1 - ax) + flat[k + nx + 1] * ax) * ay
+        return (flat[k] * (1 - ax) + flat[k + 1] * ax) * (1 - ay) + (
+            flat[k + nx] * (1 - ax) + flat[k + nx + 1] * ax
+        ) * ay
+
 
 def from_dem(scale: float = 1e-3, window: tuple[int, int, int, int] | None = None, floor: str = "min") -> Terrain:
     """matplotlib's Jacksboro fault DEM scaled by ``scale`` in all three directions.

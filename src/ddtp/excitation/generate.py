@@ -62,13 +62,24 @@ def generate_excitation(
     workspace = (w.x_min_m, w.x_max_m, w.y_min_m, w.y_max_m)
     motions, lims, used = random_motions(
         [int(x) for x in seeds[: rm.count]],
-        tuple(rm.duration_s), tuple(rm.v_max_m_s), tuple(rm.a_max_m_s2),  # type: ignore[arg-type]
-        tuple(rm.j_max_m_s3), tuple(rm.retarget_s), box, rate, accept_box=workspace,  # type: ignore[arg-type]
+        tuple(rm.duration_s),
+        tuple(rm.v_max_m_s),
+        tuple(rm.a_max_m_s2),  # type: ignore[arg-type]
+        tuple(rm.j_max_m_s3),
+        tuple(rm.retarget_s),
+        box,
+        rate,
+        accept_box=workspace,  # type: ignore[arg-type]
     )
     for r, lim, seed in zip(motions, lims, used):
         meta = dict(
-            source="random", shape="random", speed_m_s=float("nan"), a_max_m_s2=lim.a_max,
-            generation=generation, seed=seed, rate_hz=rate,
+            source="random",
+            shape="random",
+            speed_m_s=float("nan"),
+            a_max_m_s2=lim.a_max,
+            generation=generation,
+            seed=seed,
+            rate_hz=rate,
         )
         out.append(Trajectory(settle_padding(r, cfg.hold_s, rate), meta))
         k += 1
@@ -83,8 +94,13 @@ def generate_excitation(
             v = feasible_speed(shape, wanted, reg.a_cap_m_s2, rate, reg.laps)
             r = traversal(shape, v, reg.laps, rate)
             meta = dict(
-                source="regular", shape=shape.name, speed_m_s=v, a_max_m_s2=float("nan"),
-                generation=generation, seed=int(seeds[k]), rate_hz=rate,
+                source="regular",
+                shape=shape.name,
+                speed_m_s=v,
+                a_max_m_s2=float("nan"),
+                generation=generation,
+                seed=int(seeds[k]),
+                rate_hz=rate,
             )
             out.append(Trajectory(settle_padding(r, cfg.hold_s, rate), meta))
             k += 1

@@ -172,7 +172,12 @@ def random_motions(
         )
         again = []
         for k, r, lim in zip(todo, got, got_lims):
-            inside = (r[:, 0].min() >= acc[0]) & (r[:, 0].max() <= acc[1]) & (r[:, 1].min() >= acc[2]) & (r[:, 1].max() <= acc[3])
+            inside = (
+                (r[:, 0].min() >= acc[0])
+                & (r[:, 0].max() <= acc[1])
+                & (r[:, 1].min() >= acc[2])
+                & (r[:, 1].max() <= acc[3])
+            )
             if inside:
                 trajs[k], lims[k] = r, lim
             else:

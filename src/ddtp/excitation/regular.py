@@ -22,9 +22,7 @@ def traversal(contour: Contour, speed_m_s: float, laps: int, rate_hz: float) -> 
     return constant_speed(contour, duration, rate_hz, laps=laps)
 
 
-def feasible_speed(
-    contour: Contour, speed_m_s: float, a_cap_m_s2: float, rate_hz: float, laps: int = 1
-) -> float:
+def feasible_speed(contour: Contour, speed_m_s: float, a_cap_m_s2: float, rate_hz: float, laps: int = 1) -> float:
     """The largest speed <= ``speed_m_s`` whose sampled traversal stays below ``a_cap_m_s2``."""
     v = speed_m_s
     for _ in range(20):

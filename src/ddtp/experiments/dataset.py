@@ -89,7 +89,9 @@ class TrajectorySet:
             n_val = int(np.clip(round(validation_fraction * len(idx)), 1, len(idx) - 1))
             for k in rng.permutation(idx)[:n_val]:
                 split[int(k)] = "validation"
-        return TrajectorySet([Trajectory(t.r, {**t.meta, "split": s}, t.gamma) for t, s in zip(self.trajectories, split)])
+        return TrajectorySet(
+            [Trajectory(t.r, {**t.meta, "split": s}, t.gamma) for t, s in zip(self.trajectories, split)]
+        )
 
     def with_outputs(self, outputs: Sequence[NDArray[np.float64]]) -> TrajectorySet:
         if len(outputs) != len(self.trajectories):

@@ -61,9 +61,9 @@ def with_spar_cutout(xy: np.ndarray, x_cut: float, y_lo: float, y_hi: float) -> 
     pl = _crossing(lower[kl], lower[kl + 1], y_lo)
     if pu[0] >= x_cut or pl[0] >= x_cut:
         raise GeometryError(f"spar cut-out: slot depth x_cut={x_cut} does not reach past the nose")
-    thickness_ok = np.interp(x_cut, upper[::-1, 0], upper[::-1, 1]) > y_hi and np.interp(
-        x_cut, lower[:, 0], lower[:, 1]
-    ) < y_lo
+    thickness_ok = (
+        np.interp(x_cut, upper[::-1, 0], upper[::-1, 1]) > y_hi and np.interp(x_cut, lower[:, 0], lower[:, 1]) < y_lo
+    )
     if not thickness_ok:
         raise GeometryError(f"spar cut-out: slot [{y_lo}, {y_hi}] is not inside the profile at x/c={x_cut}")
     slot = np.array([pu, [x_cut, y_hi], [x_cut, y_lo], pl])

@@ -105,9 +105,7 @@ class Contour:
         v = v[keep]
         need = 3 if self.closed else 2
         if len(v) < need:
-            raise GeometryError(
-                f"contour '{self.name}': needs at least {need} distinct points, got {len(v)}"
-            )
+            raise GeometryError(f"contour '{self.name}': needs at least {need} distinct points, got {len(v)}")
         object.__setattr__(self, "vertices", v)
         seg = np.diff(self._loop(), axis=0)
         lengths = np.hypot(seg[:, 0], seg[:, 1])

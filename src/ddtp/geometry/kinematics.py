@@ -76,9 +76,7 @@ def _sddot_bounds(d1: FloatArray, d2: FloatArray, u: FloatArray, a_max: float) -
     return lo, hi
 
 
-def time_optimal_profile(
-    contour: Contour, a_max: float, v_max: float, ds: float = 5e-5
-) -> KinematicProfile:
+def time_optimal_profile(contour: Contour, a_max: float, v_max: float, ds: float = 5e-5) -> KinematicProfile:
     """Minimum-time traversal from rest to rest under per-axis limits.
 
     Parameters

@@ -14,8 +14,8 @@ from matplotlib.font_manager import FontProperties
 from matplotlib.path import Path
 from matplotlib.textpath import TextPath
 
-from ddtp.geometry.contour import Contour
 from ddtp.errors import GeometryError
+from ddtp.geometry.contour import Contour
 
 FONT_FAMILY = "DejaVu Sans"
 FONT_WEIGHT = "bold"

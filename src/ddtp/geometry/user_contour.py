@@ -210,7 +210,11 @@ def place_contour(
         offset = _point(origin_m, "origin_m") - np.array([x0, y0])
     else:
         ws = [float(c) for c in workspace_m]
-        centre = _point(centre_m, "centre_m") if centre_m is not None else np.array([(ws[0] + ws[1]) / 2, (ws[2] + ws[3]) / 2])
+        centre = (
+            _point(centre_m, "centre_m")
+            if centre_m is not None
+            else np.array([(ws[0] + ws[1]) / 2, (ws[2] + ws[3]) / 2])
+        )
         offset = centre - np.array([(x0 + x1) / 2, (y0 + y1) / 2])
     placed = contour.transformed(offset=offset)
     _check_fits(placed, box)
@@ -385,9 +389,7 @@ class _PathDataError(Exception):
     """Malformed path data or transform; turned into a DataError naming the file and the path."""
 
 
-def _read_svg(
-    p: Path, units: str | None, closed: bool | None, name: str | None, tol: float
-) -> tuple[FloatArray, bool]:
+def _read_svg(p: Path, units: str | None, closed: bool | None, name: str | None, tol: float) -> tuple[FloatArray, bool]:
     """Vertices in metres (y up) and closedness from the one meaningful ``<path>`` of an SVG."""
     try:
         root = ET.parse(p).getroot()
@@ -421,15 +423,14 @@ def _read_svg(
             ids = ", ".join(q[0] for q in chosen)
             hint = f" (name={name!r} matches no id)" if name is not None else ""
             raise DataError(
-                p, f"holds {len(chosen)} <path> elements with an outline (ids: {ids}); pass name= to select one by id{hint}"
+                p,
+                f"holds {len(chosen)} <path> elements with an outline (ids: {ids}); pass name= to select one by id{hint}",
             )
     pid, _, real, matrix = chosen[0]
     if not real:
         raise DataError(p, f"<path id='{pid}'> has no non-degenerate outline")
     if len(real) > 1:
-        raise DataError(
-            p, f"<path id='{pid}'> has {len(real)} subpaths with an outline, expected one contour per file"
-        )
+        raise DataError(p, f"<path id='{pid}'> has {len(real)} subpaths with an outline, expected one contour per file")
     try:
         vertices = _flatten(real[0], matrix, tol)
     except _PathDataError as exc:
@@ -921,10 +922,14 @@ def _meeting_point(p1: FloatArray, p2: FloatArray, q1: FloatArray, q2: FloatArra
 # ============================================================================================
 # placement
 # ============================================================================================
-def _shrunk_workspace(workspace_m: tuple[float, float, float, float], margin_m: float) -> tuple[float, float, float, float]:
+def _shrunk_workspace(
+    workspace_m: tuple[float, float, float, float], margin_m: float
+) -> tuple[float, float, float, float]:
     ws = [float(c) for c in workspace_m]
     if len(ws) != 4 or not all(math.isfinite(c) for c in ws) or not (ws[0] < ws[1] and ws[2] < ws[3]):
-        raise GeometryError(f"workspace must be finite (x_min, x_max, y_min, y_max) with min < max, got {tuple(workspace_m)}")
+        raise GeometryError(
+            f"workspace must be finite (x_min, x_max, y_min, y_max) with min < max, got {tuple(workspace_m)}"
+        )
     if not (math.isfinite(margin_m) and margin_m >= 0.0):
         raise GeometryError(f"margin_m must be finite and >= 0, got {margin_m}")
     box = (ws[0] + margin_m, ws[1] - margin_m, ws[2] + margin_m, ws[3] - margin_m)

@@ -28,10 +28,10 @@ class TrialRun:
 
     rms_um: list[float] = field(default_factory=list)
     records: list[IterationRecord] = field(default_factory=list)
-    first: tuple[FloatArray, FloatArray] | None = None     # (u, y) of trial 0
-    last: tuple[FloatArray, FloatArray] | None = None      # (u, y) of the last trial
+    first: tuple[FloatArray, FloatArray] | None = None  # (u, y) of trial 0
+    last: tuple[FloatArray, FloatArray] | None = None  # (u, y) of the last trial
     status: str = "max_iterations"
-    wall_s: float = 0.0                                     # the whole run: trials and SQP steps
+    wall_s: float = 0.0  # the whole run: trials and SQP steps
 
     @property
     def reduction(self) -> float:
@@ -39,8 +39,9 @@ class TrialRun:
         return self.rms_um[0] / self.rms_um[-1]
 
 
-def run_trials(ilc: OBILC, process: Process, iterations: int,
-               on_trial: Callable[[int, float], None] | None = None) -> TrialRun:
+def run_trials(
+    ilc: OBILC, process: Process, iterations: int, on_trial: Callable[[int, float], None] | None = None
+) -> TrialRun:
     """Trial, SQP step, trial, ... (Algorithm 1) for ``iterations`` steps or until ``ilc.done``."""
     out = TrialRun()
     for k in range(iterations + 1):
@@ -76,8 +77,8 @@ class ILCJob:
 
     target: FloatArray
     u0: FloatArray | None
-    model: object            # a GradientModel
-    settings: object         # ILCSettings
+    model: object  # a GradientModel
+    settings: object  # ILCSettings
     process: Process
     iterations: int
 

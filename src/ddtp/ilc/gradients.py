@@ -87,14 +87,20 @@ class LiftedLinearGradient:
         k = np.arange(taps)
         j = i[:, None] - k[None, :]
         inside = j >= 0
-        bi, bj, bk = np.broadcast_to(i[:, None], j.shape)[inside], j[inside], np.broadcast_to(k[None, :], j.shape)[inside]
+        bi, bj, bk = (
+            np.broadcast_to(i[:, None], j.shape)[inside],
+            j[inside],
+            np.broadcast_to(k[None, :], j.shape)[inside],
+        )
         band = bj >= 1
         rows, cols, vals = [], [], []
         for a in range(2):
             for b in range(2):
                 toeplitz = sp.csr_matrix((h[bk, a, b], (bi, bj)), shape=(n, n))
                 toeplitz.sort_indices()
-                col0 = (np.where(i < taps, h[np.minimum(i, taps - 1), a, b], 0.0) + (1.0 if a == b else 0.0)) - np.asarray(toeplitz.sum(axis=1)).ravel()
+                col0 = (
+                    np.where(i < taps, h[np.minimum(i, taps - 1), a, b], 0.0) + (1.0 if a == b else 0.0)
+                ) - np.asarray(toeplitz.sum(axis=1)).ravel()
                 rows += [a * n + bi[band], a * n + i]
                 cols += [b * n + bj[band], np.full(n, b * n)]
                 vals += [h[bk[band], a, b], col0]
@@ -122,7 +128,9 @@ class ANNGradient:
         hist = {m.spec.history for m in models}
         rates = {m.spec.rate_hz for m in models}
         if len(hist) != 1 or len(rates) != 1:
-            raise ConfigError("ilc.gradients", f"the x and y networks differ in history {sorted(hist)} or rate {sorted(rates)}")
+            raise ConfigError(
+                "ilc.gradients", f"the x and y networks differ in history {sorted(hist)} or rate {sorted(rates)}"
+            )
         self.models = models
         self.history = hist.pop()
         self.rate_hz = float(rates.pop())
@@ -171,8 +179,9 @@ class SmoothedANNGradient(ANNGradient):
 
     A fixed seed gives the same perturbations at every iteration (a deterministic model)."""
 
-    def __init__(self, models: tuple[AxisANN, AxisANN], sigma_m: float, samples: int, seed: int = 0,
-                 name: str | None = None) -> None:
+    def __init__(
+        self, models: tuple[AxisANN, AxisANN], sigma_m: float, samples: int, seed: int = 0, name: str | None = None
+    ) -> None:
         super().__init__(models, name=name or f"{models[0].spec.name.upper()}-smooth")
         if not sigma_m > 0 or samples < 1:
             raise ConfigError("ilc.smoothing", f"needs sigma_m > 0 and samples >= 1, got {sigma_m}, {samples}")
@@ -192,5 +201,7 @@ class SmoothedANNGradient(ANNGradient):
 def check_rate(model: GradientModel, rate_hz: float) -> None:
     """Refuse a model whose rate differs from the trajectory's (one line)."""
     if abs(model.rate_hz - rate_hz) > 1e-9:
-        raise ConfigError("ilc.rate_hz", f"the gradient model {model.name} runs at {model.rate_hz:g} Hz, "
-                          f"the trajectory at {rate_hz:g} Hz")
+        raise ConfigError(
+            "ilc.rate_hz",
+            f"the gradient model {model.name} runs at {model.rate_hz:g} Hz, the trajectory at {rate_hz:g} Hz",
+        )

@@ -51,7 +51,7 @@ is recorded, so a campaign keeps what it has logged.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -84,14 +84,14 @@ class ILCSettings:
     v_max: float = 2.0
     a_max: float = 2.0
     j_max: float = 500.0
-    workspace_m: tuple[float, float, float, float] = (-0.2, 0.2, -0.2, 0.2)   # x_min, x_max, y_min, y_max
+    workspace_m: tuple[float, float, float, float] = (-0.2, 0.2, -0.2, 0.2)  # x_min, x_max, y_min, y_max
     eta0: float = 1.0
     c: float = 0.5
     step_tolerance_um: float = 0.05
     max_iterations: int = 20
     rest_padding: int = 3
-    boundary_a_max: float = 38.8        # |d2 u| across the rest transitions at the start and end (the machine's limit)
-    osqp_eps_abs: float = 1e-2   # micrometres
+    boundary_a_max: float = 38.8  # |d2 u| across the rest transitions at the start and end (the machine's limit)
+    osqp_eps_abs: float = 1e-2  # micrometres
     osqp_eps_rel: float = 1e-2
     osqp_max_iter: int = 20000
 
@@ -105,14 +105,14 @@ class IterationRecord:
     """One SQP step: the trial it used and what the QP did."""
 
     k: int
-    rms_um: float              # rms of ||y_k(i) - Xi(i)|| over i
+    rms_um: float  # rms of ||y_k(i) - Xi(i)|| over i
     max_um: float
     eta: float
     dz_rms_um: float
     jacobian_s: float
     qp_s: float
     qp_iterations: int
-    status: str                # OSQP's status ("solved", or "solved inaccurate", accepted and counted)
+    status: str  # OSQP's status ("solved", or "solved inaccurate", accepted and counted)
 
 
 def _difference(m: int, order: int) -> sp.csr_matrix:
@@ -142,8 +142,13 @@ class OBILC:
     measurement comes from (the twin, a model, a file, a real machine) is the caller's affair.
     """
 
-    def __init__(self, target: FloatArray, model: GradientModel, settings: ILCSettings | None = None,
-                 u0: FloatArray | None = None) -> None:
+    def __init__(
+        self,
+        target: FloatArray,
+        model: GradientModel,
+        settings: ILCSettings | None = None,
+        u0: FloatArray | None = None,
+    ) -> None:
         s = settings or ILCSettings()
         self.settings = s
         self.target = self._check_target(np.asarray(target, dtype=float), s)
@@ -152,7 +157,9 @@ class OBILC:
         self.model = model
         u = self.target.copy() if u0 is None else np.asarray(u0, dtype=float)
         if u.shape != self.target.shape or not np.all(np.isfinite(u)):
-            raise ConfigError("ilc.u0", f"the initial input must be finite with shape {self.target.shape}, got {u.shape}")
+            raise ConfigError(
+                "ilc.u0", f"the initial input must be finite with shape {self.target.shape}, got {u.shape}"
+            )
         self._check_workspace(u, s, "ilc.u0", "the initial input")
         self.n = n
         self.u = u
@@ -161,7 +168,7 @@ class OBILC:
         self.k = 0
         self.history: list[IterationRecord] = []
         self.converged = False
-        self.workspace_solves = 0   # QPs re-solved with the workspace rows (3.10d)
+        self.workspace_solves = 0  # QPs re-solved with the workspace rows (3.10d)
         self._build_operators()
 
     # ---------------------------------------------------------------------------- checks ----
@@ -171,8 +178,11 @@ class OBILC:
         bad = (xy[:, 0] < x0) | (xy[:, 0] > x1) | (xy[:, 1] < y0) | (xy[:, 1] > y1)
         if np.any(bad):
             i = int(np.argmax(bad))
-            raise ConfigError(key, f"{what} leaves the workspace x [{x0}, {x1}], y [{y0}, {y1}] m at sample {i}: "
-                              f"({xy[i, 0]:.4f}, {xy[i, 1]:.4f}) m")
+            raise ConfigError(
+                key,
+                f"{what} leaves the workspace x [{x0}, {x1}], y [{y0}, {y1}] m at sample {i}: "
+                f"({xy[i, 0]:.4f}, {xy[i, 1]:.4f}) m",
+            )
 
     @classmethod
     def _check_target(cls, target: FloatArray, s: ILCSettings) -> FloatArray:
@@ -182,7 +192,9 @@ class OBILC:
         v = np.abs(np.diff(target, axis=0)) * s.rate_hz
         if v.max() > s.v_max * (1 + 1e-9):
             i = int(np.argmax(v.max(axis=1)))
-            raise ConfigError("ilc.target", f"the target moves at {v.max():.3f} m/s at sample {i}, above v_max {s.v_max} m/s")
+            raise ConfigError(
+                "ilc.target", f"the target moves at {v.max():.3f} m/s at sample {i}, above v_max {s.v_max} m/s"
+            )
         return target
 
     # -------------------------------------------------------------------------- operators ----
@@ -190,9 +202,9 @@ class OBILC:
         s, n = self.settings, self.n
         dt = 1.0 / s.rate_hz
         d2 = _difference(n, 2)
-        w = (s.r_a / s.q_a) * (1.0 if s.regularise_per_sample else dt ** -4)
+        w = (s.r_a / s.q_a) * (1.0 if s.regularise_per_sample else dt**-4)
         self._w = w
-        self._lap = sp.block_diag([d2.T @ d2, d2.T @ d2], format="csc")   # L'L on the lifted u
+        self._lap = sp.block_diag([d2.T @ d2, d2.T @ d2], format="csc")  # L'L on the lifted u
         e = _padding(n, s.rest_padding)
         rows, lims = [], []
         pad = s.rest_padding
@@ -250,8 +262,17 @@ class OBILC:
     def done(self) -> bool:
         return self.converged or self.k >= self.settings.max_iterations
 
-    def _solve(self, f: sp.csc_matrix, p_mat: sp.csc_matrix, q: FloatArray, lo: FloatArray, hi: FloatArray,
-               w_lo: FloatArray, w_hi: FloatArray, with_workspace: bool) -> Any:
+    def _solve(
+        self,
+        f: sp.csc_matrix,
+        p_mat: sp.csc_matrix,
+        q: FloatArray,
+        lo: FloatArray,
+        hi: FloatArray,
+        w_lo: FloatArray,
+        w_hi: FloatArray,
+        with_workspace: bool,
+    ) -> Any:
         s = self.settings
         a = sp.vstack([self._diff, f], format="csc") if with_workspace else self._diff
         if with_workspace:
@@ -259,8 +280,19 @@ class OBILC:
         solver = self._solvers.get(with_workspace)
         if solver is None:
             solver = osqp.OSQP()
-            solver.setup(p_mat, q, a, lo, hi, verbose=False, polishing=False, warm_starting=True,
-                         eps_abs=s.osqp_eps_abs, eps_rel=s.osqp_eps_rel, max_iter=s.osqp_max_iter)
+            solver.setup(
+                p_mat,
+                q,
+                a,
+                lo,
+                hi,
+                verbose=False,
+                polishing=False,
+                warm_starting=True,
+                eps_abs=s.osqp_eps_abs,
+                eps_rel=s.osqp_eps_rel,
+                max_iter=s.osqp_max_iter,
+            )
             self._solvers[with_workspace] = solver
         elif self.model.constant:
             solver.update(q=q, l=lo, u=hi)
@@ -282,7 +314,9 @@ class OBILC:
         s = self.settings
         y = np.asarray(y, dtype=float)
         if y.shape != self.target.shape or not np.all(np.isfinite(y)):
-            raise ConfigError("ilc.measurement", f"the measured output must be finite with shape {self.target.shape}, got {y.shape}")
+            raise ConfigError(
+                "ilc.measurement", f"the measured output must be finite with shape {self.target.shape}, got {y.shape}"
+            )
         if self.p is None:
             self.p = y.copy()
         self.k += 1
@@ -310,15 +344,22 @@ class OBILC:
                 ok = res.info.status_val in [int(v) for v in _OK] and res.x is not None and np.all(np.isfinite(res.x))
         t2 = time.perf_counter()
         status = str(res.info.status)
-        rec = IterationRecord(k=self.k, rms_um=rms_error_um(y, self.target),
-                              max_um=float(np.max(np.linalg.norm(y - self.target, axis=1)) * UM), eta=eta,
-                              dz_rms_um=float("nan"), jacobian_s=t1 - t0, qp_s=t2 - t1,
-                              qp_iterations=int(res.info.iter), status=status)
+        rec = IterationRecord(
+            k=self.k,
+            rms_um=rms_error_um(y, self.target),
+            max_um=float(np.max(np.linalg.norm(y - self.target, axis=1)) * UM),
+            eta=eta,
+            dz_rms_um=float("nan"),
+            jacobian_s=t1 - t0,
+            qp_s=t2 - t1,
+            qp_iterations=int(res.info.iter),
+            status=status,
+        )
         if not ok:
             self.history.append(rec)
             raise ILCSolveError(f"the QP (3.10) of iteration {self.k} did not solve: OSQP {status}")
         du = np.asarray(res.x, dtype=float)
-        dp = f @ du + (y_l - p_l)                                  # (3.10b)
+        dp = f @ du + (y_l - p_l)  # (3.10b)
         dz = np.concatenate([du, dp])
         rec.dz_rms_um = float(np.sqrt(np.mean(dz**2)))
         self.history.append(rec)
@@ -330,13 +371,17 @@ class OBILC:
 
     def summary(self) -> dict[str, Any]:
         h = self.history
-        return {"iterations": self.k, "converged": self.converged,
-                "jacobian_s_median": float(np.median([r.jacobian_s for r in h])) if h else None,
-                "qp_s_median": float(np.median([r.qp_s for r in h])) if h else None}
+        return {
+            "iterations": self.k,
+            "converged": self.converged,
+            "jacobian_s_median": float(np.median([r.jacobian_s for r in h])) if h else None,
+            "qp_s_median": float(np.median([r.qp_s for r in h])) if h else None,
+        }
 
 
-def init(target: FloatArray, model: GradientModel, settings: ILCSettings | None = None,
-         u0: FloatArray | None = None) -> OBILC:
+def init(
+    target: FloatArray, model: GradientModel, settings: ILCSettings | None = None, u0: FloatArray | None = None
+) -> OBILC:
     """Start an OB-ILC run: the policy whose :attr:`OBILC.input` is the first trial's input
     (``u0``, or the target itself, the non-optimised input)."""
     return OBILC(target, model, settings, u0)

@@ -105,7 +105,9 @@ class AxisANN:
         return self
 
     # ----------------------------------------------------------------------------------------
-    def predict(self, r_axis: Sequence[NDArray[np.float64]] | NDArray[np.float64], batch: int = 65536) -> list[NDArray[np.float64]]:
+    def predict(
+        self, r_axis: Sequence[NDArray[np.float64]] | NDArray[np.float64], batch: int = 65536
+    ) -> list[NDArray[np.float64]]:
         """Predicted gamma (one axis) for each input trajectory r (n,), metres."""
         if isinstance(r_axis, np.ndarray) and r_axis.ndim == 1:
             trajs = [np.asarray(r_axis, dtype=float)]

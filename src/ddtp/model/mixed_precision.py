@@ -73,7 +73,7 @@ def _leaky_relu_backward_bf16(grad, act, slope, out, bias_grad):  # pragma: no c
         g = row.view(np.float32)
         for j in range(width):
             a = act[i, j]
-            if not (a != 0 and a < 0x8000):   # not positive: the sign bit set, or zero
+            if not (a != 0 and a < 0x8000):  # not positive: the sign bit set, or zero
                 g[j] = g[j] * slope
             acc[j] += g[j]
         for j in range(width):
@@ -98,7 +98,7 @@ class _MixedMLP(torch.autograd.Function):
         weights, biases = params[0::2], params[1::2]
         x16 = np.empty(x.shape, dtype=np.uint16)
         _to_bf16(x.detach().contiguous().numpy(), x16)
-        inputs16 = [x16]                       # each layer's input in bfloat16, for its weight gradient
+        inputs16 = [x16]  # each layer's input in bfloat16, for its weight gradient
         h = x.detach()
         for k, (w, b) in enumerate(zip(weights, biases)):
             z = torch.addmm(b.detach(), h, w.detach().t())
@@ -120,7 +120,7 @@ class _MixedMLP(torch.autograd.Function):
         grads[2 * n - 1] = grad.sum(0)
         g16 = grad.to(torch.bfloat16)
         for k in range(n - 1, -1, -1):
-            if k < n - 1:   # g16 is the gradient at layer k's LeakyReLU output
+            if k < n - 1:  # g16 is the gradient at layer k's LeakyReLU output
                 width = weights[k].shape[0]
                 out, bias = np.empty((g16.shape[0], width), dtype=np.uint16), np.empty(width, dtype=np.float32)
                 _leaky_relu_backward_bf16(_bits(g16), inputs16[k + 1], slope, out, bias)

@@ -30,7 +30,9 @@ def window_index(n_inputs: int, n_outputs: int, history: int) -> NDArray[np.int6
     return np.clip(i + j - history, 0, n_inputs - 1).astype(np.int64)
 
 
-def output_and_jacobian(model: AxisANN, r: FloatArray, tail: int = 0, jacobian: bool = True) -> tuple[FloatArray, FloatArray | None]:
+def output_and_jacobian(
+    model: AxisANN, r: FloatArray, tail: int = 0, jacobian: bool = True
+) -> tuple[FloatArray, FloatArray | None]:
     """gamma and dgamma/dr of one axis for the input trajectory ``r`` (n,), metres.
 
     Parameters
@@ -82,8 +84,9 @@ def output_and_jacobian(model: AxisANN, r: FloatArray, tail: int = 0, jacobian: 
     return gamma, jac
 
 
-def smoothed_jacobian(model: AxisANN, r: FloatArray, tail: int, sigma_m: float, samples: int,
-                      rng: np.random.Generator) -> FloatArray:
+def smoothed_jacobian(
+    model: AxisANN, r: FloatArray, tail: int, sigma_m: float, samples: int, rng: np.random.Generator
+) -> FloatArray:
     """The mean of dgamma/dr at r and at ``samples - 1`` perturbations r + e, e ~ N(0, sigma^2 I):
     the slope of the network over a neighbourhood of r rather than inside the one linear region
     of the LeakyReLU network that r falls in (a Monte-Carlo estimate of the Jacobian of the
@@ -96,7 +99,7 @@ def smoothed_jacobian(model: AxisANN, r: FloatArray, tail: int, sigma_m: float, 
     idx = window_index(n, n_out, h)
     device = model.device
     inv = inverse_input_scale(model.scaling, device)
-    w = torch.as_tensor(pts, device=device)[:, torch.as_tensor(idx, device=device)].reshape(-1, h)   # (S n_out, h)
+    w = torch.as_tensor(pts, device=device)[:, torch.as_tensor(idx, device=device)].reshape(-1, h)  # (S n_out, h)
     feats = ((w - w[:, -1:]) * inv).float().detach().requires_grad_(True)
     model.net.eval()
     with torch.enable_grad():

@@ -36,16 +36,20 @@ class TrainResult:
     epoch_s: float = 0.0
     train_windows: int = 0
     best_epoch: int = 0
-    roofline_samples_per_s: float = 0.0   # :func:`matmul_roofline`, measured beside the training
+    roofline_samples_per_s: float = 0.0  # :func:`matmul_roofline`, measured beside the training
 
 
-def prediction_errors(model: AxisANN, inputs: Sequence[NDArray[np.float64]], outputs: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
+def prediction_errors(
+    model: AxisANN, inputs: Sequence[NDArray[np.float64]], outputs: Sequence[NDArray[np.float64]]
+) -> NDArray[np.float64]:
     """gamma - gamma_hat over all samples of all trajectories (one axis), metres."""
     pred = model.predict(list(inputs))
     return np.concatenate([np.asarray(g) - p for g, p in zip(outputs, pred)])
 
 
-def fir_warm_start(model: AxisANN, series: NDArray[np.float64], starts: NDArray[np.int64], targets: NDArray[np.float64]) -> float:
+def fir_warm_start(
+    model: AxisANN, series: NDArray[np.float64], starts: NDArray[np.int64], targets: NDArray[np.float64]
+) -> float:
     """Initialise the network so that it starts as the least-squares linear FIR predictor.
 
     The windows are linear in r, and most of the stage's response is linear: a randomly
@@ -100,13 +104,16 @@ def shorter_history(source: AxisANN, spec: ModelSpec) -> AxisANN:
     h_src, h = source.spec.history, spec.history
     if h >= h_src or list(spec.hidden) != list(source.spec.hidden):
         raise ValueError(f"shorter_history needs a shorter history and the same hidden layers, got {h} vs {h_src}")
-    scaling = Scaling(input_scale_m=list(source.scaling.input_scale_m[h_src - h:]),
-                      output_mean_m=source.scaling.output_mean_m, output_scale_m=source.scaling.output_scale_m)
+    scaling = Scaling(
+        input_scale_m=list(source.scaling.input_scale_m[h_src - h :]),
+        output_mean_m=source.scaling.output_mean_m,
+        output_scale_m=source.scaling.output_scale_m,
+    )
     model = AxisANN(spec, scaling)
     src = source.net.state_dict()
     state = {k: v.clone() for k, v in src.items()}
     first = next(k for k in state if k.endswith(".weight"))
-    state[first] = src[first][:, h_src - h:].clone()
+    state[first] = src[first][:, h_src - h :].clone()
     model.net.load_state_dict(state)
     return model
 
@@ -178,7 +185,9 @@ def train_axis(
 
     windows = WindowSource(series, scaling, spec.history, device)
     val_windows = WindowSource(vs, scaling, spec.history, device)
-    y_t = torch.as_tensor((targets - scaling.output_mean_m) / scaling.output_scale_m, dtype=torch.float32, device=device)
+    y_t = torch.as_tensor(
+        (targets - scaling.output_mean_m) / scaling.output_scale_m, dtype=torch.float32, device=device
+    )
     starts_t = torch.as_tensor(starts)
 
     opt = torch.optim.Adam(model.net.parameters(), lr=cfg.learning_rate)
@@ -188,8 +197,11 @@ def train_axis(
     # bfloat16 backward products on the CPU (ddtp.model.mixed_precision); on a GPU float32 throughout
     mixed = cfg.backward_precision == "bf16" and device.type == "cpu"
     forward = (lambda x: mixed_forward(net, x)) if mixed else net  # noqa: E731
-    result = TrainResult(model=model, train_windows=len(starts),
-                         roofline_samples_per_s=matmul_roofline(spec, cfg.batch_size, "bf16" if mixed else "fp32", device))
+    result = TrainResult(
+        model=model,
+        train_windows=len(starts),
+        roofline_samples_per_s=matmul_roofline(spec, cfg.batch_size, "bf16" if mixed else "fp32", device),
+    )
     best = (np.inf, None)
     n = len(starts)
     total_time = 0.0
@@ -238,8 +250,9 @@ def train_axis(
     return result
 
 
-def matmul_roofline(spec: ModelSpec, batch_size: int, backward_precision: str, device: torch.device,
-                    repeats: int = 5) -> float:
+def matmul_roofline(
+    spec: ModelSpec, batch_size: int, backward_precision: str, device: torch.device, repeats: int = 5
+) -> float:
     """Samples per second if a training step took only its matrix products (the roofline).
 
     Times, for one batch, what :func:`train_axis` must multiply: every layer's forward product
@@ -314,8 +327,17 @@ def train_axes(
 
 def _train_job(args: tuple[AxisJob, TrainConfig, torch.device]) -> TrainResult:
     job, cfg, device = args
-    return train_axis(job.spec, job.train_inputs, job.train_outputs, job.val_inputs, job.val_outputs, cfg, device,
-                      init=job.init, progress=True)
+    return train_axis(
+        job.spec,
+        job.train_inputs,
+        job.train_outputs,
+        job.val_inputs,
+        job.val_outputs,
+        cfg,
+        device,
+        init=job.init,
+        progress=True,
+    )
 
 
 def _errors(

@@ -46,10 +46,17 @@ def compare(runs: Sequence[SolverRun], reference: str, tolerance: float = 0.01) 
     rows = []
     for r in runs:
         t = times[r.solver]
-        rows.append({
-            "solver": r.solver, "objective": r.objective, "gap_pct": 100.0 * (r.objective - best) / abs(best),
-            "best_objective": best, "status": r.status, "iterations": r.iterations, "wall_s": r.wall_s,
-            "time_to_best_s": t,
-            "time_vs_reference": (t / ref) if (t is not None and ref is not None and ref > 0) else None,
-        })
+        rows.append(
+            {
+                "solver": r.solver,
+                "objective": r.objective,
+                "gap_pct": 100.0 * (r.objective - best) / abs(best),
+                "best_objective": best,
+                "status": r.status,
+                "iterations": r.iterations,
+                "wall_s": r.wall_s,
+                "time_to_best_s": t,
+                "time_vs_reference": (t / ref) if (t is not None and ref is not None and ref > 0) else None,
+            }
+        )
     return rows

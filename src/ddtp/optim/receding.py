@@ -32,14 +32,14 @@ FloatArray = np.ndarray
 class RecedingResult:
     """The stitched trajectory and the cost of getting it."""
 
-    t_s: FloatArray            # (N,) times at the points
-    r_m: FloatArray            # (N, 2) inputs at the points
-    gamma_m: FloatArray        # (N, 2) model outputs at the points
-    deviation_m: FloatArray    # (N,) nu_k2
-    problems: int              # number of windows solved
-    solve_s: float             # IPOPT time summed over the windows
-    wall_s: float              # wall time including the problem builds
-    success: bool              # every window solved
+    t_s: FloatArray  # (N,) times at the points
+    r_m: FloatArray  # (N, 2) inputs at the points
+    gamma_m: FloatArray  # (N, 2) model outputs at the points
+    deviation_m: FloatArray  # (N,) nu_k2
+    problems: int  # number of windows solved
+    solve_s: float  # IPOPT time summed over the windows
+    wall_s: float  # wall time including the problem builds
+    success: bool  # every window solved
     statuses: list[str]
 
     @property
@@ -47,8 +47,9 @@ class RecedingResult:
         return float(self.t_s[-1])
 
 
-def solve_stage1_receding(p: Stage1Problem, horizon: int, commit: int | None = None,
-                          ipopt_options: dict | None = None) -> RecedingResult:
+def solve_stage1_receding(
+    p: Stage1Problem, horizon: int, commit: int | None = None, ipopt_options: dict | None = None
+) -> RecedingResult:
     """Solve (2.8) over windows of ``horizon`` points, keeping ``commit`` steps of each (default
     horizon // 2).  ``horizon >= n_points`` is the one-shot solve."""
     n = p.n_points
@@ -68,13 +69,13 @@ def solve_stage1_receding(p: Stage1Problem, horizon: int, commit: int | None = N
         stop = min(k + horizon, n)
         if n - stop < 3:  # a last sliver of fewer than 3 points joins this window
             stop = n
-        guess = (dt_g[k:stop - 1].copy(), r_g[k:stop].copy(), z_g[k:stop].copy())
+        guess = (dt_g[k : stop - 1].copy(), r_g[k:stop].copy(), z_g[k:stop].copy())
         if last is not None:  # warm start: the previous window's plan where it overlaps this one
             res_p, k_p = last
             o = min(len(res_p.t_s) - (k - k_p), stop - k)  # overlapping points
             assert res_p.z_m is not None
-            guess[0][: o - 1] = np.diff(res_p.t_s)[k - k_p:k - k_p + o - 1]
-            guess[1][:o], guess[2][:o] = res_p.r_m[k - k_p:k - k_p + o], res_p.z_m[k - k_p:k - k_p + o]
+            guess[0][: o - 1] = np.diff(res_p.t_s)[k - k_p : k - k_p + o - 1]
+            guess[1][:o], guess[2][:o] = res_p.r_m[k - k_p : k - k_p + o], res_p.z_m[k - k_p : k - k_p + o]
         # a window warm-started at its predecessor's plan: IPOPT's monotone barrier update (the adaptive one,
         # stage 1's default, left that neighbourhood for a far worse optimum on some windows: letter u at
         # H = 16, T 3.97 s and 8 mm off the contour, measured); the window that is the whole contour is
@@ -86,8 +87,8 @@ def solve_stage1_receding(p: Stage1Problem, horizon: int, commit: int | None = N
         statuses.append(res.status)
         ok &= res.success
         keep = stop - k if stop == n else commit
-        t[k:k + keep + (0 if stop == n else 1)] = t[k] + res.t_s[: keep + (0 if stop == n else 1)]
-        r[k:k + keep], g[k:k + keep], dev[k:k + keep] = res.r_m[:keep], res.gamma_m[:keep], res.deviation_m[:keep]
+        t[k : k + keep + (0 if stop == n else 1)] = t[k] + res.t_s[: keep + (0 if stop == n else 1)]
+        r[k : k + keep], g[k : k + keep], dev[k : k + keep] = res.r_m[:keep], res.gamma_m[:keep], res.deviation_m[:keep]
         if stop == n:
             break
         assert res.z_m is not None
@@ -95,5 +96,14 @@ def solve_stage1_receding(p: Stage1Problem, horizon: int, commit: int | None = N
         z0, r0 = res.z_m[keep], res.r_m[keep]
         last = (res, k)
         k += keep
-    return RecedingResult(t_s=t, r_m=r, gamma_m=g, deviation_m=dev, problems=problems, solve_s=solve_s,
-                          wall_s=time.perf_counter() - t_wall, success=ok, statuses=statuses)
+    return RecedingResult(
+        t_s=t,
+        r_m=r,
+        gamma_m=g,
+        deviation_m=dev,
+        problems=problems,
+        solve_s=solve_s,
+        wall_s=time.perf_counter() - t_wall,
+        success=ok,
+        statuses=statuses,
+    )

@@ -149,7 +149,7 @@ class Stage1Result:
     success: bool
     status: str
     stats: dict[str, Any] = field(default_factory=dict)
-    z_m: FloatArray | None = None   # (N, n_z) model state at the points
+    z_m: FloatArray | None = None  # (N, n_z) model state at the points
 
 
 def frame_angles(points: FloatArray, closed: bool) -> FloatArray:
@@ -176,7 +176,7 @@ def rk4_polynomials(a: FloatArray, b: FloatArray, substeps: int) -> list[FloatAr
     """
     nz, m = a.shape[0], b.shape[1]
     deg = 4 * substeps
-    h = 1.0 / substeps   # substep length per unit of Delta tau
+    h = 1.0 / substeps  # substep length per unit of Delta tau
 
     def times_tau(poly: FloatArray, factor: float) -> FloatArray:
         out = np.zeros_like(poly)
@@ -216,18 +216,22 @@ def _horner(coeffs: FloatArray, tau: ca.MX, u: ca.MX) -> ca.MX:
     return acc
 
 
-def rk4_simulate(model: LTIModel, r: FloatArray, dt: FloatArray, z0: FloatArray, substeps: int) -> tuple[FloatArray, FloatArray]:
+def rk4_simulate(
+    model: LTIModel, r: FloatArray, dt: FloatArray, z0: FloatArray, substeps: int
+) -> tuple[FloatArray, FloatArray]:
     """(z, gamma) of the RK4 recursion (2.5) in numpy: the initial guess and a check."""
     a, b, c, d = model.A, model.B, model.C, model.D
     z = np.zeros((len(r), a.shape[0]))
     z[0] = z0
     for k in range(len(r) - 1):
         h, x, dth = dt[k] / substeps, z[k], 1.0 / substeps
-        f = lambda zz, th: a @ zz + b @ (r[k] + th * (r[k + 1] - r[k]))  # noqa: E731
+        f = lambda zz, th, k=k: a @ zz + b @ (r[k] + th * (r[k + 1] - r[k]))  # noqa: E731
         for j in range(substeps):
             th = j * dth
-            k1 = f(x, th); k2 = f(x + h / 2 * k1, th + dth / 2)  # noqa: E702
-            k3 = f(x + h / 2 * k2, th + dth / 2); k4 = f(x + h * k3, th + dth)  # noqa: E702
+            k1 = f(x, th)
+            k2 = f(x + h / 2 * k1, th + dth / 2)  # noqa: E702
+            k3 = f(x + h / 2 * k2, th + dth / 2)
+            k4 = f(x + h * k3, th + dth)  # noqa: E702
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         z[k + 1] = x
     return z, z @ c.T + r @ d.T
@@ -280,7 +284,9 @@ def _inverse_input(model: LTIModel, target: FloatArray, dt: float, smoothing: fl
     return r
 
 
-def initial_guess(p: Stage1Problem, s: FloatArray, xi: FloatArray, tau_max: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+def initial_guess(
+    p: Stage1Problem, s: FloatArray, xi: FloatArray, tau_max: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """A near-feasible start for (2.8): (Delta tau, r, z) at the N points.
 
     The thesis starts from the constant-speed traversal; with a 20 um band that start is far
@@ -309,7 +315,9 @@ def initial_guess(p: Stage1Problem, s: FloatArray, xi: FloatArray, tau_max: floa
     return dt0, r_k, z_k
 
 
-def _crossing_times(p: Stage1Problem, t_f: FloatArray, r_f: FloatArray, xi: FloatArray, t_kin: FloatArray) -> FloatArray:
+def _crossing_times(
+    p: Stage1Problem, t_f: FloatArray, r_f: FloatArray, xi: FloatArray, t_kin: FloatArray
+) -> FloatArray:
     """t_k: the first time after t_{k-1} at which the model's output under r_f crosses the normal
     of Xi_k (linear interpolation between samples); the kinematic time where it never does."""
     d = p.model.discretize(float(t_f[1] - t_f[0]))
@@ -353,7 +361,9 @@ class Window:
     terminal: bool = True
 
 
-def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, window: Window | None = None) -> Stage1Result:
+def solve_stage1(
+    p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, window: Window | None = None
+) -> Stage1Result:
     """Solve (2.8) with IPOPT; the Result carries the status, never a silent failure.
 
     With ``window``, only that piece of the discretisation (its times start at 0); the end
@@ -373,13 +383,12 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, 
     n = len(s)
     a, b, c, d = p.model.A, p.model.B, p.model.C, p.model.D
     nz = a.shape[0]
-    z0 = -np.linalg.solve(a, b @ xi[0])  # initial guess: at rest at Xi_0
     w = 1.0 / (n - 2) if p.smoothness_weight is None else p.smoothness_weight
 
     opti = ca.Opti()
     tau = opti.variable(n - 1)
-    r = opti.variable(n, 2)          # mm
-    z = opti.variable(n, nz)         # mm (the model is linear: states scale with positions)
+    r = opti.variable(n, 2)  # mm
+    z = opti.variable(n, nz)  # mm (the model is linear: states scale with positions)
     rest = -np.linalg.solve(a, b)  # z at rest under a constant input r: z = -A^{-1} B r
     if first:
         opti.subject_to(z[0, :].T == ca.mtimes(ca.DM(rest), r[0, :].T))  # the stage waits at rest at r_0
@@ -397,8 +406,8 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, 
     # the whole trajectory (Horner in Delta tau): its derivatives cost 8x less to evaluate than
     # those of the RK4 recursion mapped interval by interval (measured at N = 1000)
     polys = rk4_polynomials(a, b, p.rk4_substeps)
-    u_all = ca.horzcat(z[:-1, :], r[:-1, :], r[1:, :])      # (n - 1, nz + 4)
-    z_next = _horner(polys[-1], tau, u_all)                  # (n - 1, nz)
+    u_all = ca.horzcat(z[:-1, :], r[:-1, :], r[1:, :])  # (n - 1, nz + 4)
+    z_next = _horner(polys[-1], tau, u_all)  # (n - 1, nz)
     opti.subject_to(z[1:, :].T == z_next.T)
     # the output inside the interval, at the substeps 2/8, 4/8, 6/8 (interval_checks): only the
     # points Xi_k are constrained by (2.8h), and without these checks IPOPT takes 100 ms steps in
@@ -411,7 +420,9 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, 
     cu = chord / clen[:, None]
     for j in checks if p.interval_checks else []:
         theta = j / p.rk4_substeps
-        g_in = ca.mtimes(_horner(polys[j - 1], tau, u_all), ca.DM(c.T)) + ca.mtimes(r[:-1, :] + theta * (r[1:, :] - r[:-1, :]), ca.DM(d.T))
+        g_in = ca.mtimes(_horner(polys[j - 1], tau, u_all), ca.DM(c.T)) + ca.mtimes(
+            r[:-1, :] + theta * (r[1:, :] - r[:-1, :]), ca.DM(d.T)
+        )
         gx, gy = g_in[:, 0], g_in[:, 1]
         ex_, ey_ = gx - xi[:-1, 0] * MM, gy - xi[:-1, 1] * MM
         along = ca.DM(cu[:, 0]) * ex_ + ca.DM(cu[:, 1]) * ey_
@@ -497,9 +508,16 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, 
     # the adaptive barrier update: the same optima at the default sizes in 10-40 % fewer iterations, and
     # at N = 1000 (letter r) a better one (T 0.572 against 0.743 s with the monotone update); no bound
     # relaxation (IPOPT's default 1e-8 lets (2.8i, j) and the input limits be exceeded by 1e-11 m)
-    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 3000,
-            "ipopt.tol": 1e-8, "ipopt.linear_solver": "mumps", "ipopt.mu_strategy": "adaptive",
-            "ipopt.bound_relax_factor": 0.0}
+    opts = {
+        "ipopt.print_level": 0,
+        "print_time": False,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": 3000,
+        "ipopt.tol": 1e-8,
+        "ipopt.linear_solver": "mumps",
+        "ipopt.mu_strategy": "adaptive",
+        "ipopt.bound_relax_factor": 0.0,
+    }
     opts.update(ipopt_options or {})
     opti.solver("ipopt", opts)
     t0 = time.perf_counter()
@@ -520,13 +538,27 @@ def solve_stage1(p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, 
     z_v = np.asarray(sol.value(z), dtype=float).reshape(n, nz) / MM
     t = np.concatenate([[0.0], np.cumsum(tau_v)])
     return Stage1Result(
-        s_m=s, t_s=t, r_m=r_v, gamma_m=g_v, deviation_m=nu2_v, duration_s=float(t[-1]), success=ok, status=status, z_m=z_v,
-        stats={"iterations": int(stats.get("iter_count", -1)), "solve_s": wall,
-               "objective": float(sol.value(opti.f)), "n_points": n},
+        s_m=s,
+        t_s=t,
+        r_m=r_v,
+        gamma_m=g_v,
+        deviation_m=nu2_v,
+        duration_s=float(t[-1]),
+        success=ok,
+        status=status,
+        z_m=z_v,
+        stats={
+            "iterations": int(stats.get("iter_count", -1)),
+            "solve_s": wall,
+            "objective": float(sol.value(opti.f)),
+            "n_points": n,
+        },
     )
 
 
-def _hold_constraints(opti: ca.Opti, p: Stage1Problem, z_n: ca.MX, r_n: ca.MX, xi_n: FloatArray, alpha_n: float) -> ca.MX:
+def _hold_constraints(
+    opti: ca.Opti, p: Stage1Problem, z_n: ca.MX, r_n: ca.MX, xi_n: FloatArray, alpha_n: float
+) -> ca.MX:
     """After the end, r_N held: gamma(t) = C e^{At} z_N + (C A^{-1} (e^{At} - I) B + D) r_N, linear in
     (z_N, r_N), stays within mu of Xi_N in both local coordinates at ``end_checks`` times in
     (0, settle_s]; L1-penalised like (2.8h) (hard if tolerance_penalty is None).  Returns the penalty."""
@@ -539,7 +571,11 @@ def _hold_constraints(opti: ca.Opti, p: Stage1Problem, z_n: ca.MX, r_n: ca.MX, x
         rows_z.append(rot @ c @ e)
         rows_r.append(rot @ (c @ np.linalg.solve(a, (e - np.eye(len(a))) @ b) + d))
         offs.append(rot @ xi_n)
-    nu = ca.mtimes(ca.DM(np.vstack(rows_z)), z_n) + ca.mtimes(ca.DM(np.vstack(rows_r)), r_n) - ca.DM(np.concatenate(offs))
+    nu = (
+        ca.mtimes(ca.DM(np.vstack(rows_z)), z_n)
+        + ca.mtimes(ca.DM(np.vstack(rows_r)), r_n)
+        - ca.DM(np.concatenate(offs))
+    )
     if p.tolerance_penalty is None:
         opti.subject_to(opti.bounded(-mu, nu, mu))
         return ca.MX(0)

@@ -58,20 +58,20 @@ class Stage2Settings:
     """Solver settings of the Gauss-Newton SQP (units: micrometres)."""
 
     max_iterations: int = 60
-    tolerance_penalty: float = 100.0     # rho of (2.10c), per um of excess (objective in um^2)
-    limit_penalty: float = 100.0         # rho of (2.10e, f) and the workspace
-    trust_radius_um: float = 100.0       # initial Delta
+    tolerance_penalty: float = 100.0  # rho of (2.10c), per um of excess (objective in um^2)
+    limit_penalty: float = 100.0  # rho of (2.10e, f) and the workspace
+    trust_radius_um: float = 100.0  # initial Delta
     min_trust_radius_um: float = 1.0e-3
-    rel_tolerance: float = 1.0e-3        # first-order optimal when chi <= rel_tolerance * phi
-    criticality_radius_um: float = 0.1   # the step bound Delta_c of the criticality measure chi (solve_axis)
-    jacobian_smoothing_um: float = 0.0   # largest sigma of the smoothed Jacobian (0: the exact one); see solve_axis
-    jacobian_samples: int = 4            # points it averages over (r and samples - 1 perturbations)
+    rel_tolerance: float = 1.0e-3  # first-order optimal when chi <= rel_tolerance * phi
+    criticality_radius_um: float = 0.1  # the step bound Delta_c of the criticality measure chi (solve_axis)
+    jacobian_smoothing_um: float = 0.0  # largest sigma of the smoothed Jacobian (0: the exact one); see solve_axis
+    jacobian_samples: int = 4  # points it averages over (r and samples - 1 perturbations)
     accept_ratio: float = 0.1
     osqp_eps_abs: float = 1.0e-3
     osqp_eps_rel: float = 1.0e-4
     osqp_max_iter: int = 10000
     time_limit_s: float = 600.0
-    input_smoothness: float = 0.0        # w of + w ||D2 r||^2 (um^2 per um^2 of input second difference)
+    input_smoothness: float = 0.0  # w of + w ||D2 r||^2 (um^2 per um^2 of input second difference)
 
 
 @dataclass
@@ -110,7 +110,7 @@ class AxisSolution:
 
     r_m: FloatArray
     gamma_m: FloatArray
-    objective: float          # phi, um^2 (the exact penalty merit)
+    objective: float  # phi, um^2 (the exact penalty merit)
     success: bool
     status: str
     stats: dict[str, Any] = field(default_factory=dict)
@@ -151,19 +151,19 @@ class AxisProblem:
     """One axis of (2.10) in micrometres, as the SQP and the IPOPT reference both see it."""
 
     model: AxisANN
-    target_um: FloatArray       # (n_out,) Xi_bar extended over the tail
-    r_init_um: FloatArray       # (n,)
+    target_um: FloatArray  # (n_out,) Xi_bar extended over the tail
+    r_init_um: FloatArray  # (n,)
     tol_um: float
     lo_um: float
     hi_um: float
-    v_out_um: float             # per sample: v_max * dt
-    a_out_um: float             # per sample^2: a_max * dt^2
+    v_out_um: float  # per sample: v_max * dt
+    a_out_um: float  # per sample^2: a_max * dt^2
     v_in_um: float
     a_in_um: float
     tail: int
     rho_tol: float
     rho_lim: float
-    w_in: float = 0.0           # input smoothness: + w_in ||D2 r||^2 (not in (2.10); see Stage2Settings)
+    w_in: float = 0.0  # input smoothness: + w_in ||D2 r||^2 (not in (2.10); see Stage2Settings)
 
     @property
     def n(self) -> int:
@@ -192,8 +192,13 @@ class AxisProblem:
         return smooth + float(
             e @ e
             + self.rho_tol * pos(np.abs(e) - self.tol_um)
-            + self.rho_lim * (pos(np.abs(d1) - self.v_out_um) + pos(np.abs(d2) - self.a_out_um)
-                              + pos(self.lo_um - gamma_um) + pos(gamma_um - self.hi_um))
+            + self.rho_lim
+            * (
+                pos(np.abs(d1) - self.v_out_um)
+                + pos(np.abs(d2) - self.a_out_um)
+                + pos(self.lo_um - gamma_um)
+                + pos(gamma_um - self.hi_um)
+            )
         )
 
 
@@ -205,13 +210,27 @@ def axis_problems(p: Stage2Problem, settings: Stage2Settings) -> list[AxisProble
     for j, (lo, hi) in enumerate(((x0, x1), (y0, y1))):
         model = p.models[j]
         if abs(model.spec.rate_hz * p.dt_s - 1.0) > 1e-9:
-            raise ValueError(f"model {model.spec.name}/{model.spec.axis} runs at {model.spec.rate_hz} Hz, the problem at {1 / p.dt_s} Hz")
-        out.append(AxisProblem(
-            model=model, target_um=target[:, j] * UM, r_init_um=p.r_init_m[:, j] * UM, tol_um=p.tolerance_m * UM,
-            lo_um=lo * UM, hi_um=hi * UM, v_out_um=p.v_max_m_s * p.dt_s * UM, a_out_um=p.a_max_m_s2 * p.dt_s**2 * UM,
-            v_in_um=p.input_v_max_m_s * p.dt_s * UM, a_in_um=p.input_a_max_m_s2 * p.dt_s**2 * UM, tail=p.tail,
-            rho_tol=settings.tolerance_penalty, rho_lim=settings.limit_penalty, w_in=settings.input_smoothness,
-        ))
+            raise ValueError(
+                f"model {model.spec.name}/{model.spec.axis} runs at {model.spec.rate_hz} Hz, the problem at {1 / p.dt_s} Hz"
+            )
+        out.append(
+            AxisProblem(
+                model=model,
+                target_um=target[:, j] * UM,
+                r_init_um=p.r_init_m[:, j] * UM,
+                tol_um=p.tolerance_m * UM,
+                lo_um=lo * UM,
+                hi_um=hi * UM,
+                v_out_um=p.v_max_m_s * p.dt_s * UM,
+                a_out_um=p.a_max_m_s2 * p.dt_s**2 * UM,
+                v_in_um=p.input_v_max_m_s * p.dt_s * UM,
+                a_in_um=p.input_a_max_m_s2 * p.dt_s**2 * UM,
+                tail=p.tail,
+                rho_tol=settings.tolerance_penalty,
+                rho_lim=settings.limit_penalty,
+                w_in=settings.input_smoothness,
+            )
+        )
     return out
 
 
@@ -242,7 +261,9 @@ class _AxisQP:
         eye = lambda k: sp.identity(k, format="csc")  # noqa: E731
         z = lambda r, c: sp.csc_matrix((r, c))  # noqa: E731
         e1 = sp.diags([-np.ones(no - 1), np.ones(no - 1)], [0, 1], shape=(no - 1, no), format="csc")
-        e2 = sp.diags([np.ones(no - 2), -2 * np.ones(no - 2), np.ones(no - 2)], [0, 1, 2], shape=(no - 2, no), format="csc")
+        e2 = sp.diags(
+            [np.ones(no - 2), -2 * np.ones(no - 2), np.ones(no - 2)], [0, 1, 2], shape=(no - 2, no), format="csc"
+        )
         di1, di2 = input_difference_operators(n)
         nt, nv, na = no, no - 1, no - 2
         self._blocks_fixed = [
@@ -286,21 +307,43 @@ class _AxisQP:
         inf = np.inf
         dxi1, dxi2 = self.e1 @ xi, self.e2 @ xi
         dr1, dr2 = self.di1 @ r_um, self.di2 @ r_um
-        lo = np.concatenate([
-            e0, np.full(no, -inf), np.full(no, -ap.tol_um),
-            np.full(nv, -inf), -ap.v_out_um - dxi1, np.full(na, -inf), -ap.a_out_um - dxi2,
-            ap.lo_um - xi, np.zeros(ns),
-            -ap.v_in_um - dr1, -ap.a_in_um - dr2, np.full(n, -radius),
-        ])
-        hi = np.concatenate([
-            e0, np.full(no, ap.tol_um), np.full(no, inf),
-            ap.v_out_um - dxi1, np.full(nv, inf), ap.a_out_um - dxi2, np.full(na, inf),
-            ap.hi_um - xi, np.full(ns, inf),
-            ap.v_in_um - dr1, ap.a_in_um - dr2, np.full(n, radius),
-        ])
+        lo = np.concatenate(
+            [
+                e0,
+                np.full(no, -inf),
+                np.full(no, -ap.tol_um),
+                np.full(nv, -inf),
+                -ap.v_out_um - dxi1,
+                np.full(na, -inf),
+                -ap.a_out_um - dxi2,
+                ap.lo_um - xi,
+                np.zeros(ns),
+                -ap.v_in_um - dr1,
+                -ap.a_in_um - dr2,
+                np.full(n, -radius),
+            ]
+        )
+        hi = np.concatenate(
+            [
+                e0,
+                np.full(no, ap.tol_um),
+                np.full(no, inf),
+                ap.v_out_um - dxi1,
+                np.full(nv, inf),
+                ap.a_out_um - dxi2,
+                np.full(na, inf),
+                ap.hi_um - xi,
+                np.full(ns, inf),
+                ap.v_in_um - dr1,
+                ap.a_in_um - dr2,
+                np.full(n, radius),
+            ]
+        )
         return lo, hi
 
-    def solve(self, jac: FloatArray, e0: FloatArray, r_um: FloatArray, radius: float) -> tuple[FloatArray | None, str, int]:
+    def solve(
+        self, jac: FloatArray, e0: FloatArray, r_um: FloatArray, radius: float
+    ) -> tuple[FloatArray | None, str, int]:
         """Step d (um) of the QP, OSQP's status and iterations; d is None unless solved."""
         a = self._matrix(jac)
         lo, hi = self._bounds(e0, r_um, radius)
@@ -311,8 +354,19 @@ class _AxisQP:
         if self.solver is None or self._pattern is None or not np.array_equal(a.indices, self._pattern):
             s = self.settings
             self.solver = osqp.OSQP()
-            self.solver.setup(self.P, q, a, lo, hi, verbose=False, polishing=True, warm_starting=True,
-                              eps_abs=s.osqp_eps_abs, eps_rel=s.osqp_eps_rel, max_iter=s.osqp_max_iter)
+            self.solver.setup(
+                self.P,
+                q,
+                a,
+                lo,
+                hi,
+                verbose=False,
+                polishing=True,
+                warm_starting=True,
+                eps_abs=s.osqp_eps_abs,
+                eps_rel=s.osqp_eps_rel,
+                max_iter=s.osqp_max_iter,
+            )
             self._pattern = a.indices.copy()
         else:
             self.solver.update(q=q, Ax=a.data, l=lo, u=hi)
@@ -338,8 +392,18 @@ def project_onto_input_limits(r_um: FloatArray, v_in_um: float, a_in_um: float) 
     if np.all(a @ r_um >= lo - 1e-9) and np.all(a @ r_um <= hi + 1e-9):
         return r_um
     solver = osqp.OSQP()
-    solver.setup(sp.identity(n, format="csc"), -r_um, a, lo, hi, verbose=False, polishing=True,
-                 eps_abs=1e-7, eps_rel=1e-7, max_iter=50000)
+    solver.setup(
+        sp.identity(n, format="csc"),
+        -r_um,
+        a,
+        lo,
+        hi,
+        verbose=False,
+        polishing=True,
+        eps_abs=1e-7,
+        eps_rel=1e-7,
+        max_iter=50000,
+    )
     res = solver.solve(raise_error=False)
     if res.info.status_val not in [int(v) for v in _OK]:
         raise RuntimeError(f"projecting the initial input onto the machine's limits failed: OSQP {res.info.status}")
@@ -383,7 +447,7 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
     def linearise(r_um: FloatArray, sigma_um: float) -> tuple[FloatArray, FloatArray]:
         g, j = ap.gamma(r_um)
         if sigma_um > 0 and s.jacobian_samples > 1:
-            rng = np.random.default_rng(0)        # the same perturbations at every iterate: a deterministic model
+            rng = np.random.default_rng(0)  # the same perturbations at every iterate: a deterministic model
             j = smoothed_jacobian(ap.model, r_um / UM, ap.tail, sigma_um / UM, s.jacobian_samples, rng)
         return g, j
 
@@ -460,11 +524,24 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
             break
     wall = time.perf_counter() - t0
     return AxisSolution(
-        r_m=r / UM, gamma_m=gamma / UM, objective=phi, success=success, status=status,
-        stats={"iterations": it, "rejected_steps": rejected, "qp_iterations": qp_iter, "solve_s": wall,
-               "qp_s": t_qp, "model_s": t_jac, "objective_initial_um2": phi0, "objective_um2": phi,
-               "criticality_um2": chis[-1][1] if chis else None, "criticality_history": chis,
-               "history": history},
+        r_m=r / UM,
+        gamma_m=gamma / UM,
+        objective=phi,
+        success=success,
+        status=status,
+        stats={
+            "iterations": it,
+            "rejected_steps": rejected,
+            "qp_iterations": qp_iter,
+            "solve_s": wall,
+            "qp_s": t_qp,
+            "model_s": t_jac,
+            "objective_initial_um2": phi0,
+            "objective_um2": phi,
+            "criticality_um2": chis[-1][1] if chis else None,
+            "criticality_history": chis,
+            "history": history,
+        },
     )
 
 

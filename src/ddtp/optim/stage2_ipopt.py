@@ -158,7 +158,9 @@ def _scored_history(ap: AxisProblem, recorder: _IterationRecorder) -> list[tuple
     di1, di2 = input_difference_operators(ap.n)
     out = []
     for (t, _), r in zip(recorder.history, recorder.inputs):
-        ok = np.all(np.abs(di1 @ r) <= ap.v_in_um * (1 + 1e-9) + 1e-9) and np.all(np.abs(di2 @ r) <= ap.a_in_um * (1 + 1e-9) + 1e-9)
+        ok = np.all(np.abs(di1 @ r) <= ap.v_in_um * (1 + 1e-9) + 1e-9) and np.all(
+            np.abs(di2 @ r) <= ap.a_in_um * (1 + 1e-9) + 1e-9
+        )
         g, _ = ap.gamma(r, jacobian=False)
         out.append((t, ap.merit(g, r) if ok else float("inf")))
     return out
@@ -173,7 +175,9 @@ def _scatter_jacobian(n: int, n_out: int, h: int, grad_w: ca.MX) -> ca.MX:
     pattern = sp.csc_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_out, n))
     pattern.sum_duplicates()
     pattern.sort_indices()
-    position = sp.csc_matrix((np.arange(1, pattern.nnz + 1, dtype=float), pattern.indices, pattern.indptr), shape=(n_out, n))
+    position = sp.csc_matrix(
+        (np.arange(1, pattern.nnz + 1, dtype=float), pattern.indices, pattern.indptr), shape=(n_out, n)
+    )
     nz = np.asarray(position[rows, cols]).ravel().astype(np.int64) - 1
     # vec(grad_w) is column-major: entry j + h k is window k's position j, the order of rows/cols
     scatter = sp.csc_matrix((np.ones(len(rows)), (nz, np.arange(len(rows)))), shape=(pattern.nnz, h * n_out))
@@ -191,7 +195,7 @@ class Stage2Nlp:
     f: ca.MX
     g: ca.MX
     r: ca.MX
-    gamma: ca.MX                                 # f_nlm(r), (n_out, 1)
+    gamma: ca.MX  # f_nlm(r), (n_out, 1)
     lbx: FloatArray
     ubx: FloatArray
     lbg: FloatArray
@@ -202,11 +206,15 @@ class Stage2Nlp:
         """x0 for the input r0: z = gamma(r0) and every slack at its optimum max(0, violation)."""
         g0 = np.asarray(ca.Function("gamma0", [self.r], [self.gamma])(r0_um), dtype=float).ravel()
         e0 = g0 - ap.target_um
-        parts = [r0_um] + ([g0] if self.formulation == "lifted" else []) + [
-            np.maximum(np.abs(e0) - ap.tol_um, 0.0),
-            np.maximum(np.abs(np.diff(g0)) - ap.v_out_um, 0.0),
-            np.maximum(np.abs(np.diff(g0, 2)) - ap.a_out_um, 0.0),
-        ]
+        parts = (
+            [r0_um]
+            + ([g0] if self.formulation == "lifted" else [])
+            + [
+                np.maximum(np.abs(e0) - ap.tol_um, 0.0),
+                np.maximum(np.abs(np.diff(g0)) - ap.v_out_um, 0.0),
+                np.maximum(np.abs(np.diff(g0, 2)) - ap.a_out_um, 0.0),
+            ]
+        )
         return np.concatenate(parts)
 
 
@@ -221,20 +229,20 @@ def build_nlp(ap: AxisProblem, formulation: str = "lifted", derivatives: str = "
     inf = np.inf
     net = casadi_network(ap.model)
     w_sym = ca.MX.sym("w", h, no)
-    gamma_w = net(w_sym)                                          # (1, no)
+    gamma_w = net(w_sym)  # (1, no)
     r = ca.MX.sym("r", n)
     s_t, s_v, s_a = ca.MX.sym("s_t", no), ca.MX.sym("s_v", nv), ca.MX.sym("s_a", na)
     z = ca.MX.sym("z", no) if formulation == "lifted" else None
     x = ca.vertcat(r, *([z] if z is not None else []), s_t, s_v, s_a)
     nx = x.size1()
-    idx = window_index(n, no, h)                                  # (no, h): row-major = columns of W
+    idx = window_index(n, no, h)  # (no, h): row-major = columns of W
     w = ca.reshape(r[idx.ravel().tolist()], h, no)
     gamma = ca.Function("gamma_of_windows", [w_sym], [gamma_w.T])(w)  # (no, 1)
 
     # f and g as functions of x and a stand-in gp for gamma(r): both are (at most) quadratic in
     # (x, gp) and g is linear, so all curvature the network could add is its own (zero a.e.)
     gp = ca.MX.sym("gamma", no)
-    y = z if z is not None else gp                                # the output the objective sees
+    y = z if z is not None else gp  # the output the objective sees
     e = y - ca.DM(ap.target_um)
     di1, di2 = input_difference_operators(n)
     e1 = sp.diags([-np.ones(nv), np.ones(nv)], [0, 1], shape=(nv, no), format="csc")
@@ -244,10 +252,14 @@ def build_nlp(ap: AxisProblem, formulation: str = "lifted", derivatives: str = "
     if ap.w_in > 0:  # the input smoothness term of ddtp.optim.stage2 (quadratic in r)
         f_e = f_e + ap.w_in * ca.sumsqr(ca.mtimes(ca.DM(di2), r))
     parts = [  # (expression, lower, upper)
-        (e - s_t, -inf, ap.tol_um), (e + s_t, -ap.tol_um, inf),
-        (d1y - s_v, -inf, ap.v_out_um), (d1y + s_v, -ap.v_out_um, inf),
-        (d2y - s_a, -inf, ap.a_out_um), (d2y + s_a, -ap.a_out_um, inf),
-        (ca.mtimes(ca.DM(di1), r), -ap.v_in_um, ap.v_in_um), (ca.mtimes(ca.DM(di2), r), -ap.a_in_um, ap.a_in_um),
+        (e - s_t, -inf, ap.tol_um),
+        (e + s_t, -ap.tol_um, inf),
+        (d1y - s_v, -inf, ap.v_out_um),
+        (d1y + s_v, -ap.v_out_um, inf),
+        (d2y - s_a, -inf, ap.a_out_um),
+        (d2y + s_a, -ap.a_out_um, inf),
+        (ca.mtimes(ca.DM(di1), r), -ap.v_in_um, ap.v_in_um),
+        (ca.mtimes(ca.DM(di2), r), -ap.a_in_um, ap.a_in_um),
     ]
     if z is not None:
         parts.insert(0, (z - gp, 0.0, 0.0))
@@ -272,21 +284,23 @@ def build_nlp(ap: AxisProblem, formulation: str = "lifted", derivatives: str = "
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g_e.size1())
         gf_x, gf_g = ca.gradient(f_e, x), ca.gradient(f_e, gp)
         grad_f, jac_g, hess = gf_x, ca.jacobian(g_e, x), ca.jacobian(gf_x, x)
-        if ca.depends_on(f_e, gp):                                # condensed: chain rule through J
+        if ca.depends_on(f_e, gp):  # condensed: chain rule through J
             grad_f = grad_f + ca.mtimes(jx.T, gf_g)
             cross = ca.mtimes(ca.jacobian(gf_x, gp), jx)
             hess = hess + cross + cross.T + ca.mtimes(ca.mtimes(jx.T, ca.jacobian(gf_g, gp)), jx)
-        jac_g = jac_g + ca.mtimes(ca.jacobian(g_e, gp), jx)      # g is linear in gp
+        jac_g = jac_g + ca.mtimes(ca.jacobian(g_e, gp), jx)  # g is linear in gp
         f_d, g_d, grad_f, jac_g, hess = ca.substitute([f_e, g_e, grad_f, jac_g, ca.triu(lam_f * hess)], [gp], [gamma_d])
         p = ca.MX.sym("p", 0)
         funcs = {
             "grad_f": ca.Function("nlp_grad_f", [x, p], [f_d, grad_f], ["x", "p"], ["f", "grad_f_x"]),
             "jac_g": ca.Function("nlp_jac_g", [x, p], [g_d, jac_g], ["x", "p"], ["g", "jac_g_x"]),
-            "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess],
-                                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+            "hess_lag": ca.Function(
+                "nlp_hess_l", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]
+            ),
         }
-    return Stage2Nlp(formulation=formulation, x=x, f=f, g=g, r=r, gamma=gamma, lbx=lbx, ubx=ubx,
-                     lbg=lbg, ubg=ubg, derivatives=funcs)
+    return Stage2Nlp(
+        formulation=formulation, x=x, f=f, g=g, r=r, gamma=gamma, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, derivatives=funcs
+    )
 
 
 def solve_axis_ipopt(
@@ -323,8 +337,13 @@ def solve_axis_ipopt(
         derivative_fns.pop("hess_lag", None)
     opts: dict[str, Any] = {
         "ipopt": {
-            "hessian_approximation": hessian, "linear_solver": "mumps", "print_level": 0, "tol": 1e-8,
-            "max_iter": int(max_iter), "max_cpu_time": float(max_cpu_time_s), "sb": "yes",
+            "hessian_approximation": hessian,
+            "linear_solver": "mumps",
+            "print_level": 0,
+            "tol": 1e-8,
+            "max_iter": int(max_iter),
+            "max_cpu_time": float(max_cpu_time_s),
+            "sb": "yes",
             "bound_relax_factor": 0.0,
             **(ipopt_options or {}),
         },
@@ -347,7 +366,11 @@ def solve_axis_ipopt(
     phi = ap.merit(g_torch, r_opt)
     g_ca = np.asarray(gamma_fn(r_opt), dtype=float).ravel()
     return AxisSolution(
-        r_m=r_opt / UM, gamma_m=g_torch / UM, objective=phi, success=status in _SUCCESS, status=status,
+        r_m=r_opt / UM,
+        gamma_m=g_torch / UM,
+        objective=phi,
+        success=status in _SUCCESS,
+        status=status,
         stats={
             "iterations": int(st.get("iter_count", -1)),
             "solve_s": solve_s,
@@ -357,11 +380,11 @@ def solve_axis_ipopt(
             "derivatives": derivatives,
             "objective_initial_um2": ap.merit(g_init, r0),
             "objective_um2": phi,
-            "objective_ipopt_um2": float(sol["f"]),     # slack form, float64 CasADi network
+            "objective_ipopt_um2": float(sol["f"]),  # slack form, float64 CasADi network
             "objective_casadi_merit_um2": ap.merit(g_ca, r_opt),
             "gamma_float32_vs_float64_um": float(np.max(np.abs(g_torch - g_ca))),
-            "history": _scored_history(ap, recorder),   # (wall s, the SQP's merit) per iterate: one scoring for both
-            "history_ipopt": recorder.history,          # (wall s, IPOPT's own f) per iterate
+            "history": _scored_history(ap, recorder),  # (wall s, the SQP's merit) per iterate: one scoring for both
+            "history_ipopt": recorder.history,  # (wall s, IPOPT's own f) per iterate
             "inf_pr": list(st.get("iterations", {}).get("inf_pr", [])),
             # where the time goes: CasADi's evaluations of the NLP's functions vs IPOPT itself
             **{f"{k[7:]}_s": float(v) for k, v in st.items() if k.startswith("t_wall_")},

@@ -19,8 +19,8 @@ from ddtp.errors import ConfigError
 from ddtp.geometry.contour import Contour
 from ddtp.model.ann import AxisANN
 from ddtp.optim.stage1 import Stage1Problem, Stage1Result, solve_stage1, surrogate_target
-from ddtp.parallel import process_map
 from ddtp.optim.stage2 import UM, Stage2Problem, Stage2Result, Stage2Settings, project_onto_input_limits, solve_stage2
+from ddtp.parallel import process_map
 from ddtp.sysid import LTIModel
 
 FloatArray = NDArray[np.float64]
@@ -32,12 +32,12 @@ class TwoStageResult:
 
     contour: Contour
     rate_hz: float
-    settle: int                  # samples of the held tail appended to r
+    settle: int  # samples of the held tail appended to r
     stage1: Stage1Result
-    xi_bar_m: FloatArray         # (M, 2) surrogate target (2.9)
-    r_stage1_m: FloatArray       # (M, 2) stage 1's input resampled at the rate (stage 2's start)
+    xi_bar_m: FloatArray  # (M, 2) surrogate target (2.9)
+    r_stage1_m: FloatArray  # (M, 2) stage 1's input resampled at the rate (stage 2's start)
     stage2: Stage2Result | None
-    wall_s: float = 0.0          # the whole of optimise(), set-up included
+    wall_s: float = 0.0  # the whole of optimise(), set-up included
 
     @property
     def duration_s(self) -> float:
@@ -55,14 +55,23 @@ class TwoStageResult:
 
     def summary(self) -> dict[str, Any]:
         out: dict[str, Any] = {
-            "duration_s": self.duration_s, "samples": len(self.xi_bar_m), "success": self.success,
-            "stage1_status": self.stage1.status, "stage1_iterations": self.stage1.stats["iterations"],
-            "stage1_solve_s": self.stage1.stats["solve_s"], "stage1_points": self.stage1.stats["n_points"],
+            "duration_s": self.duration_s,
+            "samples": len(self.xi_bar_m),
+            "success": self.success,
+            "stage1_status": self.stage1.status,
+            "stage1_iterations": self.stage1.stats["iterations"],
+            "stage1_solve_s": self.stage1.stats["solve_s"],
+            "stage1_points": self.stage1.stats["n_points"],
         }
         if self.stage2 is not None:
-            out.update({"stage2_status": self.stage2.status, "stage2_solve_s": self.stage2.stats["solve_s"],
-                        "stage2_objective_um2": self.stage2.objective,
-                        "stage2_iterations": {ax: a.stats["iterations"] for ax, a in zip("xy", self.stage2.axes)}})
+            out.update(
+                {
+                    "stage2_status": self.stage2.status,
+                    "stage2_solve_s": self.stage2.stats["solve_s"],
+                    "stage2_objective_um2": self.stage2.objective,
+                    "stage2_iterations": {ax: a.stats["iterations"] for ax, a in zip("xy", self.stage2.axes)},
+                }
+            )
         return out
 
 
@@ -76,8 +85,11 @@ def check_limits(cfg: OptimConfig, plant: PlantConfig) -> None:
     if not cfg.a_max_m_s2 > 0:
         raise ConfigError("optim.a_max_m_s2", f"must be > 0, got {cfg.a_max_m_s2}")
     if cfg.a_max_m_s2 > plant.limits.a_abs_max_m_s2:
-        raise ConfigError("optim.a_max_m_s2", f"{cfg.a_max_m_s2} m/s^2 exceeds the machine's absolute limit "
-                          f"{plant.limits.a_abs_max_m_s2} m/s^2 (plant.limits.a_abs_max_m_s2)")
+        raise ConfigError(
+            "optim.a_max_m_s2",
+            f"{cfg.a_max_m_s2} m/s^2 exceeds the machine's absolute limit "
+            f"{plant.limits.a_abs_max_m_s2} m/s^2 (plant.limits.a_abs_max_m_s2)",
+        )
 
 
 def workspace_of(plant: PlantConfig) -> tuple[float, float, float, float]:
@@ -85,26 +97,46 @@ def workspace_of(plant: PlantConfig) -> tuple[float, float, float, float]:
     return (w.x_min_m, w.x_max_m, w.y_min_m, w.y_max_m)
 
 
-def stage1_problem(contour: Contour, lti: LTIModel, cfg: OptimConfig, plant: PlantConfig,
-                   n_points: int | None = None) -> Stage1Problem:
+def stage1_problem(
+    contour: Contour, lti: LTIModel, cfg: OptimConfig, plant: PlantConfig, n_points: int | None = None
+) -> Stage1Problem:
     """(2.8) for ``contour``: N from the point spacing in tolerances, or ``n_points`` when given."""
     s1 = cfg.stage1
-    n = n_points if n_points is not None else int(np.ceil(contour.length / (s1.point_spacing_tolerances * cfg.tolerance_m))) + 1
+    n = (
+        n_points
+        if n_points is not None
+        else int(np.ceil(contour.length / (s1.point_spacing_tolerances * cfg.tolerance_m))) + 1
+    )
     return Stage1Problem(
-        contour=contour, model=lti, n_points=max(n, 8), a_max_m_s2=cfg.a_max_m_s2, v_max_m_s=cfg.v_max_m_s,
-        tolerance_m=cfg.tolerance_m, workspace_m=workspace_of(plant), initial_duration_s=1.0,
-        smoothness_weight=s1.smoothness_weight / max(n - 2, 1), rk4_substeps=s1.rk4_substeps,
+        contour=contour,
+        model=lti,
+        n_points=max(n, 8),
+        a_max_m_s2=cfg.a_max_m_s2,
+        v_max_m_s=cfg.v_max_m_s,
+        tolerance_m=cfg.tolerance_m,
+        workspace_m=workspace_of(plant),
+        initial_duration_s=1.0,
+        smoothness_weight=s1.smoothness_weight / max(n - 2, 1),
+        rk4_substeps=s1.rk4_substeps,
         input_a_max_m_s2=cfg.input_limit_margin * plant.limits.a_abs_max_m_s2,
-        tolerance_penalty=s1.tolerance_penalty, initial_slowdown=s1.initial_slowdown, end_condition=s1.end_condition, settle_s=cfg.settle_s,
+        tolerance_penalty=s1.tolerance_penalty,
+        initial_slowdown=s1.initial_slowdown,
+        end_condition=s1.end_condition,
+        settle_s=cfg.settle_s,
     )
 
 
 def stage2_settings(cfg: OptimConfig) -> Stage2Settings:
     s2 = cfg.stage2
     return Stage2Settings(
-        max_iterations=s2.max_iterations, tolerance_penalty=s2.tolerance_penalty, limit_penalty=s2.limit_penalty,
-        trust_radius_um=s2.trust_radius_um, osqp_eps_abs=s2.osqp_eps_abs, osqp_eps_rel=s2.osqp_eps_rel,
-        input_smoothness=s2.input_smoothness, jacobian_smoothing_um=s2.jacobian_smoothing_um,
+        max_iterations=s2.max_iterations,
+        tolerance_penalty=s2.tolerance_penalty,
+        limit_penalty=s2.limit_penalty,
+        trust_radius_um=s2.trust_radius_um,
+        osqp_eps_abs=s2.osqp_eps_abs,
+        osqp_eps_rel=s2.osqp_eps_rel,
+        input_smoothness=s2.input_smoothness,
+        jacobian_smoothing_um=s2.jacobian_smoothing_um,
         jacobian_samples=s2.jacobian_samples,
     )
 
@@ -123,8 +155,11 @@ def optimise(
     if models is not None:
         for m in models:
             if abs(m.spec.rate_hz - rate) > 1e-9:
-                raise ConfigError("model.rate_hz", f"the ANN {m.spec.name}/{m.spec.axis} runs at {m.spec.rate_hz} Hz, "
-                                  f"the machine's input at {rate} Hz")
+                raise ConfigError(
+                    "model.rate_hz",
+                    f"the ANN {m.spec.name}/{m.spec.axis} runs at {m.spec.rate_hz} Hz, "
+                    f"the machine's input at {rate} Hz",
+                )
     res1 = solve_stage1(stage1_problem(contour, lti, cfg, plant), {"ipopt.max_iter": cfg.stage1.max_iter})
     xi_bar = surrogate_target(contour, res1, rate)
     t = np.arange(len(xi_bar)) / rate
@@ -135,14 +170,29 @@ def optimise(
     res2 = None
     if models is not None:
         p2 = Stage2Problem(
-            target_m=xi_bar, r_init_m=r1, models=models, dt_s=1.0 / rate, tolerance_m=cfg.tolerance_m,
-            workspace_m=workspace_of(plant), v_max_m_s=cfg.v_max_m_s, a_max_m_s2=cfg.a_max_m_s2,
-            input_v_max_m_s=cfg.v_max_m_s, input_a_max_m_s2=cfg.input_limit_margin * plant.limits.a_abs_max_m_s2,
+            target_m=xi_bar,
+            r_init_m=r1,
+            models=models,
+            dt_s=1.0 / rate,
+            tolerance_m=cfg.tolerance_m,
+            workspace_m=workspace_of(plant),
+            v_max_m_s=cfg.v_max_m_s,
+            a_max_m_s2=cfg.a_max_m_s2,
+            input_v_max_m_s=cfg.v_max_m_s,
+            input_a_max_m_s2=cfg.input_limit_margin * plant.limits.a_abs_max_m_s2,
             tail=settle,
         )
         res2 = solve_stage2(p2, stage2_settings(cfg))
-    return TwoStageResult(contour=contour, rate_hz=rate, settle=settle, stage1=res1, xi_bar_m=xi_bar,
-                          r_stage1_m=r1, stage2=res2, wall_s=time.perf_counter() - t0)
+    return TwoStageResult(
+        contour=contour,
+        rate_hz=rate,
+        settle=settle,
+        stage1=res1,
+        xi_bar_m=xi_bar,
+        r_stage1_m=r1,
+        stage2=res2,
+        wall_s=time.perf_counter() - t0,
+    )
 
 
 def optimise_many(
@@ -163,7 +213,9 @@ def optimise_many(
     return out
 
 
-def _optimise_case(args: tuple[Contour, LTIModel, tuple[AxisANN, AxisANN] | None, OptimConfig, PlantConfig]) -> TwoStageResult:
+def _optimise_case(
+    args: tuple[Contour, LTIModel, tuple[AxisANN, AxisANN] | None, OptimConfig, PlantConfig],
+) -> TwoStageResult:
     return optimise(*args)
 
 

@@ -74,55 +74,108 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         res1 = solve_stage1(stage1_problem(contours[shape], lti, oc, cfg.plant), {"ipopt.max_iter": oc.stage1.max_iter})
         xi_bar = surrogate_target(contours[shape], res1, rate)
         t = np.arange(len(xi_bar)) / rate
-        r1 = project_input(np.column_stack([np.interp(t, res1.t_s, res1.r_m[:, j]) for j in range(2)]), rate, oc, cfg.plant)
-        p2 = Stage2Problem(xi_bar, r1, models, 1.0 / rate, oc.tolerance_m, workspace_of(cfg.plant), oc.v_max_m_s,
-                           oc.a_max_m_s2, oc.v_max_m_s, oc.input_limit_margin * cfg.plant.limits.a_abs_max_m_s2,
-                           tail=int(round(oc.settle_s * rate)))
-        instances[shape] = {"M": len(xi_bar), "tail": p2.tail, "stage1_T_s": res1.duration_s, "stage1_status": res1.status}
+        r1 = project_input(
+            np.column_stack([np.interp(t, res1.t_s, res1.r_m[:, j]) for j in range(2)]), rate, oc, cfg.plant
+        )
+        p2 = Stage2Problem(
+            xi_bar,
+            r1,
+            models,
+            1.0 / rate,
+            oc.tolerance_m,
+            workspace_of(cfg.plant),
+            oc.v_max_m_s,
+            oc.a_max_m_s2,
+            oc.v_max_m_s,
+            oc.input_limit_margin * cfg.plant.limits.a_abs_max_m_s2,
+            tail=int(round(oc.settle_s * rate)),
+        )
+        instances[shape] = {
+            "M": len(xi_bar),
+            "tail": p2.tail,
+            "stage1_T_s": res1.duration_s,
+            "stage1_status": res1.status,
+        }
         for axis, ap in zip("xy", axis_problems(p2, settings)):
             jobs += [((shape, axis), label, ap) for label in SOLVERS]
     # every solve in a worker of its own (one core each; ddtp.parallel), the solvers of one instance side by side
-    sols = process_map(call, [(solve_with, (label, ap, settings, cfg.benchmarks.ipopt_max_cpu_s)) for _, label, ap in jobs],
-                       cfg.workers)
-    for (shape, axis) in dict.fromkeys(key for key, _, _ in jobs):
+    sols = process_map(
+        call,
+        [(solve_with, (label, ap, settings, cfg.benchmarks.ipopt_max_cpu_s)) for _, label, ap in jobs],
+        cfg.workers,
+    )
+    for shape, axis in dict.fromkeys(key for key, _, _ in jobs):
         mine = {label: sol for (key, label, _), sol in zip(jobs, sols) if key == (shape, axis)}
-        runs = [SolverRun(name, s.objective, s.status, int(s.stats.get("iterations", -1)), s.stats["solve_s"],
-                          s.stats.get("history", [])) for name, s in mine.items()]
+        runs = [
+            SolverRun(
+                name,
+                s.objective,
+                s.status,
+                int(s.stats.get("iterations", -1)),
+                s.stats["solve_s"],
+                s.stats.get("history", []),
+            )
+            for name, s in mine.items()
+        ]
         for row in compare(runs, reference=OURS, tolerance=bc.tolerance):
             chi = mine[row["solver"]].stats.get("criticality_um2")
             rows.append({"shape": shape, "axis": axis, **row, "criticality_um2": chi})
-        print(f"bench_stage2 {shape} {axis}: " + "; ".join(f"{r['solver']} {r['objective']:.0f} ({r['status']})"
-                                                         for r in rows[-3:]), flush=True)
-    table = [{
-        "shape": r["shape"], "axis": r["axis"], "solver": r["solver"], "best objective µm²": r["best_objective"],
-        "objective µm²": r["objective"], "gap %": r["gap_pct"], "status": r["status"], "iterations": r["iterations"],
-        "wall s": r["wall_s"], f"time to within {100 * bc.tolerance:g} % of best, s": r["time_to_best_s"],
-        "vs ours": r["time_vs_reference"]} for r in rows]
+        print(
+            f"bench_stage2 {shape} {axis}: "
+            + "; ".join(f"{r['solver']} {r['objective']:.0f} ({r['status']})" for r in rows[-3:]),
+            flush=True,
+        )
+    table = [
+        {
+            "shape": r["shape"],
+            "axis": r["axis"],
+            "solver": r["solver"],
+            "best objective µm²": r["best_objective"],
+            "objective µm²": r["objective"],
+            "gap %": r["gap_pct"],
+            "status": r["status"],
+            "iterations": r["iterations"],
+            "wall s": r["wall_s"],
+            f"time to within {100 * bc.tolerance:g} % of best, s": r["time_to_best_s"],
+            "vs ours": r["time_vs_reference"],
+        }
+        for r in rows
+    ]
     ours = [r for r in rows if r["solver"] == OURS]
     theirs = [r for r in rows if r["solver"] != OURS]
     worst_gap = max(r["gap_pct"] for r in ours)
     speedups = [r["time_vs_reference"] for r in theirs if r["time_vs_reference"] is not None]
     not_reached = sum(r["time_to_best_s"] is None for r in theirs)
-    summary = {"instances": instances, "rows": rows, "ipopt_max_cpu_s": cfg.benchmarks.ipopt_max_cpu_s,
-               "ours_worst_gap_pct": worst_gap, "min_speedup": min(speedups) if speedups else None,
-               "ipopt_not_reached": not_reached,
-               "cpu": platform.processor() or platform.machine(),
-               "torch_threads": max(1, cores() // worker_count(len(jobs), cfg.workers))}
-    text = "\n".join([
-        f"# Stage 2 (2.10): our Gauss-Newton SQP against IPOPT ({bc.report})",
-        "",
-        f"Shapes {', '.join(bc.shapes)} at a_max = {bc.a_max_m_s2:g} m/s², both axes, ANN `{oc.results.ann}`; same start "
-        f"(stage 1's input), same instance, every iterate scored by one function (the exact-penalty merit of the torch "
-        f"network); IPOPT stopped after {cfg.benchmarks.ipopt_max_cpu_s:g} s of CPU per solve; {summary['torch_threads']} "
-        f"torch thread(s) per solve, each solve in a process of its own, {summary['cpu']}.  Generated by `python stages/bench_stage2.py` (profile `{cfg.profile_name}`).",
-        "",
-        f"Ours ends within {worst_gap:.2f} % of the best objective any solver reached, on every instance and axis; "
-        + (f"IPOPT needs at least {min(speedups):.1f}x our time to come within {100 * bc.tolerance:g} % of it"
-           if speedups else "IPOPT never comes within the tolerance")
-        + (f" ({not_reached} of {len(theirs)} IPOPT runs never do)." if not_reached else "."),
-        "",
-        markdown_table(table, list(table[0].keys()), digits=2),
-    ])
+    summary = {
+        "instances": instances,
+        "rows": rows,
+        "ipopt_max_cpu_s": cfg.benchmarks.ipopt_max_cpu_s,
+        "ours_worst_gap_pct": worst_gap,
+        "min_speedup": min(speedups) if speedups else None,
+        "ipopt_not_reached": not_reached,
+        "cpu": platform.processor() or platform.machine(),
+        "torch_threads": max(1, cores() // worker_count(len(jobs), cfg.workers)),
+    }
+    text = "\n".join(
+        [
+            f"# Stage 2 (2.10): our Gauss-Newton SQP against IPOPT ({bc.report})",
+            "",
+            f"Shapes {', '.join(bc.shapes)} at a_max = {bc.a_max_m_s2:g} m/s², both axes, ANN `{oc.results.ann}`; same start "
+            f"(stage 1's input), same instance, every iterate scored by one function (the exact-penalty merit of the torch "
+            f"network); IPOPT stopped after {cfg.benchmarks.ipopt_max_cpu_s:g} s of CPU per solve; {summary['torch_threads']} "
+            f"torch thread(s) per solve, each solve in a process of its own, {summary['cpu']}.  Generated by `python stages/bench_stage2.py` (profile `{cfg.profile_name}`).",
+            "",
+            f"Ours ends within {worst_gap:.2f} % of the best objective any solver reached, on every instance and axis; "
+            + (
+                f"IPOPT needs at least {min(speedups):.1f}x our time to come within {100 * bc.tolerance:g} % of it"
+                if speedups
+                else "IPOPT never comes within the tolerance"
+            )
+            + (f" ({not_reached} of {len(theirs)} IPOPT runs never do)." if not_reached else "."),
+            "",
+            markdown_table(table, list(table[0].keys()), digits=2),
+        ]
+    )
     name = bc.report
     write_text(ctx.out(cfg.paths.reports_dir) / f"{name}.md", text + "\n")
     write_json(ctx.out(cfg.paths.metrics_dir) / f"{name}.json", summary)

@@ -29,9 +29,9 @@ from ddtp.config.schema import Config
 from ddtp.errors import DataError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.geometry.store import load_contours
+from ddtp.io import read_json, write_json, write_text
 from ddtp.optim.stage1 import solve_stage1
 from ddtp.optim.two_stage import stage1_problem
-from ddtp.io import read_json, write_json, write_text
 from ddtp.pipeline.train import checkpoint_dir
 from ddtp.plant import StageTwin
 from ddtp.reports import markdown_table
@@ -58,8 +58,15 @@ def time_twin(cfg: Config, inputs: TrajectorySet) -> list[dict[str, Any]]:
             twin.run(batch, rng, batch_size=b)
         wall = time.perf_counter() - t0
         sim = b * n / rate
-        rows.append({"batch size": b, "trajectory-s simulated": sim, "wall s": wall, "trajectory-s per s": sim / wall,
-                     "µs per control step": wall / (n * twin.substeps) * 1e6})
+        rows.append(
+            {
+                "batch size": b,
+                "trajectory-s simulated": sim,
+                "wall s": wall,
+                "trajectory-s per s": sim / wall,
+                "µs per control step": wall / (n * twin.substeps) * 1e6,
+            }
+        )
     return rows
 
 
@@ -74,10 +81,19 @@ def time_stage1(cfg: Config, ctx: StageContext) -> list[dict[str, Any]]:
     rows = []
     for n in b.points:
         t0 = time.perf_counter()
-        res = solve_stage1(stage1_problem(contours[b.shape], lti, oc, cfg.plant, n_points=n),
-                           {"ipopt.max_iter": oc.stage1.max_iter})
-        rows.append({"N": n, "T s": res.duration_s, "IPOPT iterations": res.stats["iterations"],
-                     "IPOPT s": res.stats["solve_s"], "total s": time.perf_counter() - t0, "status": res.status})
+        res = solve_stage1(
+            stage1_problem(contours[b.shape], lti, oc, cfg.plant, n_points=n), {"ipopt.max_iter": oc.stage1.max_iter}
+        )
+        rows.append(
+            {
+                "N": n,
+                "T s": res.duration_s,
+                "IPOPT iterations": res.stats["iterations"],
+                "IPOPT s": res.stats["solve_s"],
+                "total s": time.perf_counter() - t0,
+                "status": res.status,
+            }
+        )
     return rows
 
 
@@ -93,12 +109,20 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     # both axes' networks have the same products: the roofline is the better of the two measurements (each
     # worker measured it while the other did whatever it did then; the two logical CPUs may share a core)
     roof = max(train[ax]["roofline_samples_per_s"] for ax in ("x", "y"))
-    train_rows = [{"axis": ax, "device": train["device"], "windows per epoch": train[ax]["train_windows"],
-                   "epochs": train[ax]["epochs"], "samples per s": train[ax]["samples_per_s"],
-                   "roofline measured beside it": train[ax]["roofline_samples_per_s"],
-                   "% of the roofline (best of both)": 100.0 * train[ax]["samples_per_s"] / roof,
-                   "s per epoch": train[ax]["epoch_s"],
-                   "best validation σ [µm]": train[ax]["best_val_sigma_um"]} for ax in ("x", "y")]
+    train_rows = [
+        {
+            "axis": ax,
+            "device": train["device"],
+            "windows per epoch": train[ax]["train_windows"],
+            "epochs": train[ax]["epochs"],
+            "samples per s": train[ax]["samples_per_s"],
+            "roofline measured beside it": train[ax]["roofline_samples_per_s"],
+            "% of the roofline (best of both)": 100.0 * train[ax]["samples_per_s"] / roof,
+            "s per epoch": train[ax]["epoch_s"],
+            "best validation σ [µm]": train[ax]["best_val_sigma_um"],
+        }
+        for ax in ("x", "y")
+    ]
     stage1_rows = time_stage1(cfg, ctx)
     lines = [
         "# Benchmarks",
@@ -141,11 +165,15 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     ]
     out = ctx.out(cfg.paths.reports_dir) / "benchmarks.md"
     write_text(out, "\n".join(lines) + "\n")
-    metrics = {"twin": twin_rows, "twin_speed_experiments": exp["twin_speed_traj_s_per_s"], "n4sid_s": sysid["n4sid_s"],
-               "train_samples_per_s": {ax: train[ax]["samples_per_s"] for ax in ("x", "y")},
-               "train_epoch_s": {ax: train[ax]["epoch_s"] for ax in ("x", "y")},
-               "train_roofline_pct": {ax: r["% of the roofline (best of both)"] for ax, r in zip(("x", "y"), train_rows)},
-               "stage1": stage1_rows}
+    metrics = {
+        "twin": twin_rows,
+        "twin_speed_experiments": exp["twin_speed_traj_s_per_s"],
+        "n4sid_s": sysid["n4sid_s"],
+        "train_samples_per_s": {ax: train[ax]["samples_per_s"] for ax in ("x", "y")},
+        "train_epoch_s": {ax: train[ax]["epoch_s"] for ax in ("x", "y")},
+        "train_roofline_pct": {ax: r["% of the roofline (best of both)"] for ax, r in zip(("x", "y"), train_rows)},
+        "stage1": stage1_rows,
+    }
     metrics_file = ctx.out(cfg.paths.metrics_dir) / "benchmarks.json"
     write_json(metrics_file, metrics)
     with stage_run(cfg, ctx) as log:
@@ -153,8 +181,10 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.metrics({"n4sid_s": sysid["n4sid_s"], "train_samples_per_s_x": train["x"]["samples_per_s"]})
         log.artifact(out)
     best = max(twin_rows, key=lambda r: r["trajectory-s per s"])
-    print(f"benchmarks: twin {best['trajectory-s per s']:.0f} trajectory-s per s (batch {best['batch size']}), "
-          f"n4sid {sysid['n4sid_s']:.2f} s, training {train['x']['samples_per_s']:.0f} samples/s -> {out.relative_to(ctx.out_root)}")
+    print(
+        f"benchmarks: twin {best['trajectory-s per s']:.0f} trajectory-s per s (batch {best['batch size']}), "
+        f"n4sid {sysid['n4sid_s']:.2f} s, training {train['x']['samples_per_s']:.0f} samples/s -> {out.relative_to(ctx.out_root)}"
+    )
     return metrics
 
 
@@ -168,18 +198,40 @@ def _optimisation_section(cfg: Config, mdir: Any) -> list[str]:
         m = read_json(mdir / f"ch2_results_{tag(a)}.json")
         for shape, c in m["cases"].items():
             it = c.get("stage2_iterations", {})
-            rows.append({"shape": shape, "a_max": f"{a:g}", "stage 1 points N": c["stage1_points"],
-                         "stage 1 iterations": c["stage1_iterations"], "stage 1 s": c["stage1_solve_s"],
-                         "stage 2 samples M": c["samples"], "stage 2 iterations x / y": f"{it.get('x')} / {it.get('y')}",
-                         "stage 2 s": c.get("stage2_solve_s"), "converged": "yes" if c["success"] else "no"})
+            rows.append(
+                {
+                    "shape": shape,
+                    "a_max": f"{a:g}",
+                    "stage 1 points N": c["stage1_points"],
+                    "stage 1 iterations": c["stage1_iterations"],
+                    "stage 1 s": c["stage1_solve_s"],
+                    "stage 2 samples M": c["samples"],
+                    "stage 2 iterations x / y": f"{it.get('x')} / {it.get('y')}",
+                    "stage 2 s": c.get("stage2_solve_s"),
+                    "converged": "yes" if c["success"] else "no",
+                }
+            )
     b = read_json(mdir / f"{cfg.benchmarks.stage2.report}.json")
     tol = 100 * cfg.benchmarks.stage2.tolerance
-    brows = [{"shape": r["shape"], "axis": r["axis"], "solver": r["solver"], "objective µm²": r["objective"],
-              "gap to best %": r["gap_pct"], "status": r["status"], "wall s": r["wall_s"],
-              f"time to within {tol:g} % of best, s": r["time_to_best_s"], "vs ours": r["time_vs_reference"]}
-             for r in b["rows"]]
-    speed = (f"IPOPT needs at least {b['min_speedup']:.1f}x our time to come within {tol:g} % of the best objective"
-             if b["min_speedup"] is not None else f"IPOPT never comes within {tol:g} % of the best objective")
+    brows = [
+        {
+            "shape": r["shape"],
+            "axis": r["axis"],
+            "solver": r["solver"],
+            "objective µm²": r["objective"],
+            "gap to best %": r["gap_pct"],
+            "status": r["status"],
+            "wall s": r["wall_s"],
+            f"time to within {tol:g} % of best, s": r["time_to_best_s"],
+            "vs ours": r["time_vs_reference"],
+        }
+        for r in b["rows"]
+    ]
+    speed = (
+        f"IPOPT needs at least {b['min_speedup']:.1f}x our time to come within {tol:g} % of the best objective"
+        if b["min_speedup"] is not None
+        else f"IPOPT never comes within {tol:g} % of the best objective"
+    )
     return [
         "",
         "## Two-stage optimisation per shape (ch2_results)",
@@ -200,7 +252,7 @@ def _optimisation_section(cfg: Config, mdir: Any) -> list[str]:
     ]
 
 
-ILC_TIMED = ("sim_models", "sim_inits", "sim_stepsize", "twin_inits")   # the campaigns at N = 314
+ILC_TIMED = ("sim_models", "sim_inits", "sim_stepsize", "twin_inits")  # the campaigns at N = 314
 
 
 def _ilc_section(cfg: Config, mdir: Any) -> list[str]:
@@ -221,12 +273,21 @@ def _ilc_section(cfg: Config, mdir: Any) -> list[str]:
         m = meta[name]
         step = [r["step_s_median"] * 1e3 for r in runs]
         trial = [(r["wall_s"] - r["step_s_median"] * (r["trials"] - 1)) / r["trials"] * 1e3 for r in runs]
-        rows.append({"campaign": name, "process": m["process"], "N": m["samples"], "gradient model": grad, "runs": len(runs),
-                     "Jacobian ms": float(np.median([r["jacobian_s_median"] * 1e3 for r in runs])),
-                     "QP ms": float(np.median([r["qp_s_median"] * 1e3 for r in runs])),
-                     "Jacobian + QP ms": float(np.median(step)), "slowest run ms": float(max(step)),
-                     "OSQP iterations": float(np.median([r["qp_iterations_median"] for r in runs])),
-                     "trial (process) ms": float(np.median(trial))})
+        rows.append(
+            {
+                "campaign": name,
+                "process": m["process"],
+                "N": m["samples"],
+                "gradient model": grad,
+                "runs": len(runs),
+                "Jacobian ms": float(np.median([r["jacobian_s_median"] * 1e3 for r in runs])),
+                "QP ms": float(np.median([r["qp_s_median"] * 1e3 for r in runs])),
+                "Jacobian + QP ms": float(np.median(step)),
+                "slowest run ms": float(max(step)),
+                "OSQP iterations": float(np.median([r["qp_iterations_median"] for r in runs])),
+                "trial (process) ms": float(np.median(trial)),
+            }
+        )
     if not rows:
         return []
     return [
@@ -241,10 +302,20 @@ def _ilc_section(cfg: Config, mdir: Any) -> list[str]:
         "",
         markdown_table(rows, list(rows[0].keys()), digits=1),
         "Target: Jacobian + QP under 100 ms for N = 314 on 2 cores. "
-        + (("Missed by: " + "; ".join(f"{r['campaign']} {r['gradient model']} (median {r['Jacobian + QP ms']:.0f} ms, "
-                                     f"slowest run {r['slowest run ms']:.0f} ms)" for r in rows
-                                     if max(r["Jacobian + QP ms"], r["slowest run ms"]) > 100) + ".")
-           if any(max(r["Jacobian + QP ms"], r["slowest run ms"]) > 100 for r in rows) else "Met by every run."),
+        + (
+            (
+                "Missed by: "
+                + "; ".join(
+                    f"{r['campaign']} {r['gradient model']} (median {r['Jacobian + QP ms']:.0f} ms, "
+                    f"slowest run {r['slowest run ms']:.0f} ms)"
+                    for r in rows
+                    if max(r["Jacobian + QP ms"], r["slowest run ms"]) > 100
+                )
+                + "."
+            )
+            if any(max(r["Jacobian + QP ms"], r["slowest run ms"]) > 100 for r in rows)
+            else "Met by every run."
+        ),
     ]
 
 
@@ -256,8 +327,15 @@ def time_fusion(cfg: Config, chunk: int = 100_000, repeats: int = 3) -> dict[str
     from ddtp.drone.fusion import HeightGrid
 
     m = cfg.drone.map
-    grid = HeightGrid.over((0.0, 30.0, 0.0, 32.0), m.spacing_m, mu0_m=m.prior_mean_m, sigma0_m=m.prior_sigma_m,
-                           lengthscale_m=m.lengthscale_m, sigma_t=0.2, cutoff=m.cutoff)
+    grid = HeightGrid.over(
+        (0.0, 30.0, 0.0, 32.0),
+        m.spacing_m,
+        mu0_m=m.prior_mean_m,
+        sigma0_m=m.prior_sigma_m,
+        lengthscale_m=m.lengthscale_m,
+        sigma_t=0.2,
+        cutoff=m.cutoff,
+    )
     rng = np.random.default_rng(0)
     pts = np.column_stack([rng.uniform(0, 30, chunk), rng.uniform(0, 32, chunk), rng.normal(0.3, 0.2, chunk)])
     var = rng.uniform(1e-4, 1e-3, chunk)
@@ -267,8 +345,13 @@ def time_fusion(cfg: Config, chunk: int = 100_000, repeats: int = 3) -> dict[str
         t0 = time.perf_counter()
         pairs = grid.update(pts, var)
         best = min(best, time.perf_counter() - t0)
-    return {"measurements": chunk, "grid_points": len(grid.mu), "pairs_per_measurement": pairs / chunk,
-            "measurements_per_s": chunk / best, "s": best}
+    return {
+        "measurements": chunk,
+        "grid_points": len(grid.mu),
+        "pairs_per_measurement": pairs / chunk,
+        "measurements_per_s": chunk / best,
+        "s": best,
+    }
 
 
 def _drone_section(cfg: Config, mdir: Any) -> list[str]:
@@ -281,11 +364,25 @@ def _drone_section(cfg: Config, mdir: Any) -> list[str]:
             continue
         m = read_json(path)
         ps = m["per_seed"]
-        med = {k: float(np.median([q["timings_s"][k] for q in ps])) for k in ("wall", "plan", "fly", "scan", "fuse", "gp")}
-        rows.append({"planner": p, "flights": len(ps), "steps": m["steps"], "flown s": float(np.median([q["flight_s"] for q in ps])),
-                     "LiDAR returns": float(np.median([q["samples"] for q in ps])), "whole flight s": med["wall"],
-                     "plan s": med["plan"], "twin s": med["fly"], "ray cast s": med["scan"], "fusion s": med["fuse"],
-                     "GP + volume s": med["gp"], "fusion returns per s": m["fusion_measurements_per_s"]})
+        med = {
+            k: float(np.median([q["timings_s"][k] for q in ps])) for k in ("wall", "plan", "fly", "scan", "fuse", "gp")
+        }
+        rows.append(
+            {
+                "planner": p,
+                "flights": len(ps),
+                "steps": m["steps"],
+                "flown s": float(np.median([q["flight_s"] for q in ps])),
+                "LiDAR returns": float(np.median([q["samples"] for q in ps])),
+                "whole flight s": med["wall"],
+                "plan s": med["plan"],
+                "twin s": med["fly"],
+                "ray cast s": med["scan"],
+                "fusion s": med["fuse"],
+                "GP + volume s": med["gp"],
+                "fusion returns per s": m["fusion_measurements_per_s"],
+            }
+        )
     lines = [
         "",
         "## Chapter 4: fusion and flights (drone_flight)",

@@ -24,8 +24,8 @@ from ddtp.config.schema import Config  # noqa: E402
 from ddtp.errors import DataError  # noqa: E402
 from ddtp.geometry.store import load_contours  # noqa: E402
 from ddtp.model.ann import AxisANN  # noqa: E402
-from ddtp.names import a_max_tag as tag  # noqa: E402
 from ddtp.names import CH2_GROUPS as GROUPS  # noqa: E402
+from ddtp.names import a_max_tag as tag  # noqa: E402
 from ddtp.plotting.chapter2 import _save, fig_deviation_speed, fig_xy_detail  # noqa: E402
 from ddtp.tracking import stage_run  # noqa: E402
 
@@ -52,17 +52,33 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     mu = oc.tolerance_m
     if "letter_r/optimised/gamma" in data[a1]:
         c = contours["letter_r"]
-        fig_xy_detail(c, _outputs(data[a1], "letter_r"), mu, f"Fig. 2.8: letter r, a_max {a1:g} m/s², on the twin",
-                      figs / "fig_2_8_letter_r.png")
-        fig_deviation_speed(c, _outputs(data[a1], "letter_r"), float(cfg.plant.input_rate_hz),
-                            f"Fig. 2.10: letter r, a_max {a1:g} m/s², on the twin", figs / "fig_2_10_letter_r.png")
+        fig_xy_detail(
+            c,
+            _outputs(data[a1], "letter_r"),
+            mu,
+            f"Fig. 2.8: letter r, a_max {a1:g} m/s², on the twin",
+            figs / "fig_2_8_letter_r.png",
+        )
+        fig_deviation_speed(
+            c,
+            _outputs(data[a1], "letter_r"),
+            float(cfg.plant.input_rate_hz),
+            f"Fig. 2.10: letter r, a_max {a1:g} m/s², on the twin",
+            figs / "fig_2_10_letter_r.png",
+        )
         written += ["fig_2_8_letter_r.png", "fig_2_10_letter_r.png"]
     if "airfoil/optimised/gamma" in data[a_hi]:
         c = contours["airfoil"]
         te = c.vertices[np.argmax(c.vertices[:, 0])]  # the trailing edge: the largest x
-        fig_xy_detail(c, _outputs(data[a_hi], "airfoil"), mu, f"Fig. 2.9: airfoil, a_max {a_hi:g} m/s² (thesis: 2), on the twin; "
-                      f"detail at the trailing edge ({te[0] * 1e3:.1f}, {te[1] * 1e3:.1f}) mm",
-                      figs / "fig_2_9_airfoil.png", centre_m=te)
+        fig_xy_detail(
+            c,
+            _outputs(data[a_hi], "airfoil"),
+            mu,
+            f"Fig. 2.9: airfoil, a_max {a_hi:g} m/s² (thesis: 2), on the twin; "
+            f"detail at the trailing edge ({te[0] * 1e3:.1f}, {te[1] * 1e3:.1f}) mm",
+            figs / "fig_2_9_airfoil.png",
+            centre_m=te,
+        )
         written.append("fig_2_9_airfoil.png")
     # Fig. 2.6 over the a_max sweep: the ANN's prediction sigma on the optimised inputs, on the twin
     expect = {"history": cfg.model.history, "rate_hz": float(cfg.plant.input_rate_hz)}
@@ -76,10 +92,16 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         for a in sweep:
             path = res_dir / f"{tag(a)}.npz"
             if not path.is_file():
-                raise DataError(path, f"missing: run ch2_results at optim.a_max_m_s2={a:g} first (optim.tradeoff.a_max)")
+                raise DataError(
+                    path, f"missing: run ch2_results at optim.a_max_m_s2={a:g} first (optim.tradeoff.a_max)"
+                )
             npz = np.load(path)
-            errs = [npz[f"{n}/optimised/gamma"][:, k] - models[k].predict([npz[f"{n}/optimised/r"][:, k]])[0]
-                    for n in names if f"{n}/optimised/r" in npz for k in range(2)]
+            errs = [
+                npz[f"{n}/optimised/gamma"][:, k] - models[k].predict([npz[f"{n}/optimised/r"][:, k]])[0]
+                for n in names
+                if f"{n}/optimised/r" in npz
+                for k in range(2)
+            ]
             sig.append(float(np.std(np.concatenate(errs)) * 1e6) if errs else float("nan"))
             sigmas[f"{group}_ann_sigma_um_a_max_{a:g}"] = sig[-1]
         if not all(np.isnan(sig)):

@@ -36,8 +36,8 @@ from ddtp.geometry.kinematics import time_optimal_profile
 from ddtp.geometry.references import constant_speed, from_profile
 from ddtp.geometry.store import load_contours
 from ddtp.io import atomic_path, write_json
-from ddtp.names import a_max_tag as tag
 from ddtp.model.ann import AxisANN
+from ddtp.names import a_max_tag as tag
 from ddtp.optim.two_stage import hold, optimise_many, project_input
 from ddtp.plant import StageTwin
 from ddtp.sysid import LTIModel
@@ -70,12 +70,20 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         inputs = {
             "optimised": res.r_m,
             "stage1": hold(res.r_stage1_m, res.settle),
-            "baseline": hold(project_input(constant_speed(contour, res.duration_s, rate), rate, oc, cfg.plant), res.settle),
+            "baseline": hold(
+                project_input(constant_speed(contour, res.duration_s, rate), rate, oc, cfg.plant), res.settle
+            ),
             "kinematic": hold(from_profile(contour, prof, rate), res.settle),
         }
         outs = twin.run(list(inputs.values()), rng, names=[f"{name} {k}" for k in inputs])
-        case: dict[str, Any] = {"duration_s": res.duration_s, "kinematic_duration_s": prof.duration, "solve_s": wall,
-                                **res.summary(), "twin_um": {}, "predicted_um": {}}
+        case: dict[str, Any] = {
+            "duration_s": res.duration_s,
+            "kinematic_duration_s": prof.duration,
+            "solve_s": wall,
+            **res.summary(),
+            "twin_um": {},
+            "predicted_um": {},
+        }
         for (kind, r), g in zip(inputs.items(), outs):
             case["twin_um"][kind] = deviation_norms(contour, g).as_um()
             traces[f"{name}/{kind}/r"] = r
@@ -84,8 +92,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         case["predicted_um"]["optimised"] = deviation_norms(contour, res.stage2.gamma_m).as_um()
         # the ANN's prediction error on the optimised input it produced (Fig. 2.6: sigma vs a_max)
         r_opt, g_opt = inputs["optimised"], outs[0]
-        case["ann_sigma_um"] = {ax: float(np.std(g_opt[:, k] - models[k].predict([r_opt[:, k]])[0]) * 1e6)
-                                for k, ax in enumerate("xy")}
+        case["ann_sigma_um"] = {
+            ax: float(np.std(g_opt[:, k] - models[k].predict([r_opt[:, k]])[0]) * 1e6) for k, ax in enumerate("xy")
+        }
         base, opt = case["twin_um"]["baseline"], case["twin_um"]["optimised"]
         case["improvement_pct"] = {k: 100.0 * (1.0 - opt[k] / base[k]) for k in base}
         traces[f"{name}/xi_bar"] = res.xi_bar_m
@@ -93,11 +102,18 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         traces[f"{name}/duration_s"] = np.array(res.duration_s)
         traces[f"{name}/kinematic_duration_s"] = np.array(prof.duration)
         cases[name] = case
-        print(f"{name} a_max {oc.a_max_m_s2:g}: T {res.duration_s:.3f} s; L2 optimised {opt['L2_um']:.1f}, "
-              f"baseline {base['L2_um']:.1f}, stage 1 {case['twin_um']['stage1']['L2_um']:.1f} um; "
-              f"{wall:.1f} s; {res.stage1.status}; {res.stage2.status}")
-    metrics = {"a_max_m_s2": oc.a_max_m_s2, "model": oc.results.ann, "cases": cases, "optimise_wall_s": wall_all,
-               "all_improve": all(v > 0 for c in cases.values() for v in c["improvement_pct"].values())}
+        print(
+            f"{name} a_max {oc.a_max_m_s2:g}: T {res.duration_s:.3f} s; L2 optimised {opt['L2_um']:.1f}, "
+            f"baseline {base['L2_um']:.1f}, stage 1 {case['twin_um']['stage1']['L2_um']:.1f} um; "
+            f"{wall:.1f} s; {res.stage1.status}; {res.stage2.status}"
+        )
+    metrics = {
+        "a_max_m_s2": oc.a_max_m_s2,
+        "model": oc.results.ann,
+        "cases": cases,
+        "optimise_wall_s": wall_all,
+        "all_improve": all(v > 0 for c in cases.values() for v in c["improvement_pct"].values()),
+    }
     traces["model"] = np.array(oc.results.ann)
     out_npz = ctx.out(cfg.paths.results_dir) / f"{tag(oc.a_max_m_s2)}.npz"
     out_npz.parent.mkdir(parents=True, exist_ok=True)
@@ -107,7 +123,12 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     write_json(ctx.out(cfg.paths.metrics_dir) / f"ch2_results_{tag(oc.a_max_m_s2)}.json", metrics)
     with stage_run(cfg, ctx, {"a_max": f"{oc.a_max_m_s2:g}"}) as log:
         for name, c in cases.items():
-            log.metrics({f"{name}_T_s": c["duration_s"], f"{name}_L2_optimised_um": c["twin_um"]["optimised"]["L2_um"],
-                         f"{name}_L2_baseline_um": c["twin_um"]["baseline"]["L2_um"]})
+            log.metrics(
+                {
+                    f"{name}_T_s": c["duration_s"],
+                    f"{name}_L2_optimised_um": c["twin_um"]["optimised"]["L2_um"],
+                    f"{name}_L2_baseline_um": c["twin_um"]["baseline"]["L2_um"],
+                }
+            )
         log.artifact(ctx.out(cfg.paths.metrics_dir) / f"ch2_results_{tag(oc.a_max_m_s2)}.json")
     return metrics

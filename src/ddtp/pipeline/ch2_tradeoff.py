@@ -32,14 +32,13 @@ from ddtp.errors import DataError  # noqa: E402
 from ddtp.geometry.references import constant_speed  # noqa: E402
 from ddtp.geometry.store import load_contours  # noqa: E402
 from ddtp.io import write_json, write_text  # noqa: E402
-from ddtp.optim.two_stage import hold, project_input  # noqa: E402
 from ddtp.names import CH2_GROUPS as GROUPS  # noqa: E402
 from ddtp.names import a_max_tag as tag  # noqa: E402
+from ddtp.optim.two_stage import hold, project_input  # noqa: E402
 from ddtp.plant import StageTwin  # noqa: E402
 from ddtp.plotting.chapter2 import TRACE_STYLE, _save  # noqa: E402
 from ddtp.reports import load_thesis_results, markdown_table  # noqa: E402
 from ddtp.tracking import stage_run  # noqa: E402
-
 
 
 def pooled_l2(contours: dict[str, Any], outputs: dict[str, np.ndarray]) -> float:
@@ -86,8 +85,11 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             names = tuple(n for n in names if f"{n}/duration_s" in npz)
             if not names:
                 continue
-            row = {"a_max": a, "T_s": sum(float(npz[f"{n}/duration_s"]) for n in names),
-                   "T_kinematic_s": sum(float(npz[f"{n}/kinematic_duration_s"]) for n in names)}
+            row = {
+                "a_max": a,
+                "T_s": sum(float(npz[f"{n}/duration_s"]) for n in names),
+                "T_kinematic_s": sum(float(npz[f"{n}/kinematic_duration_s"]) for n in names),
+            }
             for kind in ("optimised", "stage1", "kinematic"):
                 row[f"L2_{kind}_um"] = pooled_l2(contours, {n: npz[f"{n}/{kind}/gamma"] for n in names}) * 1e6
             if all(f"{n}/optimised/predicted" in npz for n in names):
@@ -146,16 +148,34 @@ def _figure(points: dict[str, list[dict[str, Any]]], curves: dict[str, dict[str,
         rows = points[g]
         ax = axes[0, j]
         if g in curves:
-            ax.loglog(curves[g]["T_s"], curves[g]["L2_um"], color=TRACE_STYLE["baseline"][0], marker=".", label="non-optimised (twin)")
+            ax.loglog(
+                curves[g]["T_s"],
+                curves[g]["L2_um"],
+                color=TRACE_STYLE["baseline"][0],
+                marker=".",
+                label="non-optimised (twin)",
+            )
         t = [r["T_s"] for r in rows]
         for kind in ("optimised", "stage1"):
             col, lab = TRACE_STYLE[kind]
             ax.loglog(t, [r[f"L2_{kind}_um"] for r in rows], color=col, marker="o", label=f"{lab} (twin)")
         if all("L2_predicted_um" in r for r in rows):
-            ax.loglog(t, [r["L2_predicted_um"] for r in rows], color=TRACE_STYLE["optimised"][0], ls="--", marker="x",
-                      label="optimised (ANN prediction)")
+            ax.loglog(
+                t,
+                [r["L2_predicted_um"] for r in rows],
+                color=TRACE_STYLE["optimised"][0],
+                ls="--",
+                marker="x",
+                label="optimised (ANN prediction)",
+            )
         col, lab = TRACE_STYLE["kinematic"]
-        ax.loglog([r["T_kinematic_s"] for r in rows], [r["L2_kinematic_um"] for r in rows], color=col, marker="s", label=f"{lab} (twin)")
+        ax.loglog(
+            [r["T_kinematic_s"] for r in rows],
+            [r["L2_kinematic_um"] for r in rows],
+            color=col,
+            marker="s",
+            label=f"{lab} (twin)",
+        )
         ax.set_xlabel("trajectory time T [s]")
         ax.set_ylabel("L2 deviation [µm]")
         ax.set_title(f"Fig. 2.11: {g}", fontsize=9)
@@ -163,8 +183,13 @@ def _figure(points: dict[str, list[dict[str, Any]]], curves: dict[str, dict[str,
         ax.legend(fontsize=7)
         ax2 = axes[1, j]
         ax2.loglog([r["a_max"] for r in rows], t, marker="o", color=TRACE_STYLE["optimised"][0], label="optimised")
-        ax2.loglog([r["a_max"] for r in rows], [r["T_kinematic_s"] for r in rows], marker="s", color=TRACE_STYLE["kinematic"][0],
-                   label="kinematic time-optimal")
+        ax2.loglog(
+            [r["a_max"] for r in rows],
+            [r["T_kinematic_s"] for r in rows],
+            marker="s",
+            color=TRACE_STYLE["kinematic"][0],
+            label="kinematic time-optimal",
+        )
         ax2.set_xlabel("a_max [m/s²]")
         ax2.set_ylabel("T [s]")
         ax2.grid(alpha=0.3, which="both")
@@ -173,24 +198,44 @@ def _figure(points: dict[str, list[dict[str, Any]]], curves: dict[str, dict[str,
 
 
 def _report(points: dict[str, list[dict[str, Any]]], curves: dict[str, Any], thesis: dict[str, Any], ann: str) -> str:
-    cols = ["a_max", "T_s", "L2_optimised_um", "L2_predicted_um", "L2_stage1_um", "L2_baseline_same_T_um", "accuracy_gain_pct",
-            "T_baseline_same_L2_s", "time_fraction_pct", "T_kinematic_s", "L2_kinematic_um"]
-    parts = ["# The accuracy/time trade-off (Fig. 2.11) and the headline numbers of Chapter 2\n\n",
-             f"On the stage twin, ANN `{ann}`; L2 pooled over every output sample of a group, T summed over its shapes. "
-             "Generated by `dvc repro ch2_tradeoff` from the `ch2_results` sweep.\n\n",
-             f"Thesis: {thesis['accuracy_gain_same_time_pct'][0]}–{thesis['accuracy_gain_same_time_pct'][1]} % more accurate "
-             f"at equal time; {thesis['time_fraction_same_accuracy_pct'][0]}–{thesis['time_fraction_same_accuracy_pct'][1]} % "
-             f"of the time at equal accuracy; letters {thesis['letters_tradeoff']['nonoptimized_time_s']} s → "
-             f"{thesis['letters_tradeoff']['optimized_time_s']} s at {thesis['letters_tradeoff']['deviation_um']} µm; "
-             f"airfoil {thesis['airfoil_tradeoff']['time_reduction_pct']} % less time at {thesis['airfoil_tradeoff']['deviation_um']} µm.\n"]
+    cols = [
+        "a_max",
+        "T_s",
+        "L2_optimised_um",
+        "L2_predicted_um",
+        "L2_stage1_um",
+        "L2_baseline_same_T_um",
+        "accuracy_gain_pct",
+        "T_baseline_same_L2_s",
+        "time_fraction_pct",
+        "T_kinematic_s",
+        "L2_kinematic_um",
+    ]
+    parts = [
+        "# The accuracy/time trade-off (Fig. 2.11) and the headline numbers of Chapter 2\n\n",
+        f"On the stage twin, ANN `{ann}`; L2 pooled over every output sample of a group, T summed over its shapes. "
+        "Generated by `dvc repro ch2_tradeoff` from the `ch2_results` sweep.\n\n",
+        f"Thesis: {thesis['accuracy_gain_same_time_pct'][0]}–{thesis['accuracy_gain_same_time_pct'][1]} % more accurate "
+        f"at equal time; {thesis['time_fraction_same_accuracy_pct'][0]}–{thesis['time_fraction_same_accuracy_pct'][1]} % "
+        f"of the time at equal accuracy; letters {thesis['letters_tradeoff']['nonoptimized_time_s']} s → "
+        f"{thesis['letters_tradeoff']['optimized_time_s']} s at {thesis['letters_tradeoff']['deviation_um']} µm; "
+        f"airfoil {thesis['airfoil_tradeoff']['time_reduction_pct']} % less time at {thesis['airfoil_tradeoff']['deviation_um']} µm.\n",
+    ]
     for g, rows in points.items():
         if not rows:
             continue
         parts.append(f"\n## {g}\n\n" + markdown_table(rows, cols, 2))
         gains = [r["accuracy_gain_pct"] for r in rows if r.get("accuracy_gain_pct") is not None]
         fracs = [r["time_fraction_pct"] for r in rows if r.get("time_fraction_pct") is not None]
-        parts.append(f"\nAccuracy gain at equal time: {min(gains):.0f}–{max(gains):.0f} %. " if gains else "\nAccuracy gain: n/a. ")
-        parts.append(f"Time at equal accuracy: {min(fracs):.0f}–{max(fracs):.0f} % of the non-optimised input's.\n" if fracs
-                     else "Time at equal accuracy: beyond the non-optimised T grid.\n")
+        parts.append(
+            f"\nAccuracy gain at equal time: {min(gains):.0f}–{max(gains):.0f} %. "
+            if gains
+            else "\nAccuracy gain: n/a. "
+        )
+        parts.append(
+            f"Time at equal accuracy: {min(fracs):.0f}–{max(fracs):.0f} % of the non-optimised input's.\n"
+            if fracs
+            else "Time at equal accuracy: beyond the non-optimised T grid.\n"
+        )
     parts.append("\n`None`: outside the non-optimised curve's T grid (or its L2 never that low).\n")
     return "".join(parts)

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ddtp.config.schema import Config, DroneConfig
+from ddtp.config.schema import DroneConfig
 from ddtp.drone import Camera, FlightBox, Terrain, cone, from_dem, from_file
 from ddtp.drone.flight import FlightSettings
 from ddtp.drone.fusion import HeightGrid
@@ -43,11 +43,13 @@ def build_terrain(dc: DroneConfig, root: Path) -> tuple[Terrain, float | None]:
         p = Path(tc.file)
         return from_file(p if p.is_absolute() else root / p, tc.file_spacing_m), None
     t, exact = cone(tc.cone.radius_m, tc.cone.repose_deg, tc.cone.spacing_m, tc.cone.margin_m)
-    return Terrain(t.heights_m, t.dx_m, t.dy_m, 0.0, 0.0), exact   # the hall's corner at the origin, like the DEM's
+    return Terrain(t.heights_m, t.dx_m, t.dy_m, 0.0, 0.0), exact  # the hall's corner at the origin, like the DEM's
 
 
 def terrain_from(arrays: dict[str, np.ndarray]) -> Terrain:
-    return Terrain(arrays["heights_m"], float(arrays["dx_m"]), float(arrays["dy_m"]), float(arrays["x0_m"]), float(arrays["y0_m"]))
+    return Terrain(
+        arrays["heights_m"], float(arrays["dx_m"]), float(arrays["dy_m"]), float(arrays["x0_m"]), float(arrays["y0_m"])
+    )
 
 
 def camera(dc: DroneConfig) -> Camera:
@@ -72,29 +74,60 @@ def box(dc: DroneConfig) -> FlightBox:
 
 
 def free_from(arrays: dict[str, np.ndarray], dc: DroneConfig) -> FreeSpace:
-    lc = dc.localisation
-    return FreeSpace(arrays["xs"], arrays["ys"], arrays["q"], arrays["sigma"], float(arrays["tau"]), box(dc),
-                     [tuple(r) for r in arrays["no_fly"].reshape(-1, 4)], float(arrays["z"]), float(arrays["yaw"]))
+    return FreeSpace(
+        arrays["xs"],
+        arrays["ys"],
+        arrays["q"],
+        arrays["sigma"],
+        float(arrays["tau"]),
+        box(dc),
+        [tuple(r) for r in arrays["no_fly"].reshape(-1, 4)],
+        float(arrays["z"]),
+        float(arrays["yaw"]),
+    )
 
 
 def lidar(dc: DroneConfig) -> Lidar:
     c = dc.lidar
-    return Lidar(samples_per_s=c.samples_per_s, revolutions_per_s=c.revolutions_per_s, d_min_m=c.d_min_m, d_max_m=c.d_max_m,
-                 range_sigma_m=c.range_sigma_m, angle_sigma_rad=c.angle_sigma_rad, step_m=c.step_m)
+    return Lidar(
+        samples_per_s=c.samples_per_s,
+        revolutions_per_s=c.revolutions_per_s,
+        d_min_m=c.d_min_m,
+        d_max_m=c.d_max_m,
+        range_sigma_m=c.range_sigma_m,
+        angle_sigma_rad=c.angle_sigma_rad,
+        step_m=c.step_m,
+    )
 
 
 def flight_settings(dc: DroneConfig) -> FlightSettings:
     f = dc.flight
-    return FlightSettings(rate_hz=f.rate_hz, vision_hz=f.vision_hz, v_max_m_s=f.v_max_m_s, a_max_m_s2=f.a_max_m_s2,
-                          kp_pos=f.kp_pos, kd_pos=f.kd_pos, kp_att=f.kp_att, kd_att=f.kd_att,
-                          accel_sigma_m_s2=f.accel_sigma_m_s2, gyro_walk_rad=f.gyro_walk_rad,
-                          min_features=dc.localisation.min_features)
+    return FlightSettings(
+        rate_hz=f.rate_hz,
+        vision_hz=f.vision_hz,
+        v_max_m_s=f.v_max_m_s,
+        a_max_m_s2=f.a_max_m_s2,
+        kp_pos=f.kp_pos,
+        kd_pos=f.kd_pos,
+        kp_att=f.kp_att,
+        kd_att=f.kd_att,
+        accel_sigma_m_s2=f.accel_sigma_m_s2,
+        gyro_walk_rad=f.gyro_walk_rad,
+        min_features=dc.localisation.min_features,
+    )
 
 
 def height_grid(dc: DroneConfig, terrain: Terrain, sigma_t: float) -> HeightGrid:
     m = dc.map
-    return HeightGrid.over(terrain.extent_m, m.spacing_m, mu0_m=m.prior_mean_m, sigma0_m=m.prior_sigma_m,
-                           lengthscale_m=m.lengthscale_m, sigma_t=sigma_t, cutoff=m.cutoff)
+    return HeightGrid.over(
+        terrain.extent_m,
+        m.spacing_m,
+        mu0_m=m.prior_mean_m,
+        sigma0_m=m.prior_sigma_m,
+        lengthscale_m=m.lengthscale_m,
+        sigma_t=sigma_t,
+        cutoff=m.cutoff,
+    )
 
 
 def sparse_gp(dc: DroneConfig, grid: HeightGrid) -> SparseGP:

@@ -27,8 +27,19 @@ from ddtp.drone.planning import FreeSpace, Greedy, RecedingHorizon, ScanPredicto
 from ddtp.drone.terrain import Terrain
 from ddtp.errors import ConfigError
 from ddtp.io import write_json, write_npz
-from ddtp.pipeline.drone_common import (FREE_FILE, TERRAIN_FILE, camera, flight_file, flight_settings, free_from, height_grid,
-                                        lidar, load_npz, sparse_gp, terrain_from)
+from ddtp.pipeline.drone_common import (
+    FREE_FILE,
+    TERRAIN_FILE,
+    camera,
+    flight_file,
+    flight_settings,
+    free_from,
+    height_grid,
+    lidar,
+    load_npz,
+    sparse_gp,
+    terrain_from,
+)
 from ddtp.tracking import stage_run
 
 
@@ -46,7 +57,9 @@ def make_planner(dc: DroneConfig, name: str, grid: Any, free: FreeSpace, sigma_t
         return sw
     seg = segment_duration(sw.step_m, dc.flight.v_max_m_s, dc.flight.a_max_m_s2)
     pc = dc.planners.predictor
-    pred = ScanPredictor(grid, lidar(dc), free, dc.map.prior_mean_m, sigma_t, seg, positions=pc.positions, beams=pc.beams)
+    pred = ScanPredictor(
+        grid, lidar(dc), free, dc.map.prior_mean_m, sigma_t, seg, positions=pc.positions, beams=pc.beams
+    )
     if name == "greedy":
         return Greedy(pred, sw.step_m, dc.planners.greedy.headings)
     rh = dc.planners.receding_horizon
@@ -57,17 +70,42 @@ def cell_means(terrain: Terrain, grid: Any, sub: int = 5) -> np.ndarray:
     """The true mean height of every grid cell (sub x sub points per cell): a check, never an input."""
     dx, dy = grid.x_m[1] - grid.x_m[0], grid.y_m[1] - grid.y_m[0]
     off = (np.arange(sub) - (sub - 1) / 2) / sub
-    return np.mean([terrain.height_at(grid.points[:, 0] + a * dx, grid.points[:, 1] + b * dy) for a in off for b in off], axis=0)
+    return np.mean(
+        [terrain.height_at(grid.points[:, 0] + a * dx, grid.points[:, 1] + b * dy) for a in off for b in off], axis=0
+    )
 
 
-def one_flight(dc: DroneConfig, name: str, terrain: Terrain, free: FreeSpace, gp: SparseGP, sigma_t: float,
-               feats: np.ndarray, seed: int, snapshots: tuple[int, ...]) -> MissionResult:
+def one_flight(
+    dc: DroneConfig,
+    name: str,
+    terrain: Terrain,
+    free: FreeSpace,
+    gp: SparseGP,
+    sigma_t: float,
+    feats: np.ndarray,
+    seed: int,
+    snapshots: tuple[int, ...],
+) -> MissionResult:
     grid = height_grid(dc, terrain, sigma_t)
     planner = make_planner(dc, name, grid, free, sigma_t)
-    twin = FlightTwin(camera(dc), feats, np.random.default_rng([seed, 0]), settings=flight_settings(dc), yaw=dc.localisation.yaw_rad)
+    twin = FlightTwin(
+        camera(dc), feats, np.random.default_rng([seed, 0]), settings=flight_settings(dc), yaw=dc.localisation.yaw_rad
+    )
     t0 = time.perf_counter()
-    res = fly(planner, twin, lidar(dc), terrain, grid, gp, free, np.asarray(dc.start_xy, dtype=float), dc.budget.steps,
-              sigma_t, np.random.default_rng([seed, 1]), snapshot_steps=snapshots)
+    res = fly(
+        planner,
+        twin,
+        lidar(dc),
+        terrain,
+        grid,
+        gp,
+        free,
+        np.asarray(dc.start_xy, dtype=float),
+        dc.budget.steps,
+        sigma_t,
+        np.random.default_rng([seed, 1]),
+        snapshot_steps=snapshots,
+    )
     res.timings_s["wall"] = time.perf_counter() - t0
     res.timings_s["fused"] = float(grid.fused)
     err = res.final_mean_m.ravel() - cell_means(terrain, grid)
@@ -96,23 +134,40 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     snaps = tuple(s for s in dc.budget.snapshot_steps if 0 <= s <= dc.budget.steps)
     t0 = time.perf_counter()
     results: list[MissionResult] = Parallel(n_jobs=min(2, len(dc.seeds)))(
-        delayed(one_flight)(dc, name, terrain, free, gp, sigma_t, fz["features"], s, snaps if i == 0 else ()) for i, s in enumerate(dc.seeds))
+        delayed(one_flight)(dc, name, terrain, free, gp, sigma_t, fz["features"], s, snaps if i == 0 else ())
+        for i, s in enumerate(dc.seeds)
+    )
     wall = time.perf_counter() - t0
     arrays: dict[str, np.ndarray] = {}
     per_seed = []
     with stage_run(cfg, ctx, {"planner": name}) as log:
         for seed, r in zip(dc.seeds, results):
             v, sd = float(r.volume_m3[-1]), float(r.volume_sd_m3[-1])
-            rec = {"seed": seed, "volume_m3": v, "sigma_v_m3": sd, "sigma_v_full_m3": r.volume_sd_full_m3,
-                   "rel_error_pct": 100 * (v - v_true) / v_true, "sigma_over_mu_pct": 100 * sd / v,
-                   "sigma_full_over_mu_pct": 100 * r.volume_sd_full_m3 / v, "within_2sigma": bool(abs(v - v_true) <= 2 * sd),
-                   "within_2sigma_full": bool(abs(v - v_true) <= 2 * r.volume_sd_full_m3),
-                   "samples": int(r.samples[-1]), "path_length_m": r.path_length_m, "flight_s": r.flight_s,
-                   "cell_rms_error_m": r.checks["cell_rms_error_m"], "cells_seen": r.checks["cells_seen"],
-                   "timings_s": r.timings_s}
+            rec = {
+                "seed": seed,
+                "volume_m3": v,
+                "sigma_v_m3": sd,
+                "sigma_v_full_m3": r.volume_sd_full_m3,
+                "rel_error_pct": 100 * (v - v_true) / v_true,
+                "sigma_over_mu_pct": 100 * sd / v,
+                "sigma_full_over_mu_pct": 100 * r.volume_sd_full_m3 / v,
+                "within_2sigma": bool(abs(v - v_true) <= 2 * sd),
+                "within_2sigma_full": bool(abs(v - v_true) <= 2 * r.volume_sd_full_m3),
+                "samples": int(r.samples[-1]),
+                "path_length_m": r.path_length_m,
+                "flight_s": r.flight_s,
+                "cell_rms_error_m": r.checks["cell_rms_error_m"],
+                "cells_seen": r.checks["cells_seen"],
+                "timings_s": r.timings_s,
+            }
             per_seed.append(rec)
-            for key, val in (("waypoints", r.waypoints), ("path_xy", r.path_xy), ("volume_m3", r.volume_m3),
-                             ("volume_sd_m3", r.volume_sd_m3), ("samples", r.samples)):
+            for key, val in (
+                ("waypoints", r.waypoints),
+                ("path_xy", r.path_xy),
+                ("volume_m3", r.volume_m3),
+                ("volume_sd_m3", r.volume_sd_m3),
+                ("samples", r.samples),
+            ):
                 arrays[f"seed{seed}/{key}"] = val
             for step, maps in r.snapshots.items():
                 arrays[f"snapshot{step}/mean"], arrays[f"snapshot{step}/sd"] = maps["mean"], maps["sd"]
@@ -120,28 +175,45 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                 for k, (vk, sk) in enumerate(zip(r.volume_m3, r.volume_sd_m3)):
                     child.metrics({"volume_m3": float(vk), "sigma_v_m3": float(sk)}, step=k)
                 child.metrics({"rel_error_pct": rec["rel_error_pct"], "sigma_over_mu_pct": rec["sigma_over_mu_pct"]})
-            print(f"{name} seed {seed}: V = {v:.2f} m^3 (true {v_true:.2f}), error {rec['rel_error_pct']:+.2f} %, "
-                  f"sigma/mu {rec['sigma_over_mu_pct']:.3f} % (with covariances {rec['sigma_full_over_mu_pct']:.3f} %), "
-                  f"{rec['samples']} returns, {r.flight_s:.0f} s flown, {r.timings_s['wall']:.1f} s wall")
+            print(
+                f"{name} seed {seed}: V = {v:.2f} m^3 (true {v_true:.2f}), error {rec['rel_error_pct']:+.2f} %, "
+                f"sigma/mu {rec['sigma_over_mu_pct']:.3f} % (with covariances {rec['sigma_full_over_mu_pct']:.3f} %), "
+                f"{rec['samples']} returns, {r.flight_s:.0f} s flown, {r.timings_s['wall']:.1f} s wall"
+            )
         err = np.array([p["rel_error_pct"] for p in per_seed])
         som = np.array([p["sigma_over_mu_pct"] for p in per_seed])
         fuse_s = sum(p["timings_s"]["fuse"] for p in per_seed)
         metrics = {
-            "planner": name, "true_volume_m3": v_true, "seeds": list(dc.seeds), "steps": dc.budget.steps,
-            "step_m": square_wave(dc).step_m, "rel_error_pct_mean": float(err.mean()), "rel_error_pct_sd": float(err.std()),
-            "abs_rel_error_pct_mean": float(np.abs(err).mean()), "abs_rel_error_pct_max": float(np.abs(err).max()),
-            "sigma_over_mu_pct_mean": float(som.mean()), "sigma_over_mu_pct_sd": float(som.std()),
+            "planner": name,
+            "true_volume_m3": v_true,
+            "seeds": list(dc.seeds),
+            "steps": dc.budget.steps,
+            "step_m": square_wave(dc).step_m,
+            "rel_error_pct_mean": float(err.mean()),
+            "rel_error_pct_sd": float(err.std()),
+            "abs_rel_error_pct_mean": float(np.abs(err).mean()),
+            "abs_rel_error_pct_max": float(np.abs(err).max()),
+            "sigma_over_mu_pct_mean": float(som.mean()),
+            "sigma_over_mu_pct_sd": float(som.std()),
             "coverage_2sigma": float(np.mean([p["within_2sigma"] for p in per_seed])),
             "coverage_2sigma_full": float(np.mean([p["within_2sigma_full"] for p in per_seed])),
-            "fusion_measurements_per_s": float(sum(p["timings_s"]["fused"] for p in per_seed) / fuse_s) if fuse_s else None,
+            "fusion_measurements_per_s": float(sum(p["timings_s"]["fused"] for p in per_seed) / fuse_s)
+            if fuse_s
+            else None,
             "flight_wall_s_median": float(np.median([p["timings_s"]["wall"] for p in per_seed])),
-            "stage_wall_s": wall, "per_seed": per_seed,
+            "stage_wall_s": wall,
+            "per_seed": per_seed,
         }
         arrays["summary_json"] = np.array(json.dumps(metrics))
         write_npz(ctx.out(cfg.paths.drone_dir) / flight_file(name), **arrays)
         mpath = ctx.out(cfg.paths.metrics_dir) / f"drone_flight_{name}.json"
         write_json(mpath, {k: v for k, v in metrics.items()})
-        log.metrics({"rel_error_pct_mean": metrics["rel_error_pct_mean"], "sigma_over_mu_pct_mean": metrics["sigma_over_mu_pct_mean"],
-                     "coverage_2sigma": metrics["coverage_2sigma"]})
+        log.metrics(
+            {
+                "rel_error_pct_mean": metrics["rel_error_pct_mean"],
+                "sigma_over_mu_pct_mean": metrics["sigma_over_mu_pct_mean"],
+                "coverage_2sigma": metrics["coverage_2sigma"],
+            }
+        )
         log.artifact(mpath)
     return metrics

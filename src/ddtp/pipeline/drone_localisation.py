@@ -31,17 +31,39 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     fs = free_space(camera(dc), feats, xs, ys, lc.altitude_m, lc.yaw_rad, box(dc), lc.no_fly, lc.tau, lc.min_features)
     frac = fs.fraction_free()
     if frac == 0.0:
-        raise ConfigError("drone.features", f"no point of the hall at z = {lc.altitude_m} m lies in C_free (q_pos > {lc.tau}, "
-                          f"{lc.min_features} features in view, inside the box): no feasible start")
+        raise ConfigError(
+            "drone.features",
+            f"no point of the hall at z = {lc.altitude_m} m lies in C_free (q_pos > {lc.tau}, "
+            f"{lc.min_features} features in view, inside the box): no feasible start",
+        )
     if not fs.free(np.asarray(dc.start_xy, dtype=float))[0]:
         raise ConfigError("drone.start_xy", f"start ({dc.start_xy[0]:.2f}, {dc.start_xy[1]:.2f}) m lies outside C_free")
     q = fs.q[fs.q > 0]
-    metrics = {"lattice": [len(xs), len(ys)], "features": len(feats), "fraction_free": frac, "tau": lc.tau,
-               "q_pos_percentiles": {"p5": float(np.percentile(q, 5)), "p50": float(np.median(q)), "p95": float(np.percentile(q, 95))},
-               "unobservable_fraction": float(np.mean(fs.q == 0))}
+    metrics = {
+        "lattice": [len(xs), len(ys)],
+        "features": len(feats),
+        "fraction_free": frac,
+        "tau": lc.tau,
+        "q_pos_percentiles": {
+            "p5": float(np.percentile(q, 5)),
+            "p50": float(np.median(q)),
+            "p95": float(np.percentile(q, 95)),
+        },
+        "unobservable_fraction": float(np.mean(fs.q == 0)),
+    }
     with stage_run(cfg, ctx) as log:
-        write_npz(ctx.out(cfg.paths.drone_dir) / FREE_FILE, xs=fs.xs, ys=fs.ys, q=fs.q, sigma=fs.sigma, tau=fs.tau,
-                 no_fly=np.asarray(fs.no_fly, dtype=float).reshape(-1, 4), z=fs.z, yaw=fs.yaw, features=feats)
+        write_npz(
+            ctx.out(cfg.paths.drone_dir) / FREE_FILE,
+            xs=fs.xs,
+            ys=fs.ys,
+            q=fs.q,
+            sigma=fs.sigma,
+            tau=fs.tau,
+            no_fly=np.asarray(fs.no_fly, dtype=float).reshape(-1, 4),
+            z=fs.z,
+            yaw=fs.yaw,
+            features=feats,
+        )
         mpath = ctx.out(cfg.paths.metrics_dir) / "drone_localisation.json"
         write_json(mpath, metrics)
         log.metrics({"fraction_free": frac, "q_pos_median": metrics["q_pos_percentiles"]["p50"]})

@@ -12,20 +12,34 @@ import pandas as pd
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.io import atomic_path, write_json, write_text
-from ddtp.pipeline.drone_common import FREE_FILE, PLANNERS, TERRAIN_FILE, flight_file, free_from, load_npz, summary, terrain_from
+from ddtp.pipeline.drone_common import (
+    FREE_FILE,
+    PLANNERS,
+    TERRAIN_FILE,
+    flight_file,
+    free_from,
+    load_npz,
+    summary,
+    terrain_from,
+)
 from ddtp.plotting.chapter4 import fig_maps, fig_scene, fig_truth_qpos, fig_volume
 from ddtp.reports import fmt, load_thesis_results, markdown_table
 from ddtp.tracking import stage_run
 
-FIGS = {"square_wave": "fig_4_6_maps_square_wave.png", "greedy": "fig_4_7_maps_greedy.png",
-        "receding_horizon": "fig_4_7b_maps_receding_horizon.png"}
+FIGS = {
+    "square_wave": "fig_4_6_maps_square_wave.png",
+    "greedy": "fig_4_7_maps_greedy.png",
+    "receding_horizon": "fig_4_7b_maps_receding_horizon.png",
+}
 
 
 def calibration_note(num: dict[str, dict[str, float]], th_sig: str, th_err: str, span: Any) -> list[str]:
     """What the measured errors say of sigma^V (worded from the numbers, whichever way they fall)."""
-    lines = [f"**σ^V against the errors.** The volume error is {span('error_over_sigma', '.1f')} σ^V (mean over the seeds); "
-             f"the cells' true errors are {span('cell_rms_error_cm', '.1f')} cm rms against an implied σ of "
-             f"{span('cell_sigma_cm', '.2f')} cm per cell, after {span('returns', '.0f')} returns."]
+    lines = [
+        f"**σ^V against the errors.** The volume error is {span('error_over_sigma', '.1f')} σ^V (mean over the seeds); "
+        f"the cells' true errors are {span('cell_rms_error_cm', '.1f')} cm rms against an implied σ of "
+        f"{span('cell_sigma_cm', '.2f')} cm per cell, after {span('returns', '.0f')} returns."
+    ]
     over = [p.replace("_", " ") for p, v in num.items() if v["error_over_sigma"] > 2.0]
     if over:
         lines += [
@@ -59,48 +73,85 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     fig_scene(terrain.x_m, terrain.y_m, terrain.heights_m, fz["features"], start, figs / "fig_4_1_scene.png")
     xx, yy = np.meshgrid(free.xs, free.ys)
     free_map = free.free(np.column_stack([xx.ravel(), yy.ravel()])).reshape(xx.shape)
-    fig_truth_qpos(terrain.x_m, terrain.y_m, terrain.heights_m, free.xs, free.ys, free.q, free_map, fz["no_fly"],
-                   {p: flights[p][f"seed{s0[p]}/waypoints"] for p in PLANNERS}, free.z, figs / "fig_4_5_truth_qpos.png", yaw=free.yaw)
+    fig_truth_qpos(
+        terrain.x_m,
+        terrain.y_m,
+        terrain.heights_m,
+        free.xs,
+        free.ys,
+        free.q,
+        free_map,
+        fz["no_fly"],
+        {p: flights[p][f"seed{s0[p]}/waypoints"] for p in PLANNERS},
+        free.z,
+        figs / "fig_4_5_truth_qpos.png",
+        yaw=free.yaw,
+    )
     snap_keys = [k for k in flights["square_wave"] if k.startswith("snapshot") and k.endswith("/mean")]
     ny, nx = flights["square_wave"][snap_keys[0]].shape if snap_keys else (1, 1)
     ex, ey = np.linspace(x0, x1, nx + 1), np.linspace(y0, y1, ny + 1)
     gx, gy = 0.5 * (ex[1:] + ex[:-1]), 0.5 * (ey[1:] + ey[:-1])
     cell_area = (x1 - x0) * (y1 - y0) / (nx * ny)
     for p in PLANNERS:
-        snaps = {int(k.split("/")[0][8:]): {"mean": flights[p][k], "sd": flights[p][k.replace("/mean", "/sd")]}
-                 for k in flights[p] if k.startswith("snapshot") and k.endswith("/mean")}
+        snaps = {
+            int(k.split("/")[0][8:]): {"mean": flights[p][k], "sd": flights[p][k.replace("/mean", "/sd")]}
+            for k in flights[p]
+            if k.startswith("snapshot") and k.endswith("/mean")
+        }
         if snaps:
-            fig_maps(gx, gy, snaps, flights[p][f"seed{s0[p]}/waypoints"], f"{p.replace('_', ' ')} (seed {s0[p]})", figs / FIGS[p])
-    fig_volume({p: (flights[p][f"seed{s0[p]}/samples"], flights[p][f"seed{s0[p]}/volume_m3"], flights[p][f"seed{s0[p]}/volume_sd_m3"])
-                for p in PLANNERS}, v_true, figs / "fig_4_8_volume.png")
+            fig_maps(
+                gx,
+                gy,
+                snaps,
+                flights[p][f"seed{s0[p]}/waypoints"],
+                f"{p.replace('_', ' ')} (seed {s0[p]})",
+                figs / FIGS[p],
+            )
+    fig_volume(
+        {
+            p: (
+                flights[p][f"seed{s0[p]}/samples"],
+                flights[p][f"seed{s0[p]}/volume_m3"],
+                flights[p][f"seed{s0[p]}/volume_sd_m3"],
+            )
+            for p in PLANNERS
+        },
+        v_true,
+        figs / "fig_4_8_volume.png",
+    )
     rows, num = [], {}
     for p in PLANNERS:
         s = sums[p]
         ps = s["per_seed"]
-        num[p] = {"returns": float(np.mean([q["samples"] for q in ps])),
-                  "cell_sigma_cm": 100 * float(np.mean([q["sigma_v_m3"] for q in ps])) / (cell_area * np.sqrt(nx * ny)),
-                  "cell_rms_error_cm": 100 * float(np.mean([q["cell_rms_error_m"] for q in ps])),
-                  "error_over_sigma": float(np.mean([abs(q["volume_m3"] - v_true) / q["sigma_v_m3"] for q in ps]))}
+        num[p] = {
+            "returns": float(np.mean([q["samples"] for q in ps])),
+            "cell_sigma_cm": 100 * float(np.mean([q["sigma_v_m3"] for q in ps])) / (cell_area * np.sqrt(nx * ny)),
+            "cell_rms_error_cm": 100 * float(np.mean([q["cell_rms_error_m"] for q in ps])),
+            "error_over_sigma": float(np.mean([abs(q["volume_m3"] - v_true) / q["sigma_v_m3"] for q in ps])),
+        }
         th = thesis.get(p, {})
-        rows.append({
-            "planner": p.replace("_", " "), "seeds": len(ps),
-            "rel_error_pct": f"{s['rel_error_pct_mean']:+.2f} ± {s['rel_error_pct_sd']:.2f}",
-            "abs_rel_error_pct_max": fmt(s["abs_rel_error_pct_max"], 2),
-            "thesis_rel_error_pct": fmt(th.get("relative_error_pct"), 2) if th else "–",
-            "sigma_over_mu_pct": f"{s['sigma_over_mu_pct_mean']:.3f} ± {s['sigma_over_mu_pct_sd']:.3f}",
-            "thesis_sigma_over_mu_pct": fmt(th.get("sigma_over_mu_pct"), 2) if th else "–",
-            "sigma_full_over_mu_pct": fmt(float(np.mean([q["sigma_full_over_mu_pct"] for q in ps])), 3),
-            "error_over_sigma": fmt(num[p]["error_over_sigma"], 1),
-            "coverage_2sigma": f"{sum(q['within_2sigma'] for q in ps)}/{len(ps)}",
-            "coverage_2sigma_full": f"{sum(q['within_2sigma_full'] for q in ps)}/{len(ps)}",
-            "cells_seen_pct": fmt(100 * float(np.mean([q["cells_seen"] for q in ps])), 1),
-            "cell_rms_error_cm": fmt(100 * float(np.mean([q["cell_rms_error_m"] for q in ps])), 1),
-            "cell_sigma_cm": fmt(num[p]["cell_sigma_cm"], 2),
-            "path_m": fmt(float(np.mean([q["path_length_m"] for q in ps])), 1),
-            "returns": f"{np.mean([q['samples'] for q in ps]):.0f}",
-            "flight_s": fmt(float(np.mean([q["flight_s"] for q in ps])), 0),
-            "plan_s": fmt(float(np.mean([q["timings_s"]["plan"] for q in ps])), 2),
-        })
+        rows.append(
+            {
+                "planner": p.replace("_", " "),
+                "seeds": len(ps),
+                "rel_error_pct": f"{s['rel_error_pct_mean']:+.2f} ± {s['rel_error_pct_sd']:.2f}",
+                "abs_rel_error_pct_max": fmt(s["abs_rel_error_pct_max"], 2),
+                "thesis_rel_error_pct": fmt(th.get("relative_error_pct"), 2) if th else "–",
+                "sigma_over_mu_pct": f"{s['sigma_over_mu_pct_mean']:.3f} ± {s['sigma_over_mu_pct_sd']:.3f}",
+                "thesis_sigma_over_mu_pct": fmt(th.get("sigma_over_mu_pct"), 2) if th else "–",
+                "sigma_full_over_mu_pct": fmt(float(np.mean([q["sigma_full_over_mu_pct"] for q in ps])), 3),
+                "error_over_sigma": fmt(num[p]["error_over_sigma"], 1),
+                "coverage_2sigma": f"{sum(q['within_2sigma'] for q in ps)}/{len(ps)}",
+                "coverage_2sigma_full": f"{sum(q['within_2sigma_full'] for q in ps)}/{len(ps)}",
+                "cells_seen_pct": fmt(100 * float(np.mean([q["cells_seen"] for q in ps])), 1),
+                "cell_rms_error_cm": fmt(100 * float(np.mean([q["cell_rms_error_m"] for q in ps])), 1),
+                "cell_sigma_cm": fmt(num[p]["cell_sigma_cm"], 2),
+                "path_m": fmt(float(np.mean([q["path_length_m"] for q in ps])), 1),
+                "returns": f"{np.mean([q['samples'] for q in ps]):.0f}",
+                "flight_s": fmt(float(np.mean([q["flight_s"] for q in ps])), 0),
+                "plan_s": fmt(float(np.mean([q["timings_s"]["plan"] for q in ps])), 2),
+            }
+        )
     cols = list(rows[0])
 
     th_sig = " and ".join(f"{thesis[p]['sigma_over_mu_pct']:g}" for p in ("greedy", "square_wave"))
@@ -143,18 +194,36 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "",
     ]
     write_text(tables / "volume.md", "\n".join(lines))
-    metrics = {p: {k: sums[p][k] for k in ("rel_error_pct_mean", "rel_error_pct_sd", "abs_rel_error_pct_max", "sigma_over_mu_pct_mean",
-                                             "coverage_2sigma", "coverage_2sigma_full", "fusion_measurements_per_s", "flight_wall_s_median")}
-               for p in PLANNERS}
+    metrics = {
+        p: {
+            k: sums[p][k]
+            for k in (
+                "rel_error_pct_mean",
+                "rel_error_pct_sd",
+                "abs_rel_error_pct_max",
+                "sigma_over_mu_pct_mean",
+                "coverage_2sigma",
+                "coverage_2sigma_full",
+                "fusion_measurements_per_s",
+                "flight_wall_s_median",
+            )
+        }
+        for p in PLANNERS
+    }
     with stage_run(cfg, ctx) as log:
         mpath = ctx.out(cfg.paths.metrics_dir) / "drone_report.json"
         write_json(mpath, metrics)
         for p in PLANNERS:
-            log.metrics({f"{p}_rel_error_pct": sums[p]["rel_error_pct_mean"], f"{p}_sigma_over_mu_pct": sums[p]["sigma_over_mu_pct_mean"]})
+            log.metrics(
+                {
+                    f"{p}_rel_error_pct": sums[p]["rel_error_pct_mean"],
+                    f"{p}_sigma_over_mu_pct": sums[p]["sigma_over_mu_pct_mean"],
+                }
+            )
         log.artifact(tables / "volume.md")
         log.artifact(tables / "volume.csv")
         for f in sorted(figs.glob("fig_4_*.png")):
-            if f.name != "fig_4_4_slopes.png":   # drone_terrain's
+            if f.name != "fig_4_4_slopes.png":  # drone_terrain's
                 log.artifact(f, "figures")
     print(markdown_table(rows, cols, digits=2))
     return metrics

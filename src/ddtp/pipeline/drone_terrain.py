@@ -11,8 +11,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.io import write_json, write_npz
@@ -27,13 +25,30 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     volume = terrain.volume_m3()
     sigma_t = terrain.slope_sigma()
     x0, x1, y0, y1 = terrain.extent_m
-    metrics = {"source": dc.terrain.source, "shape": list(terrain.shape), "dx_m": terrain.dx_m, "dy_m": terrain.dy_m,
-               "extent_m": [x0, x1, y0, y1], "area_m2": (x1 - x0) * (y1 - y0), "volume_m3": volume,
-               "exact_volume_m3": exact, "max_height_m": float(terrain.heights_m.max()),
-               "mean_height_m": float(terrain.heights_m.mean()), "sigma_t": sigma_t}
+    metrics = {
+        "source": dc.terrain.source,
+        "shape": list(terrain.shape),
+        "dx_m": terrain.dx_m,
+        "dy_m": terrain.dy_m,
+        "extent_m": [x0, x1, y0, y1],
+        "area_m2": (x1 - x0) * (y1 - y0),
+        "volume_m3": volume,
+        "exact_volume_m3": exact,
+        "max_height_m": float(terrain.heights_m.max()),
+        "mean_height_m": float(terrain.heights_m.mean()),
+        "sigma_t": sigma_t,
+    }
     with stage_run(cfg, ctx) as log:
-        write_npz(ctx.out(cfg.paths.drone_dir) / TERRAIN_FILE, heights_m=terrain.heights_m, dx_m=terrain.dx_m,
-                 dy_m=terrain.dy_m, x0_m=terrain.x0_m, y0_m=terrain.y0_m, volume_m3=volume, sigma_t=sigma_t)
+        write_npz(
+            ctx.out(cfg.paths.drone_dir) / TERRAIN_FILE,
+            heights_m=terrain.heights_m,
+            dx_m=terrain.dx_m,
+            dy_m=terrain.dy_m,
+            x0_m=terrain.x0_m,
+            y0_m=terrain.y0_m,
+            volume_m3=volume,
+            sigma_t=sigma_t,
+        )
         fig = ctx.out(cfg.paths.figures_dir) / "fig_4_4_slopes.png"
         fig_slopes(terrain.slopes(), sigma_t, fig)
         log.artifact(fig, "figures")
@@ -41,6 +56,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         write_json(mpath, metrics)
         log.metrics({"volume_m3": volume, "sigma_t": sigma_t})
         log.artifact(mpath)
-    print(f"terrain {dc.terrain.source}: {terrain.shape[1]} x {terrain.shape[0]} cells over {x1 - x0:.1f} x {y1 - y0:.1f} m, "
-          f"V = {volume:.2f} m^3, sigma_t = {sigma_t:.3f}" + (f" (exact cone {exact:.2f} m^3)" if exact else ""))
+    print(
+        f"terrain {dc.terrain.source}: {terrain.shape[1]} x {terrain.shape[0]} cells over {x1 - x0:.1f} x {y1 - y0:.1f} m, "
+        f"V = {volume:.2f} m^3, sigma_t = {sigma_t:.3f}" + (f" (exact cone {exact:.2f} m^3)" if exact else "")
+    )
     return metrics

@@ -33,6 +33,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     with stage_run(cfg, ctx) as log:
         log.metrics(metrics)
         log.artifact(metrics_file)
-    print(f"excitation: {metrics['trajectories']} inputs ({n_random} random, {metrics['regular']} regular), "
-          f"{metrics['duration_s']:.0f} s at {rate} Hz -> {out.relative_to(ctx.out_root)}")
+    print(
+        f"excitation: {metrics['trajectories']} inputs ({n_random} random, {metrics['regular']} regular), "
+        f"{metrics['duration_s']:.0f} s at {rate} Hz -> {out.relative_to(ctx.out_root)}"
+    )
     return metrics

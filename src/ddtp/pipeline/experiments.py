@@ -26,8 +26,11 @@ def run_on_twin(inputs: TrajectorySet, cfg: Config, progress: bool = False) -> t
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         outputs = twin.run(
-            [t.r for t in inputs], np.random.default_rng(cfg.experiments.seed),
-            batch_size=cfg.experiments.batch_size, progress=progress, names=names,
+            [t.r for t in inputs],
+            np.random.default_rng(cfg.experiments.seed),
+            batch_size=cfg.experiments.batch_size,
+            progress=progress,
+            names=names,
         )
     for w in caught:
         print(f"warning: {w.message}")
@@ -48,9 +51,12 @@ def pick_sample(logs: TrajectorySet, count: int) -> list[Any]:
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     name = cfg.experiments.set
     if cfg.plant.log_rate_hz != cfg.plant.input_rate_hz:
-        raise ConfigError("plant.log_rate_hz", f"the logged dataset pairs r and gamma sample by sample: must equal "
-                          f"plant.input_rate_hz ({cfg.plant.input_rate_hz}) here, got {cfg.plant.log_rate_hz} "
-                          "(higher rates are for StageTwin used directly)")
+        raise ConfigError(
+            "plant.log_rate_hz",
+            f"the logged dataset pairs r and gamma sample by sample: must equal "
+            f"plant.input_rate_hz ({cfg.plant.input_rate_hz}) here, got {cfg.plant.log_rate_hz} "
+            "(higher rates are for StageTwin used directly)",
+        )
     path = ctx.inp(cfg.paths.inputs_dir) / f"{name}.parquet"
     inputs = TrajectorySet.read(path)
     try:
@@ -69,13 +75,17 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     logs.write(out)
     fig = ctx.out(cfg.paths.figures_dir) / f"fig_2_5_training_data_{name}.png"
     w = cfg.plant.workspace
-    fig_training_sample(pick_sample(logs, cfg.experiments.sample_figure_count), (w.x_min_m, w.x_max_m, w.y_min_m, w.y_max_m), fig)
+    fig_training_sample(
+        pick_sample(logs, cfg.experiments.sample_figure_count), (w.x_min_m, w.x_max_m, w.y_min_m, w.y_max_m), fig
+    )
     metrics_file = ctx.out(cfg.paths.metrics_dir) / f"experiments_{name}.json"
     write_json(metrics_file, metrics)
     with stage_run(cfg, ctx, {"input_set": name}) as log:
         log.metrics(metrics)
         log.artifact(fig, "figures")
         log.artifact(metrics_file)
-    print(f"experiments[{name}]: {len(logs)} trajectories, {seconds:.0f} s simulated in {wall:.1f} s "
-          f"({seconds / wall:.0f} trajectory-s per s) -> {out.relative_to(ctx.out_root)}")
+    print(
+        f"experiments[{name}]: {len(logs)} trajectories, {seconds:.0f} s simulated in {wall:.1f} s "
+        f"({seconds / wall:.0f} trajectory-s per s) -> {out.relative_to(ctx.out_root)}"
+    )
     return metrics

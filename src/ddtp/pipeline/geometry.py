@@ -42,7 +42,9 @@ def build_geometries(cfg: GeometryConfig, plant: PlantConfig, airfoil_file: str)
         (c, "letter") for c in letters(lc.chars, lc.font_size_m, (lc.origin_m[0], lc.origin_m[1]), lc.advance_m)
     ]
     ac = cfg.airfoil
-    foil = airfoil_contour(airfoil_file, ac.chord_m, ac.spar_cut.x_cut, ac.spar_cut.y_lo, ac.spar_cut.y_hi, ac.max_spacing_m)
+    foil = airfoil_contour(
+        airfoil_file, ac.chord_m, ac.spar_cut.x_cut, ac.spar_cut.y_lo, ac.spar_cut.y_hi, ac.max_spacing_m
+    )
     out.append((foil.transformed(offset=tuple(ac.leading_edge_m)), "airfoil"))
     tc = cfg.training
     w = plant.workspace
@@ -50,8 +52,13 @@ def build_geometries(cfg: GeometryConfig, plant: PlantConfig, airfoil_file: str)
     if box[0] >= box[1] or box[2] >= box[3]:
         raise ConfigError("geometry.training.margin_m", f"{tc.margin_m} m leaves no room in the workspace")
     shapes = training_shapes(
-        tc.circle_radii_m, tc.polygon_sides, tc.polygon_radii_m, tc.spiral_turns, tc.spiral_radii_m,
-        box, np.random.default_rng(tc.seed),
+        tc.circle_radii_m,
+        tc.polygon_sides,
+        tc.polygon_radii_m,
+        tc.spiral_turns,
+        tc.spiral_radii_m,
+        box,
+        np.random.default_rng(tc.seed),
     )
     out += [(c, "training") for c in shapes]
     for c, _ in out:
@@ -108,6 +115,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.artifact(fig, "figures")
         log.artifact(metrics_file)
     summary = ", ".join(f"{k.removeprefix('letter_')} {v:.2f} s" for k, v in times.items())
-    print(f"geometry: {len(contours)} contours ({metrics['training_shapes']} training shapes); kinematic times at "
-          f"a_max = {cfg.geometry.kinematics.a_max_m_s2} m/s^2: {summary}")
+    print(
+        f"geometry: {len(contours)} contours ({metrics['training_shapes']} training shapes); kinematic times at "
+        f"a_max = {cfg.geometry.kinematics.a_max_m_s2} m/s^2: {summary}"
+    )
     return metrics

@@ -21,10 +21,10 @@ from ddtp.cli import StageContext  # noqa: E402
 from ddtp.config.schema import Config  # noqa: E402
 from ddtp.geometry.store import load_contours  # noqa: E402
 from ddtp.io import write_json  # noqa: E402
+from ddtp.names import CH2_GROUPS as GROUPS  # noqa: E402
 from ddtp.optim.receding import solve_stage1_receding  # noqa: E402
 from ddtp.optim.two_stage import check_limits, stage1_problem  # noqa: E402
 from ddtp.parallel import call, process_map  # noqa: E402
-from ddtp.names import CH2_GROUPS as GROUPS  # noqa: E402
 from ddtp.plotting.chapter2 import _save  # noqa: E402
 from ddtp.sysid import LTIModel  # noqa: E402
 from ddtp.tracking import stage_run  # noqa: E402
@@ -38,19 +38,35 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     ocs = dataclasses.replace(oc, tolerance_m=hs.tolerance_m)
     horizons = sorted({min(h, hs.n_points) for h in hs.horizons} | {hs.n_points})
     per_shape: dict[str, list[dict[str, Any]]] = {}
-    jobs = [(name, h, dataclasses.replace(stage1_problem(contours[name], lti, ocs, cfg.plant), n_points=hs.n_points))
-            for name in oc.results.shapes for h in horizons]
+    jobs = [
+        (name, h, dataclasses.replace(stage1_problem(contours[name], lti, ocs, cfg.plant), n_points=hs.n_points))
+        for name in oc.results.shapes
+        for h in horizons
+    ]
     # the solves side by side, one worker per core with one thread each (ddtp.parallel).  The
     # receding-horizon T at H < N follows IPOPT's rounding, which depends on MUMPS's BLAS threads
     # (letter r, H 16: 0.79 s with two threads, 0.62 s with one, each run repeatable)
-    results = process_map(call, [(solve_stage1_receding, (p, h, None, {"ipopt.max_iter": oc.stage1.max_iter}))
-                                         for _, h, p in jobs], cfg.workers)
+    results = process_map(
+        call,
+        [(solve_stage1_receding, (p, h, None, {"ipopt.max_iter": oc.stage1.max_iter})) for _, h, p in jobs],
+        cfg.workers,
+    )
     for (name, h, _), res in zip(jobs, results):
-        per_shape.setdefault(name, []).append({
-            "H": h, "T_s": res.duration_s, "solve_s": res.solve_s, "problems": res.problems,
-            "success": res.success, "max_deviation_um": float(abs(res.deviation_m).max() * 1e6)})
-        print(f"horizon_study: {name} H {h}: T {res.duration_s:.3f} s, {res.problems} problems, {res.solve_s:.2f} s, "
-              f"{'ok' if res.success else 'FAILED: ' + ', '.join(sorted(set(res.statuses)))}", flush=True)
+        per_shape.setdefault(name, []).append(
+            {
+                "H": h,
+                "T_s": res.duration_s,
+                "solve_s": res.solve_s,
+                "problems": res.problems,
+                "success": res.success,
+                "max_deviation_um": float(abs(res.deviation_m).max() * 1e6),
+            }
+        )
+        print(
+            f"horizon_study: {name} H {h}: T {res.duration_s:.3f} s, {res.problems} problems, {res.solve_s:.2f} s, "
+            f"{'ok' if res.success else 'FAILED: ' + ', '.join(sorted(set(res.statuses)))}",
+            flush=True,
+        )
     groups: dict[str, list[dict[str, Any]]] = {}
     for g, names in GROUPS.items():
         names = tuple(n for n in names if n in per_shape)
@@ -76,11 +92,19 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         ax.set_ylabel(lab)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
-    a1.set_title(f"Fig. 2.12: stage 1, N = {hs.n_points}, ±{hs.tolerance_m * 1e6:.0f} µm, a_max {oc.a_max_m_s2:g} m/s²", fontsize=9)
+    a1.set_title(
+        f"Fig. 2.12: stage 1, N = {hs.n_points}, ±{hs.tolerance_m * 1e6:.0f} µm, a_max {oc.a_max_m_s2:g} m/s²",
+        fontsize=9,
+    )
     fig_path = ctx.out(cfg.paths.figures_dir) / "fig_2_12_horizon.png"
     _save(fig, fig_path)
-    out = {"a_max_m_s2": oc.a_max_m_s2, "n_points": hs.n_points, "tolerance_m": hs.tolerance_m,
-           "per_shape": per_shape, "groups": groups}
+    out = {
+        "a_max_m_s2": oc.a_max_m_s2,
+        "n_points": hs.n_points,
+        "tolerance_m": hs.tolerance_m,
+        "per_shape": per_shape,
+        "groups": groups,
+    }
     write_json(ctx.out(cfg.paths.metrics_dir) / "horizon_study.json", out)
     with stage_run(cfg, ctx) as log:
         for g, rows in groups.items():

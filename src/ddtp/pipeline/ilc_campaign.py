@@ -40,8 +40,10 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     inits = load_inits(ctx.inp(cfg.paths.ilc_dir) / INITS_FILE)
     for init_name in camp.inits:
         if f"{camp.duration}/{init_name}/u0" not in inits:
-            raise DataError(ctx.inp(cfg.paths.ilc_dir) / INITS_FILE,
-                            f"holds no initial input {camp.duration}/{init_name} (rerun ilc_inits for this campaign)")
+            raise DataError(
+                ctx.inp(cfg.paths.ilc_dir) / INITS_FILE,
+                f"holds no initial input {camp.duration}/{init_name} (rerun ilc_inits for this campaign)",
+            )
     rate = float(cfg.plant.input_rate_hz)
     models = {g: gradient_model(cfg, ctx.root, g) for g in camp.gradients}
     pc = ic.processes[camp.process]
@@ -57,9 +59,17 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     # every run its own noise stream, spawned from the process's seed in the order of the plan: the
     # same numbers however many runs go side by side
     streams = np.random.SeedSequence(pc.seed).spawn(len(plan))
-    jobs = [ILCJob(inits[f"{camp.duration}/{i}/target"], inits[f"{camp.duration}/{i}/u0"], models[g],
-                   settings(cfg, c=c, iterations=camp.iterations), make_process(np.random.default_rng(seq)), camp.iterations)
-            for (g, i, c), seq in zip(plan, streams)]
+    jobs = [
+        ILCJob(
+            inits[f"{camp.duration}/{i}/target"],
+            inits[f"{camp.duration}/{i}/u0"],
+            models[g],
+            settings(cfg, c=c, iterations=camp.iterations),
+            make_process(np.random.default_rng(seq)),
+            camp.iterations,
+        )
+        for (g, i, c), seq in zip(plan, streams)
+    ]
     results = run_jobs(jobs, cfg.workers)
     arrays: dict[str, np.ndarray] = {}
     runs: dict[str, Any] = {}
@@ -67,31 +77,52 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         for (g, init_name, c), job, res in zip(plan, jobs, results):
             label = run_label(g, init_name, c)
             arrays[f"{init_name}/target"] = job.target
-            with log.child(label, {"gradient": g, "init": init_name, "c": c, "process": camp.process, "campaign": name}) as child:
+            with log.child(
+                label, {"gradient": g, "init": init_name, "c": c, "process": camp.process, "campaign": name}
+            ) as child:
                 for k, rms in enumerate(res.rms_um):
                     child.metrics({"rms_um": rms}, step=k)
                 recs = res.records
                 summary = {
-                    "gradient": models[g].name, "init": init_name, "c": c, "status": res.status,
-                    "rms_um": res.rms_um, "rms_before_um": res.rms_um[0], "rms_after_um": res.rms_um[-1],
-                    "reduction": res.reduction, "trials": len(res.rms_um), "wall_s": res.wall_s,
+                    "gradient": models[g].name,
+                    "init": init_name,
+                    "c": c,
+                    "status": res.status,
+                    "rms_um": res.rms_um,
+                    "rms_before_um": res.rms_um[0],
+                    "rms_after_um": res.rms_um[-1],
+                    "reduction": res.reduction,
+                    "trials": len(res.rms_um),
+                    "wall_s": res.wall_s,
                     "jacobian_s_median": float(np.median([r.jacobian_s for r in recs])) if recs else None,
                     "qp_s_median": float(np.median([r.qp_s for r in recs])) if recs else None,
                     "qp_iterations_median": float(np.median([r.qp_iterations for r in recs])) if recs else None,
                     "step_s_median": float(np.median([r.jacobian_s + r.qp_s for r in recs])) if recs else None,
                     "qp_inaccurate": sum("inaccurate" in r.status for r in recs),
                 }
-                child.metrics({"rms_before_um": summary["rms_before_um"], "rms_after_um": summary["rms_after_um"],
-                               "reduction": summary["reduction"]})
+                child.metrics(
+                    {
+                        "rms_before_um": summary["rms_before_um"],
+                        "rms_after_um": summary["rms_after_um"],
+                        "reduction": summary["reduction"],
+                    }
+                )
             runs[label] = summary
             arrays[f"{label}/rms_um"] = np.asarray(res.rms_um)
             assert res.first is not None and res.last is not None
             arrays[f"{label}/u_first"], arrays[f"{label}/y_first"] = res.first
             arrays[f"{label}/u_last"], arrays[f"{label}/y_last"] = res.last
-            print(f"{name} {label}: rms {res.rms_um[0]:.1f} -> {res.rms_um[-1]:.1f} um in "
-                  f"{len(res.rms_um) - 1} iterations ({res.status}), {res.wall_s:.1f} s")
-        metrics = {"campaign": name, "process": camp.process, "duration": camp.duration,
-                   "samples": int(len(next(iter(arrays.values())))), "runs": runs}
+            print(
+                f"{name} {label}: rms {res.rms_um[0]:.1f} -> {res.rms_um[-1]:.1f} um in "
+                f"{len(res.rms_um) - 1} iterations ({res.status}), {res.wall_s:.1f} s"
+            )
+        metrics = {
+            "campaign": name,
+            "process": camp.process,
+            "duration": camp.duration,
+            "samples": int(len(next(iter(arrays.values())))),
+            "runs": runs,
+        }
         arrays["summary_json"] = np.array(json.dumps(metrics))
         out = ctx.out(cfg.paths.ilc_dir) / f"{name}.npz"
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -100,7 +131,12 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                 np.savez_compressed(fh, **arrays)
         mpath = ctx.out(cfg.paths.metrics_dir) / f"ilc_{name}.json"
         write_json(mpath, metrics)
-        log.metrics({"runs": len(runs), "best_rms_after_um": min(r["rms_after_um"] for r in runs.values()),
-                     "worst_rms_after_um": max(r["rms_after_um"] for r in runs.values())})
+        log.metrics(
+            {
+                "runs": len(runs),
+                "best_rms_after_um": min(r["rms_after_um"] for r in runs.values()),
+                "worst_rms_after_um": max(r["rms_after_um"] for r in runs.values()),
+            }
+        )
         log.artifact(mpath)
     return metrics

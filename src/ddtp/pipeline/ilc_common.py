@@ -22,19 +22,32 @@ def settings(cfg: Config, c: float | None = None, iterations: int = 20) -> ILCSe
     """ILCSettings from ``conf/ilc`` (c overrides ilc.step.c)."""
     ic = cfg.ilc
     return ILCSettings(
-        rate_hz=float(cfg.plant.input_rate_hz), q_a=ic.cost.q_a, r_a=ic.cost.r_a,
-        regularise_per_sample=ic.cost.regularise_per_sample, v_max=ic.limits.v_max, a_max=ic.limits.a_max,
-        j_max=ic.limits.j_max, boundary_a_max=ic.limits.boundary_a_max, rest_padding=ic.limits.rest_padding,
-        workspace_m=workspace_of(cfg.plant), eta0=ic.step.eta0, c=ic.step.c if c is None else c,
-        step_tolerance_um=ic.step.tolerance_um, max_iterations=iterations,
-        osqp_eps_abs=ic.osqp.eps_abs, osqp_eps_rel=ic.osqp.eps_rel, osqp_max_iter=ic.osqp.max_iter,
+        rate_hz=float(cfg.plant.input_rate_hz),
+        q_a=ic.cost.q_a,
+        r_a=ic.cost.r_a,
+        regularise_per_sample=ic.cost.regularise_per_sample,
+        v_max=ic.limits.v_max,
+        a_max=ic.limits.a_max,
+        j_max=ic.limits.j_max,
+        boundary_a_max=ic.limits.boundary_a_max,
+        rest_padding=ic.limits.rest_padding,
+        workspace_m=workspace_of(cfg.plant),
+        eta0=ic.step.eta0,
+        c=ic.step.c if c is None else c,
+        step_tolerance_um=ic.step.tolerance_um,
+        max_iterations=iterations,
+        osqp_eps_abs=ic.osqp.eps_abs,
+        osqp_eps_rel=ic.osqp.eps_rel,
+        osqp_max_iter=ic.osqp.max_iter,
     )
 
 
 def load_ann_pair(folder: Path, rate_hz: float) -> tuple[AxisANN, AxisANN]:
     """The x and y networks of a checkpoint folder, checked against the trajectory's rate."""
-    return (AxisANN.load(folder / "x.pt", {"axis": "x", "rate_hz": rate_hz}),
-            AxisANN.load(folder / "y.pt", {"axis": "y", "rate_hz": rate_hz}))
+    return (
+        AxisANN.load(folder / "x.pt", {"axis": "x", "rate_hz": rate_hz}),
+        AxisANN.load(folder / "y.pt", {"axis": "y", "rate_hz": rate_hz}),
+    )
 
 
 def gradient_model(cfg: Config, root: Path, name: str) -> GradientModel:

@@ -23,11 +23,19 @@ from ddtp.plotting.chapter3 import fig_convergence, fig_detail, fig_error_time, 
 from ddtp.reports import fmt, load_thesis_results
 from ddtp.tracking import stage_run
 
-INIT_LABELS = {"constant_speed": "non-optimised", "stage1": "stage 1", "stage2_nl1": "stage 2 (NL1)",
-               "stage2_nl2": "stage 2 (NL2)"}
-THESIS_TWIN = {"constant_speed": "non_optimized", "stage1": "first_stage", "stage2_nl1": "second_stage_nl1",
-               "stage2_nl2": "second_stage_nl2"}
-AFTER = 9   # the thesis's experiments report the rms after nine iterations
+INIT_LABELS = {
+    "constant_speed": "non-optimised",
+    "stage1": "stage 1",
+    "stage2_nl1": "stage 2 (NL1)",
+    "stage2_nl2": "stage 2 (NL2)",
+}
+THESIS_TWIN = {
+    "constant_speed": "non_optimized",
+    "stage1": "first_stage",
+    "stage2_nl1": "second_stage_nl1",
+    "stage2_nl2": "second_stage_nl2",
+}
+AFTER = 9  # the thesis's experiments report the rms after nine iterations
 
 
 def _campaign(cfg: Config, ctx: StageContext, name: str) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -59,18 +67,26 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     n_main = int(round(ic.durations_s["main"] * rate)) + 1
     n_short = int(round(ic.durations_s["short"] * rate)) + 1
     if "sim_models" in data:
-        fig_convergence(curves("sim_models", lambda r: f"{r['gradient']} gradients"),
-                        f"Fig. 3.3 (simulation, NL2 true): non-optimised start, c = {c0:g}, N = {n_main}",
-                        fig("fig_3_3_sim_models.png"))
+        fig_convergence(
+            curves("sim_models", lambda r: f"{r['gradient']} gradients"),
+            f"Fig. 3.3 (simulation, NL2 true): non-optimised start, c = {c0:g}, N = {n_main}",
+            fig("fig_3_3_sim_models.png"),
+        )
         m, a = data["sim_models"]
         for g, fname, num in (("lm", "fig_3_5_sim_error_lm.png", "3.5"), ("nl1", "fig_3_6_sim_error_nl1.png", "3.6")):
             lab = run_label(g, "constant_speed", c0)
             if f"{lab}/y_last" in a:
                 xi = a["constant_speed/target"]
                 k = len(a[f"{lab}/rms_um"]) - 1
-                fig_error_time(rate, {"before": np.linalg.norm(a[f"{lab}/y_first"] - xi, axis=1) * 1e6,
-                                      f"after {k} iterations": np.linalg.norm(a[f"{lab}/y_last"] - xi, axis=1) * 1e6},
-                               f"Fig. {num}: error vs time, {m['runs'][lab]['gradient']} gradients (simulation)", fig(fname))
+                fig_error_time(
+                    rate,
+                    {
+                        "before": np.linalg.norm(a[f"{lab}/y_first"] - xi, axis=1) * 1e6,
+                        f"after {k} iterations": np.linalg.norm(a[f"{lab}/y_last"] - xi, axis=1) * 1e6,
+                    },
+                    f"Fig. {num}: error vs time, {m['runs'][lab]['gradient']} gradients (simulation)",
+                    fig(fname),
+                )
         lab_lm, lab_nl1 = run_label("lm", "constant_speed", c0), run_label("nl1", "constant_speed", c0)
         if f"{lab_lm}/y_last" in a:
             outs = {"before": a[f"{lab_lm}/y_first"], "after, LM": a[f"{lab_lm}/y_last"]}
@@ -81,28 +97,45 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         sim0 = th["sim_initial_rms_um"]
         marks = {}
         cur = curves("sim_inits", lambda r: f"{r['gradient']}, {INIT_LABELS[r['init']]} start")
-        fig_convergence(cur, f"Fig. 3.4 (simulation): two starts per model, c = {c0:g}; thesis starts: "
-                        f"{sim0['lm_time_optimal']:g} (stage 1), {sim0['nl1_second_stage']:g} µm (stage 2)",
-                        fig("fig_3_4_sim_inits.png"), marks or None)
+        fig_convergence(
+            cur,
+            f"Fig. 3.4 (simulation): two starts per model, c = {c0:g}; thesis starts: "
+            f"{sim0['lm_time_optimal']:g} (stage 1), {sim0['nl1_second_stage']:g} µm (stage 2)",
+            fig("fig_3_4_sim_inits.png"),
+            marks or None,
+        )
     if "sim_stepsize" in data:
         m, a = data["sim_stepsize"]
         runs = list(m["runs"].values())
-        shown = {f"c = {r['c']:g}": r["rms_um"] for r in runs if any(abs(r["c"] - c) < 1e-9 for c in th["step_sizes_shown"])}
-        fig_convergence(shown, "Fig. 3.8 (simulation): step size η_k = η_0 k^-c, LM, stage-1 start", fig("fig_3_8_sim_stepsize.png"))
+        shown = {
+            f"c = {r['c']:g}": r["rms_um"] for r in runs if any(abs(r["c"] - c) < 1e-9 for c in th["step_sizes_shown"])
+        }
+        fig_convergence(
+            shown, "Fig. 3.8 (simulation): step size η_k = η_0 k^-c, LM, stage-1 start", fig("fig_3_8_sim_stepsize.png")
+        )
         cs = [r["c"] for r in runs]
-        after = {f"after {k} iterations": [r["rms_um"][min(k, len(r["rms_um"]) - 1)] for r in runs]
-                 for k in sorted({10, len(runs[0]["rms_um"]) - 1})}
+        after = {
+            f"after {k} iterations": [r["rms_um"][min(k, len(r["rms_um"]) - 1)] for r in runs]
+            for k in sorted({10, len(runs[0]["rms_um"]) - 1})
+        }
         fig_stepsize(cs, after, th["best_step_size_c"], fig("fig_3_9_sim_stepsize_c.png"))
     if "twin_inits" in data:
         ex = th["experimental_letter_r_0783s"]
         marks = {f"{INIT_LABELS[i]}": tuple(ex[t]) for i, t in THESIS_TWIN.items()}
-        fig_convergence(curves("twin_inits", lambda r: INIT_LABELS[r["init"]]),
-                        f"Fig. 3.11 (twin): LM gradients, c = {c0:g}, letter r in {(n_main - 1) / rate:.4f} s",
-                        fig("fig_3_11_twin_inits.png"), marks, mark_iteration=AFTER)
+        fig_convergence(
+            curves("twin_inits", lambda r: INIT_LABELS[r["init"]]),
+            f"Fig. 3.11 (twin): LM gradients, c = {c0:g}, letter r in {(n_main - 1) / rate:.4f} s",
+            fig("fig_3_11_twin_inits.png"),
+            marks,
+            mark_iteration=AFTER,
+        )
     if "twin_models" in data:
-        fig_convergence(curves("twin_models", lambda r: f"{r['gradient']} gradients"),
-                        f"Fig. 3.12 (twin): gradient models, letter r in {(n_short - 1) / rate:.4f} s",
-                        fig("fig_3_12_twin_models.png"), mark_iteration=AFTER)
+        fig_convergence(
+            curves("twin_models", lambda r: f"{r['gradient']} gradients"),
+            f"Fig. 3.12 (twin): gradient models, letter r in {(n_short - 1) / rate:.4f} s",
+            fig("fig_3_12_twin_models.png"),
+            mark_iteration=AFTER,
+        )
     # the table: every run of every campaign
     rows = []
     ex = th["experimental_letter_r_0783s"]
@@ -114,12 +147,26 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                 thesis = [th["sim_initial_rms_um"]["lm_time_optimal"], None]
             if name.startswith("sim") and r["init"] == "stage2_nl1":
                 thesis = [th["sim_initial_rms_um"]["nl1_second_stage"], None]
-            rows.append({"campaign": name, "process": m["process"], "N": m["samples"], "gradient": r["gradient"],
-                         "init": INIT_LABELS.get(r["init"], r["init"]), "c": r["c"], "iterations": len(rms) - 1,
-                         "rms_before_um": rms[0], "rms_after_9_um": rms[AFTER] if len(rms) > AFTER else None,
-                         "rms_after_um": rms[-1], "reduction": rms[0] / rms[-1], "status": r["status"],
-                         "thesis_before_um": thesis[0], "thesis_after_9_um": thesis[1],
-                         "jacobian_ms": (r["jacobian_s_median"] or 0) * 1e3, "qp_ms": (r["qp_s_median"] or 0) * 1e3})
+            rows.append(
+                {
+                    "campaign": name,
+                    "process": m["process"],
+                    "N": m["samples"],
+                    "gradient": r["gradient"],
+                    "init": INIT_LABELS.get(r["init"], r["init"]),
+                    "c": r["c"],
+                    "iterations": len(rms) - 1,
+                    "rms_before_um": rms[0],
+                    "rms_after_9_um": rms[AFTER] if len(rms) > AFTER else None,
+                    "rms_after_um": rms[-1],
+                    "reduction": rms[0] / rms[-1],
+                    "status": r["status"],
+                    "thesis_before_um": thesis[0],
+                    "thesis_after_9_um": thesis[1],
+                    "jacobian_ms": (r["jacobian_s_median"] or 0) * 1e3,
+                    "qp_ms": (r["qp_s_median"] or 0) * 1e3,
+                }
+            )
     tables = ctx.out(cfg.paths.tables_dir)
     with atomic_path(tables / "ilc_campaigns.csv") as tmp:
         pd.DataFrame(rows).to_csv(tmp, index=False, float_format="%.3f")
@@ -135,17 +182,42 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "|" + "---|" * 16,
     ]
     for r in rows:
-        lines.append("| " + " | ".join([r["campaign"], r["process"], str(r["N"]), r["gradient"], r["init"], f"{r['c']:g}",
-                                          str(r["iterations"]), fmt(r["rms_before_um"], 1), fmt(r["rms_after_9_um"], 1),
-                                          fmt(r["rms_after_um"], 1), f"{r['reduction']:.1f}", fmt(r["thesis_before_um"], 1),
-                                          fmt(r["thesis_after_9_um"], 1), fmt(r["jacobian_ms"], 1), fmt(r["qp_ms"], 1),
-                                          r["status"]]) + " |")
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    r["campaign"],
+                    r["process"],
+                    str(r["N"]),
+                    r["gradient"],
+                    r["init"],
+                    f"{r['c']:g}",
+                    str(r["iterations"]),
+                    fmt(r["rms_before_um"], 1),
+                    fmt(r["rms_after_9_um"], 1),
+                    fmt(r["rms_after_um"], 1),
+                    f"{r['reduction']:.1f}",
+                    fmt(r["thesis_before_um"], 1),
+                    fmt(r["thesis_after_9_um"], 1),
+                    fmt(r["jacobian_ms"], 1),
+                    fmt(r["qp_ms"], 1),
+                    r["status"],
+                ]
+            )
+            + " |"
+        )
     lines.append("")
     write_text(tables / "ilc_campaigns.md", "\n".join(lines))
     twin_ns = [r for r in rows if r["campaign"] == "twin_inits" and r["init"] == INIT_LABELS["constant_speed"]]
-    metrics = {"figures": written, "rows": rows,
-               "twin_non_optimised_reduction_after_9": (twin_ns[0]["rms_before_um"] / twin_ns[0]["rms_after_9_um"]
-                                                        if twin_ns and twin_ns[0]["rms_after_9_um"] else None)}
+    metrics = {
+        "figures": written,
+        "rows": rows,
+        "twin_non_optimised_reduction_after_9": (
+            twin_ns[0]["rms_before_um"] / twin_ns[0]["rms_after_9_um"]
+            if twin_ns and twin_ns[0]["rms_after_9_um"]
+            else None
+        ),
+    }
     mpath = ctx.out(cfg.paths.metrics_dir) / "ilc_figures.json"
     write_json(mpath, metrics)
     with stage_run(cfg, ctx) as log:
@@ -156,6 +228,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             log.artifact(figs / f, "figures")
         log.artifact(tables / "ilc_campaigns.md", "tables")
         log.artifact(mpath)
-    print(f"ilc_figures: {len(written)} figures, {len(rows)} runs; twin non-optimised ÷ after 9: "
-          f"{metrics['twin_non_optimised_reduction_after_9']}")
+    print(
+        f"ilc_figures: {len(written)} figures, {len(rows)} runs; twin non-optimised ÷ after 9: "
+        f"{metrics['twin_non_optimised_reduction_after_9']}"
+    )
     return metrics

@@ -47,8 +47,9 @@ def samples_of(duration_s: float, rate: float) -> int:
 
 def optim_for_ilc(cfg: Config, a_max: float) -> Any:
     """conf/optim with this a_max and the input's acceleration limited to the ILC's a_max (3.12e)."""
-    return dataclasses.replace(cfg.optim, a_max_m_s2=a_max,
-                               input_limit_margin=cfg.ilc.limits.a_max / cfg.plant.limits.a_abs_max_m_s2)
+    return dataclasses.replace(
+        cfg.optim, a_max_m_s2=a_max, input_limit_margin=cfg.ilc.limits.a_max / cfg.plant.limits.a_abs_max_m_s2
+    )
 
 
 def stage1_at(cfg: Config, contour: Any, lti: LTIModel, a_max: float) -> Stage1Result:
@@ -56,7 +57,9 @@ def stage1_at(cfg: Config, contour: Any, lti: LTIModel, a_max: float) -> Stage1R
     return solve_stage1(stage1_problem(contour, lti, oc, cfg.plant), {"ipopt.max_iter": oc.stage1.max_iter})
 
 
-def search_a_max(cfg: Config, contour: Any, lti: LTIModel, duration: float) -> tuple[float, Stage1Result, list[dict[str, float]]]:
+def search_a_max(
+    cfg: Config, contour: Any, lti: LTIModel, duration: float
+) -> tuple[float, Stage1Result, list[dict[str, float]]]:
     """The a_max whose stage-1 time T_1 is closest below ``duration`` (bisection in log a_max)."""
     lo, hi = cfg.ilc.inits.a_max_bracket
     trace: list[dict[str, float]] = []
@@ -69,8 +72,11 @@ def search_a_max(cfg: Config, contour: Any, lti: LTIModel, duration: float) -> t
 
     best_a, best = hi, solve(hi)
     if best.duration_s > duration:
-        raise DataError(f"ilc.durations_s={duration}", f"stage 1 needs {best.duration_s:.3f} s even at a_max {hi} "
-                        f"(ilc.inits.a_max_bracket); raise the bracket or the duration")
+        raise DataError(
+            f"ilc.durations_s={duration}",
+            f"stage 1 needs {best.duration_s:.3f} s even at a_max {hi} "
+            f"(ilc.inits.a_max_bracket); raise the bracket or the duration",
+        )
     for _ in range(cfg.ilc.inits.search_iterations):
         mid = math.sqrt(lo * hi)
         r = solve(mid)
@@ -114,10 +120,19 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             assert len(xi_bar) == n, (len(xi_bar), n)
             t = np.arange(n) / rate
             oc = optim_for_ilc(cfg, a_max)
-            r1 = project_input(np.column_stack([np.interp(t, res.t_s, res.r_m[:, j]) for j in range(2)]), rate,
-                               oc, cfg.plant)
-            info.update({"a_max_m_s2": a_max, "stage1_T_s": res1.duration_s, "stretch": duration / res1.duration_s,
-                         "stage1_status": res1.status, "search": trace, "stage1_search_s": time.perf_counter() - t0})
+            r1 = project_input(
+                np.column_stack([np.interp(t, res.t_s, res.r_m[:, j]) for j in range(2)]), rate, oc, cfg.plant
+            )
+            info.update(
+                {
+                    "a_max_m_s2": a_max,
+                    "stage1_T_s": res1.duration_s,
+                    "stretch": duration / res1.duration_s,
+                    "stage1_status": res1.status,
+                    "search": trace,
+                    "stage1_search_s": time.perf_counter() - t0,
+                }
+            )
             for init in optimised:
                 arrays[f"{dname}/{init}/target"] = xi_bar
                 if init == "stage1":
@@ -126,9 +141,16 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                 name = init.removeprefix("stage2_")
                 models = load_ann_pair(ctx.inp(ic.inits.stage2[name]), rate)
                 p2 = Stage2Problem(
-                    target_m=xi_bar, r_init_m=r1, models=models, dt_s=1.0 / rate, tolerance_m=oc.tolerance_m,
-                    workspace_m=workspace_of(cfg.plant), v_max_m_s=oc.v_max_m_s, a_max_m_s2=oc.a_max_m_s2,
-                    input_v_max_m_s=oc.v_max_m_s, input_a_max_m_s2=oc.input_limit_margin * cfg.plant.limits.a_abs_max_m_s2,
+                    target_m=xi_bar,
+                    r_init_m=r1,
+                    models=models,
+                    dt_s=1.0 / rate,
+                    tolerance_m=oc.tolerance_m,
+                    workspace_m=workspace_of(cfg.plant),
+                    v_max_m_s=oc.v_max_m_s,
+                    a_max_m_s2=oc.a_max_m_s2,
+                    input_v_max_m_s=oc.v_max_m_s,
+                    input_a_max_m_s2=oc.input_limit_margin * cfg.plant.limits.a_abs_max_m_s2,
                     tail=int(round(oc.settle_s * rate)),
                 )
                 res2 = solve_stage2(p2, stage2_settings(oc))

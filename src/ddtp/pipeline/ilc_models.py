@@ -57,7 +57,9 @@ def lifted_prediction(lm: LiftedLinearGradient, r: np.ndarray) -> np.ndarray:
     return np.column_stack([y[:n], y[n:]]) + r[0]
 
 
-def staircase(model: AxisANN, l0: float, relative: float, points: int, float32_inputs: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def staircase(
+    model: AxisANN, l0: float, relative: float, points: int, float32_inputs: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """x = 80 l and the network's output minus its least-squares line, for u = {l, ..., 80 l}.
 
     ``float32_inputs`` rounds the absolute input positions to float32 first, as a network fed
@@ -87,11 +89,17 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     trajs = []
     for name in ic.table_3_1.logs:
         logs = TrajectorySet.read(ctx.inp(cfg.paths.logs_dir) / f"{name}.parquet", require_outputs=True)
-        trajs += [t for t in logs.select(split="validation")
-                  if designed_acceleration(t, rate) <= ic.table_3_1.max_acceleration_m_s2 + 1e-9]
+        trajs += [
+            t
+            for t in logs.select(split="validation")
+            if designed_acceleration(t, rate) <= ic.table_3_1.max_acceleration_m_s2 + 1e-9
+        ]
     if not trajs:
-        raise DataError(ctx.inp(cfg.paths.logs_dir), f"no validation trajectory of {ic.table_3_1.logs} was designed with "
-                        f"accelerations up to {ic.table_3_1.max_acceleration_m_s2} m/s^2 (ilc.table_3_1)")
+        raise DataError(
+            ctx.inp(cfg.paths.logs_dir),
+            f"no validation trajectory of {ic.table_3_1.logs} was designed with "
+            f"accelerations up to {ic.table_3_1.max_acceleration_m_s2} m/s^2 (ilc.table_3_1)",
+        )
     lm = LiftedLinearGradient(LTIModel.load(ctx.inp(cfg.paths.linear_model)), rate)
     nl1 = load_ann_pair(ctx.inp(ic.gradients["nl1"].model), rate)
     nl2 = load_ann_pair(ctx.inp(ic.processes["nl2"].model or ""), rate)
@@ -108,11 +116,22 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     rows = []
     for label, errs in errors.items():
         e = np.concatenate(errs)
-        rows.append({"model": label, "history_ms": {"LM": None, "NL1": nl1[0].spec.history / rate * 1e3,
-                                                    "NL2": nl2[0].spec.history / rate * 1e3}[label],
-                     "sigma_um": float(e.std() * 1e6), "sigma_x_um": float(e[:, 0].std() * 1e6),
-                     "sigma_y_um": float(e[:, 1].std() * 1e6), "mu_um": float(e.mean() * 1e6),
-                     "thesis_sigma_um": float(thesis[label]["sigma_um"]), "description": thesis[label]["description"]})
+        rows.append(
+            {
+                "model": label,
+                "history_ms": {
+                    "LM": None,
+                    "NL1": nl1[0].spec.history / rate * 1e3,
+                    "NL2": nl2[0].spec.history / rate * 1e3,
+                }[label],
+                "sigma_um": float(e.std() * 1e6),
+                "sigma_x_um": float(e[:, 0].std() * 1e6),
+                "sigma_y_um": float(e[:, 1].std() * 1e6),
+                "mu_um": float(e.mean() * 1e6),
+                "thesis_sigma_um": float(thesis[label]["sigma_um"]),
+                "description": thesis[label]["description"],
+            }
+        )
     samples = int(sum(len(t.r) for t in trajs))
     sigma_truncated = float(np.concatenate(truncated).std() * 1e6)
     sc = ic.staircase
@@ -149,16 +168,29 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     ]
     for r in rows:
         hist = "—" if r["history_ms"] is None else f"{r['history_ms']:g} ms"
-        lines.append(f"| {r['model']} | {r['description']} | {hist} | {fmt(r['sigma_um'], 2)} | {fmt(r['sigma_x_um'], 2)} | "
-                     f"{fmt(r['sigma_y_um'], 2)} | {fmt(r['mu_um'], 2)} | {fmt(r['thesis_sigma_um'], 2)} |")
-    lines += ["", f"Fig. 3.10: NL1's x output along u = {{l, …, 80 l}}, l ∈ [l0, l0·(1 + {sc.relative_range:g})], minus its"
-              f" least-squares line, {sc.points} points (float32 spacing at 80 m: {np.spacing(np.float32(80.0)) * 1e6:.1f} µm):", "",
-              "| family | residual span [µm] | jumps > 0.1 µm |", "|---|---|---|"]
+        lines.append(
+            f"| {r['model']} | {r['description']} | {hist} | {fmt(r['sigma_um'], 2)} | {fmt(r['sigma_x_um'], 2)} | "
+            f"{fmt(r['sigma_y_um'], 2)} | {fmt(r['mu_um'], 2)} | {fmt(r['thesis_sigma_um'], 2)} |"
+        )
+    lines += [
+        "",
+        f"Fig. 3.10: NL1's x output along u = {{l, …, 80 l}}, l ∈ [l0, l0·(1 + {sc.relative_range:g})], minus its"
+        f" least-squares line, {sc.points} points (float32 spacing at 80 m: {np.spacing(np.float32(80.0)) * 1e6:.1f} µm):",
+        "",
+        "| family | residual span [µm] | jumps > 0.1 µm |",
+        "|---|---|---|",
+    ]
     lines += [f"| {k} | {spans[k]:.3g} | {steps[k]} |" for k in curves]
     lines.append("")
     write_text(tables / f"{TABLE}.md", "\n".join(lines))
-    metrics = {"rows": rows, "lm_truncated_sigma_um": sigma_truncated, "trajectories": len(trajs), "samples": samples, "staircase_steps": steps,
-               "staircase_span_um": spans}
+    metrics = {
+        "rows": rows,
+        "lm_truncated_sigma_um": sigma_truncated,
+        "trajectories": len(trajs),
+        "samples": samples,
+        "staircase_steps": steps,
+        "staircase_span_um": spans,
+    }
     mpath = ctx.out(cfg.paths.metrics_dir) / "ilc_models.json"
     write_json(mpath, metrics)
     with stage_run(cfg, ctx) as log:
@@ -166,6 +198,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.artifact(tables / f"{TABLE}.md", "tables")
         log.artifact(fig, "figures")
         log.artifact(mpath)
-    print("table 3.1: " + ", ".join(f"{r['model']} {r['sigma_um']:.2f} um (thesis {r['thesis_sigma_um']:g})" for r in rows)
-          + f"; staircase steps {steps}, spans {spans} um")
+    print(
+        "table 3.1: "
+        + ", ".join(f"{r['model']} {r['sigma_um']:.2f} um (thesis {r['thesis_sigma_um']:g})" for r in rows)
+        + f"; staircase steps {steps}, spans {spans} um"
+    )
     return metrics

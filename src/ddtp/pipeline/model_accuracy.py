@@ -26,10 +26,10 @@ from ddtp.config.schema import Config
 from ddtp.experiments.dataset import Trajectory, TrajectorySet
 from ddtp.io import atomic_path, read_json, write_json, write_text
 from ddtp.model.ann import AxisANN
+from ddtp.pipeline.sysid import take_points
 from ddtp.pipeline.train import AXES, checkpoint_dir
 from ddtp.plotting.chapter2 import fig_training_curves
 from ddtp.reports import fmt, load_thesis_results
-from ddtp.pipeline.sysid import take_points
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
@@ -55,17 +55,24 @@ def stats(err: np.ndarray) -> dict[str, list[float]]:
 LETTERS = ("letter_u", "letter_r", "letter_c", "letter_h")
 
 
-def letters_after_optimisation(cfg: Config, ctx: StageContext, linear: LTIModel, a_max: float) -> dict[str, dict[str, list[float]]]:
+def letters_after_optimisation(
+    cfg: Config, ctx: StageContext, linear: LTIModel, a_max: float
+) -> dict[str, dict[str, list[float]]]:
     """Prediction errors of both models on the letters' optimised inputs at ``a_max`` (twin outputs)."""
     from ddtp.names import a_max_tag as tag
 
     npz = np.load(ctx.inp(cfg.paths.results_dir) / f"{tag(a_max)}.npz")
     names = [n for n in LETTERS if f"{n}/optimised/r" in npz]
-    logs = TrajectorySet([Trajectory(npz[f"{n}/optimised/r"], {"shape": n}, npz[f"{n}/optimised/gamma"]) for n in names])
+    logs = TrajectorySet(
+        [Trajectory(npz[f"{n}/optimised/r"], {"shape": n}, npz[f"{n}/optimised/gamma"]) for n in names]
+    )
     expect = {"history": cfg.model.history, "rate_hz": float(cfg.model.rate_hz)}
     folder = ctx.inp(cfg.optim.results.ann)
     ann = {ax: AxisANN.load(folder / f"{ax}.pt", expect={**expect, "axis": ax}) for ax in AXES}
-    return {"linear": stats(linear_errors(linear, logs, 1.0 / cfg.plant.input_rate_hz)), "nonlinear": stats(ann_errors(ann, logs))}
+    return {
+        "linear": stats(linear_errors(linear, logs, 1.0 / cfg.plant.input_rate_hz)),
+        "nonlinear": stats(ann_errors(ann, logs)),
+    }
 
 
 def build_rows(ours: dict[str, dict[str, dict[str, list[float]]]], thesis: dict[str, Any]) -> list[dict[str, Any]]:
@@ -74,16 +81,27 @@ def build_rows(ours: dict[str, dict[str, dict[str, list[float]]]], thesis: dict[
     for model in ("linear", "nonlinear"):
         for k, ax in enumerate(AXES):
             t = ref[(model, ax)]
-            rows.append({
-                "model": model, "axis": ax,
-                "train_mu": ours[model]["train"]["mu_um"][k], "train_sigma": ours[model]["train"]["sigma_um"][k],
-                "val_mu": ours[model]["validation"]["mu_um"][k], "val_sigma": ours[model]["validation"]["sigma_um"][k],
-                "thesis_train_val_mu": t["train_val_mu"], "thesis_train_val_sigma": t["train_val_sigma"],
-                **{f"amax{a}_{q}": (ours[model][f"amax{a}"][f"{q}_um"][k] if f"amax{a}" in ours[model] else None)
-                   for a in (1, 3) for q in ("mu", "sigma")},
-                "thesis_amax1_mu": t["amax1_mu"], "thesis_amax1_sigma": t["amax1_sigma"],
-                "thesis_amax3_mu": t["amax3_mu"], "thesis_amax3_sigma": t["amax3_sigma"],
-            })
+            rows.append(
+                {
+                    "model": model,
+                    "axis": ax,
+                    "train_mu": ours[model]["train"]["mu_um"][k],
+                    "train_sigma": ours[model]["train"]["sigma_um"][k],
+                    "val_mu": ours[model]["validation"]["mu_um"][k],
+                    "val_sigma": ours[model]["validation"]["sigma_um"][k],
+                    "thesis_train_val_mu": t["train_val_mu"],
+                    "thesis_train_val_sigma": t["train_val_sigma"],
+                    **{
+                        f"amax{a}_{q}": (ours[model][f"amax{a}"][f"{q}_um"][k] if f"amax{a}" in ours[model] else None)
+                        for a in (1, 3)
+                        for q in ("mu", "sigma")
+                    },
+                    "thesis_amax1_mu": t["amax1_mu"],
+                    "thesis_amax1_sigma": t["amax1_sigma"],
+                    "thesis_amax3_mu": t["amax3_mu"],
+                    "thesis_amax3_sigma": t["amax3_sigma"],
+                }
+            )
     return rows
 
 
@@ -93,9 +111,13 @@ def thesis_ratio(thesis: dict[str, Any]) -> list[float]:
     return [ref[("linear", ax)] / ref[("nonlinear", ax)] for ax in AXES]
 
 
-def markdown(rows: list[dict[str, Any]], ratio: list[float], cfg: Config, counts: dict[str, int], ref_ratio: list[float]) -> str:
-    head = ("| model | axis | train μ | train σ | validation μ | validation σ | thesis μ | thesis σ "
-            "| a_max 1: μ | σ | thesis μ | σ | a_max 3: μ | σ | thesis μ | σ |")
+def markdown(
+    rows: list[dict[str, Any]], ratio: list[float], cfg: Config, counts: dict[str, int], ref_ratio: list[float]
+) -> str:
+    head = (
+        "| model | axis | train μ | train σ | validation μ | validation σ | thesis μ | thesis σ "
+        "| a_max 1: μ | σ | thesis μ | σ | a_max 3: μ | σ | thesis μ | σ |"
+    )
     lines = [
         "# Table 2.1: prediction error of the linear and non-linear models [µm]",
         "",
@@ -111,10 +133,25 @@ def markdown(rows: list[dict[str, Any]], ratio: list[float], cfg: Config, counts
         "|" + "---|" * 16,
     ]
     for r in rows:
-        cells = [r["model"], r["axis"]] + [fmt(r[c], 1) for c in (
-            "train_mu", "train_sigma", "val_mu", "val_sigma", "thesis_train_val_mu", "thesis_train_val_sigma",
-            "amax1_mu", "amax1_sigma", "thesis_amax1_mu", "thesis_amax1_sigma",
-            "amax3_mu", "amax3_sigma", "thesis_amax3_mu", "thesis_amax3_sigma")]
+        cells = [r["model"], r["axis"]] + [
+            fmt(r[c], 1)
+            for c in (
+                "train_mu",
+                "train_sigma",
+                "val_mu",
+                "val_sigma",
+                "thesis_train_val_mu",
+                "thesis_train_val_sigma",
+                "amax1_mu",
+                "amax1_sigma",
+                "thesis_amax1_mu",
+                "thesis_amax1_sigma",
+                "amax3_mu",
+                "amax3_sigma",
+                "thesis_amax3_mu",
+                "thesis_amax3_sigma",
+            )
+        ]
         lines.append("| " + " | ".join(cells) + " |")
     lines += [
         "",
@@ -142,7 +179,10 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     train, val = logs.select(split="train"), logs.select(split="validation")
     lin_train = take_points(train.select(source="random"), cfg.sysid.max_points)  # what sysid fitted on
     ours = {
-        "linear": {"train": stats(linear_errors(linear, lin_train, dt)), "validation": stats(linear_errors(linear, val, dt))},
+        "linear": {
+            "train": stats(linear_errors(linear, lin_train, dt)),
+            "validation": stats(linear_errors(linear, val, dt)),
+        },
         "nonlinear": {"train": stats(ann_errors(ann, train)), "validation": stats(ann_errors(ann, val))},
     }
     for a in cfg.optim.results.table_a_max:
@@ -150,10 +190,16 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             after = letters_after_optimisation(cfg, ctx, linear, float(a))
             for m in ours:
                 ours[m][f"amax{int(a)}"] = after[m]
-    ratio = [ours["linear"]["validation"]["sigma_um"][k] / ours["nonlinear"]["validation"]["sigma_um"][k] for k in range(2)]
+    ratio = [
+        ours["linear"]["validation"]["sigma_um"][k] / ours["nonlinear"]["validation"]["sigma_um"][k] for k in range(2)
+    ]
     rows = build_rows(ours, thesis)
-    counts = {"val_trajectories": len(val), "val_samples": val.total_samples, "train_trajectories": len(train),
-              "linear_train_trajectories": len(lin_train)}
+    counts = {
+        "val_trajectories": len(val),
+        "val_samples": val.total_samples,
+        "train_trajectories": len(train),
+        "linear_train_trajectories": len(lin_train),
+    }
     fig = ctx.out(cfg.paths.figures_dir) / f"train_{name}.png"
     fig_training_curves({f"{ax}: validation σ": training[ax]["val_sigma_um_per_epoch"] for ax in AXES}, fig)
     tables = ctx.out(cfg.paths.tables_dir)
@@ -161,19 +207,33 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         pd.DataFrame(rows).to_csv(tmp, index=False, float_format="%.3f")
     write_text(tables / f"{TABLE}.md", markdown(rows, ratio, cfg, counts, thesis_ratio(thesis)))
     target = cfg.plant.calibration.lti_over_ann_min
-    metrics = {**ours, "sigma_ratio_linear_over_ann": ratio, "ratio_target": target,
-               "ratio_target_holds": bool(min(ratio) >= target), **counts}
+    metrics = {
+        **ours,
+        "sigma_ratio_linear_over_ann": ratio,
+        "ratio_target": target,
+        "ratio_target_holds": bool(min(ratio) >= target),
+        **counts,
+    }
     metrics_file = ctx.out(cfg.paths.metrics_dir) / "model_accuracy.json"
     write_json(metrics_file, metrics)
     with stage_run(cfg, ctx) as log:
-        log.metrics({f"{m}_{part}_{s}_{ax}": ours[m][part][s][k] for m in ours for part in ours[m]
-                     for s in ("mu_um", "sigma_um") for k, ax in enumerate(AXES)})
+        log.metrics(
+            {
+                f"{m}_{part}_{s}_{ax}": ours[m][part][s][k]
+                for m in ours
+                for part in ours[m]
+                for s in ("mu_um", "sigma_um")
+                for k, ax in enumerate(AXES)
+            }
+        )
         log.metrics({f"sigma_ratio_{ax}": ratio[k] for k, ax in enumerate(AXES)})
         log.artifact(tables / f"{TABLE}.md", "tables")
         log.artifact(tables / f"{TABLE}.csv", "tables")
         log.artifact(fig, "figures")
         log.artifact(metrics_file)
-    print(f"model_accuracy: validation sigma linear x {ours['linear']['validation']['sigma_um'][0]:.1f} y "
-          f"{ours['linear']['validation']['sigma_um'][1]:.1f} um, ANN x {ours['nonlinear']['validation']['sigma_um'][0]:.2f} "
-          f"y {ours['nonlinear']['validation']['sigma_um'][1]:.2f} um (ratio {ratio[0]:.1f}x / {ratio[1]:.1f}x)")
+    print(
+        f"model_accuracy: validation sigma linear x {ours['linear']['validation']['sigma_um'][0]:.1f} y "
+        f"{ours['linear']['validation']['sigma_um'][1]:.1f} um, ANN x {ours['nonlinear']['validation']['sigma_um'][0]:.2f} "
+        f"y {ours['nonlinear']['validation']['sigma_um'][1]:.2f} um (ratio {ratio[0]:.1f}x / {ratio[1]:.1f}x)"
+    )
     return metrics

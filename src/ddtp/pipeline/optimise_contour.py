@@ -57,8 +57,12 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         raise ConfigError("contour.path", "name the part's contour file: contour.path=part.csv (or .svg)")
     check_limits(cfg.optim, cfg.plant)
     contour = load_user_contour(
-        ctx.inp(c.path) if not Path(c.path).is_absolute() else Path(c.path), workspace_of(cfg.plant),
-        units=c.units, closed=c.closed, centre_m=tuple(c.centre_m) if c.centre_m else None, margin_m=c.margin_m,
+        ctx.inp(c.path) if not Path(c.path).is_absolute() else Path(c.path),
+        workspace_of(cfg.plant),
+        units=c.units,
+        closed=c.closed,
+        centre_m=tuple(c.centre_m) if c.centre_m else None,
+        margin_m=c.margin_m,
     )
     lti = LTIModel.load(ctx.inp(c.linear_model))
     models = load_models(cfg, ctx)
@@ -70,25 +74,43 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         gamma = np.column_stack([output_and_jacobian(models[j], r[:, j], 0, jacobian=False)[0] for j in range(2)])
     else:
         gamma = lti.predict(r, 1.0 / rate)
-    summary: dict[str, Any] = {"contour": contour.name, "length_m": contour.length, "a_max_m_s2": cfg.optim.a_max_m_s2,
-                               "tolerance_m": cfg.optim.tolerance_m, "rate_hz": rate, "settle_s": res.settle / rate,
-                               **res.summary(),
-                               "predicted_um": deviation_norms(contour, gamma).as_um(),
-                               "model": c.ann or "linear (stage 1 only)"}
+    summary: dict[str, Any] = {
+        "contour": contour.name,
+        "length_m": contour.length,
+        "a_max_m_s2": cfg.optim.a_max_m_s2,
+        "tolerance_m": cfg.optim.tolerance_m,
+        "rate_hz": rate,
+        "settle_s": res.settle / rate,
+        **res.summary(),
+        "predicted_um": deviation_norms(contour, gamma).as_um(),
+        "model": c.ann or "linear (stage 1 only)",
+    }
     if c.run_on_twin:
         twin = StageTwin(cfg.plant)
         base = hold(constant_speed(contour, res.duration_s, rate), res.settle)
         out_opt, out_base = twin.run([r, base], np.random.default_rng(c.seed), names=["optimised", "baseline"])
-        summary["twin_um"] = {"optimised": deviation_norms(contour, out_opt).as_um(),
-                              "baseline": deviation_norms(contour, out_base).as_um()}
+        summary["twin_um"] = {
+            "optimised": deviation_norms(contour, out_opt).as_um(),
+            "baseline": deviation_norms(contour, out_base).as_um(),
+        }
     out_dir = ctx.out(c.output_dir) / contour.name
-    frame = pd.DataFrame({"t_s": t, "r_x_m": r[:, 0], "r_y_m": r[:, 1], "gamma_x_m": gamma[:, 0], "gamma_y_m": gamma[:, 1],
-                          "predicted_deviation_m": contour.distance(gamma)})
+    frame = pd.DataFrame(
+        {
+            "t_s": t,
+            "r_x_m": r[:, 0],
+            "r_y_m": r[:, 1],
+            "gamma_x_m": gamma[:, 0],
+            "gamma_y_m": gamma[:, 1],
+            "predicted_deviation_m": contour.distance(gamma),
+        }
+    )
     out_dir.mkdir(parents=True, exist_ok=True)
     with atomic_path(out_dir / "reference.csv") as tmp:
         with open(tmp, "w") as fh:
-            fh.write(f"# reference for '{contour.name}' at {rate:g} Hz; success={res.success}; {res.stage1.status}"
-                     f"{'; ' + res.stage2.status if res.stage2 else ''}\n")
+            fh.write(
+                f"# reference for '{contour.name}' at {rate:g} Hz; success={res.success}; {res.stage1.status}"
+                f"{'; ' + res.stage2.status if res.stage2 else ''}\n"
+            )
             frame.to_csv(fh, index=False, float_format="%.9g")
     write_json(out_dir / "summary.json", summary)
     with stage_run(cfg, ctx, {"contour": contour.name}) as log:
@@ -99,12 +121,16 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.artifact(out_dir / "summary.json")
     line = f"{contour.name}: T = {res.duration_s:.3f} s, predicted L2 {summary['predicted_um']['L2_um']:.1f} um"
     if "twin_um" in summary:
-        line += (f", twin L2 {summary['twin_um']['optimised']['L2_um']:.1f} um "
-                 f"(baseline {summary['twin_um']['baseline']['L2_um']:.1f} um)")
+        line += (
+            f", twin L2 {summary['twin_um']['optimised']['L2_um']:.1f} um "
+            f"(baseline {summary['twin_um']['baseline']['L2_um']:.1f} um)"
+        )
     print(f"{line}; wrote {out_dir}/reference.csv")
     if not res.success:
-        print(f"warning: the solve did not converge: {res.stage1.status}"
-              f"{'; ' + res.stage2.status if res.stage2 else ''}", file=sys.stderr)
+        print(
+            f"warning: the solve did not converge: {res.stage1.status}{'; ' + res.stage2.status if res.stage2 else ''}",
+            file=sys.stderr,
+        )
     if not (out_dir / "reference.csv").is_file():
         raise DataError(out_dir, "reference.csv was not written")
     return summary

@@ -56,8 +56,13 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     cases: list[dict[str, Any]] = []
     t_all = time.perf_counter()
     todo = [(name, float(a)) for name in rc.shapes for a in rc.a_max_m_s2]
-    results = optimise_many([(contours[name], dataclasses.replace(cfg.optim, a_max_m_s2=a)) for name, a in todo],
-                            lti, models, cfg.plant, cfg.workers)
+    results = optimise_many(
+        [(contours[name], dataclasses.replace(cfg.optim, a_max_m_s2=a)) for name, a in todo],
+        lti,
+        models,
+        cfg.plant,
+        cfg.workers,
+    )
     for (name, a), res in zip(todo, results):
         assert res.stage2 is not None
         pred = deviation_norms(contours[name], res.stage2.gamma_m).as_um()
@@ -65,22 +70,40 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         cases.append(case)
         kinds = [("optimised", res.r_m)] + ([("stage1", hold(res.r_stage1_m, res.settle))] if rc.include_stage1 else [])
         for kind, r in kinds:
-            meta = dict(source=f"optimised_{kind}", shape=name, speed_m_s=float("nan"), a_max_m_s2=a,
-                        generation=k, seed=int(cfg.experiments.seed), rate_hz=rate)
+            meta = dict(
+                source=f"optimised_{kind}",
+                shape=name,
+                speed_m_s=float("nan"),
+                a_max_m_s2=a,
+                generation=k,
+                seed=int(cfg.experiments.seed),
+                rate_hz=rate,
+            )
             trajectories.append(Trajectory(np.asarray(r, dtype=float), meta))
-        print(f"retrain gen{k}: {name} a_max {a:g}: T {res.duration_s:.3f} s, predicted L2 {pred['L2_um']:.1f} um, "
-              f"{case['wall_s']:.1f} s; {res.stage1.status}; {res.stage2.status}", flush=True)
+        print(
+            f"retrain gen{k}: {name} a_max {a:g}: T {res.duration_s:.3f} s, predicted L2 {pred['L2_um']:.1f} um, "
+            f"{case['wall_s']:.1f} s; {res.stage1.status}; {res.stage2.status}",
+            flush=True,
+        )
     inputs = TrajectorySet(trajectories)
     out = ctx.out(cfg.paths.inputs_dir) / f"gen{k}.parquet"
     inputs.write(out)
-    metrics = {"generation": k, "model": model_dir(cfg, k - 1), "trajectories": len(inputs),
-               "duration_s": inputs.total_samples / rate, "wall_s": time.perf_counter() - t_all,
-               "all_converged": all(c["success"] for c in cases), "cases": cases}
+    metrics = {
+        "generation": k,
+        "model": model_dir(cfg, k - 1),
+        "trajectories": len(inputs),
+        "duration_s": inputs.total_samples / rate,
+        "wall_s": time.perf_counter() - t_all,
+        "all_converged": all(c["success"] for c in cases),
+        "cases": cases,
+    }
     metrics_file = ctx.out(cfg.paths.metrics_dir) / f"retrain_inputs_gen{k}.json"
     write_json(metrics_file, metrics)
     with stage_run(cfg, ctx, {"generation": str(k)}) as log:
         log.metrics({"trajectories": len(inputs), "duration_s": metrics["duration_s"], "wall_s": metrics["wall_s"]})
         log.artifact(metrics_file)
-    print(f"retrain_inputs gen{k}: {len(inputs)} inputs, {metrics['duration_s']:.1f} s, made in {metrics['wall_s']:.0f} s "
-          f"-> {out.relative_to(ctx.out_root)}")
+    print(
+        f"retrain_inputs gen{k}: {len(inputs)} inputs, {metrics['duration_s']:.1f} s, made in {metrics['wall_s']:.0f} s "
+        f"-> {out.relative_to(ctx.out_root)}"
+    )
     return metrics

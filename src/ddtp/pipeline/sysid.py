@@ -21,7 +21,7 @@ from ddtp.experiments.dataset import TrajectorySet
 from ddtp.io import write_json, write_text
 from ddtp.plotting.chapter2 import fig_singular_values
 from ddtp.reports import markdown_table
-from ddtp.sysid import LTIModel, N4SID
+from ddtp.sysid import N4SID, LTIModel
 from ddtp.tracking import stage_run
 
 FIGURE = "sysid_singular_values.png"
@@ -51,7 +51,9 @@ def fit_errors(model: LTIModel, logs: TrajectorySet, dt: float) -> np.ndarray:
 def fit_percent(err: np.ndarray, logs: TrajectorySet) -> list[float]:
     """MATLAB-style fit 100 (1 - ||e|| / ||gamma - mean||) per axis, offset-free data."""
     g = np.concatenate([t.gamma - t.r[0] for t in logs])  # type: ignore[operator]
-    return [float(100.0 * (1.0 - np.linalg.norm(err[:, k]) / np.linalg.norm(g[:, k] - g[:, k].mean()))) for k in range(2)]
+    return [
+        float(100.0 * (1.0 - np.linalg.norm(err[:, k]) / np.linalg.norm(g[:, k] - g[:, k].mean()))) for k in range(2)
+    ]
 
 
 def report(metrics: dict[str, Any], singular_values: np.ndarray, cfg: Config) -> str:
@@ -59,28 +61,41 @@ def report(metrics: dict[str, Any], singular_values: np.ndarray, cfg: Config) ->
     sv = singular_values[: cfg.sysid.max_order_shown]
     rows = [{"k": k + 1, "singular value": float(v), "σ_k / σ_1": float(v / sv[0])} for k, v in enumerate(sv)]
     ax = ("x", "y")
-    fit_rows = [{"axis": a, "train σ [µm]": metrics["train_sigma_um"][k], "validation μ [µm]": metrics["val_mu_um"][k],
-                 "validation σ [µm]": metrics["val_sigma_um"][k], "validation fit [%]": metrics["val_fit_percent"][k]}
-                for k, a in enumerate(ax)]
-    return "\n".join([
-        "# Linear model (2.3) by N4SID",
-        "",
-        f"Written by the `sysid` stage: order {cfg.sysid.order}, {cfg.sysid.block_rows} block rows, focus "
-        f"`{cfg.sysid.focus}`, {metrics['training_points']} points of random trajectories (train split) at "
-        f"{cfg.plant.log_rate_hz} Hz, identified in {metrics['n4sid_s']:.2f} s. Continuous-time poles at "
-        + ", ".join(f"{p:.2f}" for p in metrics["poles_hz"]) + f" Hz; {'stable' if metrics['stable'] else 'UNSTABLE'}.",
-        "",
-        "## Singular values (order choice)",
-        "",
-        markdown_table(rows, list(rows[0].keys()), digits=4),
-        f"![singular values](figures/{FIGURE})",
-        "",
-        "## Simulation fit (from rest, offset-free)",
-        "",
-        "Validation: the random trajectories of the validation split. Fit = 100 (1 − ‖e‖ / ‖γ − mean γ‖).",
-        "",
-        markdown_table(fit_rows, list(fit_rows[0].keys()), digits=2),
-    ]) + "\n"
+    fit_rows = [
+        {
+            "axis": a,
+            "train σ [µm]": metrics["train_sigma_um"][k],
+            "validation μ [µm]": metrics["val_mu_um"][k],
+            "validation σ [µm]": metrics["val_sigma_um"][k],
+            "validation fit [%]": metrics["val_fit_percent"][k],
+        }
+        for k, a in enumerate(ax)
+    ]
+    return (
+        "\n".join(
+            [
+                "# Linear model (2.3) by N4SID",
+                "",
+                f"Written by the `sysid` stage: order {cfg.sysid.order}, {cfg.sysid.block_rows} block rows, focus "
+                f"`{cfg.sysid.focus}`, {metrics['training_points']} points of random trajectories (train split) at "
+                f"{cfg.plant.log_rate_hz} Hz, identified in {metrics['n4sid_s']:.2f} s. Continuous-time poles at "
+                + ", ".join(f"{p:.2f}" for p in metrics["poles_hz"])
+                + f" Hz; {'stable' if metrics['stable'] else 'UNSTABLE'}.",
+                "",
+                "## Singular values (order choice)",
+                "",
+                markdown_table(rows, list(rows[0].keys()), digits=4),
+                f"![singular values](figures/{FIGURE})",
+                "",
+                "## Simulation fit (from rest, offset-free)",
+                "",
+                "Validation: the random trajectories of the validation split. Fit = 100 (1 − ‖e‖ / ‖γ − mean γ‖).",
+                "",
+                markdown_table(fit_rows, list(fit_rows[0].keys()), digits=2),
+            ]
+        )
+        + "\n"
+    )
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
@@ -125,12 +140,21 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     write_text(md, report(metrics, est.singular_values_, cfg))
     with stage_run(cfg, ctx) as log:
         log.metrics({"n4sid_s": fit_s, "training_points": est.n_samples_, "stable": float(model.is_stable())})
-        log.metrics({f"{k}_{ax}": v[i] for k in ("train_sigma_um", "val_sigma_um", "val_fit_percent") for i, ax in enumerate("xy") for v in [metrics[k]]})
+        log.metrics(
+            {
+                f"{k}_{ax}": v[i]
+                for k in ("train_sigma_um", "val_sigma_um", "val_fit_percent")
+                for i, ax in enumerate("xy")
+                for v in [metrics[k]]
+            }
+        )
         log.artifact(fig, "figures")
         log.artifact(md)
         log.artifact(metrics_file)
         log.artifact(ctx.out(cfg.paths.linear_model), "model")
-    print(f"sysid: order {cfg.sysid.order} from {est.n_samples_} points in {fit_s:.1f} s, "
-          f"{'stable' if model.is_stable() else 'UNSTABLE'}; validation sigma x {metrics['val_sigma_um'][0]:.1f} "
-          f"y {metrics['val_sigma_um'][1]:.1f} um, fit {metrics['val_fit_percent'][0]:.2f} / {metrics['val_fit_percent'][1]:.2f} %")
+    print(
+        f"sysid: order {cfg.sysid.order} from {est.n_samples_} points in {fit_s:.1f} s, "
+        f"{'stable' if model.is_stable() else 'UNSTABLE'}; validation sigma x {metrics['val_sigma_um'][0]:.1f} "
+        f"y {metrics['val_sigma_um'][1]:.1f} um, fit {metrics['val_fit_percent'][0]:.2f} / {metrics['val_fit_percent'][1]:.2f} %"
+    )
     return metrics

@@ -15,7 +15,10 @@ from ddtp.tracking import stage_run
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
-    thesis = {(r["shape"], float(r["a_max"])): r for r in load_thesis_results(ctx.inp(cfg.paths.thesis_results))["table_2_2"]["rows"]}
+    thesis = {
+        (r["shape"], float(r["a_max"])): r
+        for r in load_thesis_results(ctx.inp(cfg.paths.thesis_results))["table_2_2"]["rows"]
+    }
     rows, all_improve = [], True
     for a in cfg.optim.results.table_a_max:
         path = ctx.inp(cfg.paths.metrics_dir) / f"ch2_results_{tag(a)}.json"
@@ -27,19 +30,42 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             imp = c["improvement_pct"]
             all_improve &= all(v > 0 for v in imp.values())
             tw = c["twin_um"]
-            rows.append({
-                "shape": shape, "a_max": f"{a:g}", "T s": f"{c['duration_s']:.3f}",
-                "T thesis": f"{th['time_s']:.3f}" if "time_s" in th else None,
-                "L1 %": imp["L1_um"], "L1 thesis": th.get("L1"), "L2 %": imp["L2_um"], "L2 thesis": th.get("L2"),
-                "L∞ %": imp["Linf_um"], "L∞ thesis": th.get("Linf"),
-                "L2 opt µm": tw["optimised"]["L2_um"], "L2 base µm": tw["baseline"]["L2_um"],
-                "L2 stage 1 µm": tw["stage1"]["L2_um"], "L2 kinematic µm": tw["kinematic"]["L2_um"],
-                "T kinematic s": f"{c['kinematic_duration_s']:.3f}", "solve s": c["solve_s"],
-                "converged": "yes" if c["success"] else "no",
-            })
+            rows.append(
+                {
+                    "shape": shape,
+                    "a_max": f"{a:g}",
+                    "T s": f"{c['duration_s']:.3f}",
+                    "T thesis": f"{th['time_s']:.3f}" if "time_s" in th else None,
+                    "L1 %": imp["L1_um"],
+                    "L1 thesis": th.get("L1"),
+                    "L2 %": imp["L2_um"],
+                    "L2 thesis": th.get("L2"),
+                    "L∞ %": imp["Linf_um"],
+                    "L∞ thesis": th.get("Linf"),
+                    "L2 opt µm": tw["optimised"]["L2_um"],
+                    "L2 base µm": tw["baseline"]["L2_um"],
+                    "L2 stage 1 µm": tw["stage1"]["L2_um"],
+                    "L2 kinematic µm": tw["kinematic"]["L2_um"],
+                    "T kinematic s": f"{c['kinematic_duration_s']:.3f}",
+                    "solve s": c["solve_s"],
+                    "converged": "yes" if c["success"] else "no",
+                }
+            )
     cols = ["shape", "a_max", "T s", "T thesis", "L1 %", "L1 thesis", "L2 %", "L2 thesis", "L∞ %", "L∞ thesis"]
-    detail = ["shape", "a_max", "L2 opt µm", "L2 base µm", "L2 stage 1 µm", "L2 kinematic µm", "T kinematic s", "solve s", "converged"]
-    model = read_json(ctx.inp(cfg.paths.metrics_dir) / f"ch2_results_{tag(cfg.optim.results.table_a_max[0])}.json")["model"]
+    detail = [
+        "shape",
+        "a_max",
+        "L2 opt µm",
+        "L2 base µm",
+        "L2 stage 1 µm",
+        "L2 kinematic µm",
+        "T kinematic s",
+        "solve s",
+        "converged",
+    ]
+    model = read_json(ctx.inp(cfg.paths.metrics_dir) / f"ch2_results_{tag(cfg.optim.results.table_a_max[0])}.json")[
+        "model"
+    ]
     text = (
         "# Table 2.2: improvement of the optimised input over the non-optimised one (same duration T)\n\n"
         f"Measured on the stage twin (ANN `{model}`), percent reduction of the deviation norms (2.11);\n"
@@ -71,18 +97,31 @@ def _retraining_section(cfg: Config, ctx: StageContext) -> str:
         if not path.is_file():
             continue
         m = read_json(path)
-        rows.append({"model": f"gen {k - 1}", "on": f"training shapes it optimised ({m.get('newest_set', '?')})",
-                     "σ x µm": m["x"].get("sigma_start_model_on_newest_um"), "σ y µm": m["y"].get("sigma_start_model_on_newest_um")})
+        rows.append(
+            {
+                "model": f"gen {k - 1}",
+                "on": f"training shapes it optimised ({m.get('newest_set', '?')})",
+                "σ x µm": m["x"].get("sigma_start_model_on_newest_um"),
+                "σ y µm": m["y"].get("sigma_start_model_on_newest_um"),
+            }
+        )
     for a in cfg.optim.results.table_a_max:
         m = read_json(ctx.inp(cfg.paths.metrics_dir) / f"ch2_results_{tag(a)}.json")
         sig = [c["ann_sigma_um"] for c in m["cases"].values() if "ann_sigma_um" in c]
         if sig:
-            rows.append({"model": m["model"].rsplit("_", 1)[-1].replace("gen", "gen "),
-                         "on": f"test shapes it optimised, a_max {a:g}",
-                         "σ x µm": sum(s["x"] for s in sig) / len(sig), "σ y µm": sum(s["y"] for s in sig) / len(sig)})
+            rows.append(
+                {
+                    "model": m["model"].rsplit("_", 1)[-1].replace("gen", "gen "),
+                    "on": f"test shapes it optimised, a_max {a:g}",
+                    "σ x µm": sum(s["x"] for s in sig) / len(sig),
+                    "σ y µm": sum(s["y"] for s in sig) / len(sig),
+                }
+            )
     if not rows:
         return ""
-    return ("\n## The retraining cycle: prediction σ on optimised trajectories\n\n"
-            "Each generation's ANN against the twin on inputs it optimised and had not been trained on "
-            "(σ of the prediction error, per axis; test shapes: mean over the shapes).\n\n"
-            + markdown_table(rows, ["model", "on", "σ x µm", "σ y µm"], 2))
+    return (
+        "\n## The retraining cycle: prediction σ on optimised trajectories\n\n"
+        "Each generation's ANN against the twin on inputs it optimised and had not been trained on "
+        "(σ of the prediction error, per axis; test shapes: mean over the shapes).\n\n"
+        + markdown_table(rows, ["model", "on", "σ x µm", "σ y µm"], 2)
+    )

@@ -66,7 +66,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         for _ in range(max(times, 1) - 1):
             train = train.concat(extra)
     if len(train) == 0 or len(val) == 0:
-        raise DataError(ctx.inp(cfg.paths.logs_dir), "the training data need trajectories in both the train and validation splits")
+        raise DataError(
+            ctx.inp(cfg.paths.logs_dir), "the training data need trajectories in both the train and validation splits"
+        )
     init: dict[str, AxisANN | None] = {ax: None for ax in AXES}
     if cfg.train.init_from:
         expect = {"history": cfg.model.history, "rate_hz": float(cfg.model.rate_hz), "hidden": list(cfg.model.hidden)}
@@ -75,21 +77,34 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     device = select_device(cfg.train.device)
     tcfg = cfg.train
     if cfg.train.init_from:
-        tcfg = dataclasses.replace(cfg.train, epochs=cfg.train.continue_epochs, learning_rate=cfg.train.continue_learning_rate)
+        tcfg = dataclasses.replace(
+            cfg.train, epochs=cfg.train.continue_epochs, learning_rate=cfg.train.continue_learning_rate
+        )
     out_dir = ctx.out(checkpoint_dir(cfg))
     summary: dict[str, Any] = {"device": str(device), "train_trajectories": len(train), "val_trajectories": len(val)}
     with stage_run(cfg, ctx, {"model": cfg.model.name, "generation": str(cfg.train.generation)}) as log:
-        jobs = [AxisJob(model_spec(cfg, ax), [t.r[:, k] for t in train], [t.gamma[:, k] for t in train],  # type: ignore[index]
-                        [t.r[:, k] for t in val], [t.gamma[:, k] for t in val], init=init[ax])  # type: ignore[index]
-                for k, ax in enumerate(AXES)]
+        jobs = [
+            AxisJob(
+                model_spec(cfg, ax),
+                [t.r[:, k] for t in train],
+                [t.gamma[:, k] for t in train],  # type: ignore[index]
+                [t.r[:, k] for t in val],
+                [t.gamma[:, k] for t in val],
+                init=init[ax],
+            )  # type: ignore[index]
+            for k, ax in enumerate(AXES)
+        ]
 
         def on_epoch(ax: str, epoch: int, m: dict[str, float]) -> None:
             log.metrics({f"{ax}_{key}": v for key, v in m.items()}, step=epoch)
 
         results = dict(zip(AXES, train_axes(jobs, tcfg, device, on_epoch=on_epoch, workers=cfg.workers)))
         for ax, res in results.items():
-            summary[ax] = {**describe(res), "weights": count_weights(res.model.net),
-                           "val_sigma_um_per_epoch": [e["val_sigma_um"] for e in res.epochs]}
+            summary[ax] = {
+                **describe(res),
+                "weights": count_weights(res.model.net),
+                "val_sigma_um_per_epoch": [e["val_sigma_um"] for e in res.epochs],
+            }
         if cfg.train.init_from:
             summary["newest_set"] = newest = cfg.train.datasets[-1]
             new = load_logs(cfg, ctx, [newest])
@@ -97,7 +112,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                 before = init[ax]
                 assert before is not None
                 summary[ax]["sigma_start_model_on_newest_um"] = _sigma_um(before, new, k)
-                summary[ax]["sigma_on_newest_validation_um"] = _sigma_um(results[ax].model, new.select(split="validation"), k)
+                summary[ax]["sigma_on_newest_validation_um"] = _sigma_um(
+                    results[ax].model, new.select(split="validation"), k
+                )
         for ax, res in results.items():
             res.model.to(torch.device("cpu")).save(out_dir / f"{ax}.pt", extra={"training": summary[ax]})
         metrics_file = ctx.out(cfg.paths.metrics_dir) / f"train_{cfg.model.name}_gen{cfg.train.generation}.json"
@@ -106,9 +123,11 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.artifact(metrics_file)
         for ax in AXES:
             log.artifact(out_dir / f"{ax}.pt", "model")
-    print(f"train[{cfg.model.name} gen{cfg.train.generation}]: validation sigma x {summary['x']['best_val_sigma_um']:.2f} "
-          f"y {summary['y']['best_val_sigma_um']:.2f} um; {summary['x']['samples_per_s']:.0f} samples/s, "
-          f"{summary['x']['epoch_s']:.1f} s/epoch on {device} -> {Path(checkpoint_dir(cfg))}")
+    print(
+        f"train[{cfg.model.name} gen{cfg.train.generation}]: validation sigma x {summary['x']['best_val_sigma_um']:.2f} "
+        f"y {summary['y']['best_val_sigma_um']:.2f} um; {summary['x']['samples_per_s']:.0f} samples/s, "
+        f"{summary['x']['epoch_s']:.1f} s/epoch on {device} -> {Path(checkpoint_dir(cfg))}"
+    )
     return summary
 
 

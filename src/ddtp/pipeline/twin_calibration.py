@@ -31,7 +31,9 @@ from ddtp.tracking import stage_run
 FIGURE = "twin_calibration.png"
 
 
-def measure(cfg: Config, letter: Contour, seed: int = 0) -> tuple[dict[str, Any], dict[str, tuple[np.ndarray, np.ndarray]]]:
+def measure(
+    cfg: Config, letter: Contour, seed: int = 0
+) -> tuple[dict[str, Any], dict[str, tuple[np.ndarray, np.ndarray]]]:
     """Run the calibration experiments; returns the measured values and the traces."""
     cal = cfg.plant.calibration
     twin = StageTwin(cfg.plant)
@@ -73,16 +75,24 @@ def report(values: dict[str, Any], cfg: Config, thesis_rms_um: float) -> str:
     rows = []
     for label in ("nominal", "slow"):
         v = values[label]
-        rows.append({"run": label, "T [s]": f"{v['duration_s']:.3f}", "L1 [µm]": v["L1_um"], "L2 [µm]": v["L2_um"],
-                     "L∞ [µm]": v["Linf_um"], "σ_x tracking [µm]": v["tracking_sigma_x_um"],
-                     "σ_y tracking [µm]": v["tracking_sigma_y_um"]})
+        rows.append(
+            {
+                "run": label,
+                "T [s]": f"{v['duration_s']:.3f}",
+                "L1 [µm]": v["L1_um"],
+                "L2 [µm]": v["L2_um"],
+                "L∞ [µm]": v["Linf_um"],
+                "σ_x tracking [µm]": v["tracking_sigma_x_um"],
+                "σ_y tracking [µm]": v["tracking_sigma_y_um"],
+            }
+        )
     checks = values["checks"]
     rep = values["repeatability_um"]
     lines = [
         "# Stage twin calibration",
         "",
         f"Measured by the `twin_calibration` stage on `{cal.letter}` traced at constant",
-        f"speed, r(t) = Ξ(tS/T). Parameters: `conf/plant/stage_twin.yaml`.",
+        "speed, r(t) = Ξ(tS/T). Parameters: `conf/plant/stage_twin.yaml`.",
         "",
         markdown_table(rows, list(rows[0].keys())),
         "| check | target | measured | holds |",
@@ -112,7 +122,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     fig_calibration(contours[name], runs, fig)
     md = ctx.out(cfg.paths.reports_dir) / "twin_calibration.md"
     thesis = load_thesis_results(ctx.inp(cfg.paths.thesis_results))
-    write_text(md, report(values, cfg, thesis["chapter_3_headlines"]["experimental_letter_r_0783s"]["non_optimized"][0]))
+    write_text(
+        md, report(values, cfg, thesis["chapter_3_headlines"]["experimental_letter_r_0783s"]["non_optimized"][0])
+    )
     metrics_file = ctx.out(cfg.paths.metrics_dir) / "twin_calibration.json"
     write_json(metrics_file, values)
     with stage_run(cfg, ctx) as log:
@@ -122,7 +134,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.artifact(fig, "figures")
         log.artifact(metrics_file)
     ok = all(values["checks"].values())
-    print(f"twin_calibration: L2 {values['nominal']['L2_um']:.1f} um at {cfg.plant.calibration.duration_s} s, "
-          f"{values['slow']['L2_um']:.1f} um slow; repeatability x {values['repeatability_um']['x']:.2f} "
-          f"y {values['repeatability_um']['y']:.2f} um; checks {'all hold' if ok else 'FAIL: ' + str(values['checks'])}")
+    print(
+        f"twin_calibration: L2 {values['nominal']['L2_um']:.1f} um at {cfg.plant.calibration.duration_s} s, "
+        f"{values['slow']['L2_um']:.1f} um slow; repeatability x {values['repeatability_um']['x']:.2f} "
+        f"y {values['repeatability_um']['y']:.2f} um; checks {'all hold' if ok else 'FAIL: ' + str(values['checks'])}"
+    )
     return values

@@ -18,9 +18,9 @@ import numba
 import numpy as np
 
 _LOG2E = 1.4426950408889634
-_LN2_HI = 6.93147180369123816490e-01     # ln 2 split so that k * _LN2_HI is exact (Cody and Waite)
+_LN2_HI = 6.93147180369123816490e-01  # ln 2 split so that k * _LN2_HI is exact (Cody and Waite)
 _LN2_LO = 1.90821492927058770002e-10
-_EXP_MIN = -708.0                         # below: the result is subnormal; returned as 0
+_EXP_MIN = -708.0  # below: the result is subnormal; returned as 0
 _EXP_MAX = 709.0
 # 2^k for k = -1022 .. 1023 (the exponent of a normal double), looked up rather than built from bits
 _POW2 = np.ldexp(1.0, np.arange(-1022, 1024)).astype(np.float64)
@@ -29,18 +29,33 @@ _POW2_OFFSET = 1022
 _EXP_C = np.array([1.0 / float(np.prod(np.arange(1, k + 1))) for k in range(14)])
 
 # tanh x = sum_n c_n x^(2n-1) (Maclaurin, Bernoulli numbers), 18 terms: below 4e-17 relative for |x| <= 0.55
-_TANH_C = np.array([
-    1.0, -0.33333333333333333333, 0.13333333333333333333, -0.053968253968253968254, 0.021869488536155202822,
-    -0.0088632355299021965689, 0.0035921280365724810169, -0.0014558343870513182682, 0.00059002744094558598138,
-    -0.00023912911424355248149, 0.000096915379569294503256, -0.000039278323883316834053, 0.000015918905069328964741,
-    -6.4516892156554307632e-6, 2.6147711512907545543e-6, -1.0597268320104654351e-6, 4.2949110782738058548e-7,
-    -1.740661896357164778e-7,
-])
+_TANH_C = np.array(
+    [
+        1.0,
+        -0.33333333333333333333,
+        0.13333333333333333333,
+        -0.053968253968253968254,
+        0.021869488536155202822,
+        -0.0088632355299021965689,
+        0.0035921280365724810169,
+        -0.0014558343870513182682,
+        0.00059002744094558598138,
+        -0.00023912911424355248149,
+        0.000096915379569294503256,
+        -0.000039278323883316834053,
+        0.000015918905069328964741,
+        -6.4516892156554307632e-6,
+        2.6147711512907545543e-6,
+        -1.0597268320104654351e-6,
+        4.2949110782738058548e-7,
+        -1.740661896357164778e-7,
+    ]
+)
 _TANH_SERIES_MAX = 0.55
-_TANH_ONE = 22.0                          # tanh(x) rounds to +-1 beyond this
+_TANH_ONE = 22.0  # tanh(x) rounds to +-1 beyond this
 
 _TWO_OVER_PI = 0.63661977236758134308
-_PIO2_HI = 1.57079632673412561417e+00     # pi / 2 in two parts (Cody and Waite)
+_PIO2_HI = 1.57079632673412561417e00  # pi / 2 in two parts (Cody and Waite)
 _PIO2_LO = 6.07710050650619224932e-11
 # sin r and cos r on |r| <= pi / 4: Taylor to r^19 and r^18
 _SIN_C = np.array([(-1.0) ** k / float(np.prod(np.arange(1, 2 * k + 2))) for k in range(10)])
@@ -87,7 +102,7 @@ def sin(x):  # pragma: no cover - compiled
         s = s * r2 + _SIN_C[i]
         c = c * r2 + _COS_C[i]
     s = s * r
-    q = n - 4.0 * np.floor(0.25 * n)      # the quadrant, 0 .. 3 (as a float: vectorises)
+    q = n - 4.0 * np.floor(0.25 * n)  # the quadrant, 0 .. 3 (as a float: vectorises)
     return s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
 
 

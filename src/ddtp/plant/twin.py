@@ -186,7 +186,9 @@ class StageTwin:
         per_axis = np.array([_stack(ax, name) for name in _KERNEL_PARAMETERS])
         per_axis[_KERNEL_PARAMETERS.index("stribeck_velocity")] **= 2
         per_axis[_KERNEL_PARAMETERS.index("friction_smoothing_velocity")] **= -1
-        per_axis[_KERNEL_PARAMETERS.index("cogging_pitch")] = 2.0 * np.pi / per_axis[_KERNEL_PARAMETERS.index("cogging_pitch")]
+        per_axis[_KERNEL_PARAMETERS.index("cogging_pitch")] = (
+            2.0 * np.pi / per_axis[_KERNEL_PARAMETERS.index("cogging_pitch")]
+        )
         params = np.ascontiguousarray(np.broadcast_to(per_axis[:, None, :], (len(per_axis), b, 2)).reshape(-1, 2 * b))
 
         # state: at rest at r_0, integrator holding the static friction-free force (zero)
@@ -214,12 +216,26 @@ class StageTwin:
 
 # Row order of the kernel's per-pair parameter array (AxisParameters fields; three are
 # transformed before the call: v_s -> v_s^2, v_eps -> 1 / v_eps, pitch -> 2 pi / pitch).
-_KERNEL_PARAMETERS = ("mass", "force_max", "kp", "ki", "kd", "coulomb", "stiction", "stribeck_velocity", "viscous", "drag",
-                      "friction_smoothing_velocity", "cogging_amplitude", "cogging_pitch", "cogging_phase")
+_KERNEL_PARAMETERS = (
+    "mass",
+    "force_max",
+    "kp",
+    "ki",
+    "kd",
+    "coulomb",
+    "stiction",
+    "stribeck_velocity",
+    "viscous",
+    "drag",
+    "friction_smoothing_velocity",
+    "cogging_amplitude",
+    "cogging_pitch",
+    "cogging_phase",
+)
 _X, _V, _MEAS, _MEAS_PREV, _V_EST, _INTEG, _DIST, _R_PREV = range(8)
 _N_STATE = 8
-_PARALLEL_MIN_BATCH = 8      # below this many trajectories one thread beats two
-_NOISE_CHUNK = 1 << 20       # noise samples drawn per call (8 MiB)
+_PARALLEL_MIN_BATCH = 8  # below this many trajectories one thread beats two
+_NOISE_CHUNK = 1 << 20  # noise samples drawn per call (8 MiB)
 
 
 @numba.njit(parallel=True, cache=True, error_model="numpy")
@@ -245,11 +261,38 @@ def _control_loop(r, noise, state, params, dt, q, alpha_v, alpha_d, log_every, s
     for blk in numba.prange(blocks):
         lo, hi = blk * size, min(npairs, (blk + 1) * size)
         m = hi - lo
-        x, v, meas, meas_prev = state[0, lo:hi].copy(), state[1, lo:hi].copy(), state[2, lo:hi].copy(), state[3, lo:hi].copy()
-        v_est, integ, dist, r_prev = state[4, lo:hi].copy(), state[5, lo:hi].copy(), state[6, lo:hi].copy(), state[7, lo:hi].copy()
-        mass, fmax, kp, ki, kd = params[0, lo:hi].copy(), params[1, lo:hi].copy(), params[2, lo:hi].copy(), params[3, lo:hi].copy(), params[4, lo:hi].copy()
-        fc, fs, vs2, visc, drag = params[5, lo:hi].copy(), params[6, lo:hi].copy(), params[7, lo:hi].copy(), params[8, lo:hi].copy(), params[9, lo:hi].copy()
-        inv_eps, cog_a, cog_k, cog_ph = params[10, lo:hi].copy(), params[11, lo:hi].copy(), params[12, lo:hi].copy(), params[13, lo:hi].copy()
+        x, v, meas, meas_prev = (
+            state[0, lo:hi].copy(),
+            state[1, lo:hi].copy(),
+            state[2, lo:hi].copy(),
+            state[3, lo:hi].copy(),
+        )
+        v_est, integ, dist, r_prev = (
+            state[4, lo:hi].copy(),
+            state[5, lo:hi].copy(),
+            state[6, lo:hi].copy(),
+            state[7, lo:hi].copy(),
+        )
+        mass, fmax, kp, ki, kd = (
+            params[0, lo:hi].copy(),
+            params[1, lo:hi].copy(),
+            params[2, lo:hi].copy(),
+            params[3, lo:hi].copy(),
+            params[4, lo:hi].copy(),
+        )
+        fc, fs, vs2, visc, drag = (
+            params[5, lo:hi].copy(),
+            params[6, lo:hi].copy(),
+            params[7, lo:hi].copy(),
+            params[8, lo:hi].copy(),
+            params[9, lo:hi].copy(),
+        )
+        inv_eps, cog_a, cog_k, cog_ph = (
+            params[10, lo:hi].copy(),
+            params[11, lo:hi].copy(),
+            params[12, lo:hi].copy(),
+            params[13, lo:hi].copy(),
+        )
         slope, f_u, f_stribeck, f_sign, f_cog = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
         step = step0
         li = (step0 + log_every - 1) // log_every
@@ -282,7 +325,9 @@ def _control_loop(r, noise, state, params, dt, q, alpha_v, alpha_d, log_every, s
                 for p in range(m):  # mechanics and encoder
                     vp = v[p]
                     force = fmax[p] * f_u[p]
-                    friction = (fc[p] + (fs[p] - fc[p]) * f_stribeck[p]) * f_sign[p] + (visc[p] + drag[p] * abs(vp)) * vp
+                    friction = (fc[p] + (fs[p] - fc[p]) * f_stribeck[p]) * f_sign[p] + (
+                        visc[p] + drag[p] * abs(vp)
+                    ) * vp
                     d = alpha_d * dist[p] + noise[i, j, lo + p]
                     dist[p] = d
                     vp = vp + dt * (force - friction - cog_a[p] * f_cog[p] + d) / mass[p]
@@ -303,5 +348,3 @@ def settle_padding(trajectory: FloatArray, hold_s: float, input_rate_hz: float) 
     if n <= 0:
         return trajectory
     return np.vstack([trajectory, np.repeat(trajectory[-1:], n, axis=0)])
-
-

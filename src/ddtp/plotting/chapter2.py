@@ -32,14 +32,23 @@ def _outline(ax: plt.Axes, c: Contour, **kw: object) -> None:
     ax.plot(v[:, 0] * 1e3, v[:, 1] * 1e3, **kw)  # type: ignore[arg-type]
 
 
-def fig_test_cases(letters: Sequence[Contour], airfoil: Contour, times_s: Mapping[str, float], path: str | Path) -> None:
+def fig_test_cases(
+    letters: Sequence[Contour], airfoil: Contour, times_s: Mapping[str, float], path: str | Path
+) -> None:
     """Fig. 2.2: the letters and airfoil test cases, with their kinematic times at a_max = 1."""
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 3.6), gridspec_kw={"width_ratios": [1.3, 1]})
     for c in letters:
         _outline(a1, c, color="k", lw=1.2)
         x0, x1, y0, y1 = c.bounds
         label = c.name.removeprefix("letter_")
-        a1.text((x0 + x1) / 2 * 1e3, y1 * 1e3 + 0.4, f"{label}: {times_s.get(c.name, float('nan')):.2f} s", ha="center", va="bottom", fontsize=8)
+        a1.text(
+            (x0 + x1) / 2 * 1e3,
+            y1 * 1e3 + 0.4,
+            f"{label}: {times_s.get(c.name, float('nan')):.2f} s",
+            ha="center",
+            va="bottom",
+            fontsize=8,
+        )
     a1.set_title("Letters test case", pad=14)
     a1.margins(y=0.25)
     _outline(a2, airfoil, color="k", lw=1.2)
@@ -99,7 +108,7 @@ def fig_calibration(
     """The calibration letter traced at constant speed: input and output for each duration."""
     fig, axes = plt.subplots(1, len(runs), figsize=(5 * len(runs), 4.4))
     axes = np.atleast_1d(axes)
-    for ax, (title, (r, g)) in zip(axes, runs.items()):
+    for ax, (title, (_r, g)) in zip(axes, runs.items()):
         _outline(ax, contour, color="0.6", lw=2.5, label="target Ξ")
         ax.plot(g[:, 0] * 1e3, g[:, 1] * 1e3, lw=1.0, label="output γ")
         ax.set_title(title, fontsize=9)
@@ -128,24 +137,45 @@ def _progress(c: Contour, gamma: NDArray[np.float64]) -> tuple[NDArray[np.float6
     """Distance to Xi and the arc length of the closest point, unwrapped over a closed contour's seam."""
     d, s = c.project(gamma)
     if c.closed:
-        s = np.where(np.arange(len(s)) == 0, np.where(s[0] > c.length / 2, s[0] - c.length, s[0]), s)  # start at 0, not L
+        s = np.where(
+            np.arange(len(s)) == 0, np.where(s[0] > c.length / 2, s[0] - c.length, s[0]), s
+        )  # start at 0, not L
         jumps = np.diff(s)
-        s = s - np.concatenate([[0.0], np.cumsum(np.where(jumps < -c.length / 2, -c.length, 0.0)
-                                                  + np.where(jumps > c.length / 2, c.length, 0.0))])
+        s = s - np.concatenate(
+            [
+                [0.0],
+                np.cumsum(
+                    np.where(jumps < -c.length / 2, -c.length, 0.0) + np.where(jumps > c.length / 2, c.length, 0.0)
+                ),
+            ]
+        )
     return d, s
 
 
-TRACE_STYLE = {"baseline": ("tab:red", "non-optimised"), "kinematic": ("tab:orange", "kinematic time-optimal"),
-               "stage1": ("tab:blue", "stage 1 only"), "optimised": ("tab:green", "optimised (stage 2)")}
+TRACE_STYLE = {
+    "baseline": ("tab:red", "non-optimised"),
+    "kinematic": ("tab:orange", "kinematic time-optimal"),
+    "stage1": ("tab:blue", "stage 1 only"),
+    "optimised": ("tab:green", "optimised (stage 2)"),
+}
 
 
-def fig_xy_detail(c: Contour, outputs: Mapping[str, NDArray[np.float64]], tolerance_m: float, title: str,
-                  path: str | Path, half_width_m: float = 4e-4, centre_m: NDArray[np.float64] | None = None) -> None:
+def fig_xy_detail(
+    c: Contour,
+    outputs: Mapping[str, NDArray[np.float64]],
+    tolerance_m: float,
+    title: str,
+    path: str | Path,
+    half_width_m: float = 4e-4,
+    centre_m: NDArray[np.float64] | None = None,
+) -> None:
     """Fig. 2.8 / 2.9: the outputs on the twin in the plane, and a detail at ``centre_m`` (default:
     where the baseline strays most)."""
     fig, (ax, det) = plt.subplots(1, 2, figsize=(10, 4.6))
     if centre_m is None:
-        worst = outputs["baseline"][np.argmax(c.distance(outputs["baseline"]))] if "baseline" in outputs else c.vertices[0]
+        worst = (
+            outputs["baseline"][np.argmax(c.distance(outputs["baseline"]))] if "baseline" in outputs else c.vertices[0]
+        )
         _, s_w = c.project(worst[None, :])
         centre = c.point_at(s_w)[0]
     else:
@@ -174,8 +204,9 @@ def fig_xy_detail(c: Contour, outputs: Mapping[str, NDArray[np.float64]], tolera
     _save(fig, path)
 
 
-def fig_deviation_speed(c: Contour, outputs: Mapping[str, NDArray[np.float64]], rate_hz: float, title: str,
-                        path: str | Path) -> None:
+def fig_deviation_speed(
+    c: Contour, outputs: Mapping[str, NDArray[np.float64]], rate_hz: float, title: str, path: str | Path
+) -> None:
     """Fig. 2.10: deviation from Xi and the output's speed |d gamma/dt| against the progress s (the arc
     length of the closest point of Xi; the projected speed ds/dt jumps wherever the output cuts a
     corner and its closest point changes segment, so the speed itself is drawn)."""

@@ -25,15 +25,22 @@ def save(fig: plt.Figure, path: str | Path) -> None:
     plt.close(fig)
 
 
-def fig_convergence(curves: Mapping[str, Sequence[float]], title: str, path: str | Path,
-                    thesis: Mapping[str, tuple[float, float]] | None = None, mark_iteration: int | None = None) -> None:
+def fig_convergence(
+    curves: Mapping[str, Sequence[float]],
+    title: str,
+    path: str | Path,
+    thesis: Mapping[str, tuple[float, float]] | None = None,
+    mark_iteration: int | None = None,
+) -> None:
     """rms error vs ILC iteration (Figs 3.3, 3.4, 3.8, 3.11, 3.12); thesis before/after as markers."""
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for label, rms in curves.items():
-        line, = ax.semilogy(np.arange(len(rms)), rms, marker="o", ms=3, lw=1.2, label=label)
+        (line,) = ax.semilogy(np.arange(len(rms)), rms, marker="o", ms=3, lw=1.2, label=label)
         if thesis and label in thesis:
             b, a = thesis[label]
-            ax.semilogy([0, mark_iteration or len(rms) - 1], [b, a], ls="none", marker="x", ms=8, color=line.get_color())
+            ax.semilogy(
+                [0, mark_iteration or len(rms) - 1], [b, a], ls="none", marker="x", ms=8, color=line.get_color()
+            )
     if thesis:
         ax.plot([], [], ls="none", marker="x", color="k", label="thesis (before, after)")
     if mark_iteration is not None:
@@ -60,8 +67,9 @@ def fig_error_time(rate_hz: float, errors: Mapping[str, FloatArray], title: str,
     save(fig, path)
 
 
-def fig_detail(target: FloatArray, outputs: Mapping[str, FloatArray], band_um: float, path: str | Path,
-               skip: int = 12) -> None:
+def fig_detail(
+    target: FloatArray, outputs: Mapping[str, FloatArray], band_um: float, path: str | Path, skip: int = 12
+) -> None:
     """x-y detail of the trajectories before and after, with a band around the target (Fig. 3.7)."""
     fig, (a0, a1) = plt.subplots(1, 2, figsize=(10, 4.4))
     # the detail: the window around the sample where the last output listed is furthest from the target,
@@ -93,7 +101,9 @@ def fig_detail(target: FloatArray, outputs: Mapping[str, FloatArray], band_um: f
     save(fig, path)
 
 
-def fig_stepsize(c: Sequence[float], after: Mapping[str, Sequence[float]], best: Sequence[float], path: str | Path) -> None:
+def fig_stepsize(
+    c: Sequence[float], after: Mapping[str, Sequence[float]], best: Sequence[float], path: str | Path
+) -> None:
     """rms after a number of iterations vs the step-size decay c (Fig. 3.9), the thesis's best range shaded."""
     fig, ax = plt.subplots(figsize=(6.0, 3.6))
     ax.axvspan(best[0], best[1], color="0.85", label="thesis: best c")

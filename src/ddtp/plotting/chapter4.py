@@ -19,14 +19,18 @@ FloatArray = NDArray[np.float64]
 PLANNER_STYLE = {"square_wave": ("tab:blue", "-"), "greedy": ("tab:red", "--"), "receding_horizon": ("tab:green", "-.")}
 
 
-def fig_scene(x: FloatArray, y: FloatArray, h: FloatArray, features: FloatArray, drone_xyz: FloatArray, path: str | Path) -> None:
+def fig_scene(
+    x: FloatArray, y: FloatArray, h: FloatArray, features: FloatArray, drone_xyz: FloatArray, path: str | Path
+) -> None:
     """Fig. 4.1: the scaled terrain, the mapped features on the wall, the drone (not to scale)."""
     fig = plt.figure(figsize=(7.5, 5.5))
     ax = fig.add_subplot(projection="3d")
     step = max(1, len(x) // 120)
     xx, yy = np.meshgrid(x[::step], y[::step])
     ax.plot_surface(xx, yy, h[::step, ::step], cmap="terrain", linewidth=0, antialiased=False, alpha=0.9)
-    ax.scatter(features[:, 0], features[:, 1], features[:, 2], c=np.arange(len(features)), cmap="tab20", s=18, depthshade=False)
+    ax.scatter(
+        features[:, 0], features[:, 1], features[:, 2], c=np.arange(len(features)), cmap="tab20", s=18, depthshade=False
+    )
     ax.scatter(*drone_xyz, marker="X", s=80, color="k")
     ax.text(*drone_xyz, "  drone", fontsize=8)
     ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", zlim=(0, max(10.0, float(features[:, 2].max()))))
@@ -41,7 +45,12 @@ def fig_slopes(slopes: FloatArray, sigma_t: float, path: str | Path) -> None:
     lim = float(np.percentile(np.abs(slopes), 99.5))
     ax.hist(slopes, bins=120, range=(-lim, lim), density=True, color="0.7", label="terrain slopes dh/dx, dh/dy")
     s = np.linspace(-lim, lim, 400)
-    ax.plot(s, np.exp(-0.5 * (s / sigma_t) ** 2) / (sigma_t * np.sqrt(2 * np.pi)), "k", label=f"N(0, σ_t), σ_t = {sigma_t:.3f}")
+    ax.plot(
+        s,
+        np.exp(-0.5 * (s / sigma_t) ** 2) / (sigma_t * np.sqrt(2 * np.pi)),
+        "k",
+        label=f"N(0, σ_t), σ_t = {sigma_t:.3f}",
+    )
     ax.set(xlabel="slope [-]", ylabel="density", title="Fig 4.4: slope distribution")
     ax.legend(fontsize=8)
     save(fig, path)
@@ -52,8 +61,20 @@ def _constraints(ax: plt.Axes, no_fly: FloatArray) -> None:
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, hatch="///", edgecolor="darkorange", lw=1.0))
 
 
-def fig_truth_qpos(x: FloatArray, y: FloatArray, h: FloatArray, xs: FloatArray, ys: FloatArray, q: FloatArray, free: FloatArray,
-                   no_fly: FloatArray, paths: Mapping[str, FloatArray], z: float, path: str | Path, yaw: float = 0.0) -> None:
+def fig_truth_qpos(
+    x: FloatArray,
+    y: FloatArray,
+    h: FloatArray,
+    xs: FloatArray,
+    ys: FloatArray,
+    q: FloatArray,
+    free: FloatArray,
+    no_fly: FloatArray,
+    paths: Mapping[str, FloatArray],
+    z: float,
+    path: str | Path,
+    yaw: float = 0.0,
+) -> None:
     """Fig. 4.5: ground truth height (left); q_pos at z and the yaw, with the planners' paths (right)."""
     fig, axs = plt.subplots(1, 2, figsize=(12.0, 5.0))
     im = axs[0].pcolormesh(x, y, h, cmap="terrain", shading="auto")
@@ -67,12 +88,23 @@ def fig_truth_qpos(x: FloatArray, y: FloatArray, h: FloatArray, xs: FloatArray, 
         c, ls = PLANNER_STYLE.get(name, ("k", ":"))
         axs[1].plot(p[:, 0], p[:, 1], color=c, ls=ls, lw=1.4, label=name.replace("_", " "))
     axs[1].legend(fontsize=8, loc="lower left")
-    axs[1].set(title=f"quality of fix q_pos at z = {z:g} m, yaw {yaw:g} (black: edge of C_free; hatched: no-fly)", xlabel="x [m]", ylabel="y [m]", aspect="equal")
+    axs[1].set(
+        title=f"quality of fix q_pos at z = {z:g} m, yaw {yaw:g} (black: edge of C_free; hatched: no-fly)",
+        xlabel="x [m]",
+        ylabel="y [m]",
+        aspect="equal",
+    )
     save(fig, path)
 
 
-def fig_maps(gx: FloatArray, gy: FloatArray, snapshots: Mapping[int, Mapping[str, FloatArray]], waypoints: FloatArray,
-             title: str, path: str | Path) -> None:
+def fig_maps(
+    gx: FloatArray,
+    gy: FloatArray,
+    snapshots: Mapping[int, Mapping[str, FloatArray]],
+    waypoints: FloatArray,
+    title: str,
+    path: str | Path,
+) -> None:
     """Figs 4.6 / 4.7: uncertainty map (top) and surface reconstruction (bottom) after each snapshot step."""
     steps = sorted(snapshots)
     fig, axs = plt.subplots(2, len(steps), figsize=(5.5 * len(steps), 9.0), squeeze=False)
@@ -91,7 +123,9 @@ def fig_maps(gx: FloatArray, gy: FloatArray, snapshots: Mapping[int, Mapping[str
     save(fig, path)
 
 
-def fig_volume(curves: Mapping[str, tuple[FloatArray, FloatArray, FloatArray]], v_true: float, path: str | Path) -> None:
+def fig_volume(
+    curves: Mapping[str, tuple[FloatArray, FloatArray, FloatArray]], v_true: float, path: str | Path
+) -> None:
     """Fig. 4.8: volume estimate +- sigma^V vs LiDAR returns fused, one panel per planner (first seed)."""
     fig, axs = plt.subplots(1, len(curves), figsize=(5.0 * len(curves), 3.8), squeeze=False, sharey=True)
     for ax, (name, (n, v, sd)) in zip(axs[0], curves.items()):

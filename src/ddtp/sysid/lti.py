@@ -139,8 +139,12 @@ class LTIModel:
     # ----------------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         return {
-            "A": self.A.tolist(), "B": self.B.tolist(), "C": self.C.tolist(), "D": self.D.tolist(),
-            "time": "continuous", "units": "SI (m, s); input r and output gamma offset-free",
+            "A": self.A.tolist(),
+            "B": self.B.tolist(),
+            "C": self.C.tolist(),
+            "D": self.D.tolist(),
+            "time": "continuous",
+            "units": "SI (m, s); input r and output gamma offset-free",
             "info": self.info,
         }
 

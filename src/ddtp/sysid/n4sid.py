@@ -26,7 +26,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import scipy.linalg
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
@@ -151,7 +150,9 @@ def _oblique(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
     return coef[:, : c.shape[0]] @ c
 
 
-def _fit_b_d(a: FloatArray, c: FloatArray, exps: Sequence[tuple[FloatArray, FloatArray]]) -> tuple[FloatArray, FloatArray]:
+def _fit_b_d(
+    a: FloatArray, c: FloatArray, exps: Sequence[tuple[FloatArray, FloatArray]]
+) -> tuple[FloatArray, FloatArray]:
     """Least-squares B, D minimising the simulation error from rest, over all experiments."""
     n, l = a.shape[0], c.shape[0]
     m = exps[0][0].shape[1]
