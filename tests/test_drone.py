@@ -286,7 +286,7 @@ def _free(q: float = 50.0, no_fly=()):
 
 def test_square_wave_resamples_its_legs_and_checks_c_free():
     from ddtp.drone.planning import SquareWave
-    from ddtp.errors import ConfigError
+    from ddtp.errors import ArgumentError
 
     sw = SquareWave((2.0, 18.0, 2.0, 18.0), legs=3, steps=16)
     assert sw.length_m == pytest.approx(3 * 16 + 16)
@@ -294,7 +294,7 @@ def test_square_wave_resamples_its_legs_and_checks_c_free():
     assert sw.step_m == pytest.approx(4.0) and np.allclose(steps, 4.0)  # the corners fall on multiples of R here
     assert np.allclose(sw.waypoints[[0, -1]], [[2, 2], [18, 18]])
     sw.check(_free())
-    with pytest.raises(ConfigError, match="leaves C_free"):
+    with pytest.raises(ArgumentError, match="'rect'.*leaves C_free"):
         sw.check(_free(no_fly=[(8.0, 12.0, 8.0, 12.0)]))
 
 
@@ -302,7 +302,7 @@ def test_greedy_goes_where_the_map_is_unknown_and_receding_horizon_looks_ahead()
     from ddtp.drone.fusion import HeightGrid
     from ddtp.drone.lidar import Lidar
     from ddtp.drone.planning import Greedy, RecedingHorizon, ScanPredictor
-    from ddtp.errors import ConfigError
+    from ddtp.errors import PlanningError
 
     grid = HeightGrid.over((0.0, 20.0, 0.0, 20.0), 1.0, mu0_m=0.3, sigma0_m=1.0, lengthscale_m=1.0, sigma_t=0.2)
     known = grid.points[:, 0] < 10.0
@@ -321,7 +321,7 @@ def test_greedy_goes_where_the_map_is_unknown_and_receding_horizon_looks_ahead()
     rh3.steps = 10
     assert free.segment_free(here, rh3.next(0, here, 1.0 / grid.var))
     nowhere = ScanPredictor(grid, Lidar(d_max_m=9.0), _free(q=5.0), 0.3, 0.2, 4.0)  # q_pos below tau everywhere
-    with pytest.raises(ConfigError, match="no waypoint within R"):
+    with pytest.raises(PlanningError, match="no waypoint within R"):
         Greedy(nowhere, 3.0, 8).next(0, here, 1.0 / grid.var)
 
 
@@ -332,7 +332,7 @@ def test_a_short_mission_over_a_cone_and_its_bad_inputs():
     from ddtp.drone.lidar import Lidar
     from ddtp.drone.mission import fly
     from ddtp.drone.planning import SquareWave
-    from ddtp.errors import ConfigError
+    from ddtp.errors import ArgumentError
 
     t, exact = cone(radius_m=6.0, repose_deg=20.0, spacing_m=0.1, margin_m=4.0)
     x0, x1, y0, y1 = t.extent_m
@@ -365,9 +365,9 @@ def test_a_short_mission_over_a_cone_and_its_bad_inputs():
     assert abs(res.volume_m3[-1] - exact) / exact < 0.05  # the cone's closed-form volume
     assert res.volume_sd_m3[-1] < res.volume_sd_m3[0] / 10  # the flight took the prior's uncertainty away
     assert np.allclose(res.waypoints, sw.waypoints)
-    with pytest.raises(ConfigError, match="at least one step"):
+    with pytest.raises(ArgumentError, match="'steps'.*at least one step"):
         fly(sw, twin, lidar, t, grid, gp, free, sw.start, 0, t.slope_sigma(), np.random.default_rng(2))
-    with pytest.raises(ConfigError, match="outside C_free"):
+    with pytest.raises(ArgumentError, match="'start_xy'.*outside C_free"):
         fly(sw, twin, lidar, t, grid, gp, free, np.array([0.5, 0.5]), 3, t.slope_sigma(), np.random.default_rng(2))
 
 

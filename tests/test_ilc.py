@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from ddtp.errors import ConfigError
+from ddtp.errors import ArgumentError
 from ddtp.ilc import (
     ANNGradient,
     ILCSettings,
@@ -58,10 +58,11 @@ def test_lifted_matrix_reproduces_the_model_and_is_its_exact_gradient():
     rng = np.random.default_rng(0)
     u = np.cumsum(np.cumsum(rng.normal(0, 1e-6, (120, 2)), 0), 0) + [0.01, -0.02]
     g = lm.matrix(120)
-    lift = np.concatenate([u[:, 0] - u[0, 0], u[:, 1] - u[0, 1]])
-    y = g @ lift
     pred = lti.predict(u, 1.0 / RATE)
-    assert np.max(np.abs(np.column_stack([y[:120], y[120:]]) + u[0] - pred)) < 1e-12
+    assert np.max(np.abs(lm.predict_lifted(u) - pred)) < 1e-12 and np.array_equal(lm.predict(u), pred)
+    # the ILC's truncation (Markov parameters below 0.1 % dropped) moves it, a little
+    off = np.abs(LiftedLinearGradient(lti, RATE, rtol=1e-3).predict_lifted(u) - pred).max()
+    assert 1e-12 < off < 1e-2 * np.abs(pred - u[0]).max()
     du = rng.normal(0, 1e-6, (120, 2))
     change = lti.predict(u + du, 1.0 / RATE) - pred
     assert np.allclose(
@@ -92,7 +93,7 @@ def test_smoothed_gradient_tends_to_the_exact_one_for_a_small_perturbation():
     wide = SmoothedANNGradient(models, sigma_m=5e-3, samples=16).jacobian(u).toarray()
     assert np.allclose(tiny, exact, atol=1e-9)
     assert not np.allclose(wide, exact, atol=1e-6)  # a wide perturbation averages over other linear regions
-    with pytest.raises(ConfigError, match="sigma_m > 0"):
+    with pytest.raises(ArgumentError, match="'sigma_m'.*sigma_m > 0"):
         SmoothedANNGradient(models, sigma_m=0.0, samples=4)
 
 
@@ -144,18 +145,18 @@ def test_a_failed_qp_is_reported_and_the_trials_so_far_are_kept():
 def test_bad_input_gives_one_line_errors():
     lm = LiftedLinearGradient(stage_like_lti(), RATE)
     target = letter_like_target()
-    with pytest.raises(ConfigError, match="ilc.target.*workspace"):
+    with pytest.raises(ArgumentError, match="'target'.*workspace"):
         init(target + [0.052, 0.0], lm, settings())
-    with pytest.raises(ConfigError, match="ilc.target.*v_max"):
+    with pytest.raises(ArgumentError, match="'target'.*v_max"):
         init(target[::20], lm, settings(v_max=0.1))
-    with pytest.raises(ConfigError, match="ilc.target"):
+    with pytest.raises(ArgumentError, match="'target'"):
         init(target[:, :1], lm, settings())
-    with pytest.raises(ConfigError, match="ilc.rate_hz"):
+    with pytest.raises(ArgumentError, match="'rate_hz'"):
         init(target, LiftedLinearGradient(stage_like_lti(), 1000.0), settings())
-    with pytest.raises(ConfigError, match="ilc.u0"):
+    with pytest.raises(ArgumentError, match="'u0'"):
         init(target, lm, settings(), u0=target[:-1])
     ilc = init(target, lm, settings())
-    with pytest.raises(ConfigError, match="ilc.measurement"):
+    with pytest.raises(ArgumentError, match="'y'"):
         ilc.step(np.full_like(target, np.nan))
 
 

@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,7 +27,7 @@ from typing import Any
 from ddtp.config import load, read_profile, validate
 from ddtp.config.load import conf_dir
 from ddtp.config.schema import Config
-from ddtp.errors import DdtpError
+from ddtp.errors import ArgumentError, ConfigError, DdtpError
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,18 @@ class StageContext:
 StageFn = Callable[[Config, StageContext], Any]
 
 _HYDRA_FLAGS = ("-m", "--multirun", "--cfg", "-c", "--help", "-h", "--hydra-help", "--info", "-i")
+
+
+@contextmanager
+def config_keys(**keys: str) -> Iterator[None]:
+    """Map the library's :class:`~ddtp.errors.ArgumentError` for an argument set from config to a
+    :class:`~ddtp.errors.ConfigError` naming the key: ``with config_keys(rect="drone.planners.square_wave.rect"):``."""
+    try:
+        yield
+    except ArgumentError as exc:
+        if exc.argument not in keys:
+            raise
+        raise ConfigError(keys[exc.argument], exc.message) from exc
 
 
 def fail(exc: BaseException) -> None:

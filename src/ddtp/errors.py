@@ -21,6 +21,20 @@ class ConfigError(DdtpError):
         super().__init__(f"config key '{key}': {message}")
 
 
+class ArgumentError(DdtpError):
+    """A library function's argument is outside what it accepts.  It names the argument, not a config
+    key: the library does not know where a value came from.  The stage that passed a config value maps
+    it to its key (:func:`ddtp.cli.config_keys`)."""
+
+    def __init__(self, argument: str, message: str) -> None:
+        self.argument, self.message = argument, message
+        super().__init__(f"argument '{argument}': {message}")
+
+
+class PlanningError(DdtpError):
+    """A planner found no admissible next step (every candidate leaves the feasible set)."""
+
+
 class DataError(DdtpError):
     """A data file is missing, empty, truncated or holds invalid values."""
 

@@ -20,7 +20,7 @@ from ddtp.drone.gp import SparseGP
 from ddtp.drone.lidar import Lidar, scan
 from ddtp.drone.planning import FreeSpace
 from ddtp.drone.terrain import Terrain
-from ddtp.errors import ConfigError
+from ddtp.errors import ArgumentError
 
 FloatArray = NDArray[np.float64]
 
@@ -61,10 +61,10 @@ def fly(
 ) -> MissionResult:
     """Fly ``steps`` segments chosen by ``planner`` (``next(k, here, precision)``) from ``start_xy``."""
     if steps < 1:
-        raise ConfigError("drone.budget.steps", f"the planner budget must be at least one step, got {steps}")
+        raise ArgumentError("steps", f"the planner budget must be at least one step, got {steps}")
     start = np.asarray(start_xy, dtype=float)
     if not free.free(start)[0]:
-        raise ConfigError("drone.start_xy", f"start ({start[0]:.2f}, {start[1]:.2f}) m lies outside C_free")
+        raise ArgumentError("start_xy", f"start ({start[0]:.2f}, {start[1]:.2f}) m lies outside C_free")
     planner.steps = steps  # the receding horizon looks no further than the budget
     twin.reset(np.array([start[0], start[1], free.z]))
     wps, vols, sds, counts, paths = [start], [], [], [0.0], []

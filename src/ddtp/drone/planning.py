@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from ddtp.drone.fusion import HeightGrid
 from ddtp.drone.lidar import Lidar, height_variance, hit_covariance, hit_points
 from ddtp.drone.localisation import Camera, FlightBox, q_pos_map
-from ddtp.errors import ConfigError
+from ddtp.errors import ArgumentError, PlanningError
 
 FloatArray = NDArray[np.float64]
 
@@ -134,8 +134,8 @@ class ScanPredictor:
         self.grid, self.free, self.sigma_t = grid, free, sigma_t
         depth = free.z - nominal_height_m
         if depth <= lidar.d_min_m:
-            raise ConfigError(
-                "drone.flight.altitude_m",
+            raise ArgumentError(
+                "free",
                 f"drone altitude {free.z} m is within d_min of the nominal surface {nominal_height_m} m",
             )
         a_max = np.arccos(min(depth / lidar.d_max_m, 1.0))  # beams that reach the flat surface within d_max
@@ -186,11 +186,10 @@ class SquareWave:
         self, rect: tuple[float, float, float, float], legs: int, steps: int, start: tuple[float, float] | None = None
     ) -> None:
         x0, x1, y0, y1 = rect
-        if legs < 2 or steps < 1:
-            raise ConfigError(
-                "drone.planners.square_wave",
-                f"square wave needs >= 2 legs and >= 1 step, got {legs} legs, {steps} steps",
-            )
+        if legs < 2:
+            raise ArgumentError("legs", f"a square wave needs >= 2 legs, got {legs}")
+        if steps < 1:
+            raise ArgumentError("steps", f"a square wave needs >= 1 step, got {steps}")
         ys = np.linspace(y0, y1, legs)
         corners = [] if start is None or np.allclose(start, (x0, y0)) else [tuple(start)]
         for k, y in enumerate(ys):
@@ -211,8 +210,8 @@ class SquareWave:
     def check(self, free: FreeSpace) -> None:
         for a, b in zip(self.waypoints[:-1], self.waypoints[1:]):
             if not free.segment_free(a, b):
-                raise ConfigError(
-                    "drone.planners.square_wave.rect",
+                raise ArgumentError(
+                    "rect",
                     f"square wave leaves C_free between ({a[0]:.1f}, {a[1]:.1f}) and ({b[0]:.1f}, {b[1]:.1f}) m",
                 )
 
@@ -235,8 +234,7 @@ class Greedy:
             if self.pred.free.segment_free(here, b):
                 out.append(b)
         if not out:
-            raise ConfigError(
-                "drone.planners",
+            raise PlanningError(
                 f"no waypoint within R = {self.radius} m of ({here[0]:.1f}, {here[1]:.1f}) lies in C_free",
             )
         return out
@@ -254,11 +252,9 @@ class RecedingHorizon(Greedy):
 
     def __init__(self, predictor: ScanPredictor, radius_m: float, headings: int, horizon: int, beam: int) -> None:
         super().__init__(predictor, radius_m, headings)
-        if horizon < 1 or beam < 1:
-            raise ConfigError(
-                "drone.planners.receding_horizon",
-                f"receding horizon needs horizon >= 1 and beam >= 1, got {horizon}, {beam}",
-            )
+        for arg, v in (("horizon", horizon), ("beam", beam)):
+            if v < 1:
+                raise ArgumentError(arg, f"the receding horizon needs {arg} >= 1, got {v}")
         self.horizon, self.beam = int(horizon), int(beam)
 
     def next(self, k: int, here: FloatArray, precision: FloatArray) -> FloatArray:
@@ -268,7 +264,7 @@ class RecedingHorizon(Greedy):
             for _, end, prec, first in plans:
                 try:
                     cands = self.candidates(end)
-                except ConfigError:
+                except PlanningError:
                     if depth == 0:
                         raise
                     continue  # a dead end inside the look-ahead: drop that plan

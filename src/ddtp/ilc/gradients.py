@@ -31,7 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from ddtp.errors import ConfigError
+from ddtp.errors import ArgumentError
 from ddtp.model.ann import AxisANN
 from ddtp.model.sensitivity import output_and_jacobian, window_index
 from ddtp.sysid import LTIModel
@@ -118,6 +118,13 @@ class LiftedLinearGradient:
         """The model's output (N, 2) for ``u`` (N, 2), the stage at rest at u(0) (offset-free)."""
         return self.lti.predict(u, 1.0 / self.rate_hz)
 
+    def predict_lifted(self, u: FloatArray) -> FloatArray:
+        """The same output through the lifted form the ILC uses, y = u(0) + G (u - u(0)) (G with the
+        Markov parameters below ``rtol`` of the largest dropped): equal to :meth:`predict` but for them."""
+        n = len(u)
+        y = self.matrix(n) @ np.concatenate([u[:, 0] - u[0, 0], u[:, 1] - u[0, 1]])
+        return np.column_stack([y[:n], y[n:]]) + u[0]
+
 
 class ANNGradient:
     """NL1 / NL2: the exact Jacobian of the per-axis networks at u_k (block diagonal, banded)."""
@@ -128,8 +135,8 @@ class ANNGradient:
         hist = {m.spec.history for m in models}
         rates = {m.spec.rate_hz for m in models}
         if len(hist) != 1 or len(rates) != 1:
-            raise ConfigError(
-                "ilc.gradients", f"the x and y networks differ in history {sorted(hist)} or rate {sorted(rates)}"
+            raise ArgumentError(
+                "models", f"the x and y networks differ in history {sorted(hist)} or rate {sorted(rates)}"
             )
         self.models = models
         self.history = hist.pop()
@@ -183,8 +190,10 @@ class SmoothedANNGradient(ANNGradient):
         self, models: tuple[AxisANN, AxisANN], sigma_m: float, samples: int, seed: int = 0, name: str | None = None
     ) -> None:
         super().__init__(models, name=name or f"{models[0].spec.name.upper()}-smooth")
-        if not sigma_m > 0 or samples < 1:
-            raise ConfigError("ilc.smoothing", f"needs sigma_m > 0 and samples >= 1, got {sigma_m}, {samples}")
+        if not sigma_m > 0:
+            raise ArgumentError("sigma_m", f"the smoothing needs sigma_m > 0, got {sigma_m}")
+        if samples < 1:
+            raise ArgumentError("samples", f"the smoothing needs samples >= 1, got {samples}")
         self.sigma_m, self.samples, self.seed = float(sigma_m), int(samples), int(seed)
 
     def jacobian(self, u: FloatArray) -> sp.csc_matrix:
@@ -201,7 +210,7 @@ class SmoothedANNGradient(ANNGradient):
 def check_rate(model: GradientModel, rate_hz: float) -> None:
     """Refuse a model whose rate differs from the trajectory's (one line)."""
     if abs(model.rate_hz - rate_hz) > 1e-9:
-        raise ConfigError(
-            "ilc.rate_hz",
+        raise ArgumentError(
+            "rate_hz",
             f"the gradient model {model.name} runs at {model.rate_hz:g} Hz, the trajectory at {rate_hz:g} Hz",
         )

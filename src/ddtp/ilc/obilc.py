@@ -59,7 +59,7 @@ import osqp
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from ddtp.errors import ConfigError, DdtpError
+from ddtp.errors import ArgumentError, DdtpError
 from ddtp.ilc.gradients import GradientModel, check_rate
 
 FloatArray = NDArray[np.float64]
@@ -157,10 +157,8 @@ class OBILC:
         self.model = model
         u = self.target.copy() if u0 is None else np.asarray(u0, dtype=float)
         if u.shape != self.target.shape or not np.all(np.isfinite(u)):
-            raise ConfigError(
-                "ilc.u0", f"the initial input must be finite with shape {self.target.shape}, got {u.shape}"
-            )
-        self._check_workspace(u, s, "ilc.u0", "the initial input")
+            raise ArgumentError("u0", f"the initial input must be finite with shape {self.target.shape}, got {u.shape}")
+        self._check_workspace(u, s, "u0", "the initial input")
         self.n = n
         self.u = u
         self.p: FloatArray | None = None
@@ -178,7 +176,7 @@ class OBILC:
         bad = (xy[:, 0] < x0) | (xy[:, 0] > x1) | (xy[:, 1] < y0) | (xy[:, 1] > y1)
         if np.any(bad):
             i = int(np.argmax(bad))
-            raise ConfigError(
+            raise ArgumentError(
                 key,
                 f"{what} leaves the workspace x [{x0}, {x1}], y [{y0}, {y1}] m at sample {i}: "
                 f"({xy[i, 0]:.4f}, {xy[i, 1]:.4f}) m",
@@ -187,13 +185,13 @@ class OBILC:
     @classmethod
     def _check_target(cls, target: FloatArray, s: ILCSettings) -> FloatArray:
         if target.ndim != 2 or target.shape[1] != 2 or len(target) < 8 or not np.all(np.isfinite(target)):
-            raise ConfigError("ilc.target", f"the target must be a finite (N >= 8, 2) array, got shape {target.shape}")
-        cls._check_workspace(target, s, "ilc.target", "the target")
+            raise ArgumentError("target", f"the target must be a finite (N >= 8, 2) array, got shape {target.shape}")
+        cls._check_workspace(target, s, "target", "the target")
         v = np.abs(np.diff(target, axis=0)) * s.rate_hz
         if v.max() > s.v_max * (1 + 1e-9):
             i = int(np.argmax(v.max(axis=1)))
-            raise ConfigError(
-                "ilc.target", f"the target moves at {v.max():.3f} m/s at sample {i}, above v_max {s.v_max} m/s"
+            raise ArgumentError(
+                "target", f"the target moves at {v.max():.3f} m/s at sample {i}, above v_max {s.v_max} m/s"
             )
         return target
 
@@ -314,8 +312,8 @@ class OBILC:
         s = self.settings
         y = np.asarray(y, dtype=float)
         if y.shape != self.target.shape or not np.all(np.isfinite(y)):
-            raise ConfigError(
-                "ilc.measurement", f"the measured output must be finite with shape {self.target.shape}, got {y.shape}"
+            raise ArgumentError(
+                "y", f"the measured output must be finite with shape {self.target.shape}, got {y.shape}"
             )
         if self.p is None:
             self.p = y.copy()

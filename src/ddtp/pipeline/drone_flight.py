@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from joblib import Parallel, delayed
 
-from ddtp.cli import StageContext
+from ddtp.cli import StageContext, config_keys
 from ddtp.config.schema import Config, DroneConfig
 from ddtp.drone.flight import FlightTwin, segment_duration
 from ddtp.drone.gp import SparseGP
@@ -51,6 +51,19 @@ def square_wave(dc: DroneConfig) -> SquareWave:
 
 
 def make_planner(dc: DroneConfig, name: str, grid: Any, free: FreeSpace, sigma_t: float) -> Any:
+    p = "drone.planners"
+    with config_keys(
+        rect=f"{p}.square_wave.rect",
+        legs=f"{p}.square_wave.legs",
+        steps="drone.budget.steps",
+        free="drone.localisation.altitude_m",
+        horizon=f"{p}.receding_horizon.horizon",
+        beam=f"{p}.receding_horizon.beam",
+    ):
+        return _planner(dc, name, grid, free, sigma_t)
+
+
+def _planner(dc: DroneConfig, name: str, grid: Any, free: FreeSpace, sigma_t: float) -> Any:
     sw = square_wave(dc)
     if name == "square_wave":
         sw.check(free)

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from ddtp.cli import config_keys
 from ddtp.config.schema import Config
 from ddtp.errors import DataError
 from ddtp.ilc import ANNGradient, ILCSettings, LiftedLinearGradient, SmoothedANNGradient
@@ -58,10 +59,12 @@ def gradient_model(cfg: Config, root: Path, name: str) -> GradientModel:
     if g.kind == "linear":
         return LiftedLinearGradient(LTIModel.load(root / g.model), rate, rtol=g.rtol or 1e-6, name=label)
     models = load_ann_pair(root / g.model, rate)
-    if g.kind == "ann":
-        return ANNGradient(models, name=label)
-    assert g.sigma_um is not None and g.samples is not None
-    return SmoothedANNGradient(models, g.sigma_um * 1e-6, g.samples, seed=g.seed or 0, name=label)
+    key = f"ilc.gradients.{name}"
+    with config_keys(models=f"{key}.model", sigma_m=f"{key}.sigma_um", samples=f"{key}.samples"):
+        if g.kind == "ann":
+            return ANNGradient(models, name=label)
+        assert g.sigma_um is not None and g.samples is not None
+        return SmoothedANNGradient(models, g.sigma_um * 1e-6, g.samples, seed=g.seed or 0, name=label)
 
 
 def needed_inits(cfg: Config) -> dict[str, list[str]]:
