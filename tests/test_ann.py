@@ -11,6 +11,7 @@ import torch
 
 from ddtp.errors import ModelFileError
 from ddtp.model.ann import AxisANN, CausalMLP, ModelSpec, Scaling, count_weights
+from ddtp.model.sensitivity import count_steps, staircase
 from ddtp.model.train import train_axis
 
 HIDDEN = [200, 200, 100, 100, 50, 25, 12, 6]
@@ -162,3 +163,21 @@ def test_mixed_precision_pass_is_the_torch_chain_with_bf16_backward_products():
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-7)
     for a, b in zip(g_m, g_f):  # and within bfloat16's rounding of float32's gradients
         assert float((a - b).norm() / b.norm()) < 0.03
+
+
+def test_staircase_of_a_linear_network_is_flat_and_a_kinked_one_is_not():
+    """Fig. 3.10's residual: zero (to float32) for a network whose LeakyReLU slope is 1, i.e. affine."""
+    torch.manual_seed(1)
+    spec_lin = ModelSpec("nl1", "x", 80, [16, 8], 1.0, 400.0, 1)
+    lin = AxisANN(spec_lin, Scaling([1e-4] * 80, 0.0, 1e-4))
+    x, dev = staircase(lin, 1e-7, 100.0, 60)
+    assert len(x) == 60 and x[0] == pytest.approx(80 * 1e-7) and x[-1] == pytest.approx(80 * 101e-7)
+    assert np.abs(dev).max() < 1e-9 and count_steps(dev, 1e-9) == 0
+    kinked = AxisANN(ModelSpec("nl1", "x", 80, [16, 8], 0.0, 400.0, 1), Scaling([1e-4] * 80, 0.0, 1e-4))
+    _, dev = staircase(kinked, 1e-7, 100.0, 60)  # ReLU: as l grows, units switch and the output bends
+    assert np.abs(dev).max() > 1e-7
+
+
+def test_count_steps_counts_jumps_above_the_tolerance():
+    dev = np.array([0.0, 0.0, 1.0, 1.0, 1.05, 3.0])
+    assert count_steps(dev, 0.5) == 2 and count_steps(dev, 0.01) == 3 and count_steps(dev, 5.0) == 0

@@ -64,3 +64,11 @@ def test_inputs_without_outputs_are_refused_where_outputs_are_needed(tmp_path):
     assert len(TrajectorySet.read(tmp_path / "in.parquet")) == 10
     with pytest.raises(DataError, match="gamma_x_m"):
         TrajectorySet.read(tmp_path / "in.parquet", require_outputs=True)
+
+
+def test_designed_acceleration_is_the_recorded_limit_else_the_input_peak():
+    t = np.arange(100) / 400.0
+    r = np.column_stack([0.1 + 0.5 * t**2, 0.1 + 0.25 * t**2])  # 1 and 0.5 m/s^2
+    assert Trajectory(r, {"a_max_m_s2": 3.0}).designed_acceleration(400.0) == 3.0
+    for meta in ({"a_max_m_s2": np.nan}, {}):
+        assert Trajectory(r, meta).designed_acceleration(400.0) == pytest.approx(1.0)

@@ -8,6 +8,7 @@ import scipy.linalg
 
 from ddtp.geometry.shapes import circle
 from ddtp.optim import Stage1Problem, solve_stage1, surrogate_target
+from ddtp.optim.stage1 import DurationUnreachable, Stage1Result, a_max_for_duration
 from test_sysid import known_system
 
 WORKSPACE = (0.0, 0.3, 0.0, 0.25)
@@ -171,3 +172,44 @@ def test_rk4_as_a_polynomial_in_the_step_equals_the_recursion():
         one, _ = rk4_simulate(m, np.vstack([r0, r0 + (r1 - r0) / substeps]), np.array([tau / substeps]), z0, 1)
         first = sum(tau**k * c @ u for k, c in enumerate(polys[0]))  # after one substep
         np.testing.assert_allclose(first, one[1], rtol=1e-12, atol=1e-12 * np.abs(one[1]).max())
+
+
+def _timed(duration_s: float, success: bool = True) -> Stage1Result:
+    t = np.linspace(0.0, duration_s, 5)
+    z = np.zeros((5, 2))
+    return Stage1Result(t, t, z, z, t, duration_s, success, "Solve_Succeeded" if success else "Infeasible")
+
+
+def test_a_max_for_duration_closes_in_from_below():
+    """T_1 = 1 / sqrt(a_max) (a time-optimal law's scaling): T = 0.5 s is a_max = 4."""
+    calls = []
+
+    def solve(a):
+        calls.append(a)
+        return _timed(1.0 / np.sqrt(a))
+
+    a, res, trace = a_max_for_duration(solve, 0.5, (0.1, 100.0), 12)
+    assert calls[0] == 100.0 and len(trace) == 13 and [t[0] for t in trace] == calls
+    assert res.duration_s <= 0.5 and a >= 4.0
+    assert a / 4.0 < 1000.0 ** (0.5**12) * 1.0001  # the bracket's log width halves each step
+    with pytest.raises(DurationUnreachable, match="0.100 s even at a_max 100"):
+        a_max_for_duration(solve, 0.05, (0.1, 100.0), 3)
+
+
+def test_a_max_for_duration_takes_a_failed_solve_as_too_slow():
+    def solve(a):  # fast enough from a_max 4 on, but the solver fails between 4 and 20
+        return _timed(1.0 / np.sqrt(a), success=not 4.0 < a < 20.0)
+
+    a, res, _ = a_max_for_duration(solve, 0.5, (0.1, 100.0), 12)
+    assert a >= 20.0 and res.success
+
+
+def test_stretched_scales_the_time_law_only(solved):
+    _, res = solved
+    longer = res.stretched(1.1 * res.duration_s)
+    assert longer.duration_s == pytest.approx(1.1 * res.duration_s)
+    np.testing.assert_allclose(longer.t_s, 1.1 * res.t_s)
+    np.testing.assert_array_equal(longer.r_m, res.r_m)
+    v = np.diff(res.r_m, axis=0) / np.diff(res.t_s)[:, None]
+    v_long = np.diff(longer.r_m, axis=0) / np.diff(longer.t_s)[:, None]
+    np.testing.assert_allclose(v_long, v / 1.1)

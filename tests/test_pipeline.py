@@ -179,6 +179,24 @@ def test_retraining_cycle_and_table_2_2(project):
     assert (root / "models/ann/nl1_gen3/x.pt").is_file()
 
 
+def test_figures_redraw_from_what_the_stages_wrote(project, tmp_path):
+    """Figs 2.11 and 2.12 are ddtp.plotting functions of the stages' JSON: redrawn without recomputing,
+    they come out as the stages drew them."""
+    import matplotlib.image
+
+    from ddtp.plotting.chapter2 import fig_horizon, fig_tradeoff
+
+    root, _ = project
+    trade = json.loads((root / "reports/metrics/ch2_tradeoff.json").read_text())
+    fig_tradeoff(trade["points"], trade["baseline_curves"], tmp_path / "fig_2_11.png")
+    hs = json.loads((root / "reports/metrics/horizon_study.json").read_text())
+    fig_horizon(hs["groups"], hs["n_points"], hs["tolerance_m"], hs["a_max_m_s2"], tmp_path / "fig_2_12.png")
+    for new, old in (("fig_2_11.png", "fig_2_11_tradeoff.png"), ("fig_2_12.png", "fig_2_12_horizon.png")):
+        a = matplotlib.image.imread(tmp_path / new)
+        b = matplotlib.image.imread(root / "reports/figures" / old)
+        assert a.shape == b.shape and abs(float(a.mean()) - float(b.mean())) < 1e-3, new
+
+
 def test_chapter_3_reports(project):
     root, _ = project
     t31 = (root / "reports/tables/table_3_1.md").read_text()
@@ -376,15 +394,25 @@ def test_drone_localisation_refuses_before_writing(project, override, key):
     assert out.stat().st_mtime_ns == before
 
 
-def test_drone_flight_refuses_a_zero_budget_before_writing(project):
+@pytest.mark.parametrize(
+    "planner, override, expect",
+    [
+        ("greedy", "drone.budget.steps=0", ("drone.budget.steps", "at least one step")),
+        # the pattern through the crane bay: the library names its argument `rect`, the stage the key
+        (
+            "square_wave",
+            "drone.planners.square_wave.rect=[2.0,27.0,2.0,31.0]",
+            ("drone.planners.square_wave.rect", "leaves C_free"),
+        ),
+    ],
+)
+def test_drone_flight_refuses_a_bad_plan_before_writing(project, planner, override, expect):
     root, _ = project
-    out = root / "data/processed/drone/flight_greedy.npz"
+    out = root / f"data/processed/drone/flight_{planner}.npz"
     before = out.stat().st_mtime_ns
-    res = sh(
-        [sys.executable, "stages/drone_flight.py", "drone.planner=greedy", "drone.budget.steps=0"], root, check=False
-    )
+    res = sh([sys.executable, "stages/drone_flight.py", f"drone.planner={planner}", override], root, check=False)
     line = one_line_error(res)
-    assert "drone.budget.steps" in line and "at least one step" in line
+    assert all(e in line for e in expect), line
     assert out.stat().st_mtime_ns == before
 
 

@@ -44,6 +44,14 @@ class Trajectory:
     meta: dict[str, Any]
     gamma: NDArray[np.float64] | None = None
 
+    def designed_acceleration(self, rate_hz: float) -> float:
+        """The acceleration limit the input was designed with (``meta["a_max_m_s2"]``), else the
+        input's peak second difference times rate^2, m/s^2."""
+        a = self.meta.get("a_max_m_s2")
+        if a is not None and np.isfinite(a):
+            return float(a)
+        return float(np.abs(np.diff(self.r, 2, axis=0)).max() * rate_hz**2)
+
 
 class TrajectorySet:
     """A set of trajectories with a Parquet representation."""

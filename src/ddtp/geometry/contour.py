@@ -13,6 +13,7 @@ Units are metres throughout.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -264,3 +265,10 @@ def deviation_norms(contour: Contour, gamma: ArrayLike) -> DeviationNorms:
     """
     d = contour.distance(gamma)
     return DeviationNorms(L1=float(d.mean()), L2=float(np.sqrt(np.mean(d**2))), Linf=float(d.max()))
+
+
+def pooled_l2(contours: Mapping[str, Contour], outputs: Mapping[str, ArrayLike]) -> float:
+    """L2 (2.11b) over several shapes at once: sqrt(sum of d^2 / number of samples) over every output
+    sample of every shape (``outputs[name]`` against ``contours[name]``), metres."""
+    sq = np.concatenate([contours[n].distance(g) ** 2 for n, g in outputs.items()])
+    return float(np.sqrt(sq.mean()))

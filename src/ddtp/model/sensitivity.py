@@ -111,3 +111,31 @@ def smoothed_jacobian(
     rows = np.broadcast_to(np.arange(n_out)[:, None], idx.shape)
     np.add.at(jac, (rows, idx), gw)
     return jac
+
+
+def staircase(
+    model: AxisANN, l0: float, relative: float, points: int, float32_inputs: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """Fig. 3.10: x = h l and the network's output minus its least-squares line, for the ramp
+    u = {l, 2l, ..., h l} (its h-sample window) over l in [l0, l0 (1 + relative)], ``points`` values.
+
+    A piecewise-linear (LeakyReLU) network's kinks show as steps of the residual.
+
+    ``float32_inputs`` rounds the absolute input positions to float32 first, as a network fed
+    absolute positions in single precision sees them (at 80 m the float32 spacing is 7.6 um)."""
+    h = model.spec.history
+    ls = l0 * (1.0 + relative * np.linspace(0.0, 1.0, points))
+    k = np.arange(1, h + 1)
+    # one window per l: the output after the window u = {l, 2l, ..., h l}, i.e. at sample h
+    trajs = [np.concatenate([l * k, [l * h]]) for l in ls]
+    if float32_inputs:
+        trajs = [t.astype(np.float32).astype(np.float64) for t in trajs]
+    out = np.array([p[h] for p in model.predict(trajs)])
+    x = ls * h
+    fit = np.polyval(np.polyfit(x - x[0], out, 1), x - x[0])
+    return x, out - fit
+
+
+def count_steps(dev: np.ndarray, tol: float) -> int:
+    """Jumps of the residual larger than ``tol`` between neighbouring points."""
+    return int(np.sum(np.abs(np.diff(dev)) > tol))

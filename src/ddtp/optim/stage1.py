@@ -27,7 +27,10 @@ derivatives, IPOPT (MUMPS) solves it, initialised with the constant-speed traver
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -36,6 +39,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from ddtp.errors import DdtpError
 from ddtp.geometry.contour import Contour
 from ddtp.geometry.kinematics import time_optimal_profile
 from ddtp.sysid import LTIModel
@@ -150,6 +154,71 @@ class Stage1Result:
     status: str
     stats: dict[str, Any] = field(default_factory=dict)
     z_m: FloatArray | None = None  # (N, n_z) model state at the points
+
+    def stretched(self, duration_s: float) -> Stage1Result:
+        """The same points and input values on the time law scaled to last ``duration_s``:
+        t_k -> t_k T'/T.  Only the times change: the input's velocities scale by T/T' and its
+        accelerations by (T/T')^2, so a stretch T' >= T keeps every limit of (2.8)."""
+        return dataclasses.replace(self, t_s=self.t_s * (duration_s / self.duration_s), duration_s=duration_s)
+
+
+class DurationUnreachable(DdtpError):
+    """Stage 1 needs more than the requested duration even at the largest a_max it may use."""
+
+    def __init__(self, duration_s: float, a_max_m_s2: float, needed_s: float) -> None:
+        self.duration_s, self.a_max_m_s2, self.needed_s = duration_s, a_max_m_s2, needed_s
+        super().__init__(
+            f"stage 1 needs {needed_s:.3f} s even at a_max {a_max_m_s2:g} m/s^2, more than {duration_s:g} s"
+        )
+
+
+def a_max_for_duration(
+    solve: Callable[[float], Stage1Result], duration_s: float, bracket: Sequence[float], iterations: int
+) -> tuple[float, Stage1Result, list[tuple[float, Stage1Result]]]:
+    """The a_max whose stage-1 time T_1(a_max) is closest below ``duration_s``.
+
+    T_1 falls as a_max grows, so ``iterations`` bisection steps in log a_max over ``bracket`` =
+    (lo, hi) close in on T_1 = T from below; a solve that fails counts as too slow.
+
+    Parameters
+    ----------
+    solve
+        a_max -> the stage-1 result (2.8) at that acceleration limit.
+    duration_s
+        T, the duration to reach.
+    bracket
+        (lo, hi) in m/s^2: T_1(hi) must be <= T.
+    iterations
+        Bisection steps after the check at hi.
+
+    Returns
+    -------
+    (a_max, result, trace): the largest-T_1 feasible a_max found, its result, every (a_max, result) solved.
+
+    Raises
+    ------
+    DurationUnreachable
+        T_1(hi) > T.
+    """
+    lo, hi = (float(b) for b in bracket)
+    trace: list[tuple[float, Stage1Result]] = []
+
+    def at(a: float) -> Stage1Result:
+        r = solve(a)
+        trace.append((a, r))
+        return r
+
+    best_a, best = hi, at(hi)
+    if best.duration_s > duration_s:
+        raise DurationUnreachable(duration_s, hi, best.duration_s)
+    for _ in range(iterations):
+        mid = math.sqrt(lo * hi)
+        r = at(mid)
+        if r.success and r.duration_s <= duration_s:
+            hi, best_a, best = mid, mid, r
+        else:
+            lo = mid
+    return best_a, best, trace
 
 
 def frame_angles(points: FloatArray, closed: bool) -> FloatArray:

@@ -126,6 +126,35 @@ def stage1_problem(
     )
 
 
+def stage1_input(res1: Stage1Result, samples: int, cfg: OptimConfig, plant: PlantConfig) -> FloatArray:
+    """Stage 1's input r(t_k) (linear between the points, as (2.8) defines it) at the machine's input
+    rate, ``samples`` of them from t = 0, projected onto the input limits: stage 2's starting input."""
+    rate = float(plant.input_rate_hz)
+    t = np.arange(samples) / rate
+    return project_input(np.column_stack([np.interp(t, res1.t_s, res1.r_m[:, j]) for j in range(2)]), rate, cfg, plant)
+
+
+def stage2_problem(
+    target_m: FloatArray, r_init_m: FloatArray, models: tuple[AxisANN, AxisANN], cfg: OptimConfig, plant: PlantConfig
+) -> Stage2Problem:
+    """(2.10) at the machine's input rate: the surrogate target, stage 1's input, the limits of conf/optim
+    and the plant, the input held for ``settle_s`` after the end."""
+    rate = float(plant.input_rate_hz)
+    return Stage2Problem(
+        target_m=target_m,
+        r_init_m=r_init_m,
+        models=models,
+        dt_s=1.0 / rate,
+        tolerance_m=cfg.tolerance_m,
+        workspace_m=workspace_of(plant),
+        v_max_m_s=cfg.v_max_m_s,
+        a_max_m_s2=cfg.a_max_m_s2,
+        input_v_max_m_s=cfg.v_max_m_s,
+        input_a_max_m_s2=cfg.input_limit_margin * plant.limits.a_abs_max_m_s2,
+        tail=int(round(cfg.settle_s * rate)),
+    )
+
+
 def stage2_settings(cfg: OptimConfig) -> Stage2Settings:
     s2 = cfg.stage2
     return Stage2Settings(
@@ -162,27 +191,11 @@ def optimise(
                 )
     res1 = solve_stage1(stage1_problem(contour, lti, cfg, plant), {"ipopt.max_iter": cfg.stage1.max_iter})
     xi_bar = surrogate_target(contour, res1, rate)
-    t = np.arange(len(xi_bar)) / rate
-    r1 = np.column_stack([np.interp(t, res1.t_s, res1.r_m[:, j]) for j in range(2)])
-    # stage 1's input, resampled, must obey the machine's limits at the input rate too
-    r1 = project_input(r1, rate, cfg, plant)
+    r1 = stage1_input(res1, len(xi_bar), cfg, plant)  # resampled, it must obey the limits at the input rate too
     settle = int(round(cfg.settle_s * rate))
     res2 = None
     if models is not None:
-        p2 = Stage2Problem(
-            target_m=xi_bar,
-            r_init_m=r1,
-            models=models,
-            dt_s=1.0 / rate,
-            tolerance_m=cfg.tolerance_m,
-            workspace_m=workspace_of(plant),
-            v_max_m_s=cfg.v_max_m_s,
-            a_max_m_s2=cfg.a_max_m_s2,
-            input_v_max_m_s=cfg.v_max_m_s,
-            input_a_max_m_s2=cfg.input_limit_margin * plant.limits.a_abs_max_m_s2,
-            tail=settle,
-        )
-        res2 = solve_stage2(p2, stage2_settings(cfg))
+        res2 = solve_stage2(stage2_problem(xi_bar, r1, models, cfg, plant), stage2_settings(cfg))
     return TwoStageResult(
         contour=contour,
         rate_hz=rate,

@@ -24,8 +24,6 @@ import dataclasses
 import platform
 from typing import Any
 
-import numpy as np
-
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import DataError
@@ -34,9 +32,9 @@ from ddtp.io import write_json, write_text
 from ddtp.model.ann import AxisANN
 from ddtp.optim.compare import SolverRun, compare
 from ddtp.optim.stage1 import solve_stage1, surrogate_target
-from ddtp.optim.stage2 import Stage2Problem, axis_problems, solve_axis
+from ddtp.optim.stage2 import axis_problems, solve_axis
 from ddtp.optim.stage2_ipopt import solve_axis_ipopt
-from ddtp.optim.two_stage import project_input, stage1_problem, stage2_settings, workspace_of
+from ddtp.optim.two_stage import stage1_input, stage1_problem, stage2_problem, stage2_settings
 from ddtp.parallel import call, cores, process_map, worker_count
 from ddtp.reports import markdown_table
 from ddtp.sysid import LTIModel
@@ -73,23 +71,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     for shape in bc.shapes:
         res1 = solve_stage1(stage1_problem(contours[shape], lti, oc, cfg.plant), {"ipopt.max_iter": oc.stage1.max_iter})
         xi_bar = surrogate_target(contours[shape], res1, rate)
-        t = np.arange(len(xi_bar)) / rate
-        r1 = project_input(
-            np.column_stack([np.interp(t, res1.t_s, res1.r_m[:, j]) for j in range(2)]), rate, oc, cfg.plant
-        )
-        p2 = Stage2Problem(
-            xi_bar,
-            r1,
-            models,
-            1.0 / rate,
-            oc.tolerance_m,
-            workspace_of(cfg.plant),
-            oc.v_max_m_s,
-            oc.a_max_m_s2,
-            oc.v_max_m_s,
-            oc.input_limit_margin * cfg.plant.limits.a_abs_max_m_s2,
-            tail=int(round(oc.settle_s * rate)),
-        )
+        p2 = stage2_problem(xi_bar, stage1_input(res1, len(xi_bar), oc, cfg.plant), models, oc, cfg.plant)
         instances[shape] = {
             "M": len(xi_bar),
             "tail": p2.tail,

@@ -13,21 +13,17 @@ from __future__ import annotations
 
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ddtp.cli import StageContext  # noqa: E402
-from ddtp.config.schema import Config  # noqa: E402
-from ddtp.errors import DataError  # noqa: E402
-from ddtp.geometry.store import load_contours  # noqa: E402
-from ddtp.model.ann import AxisANN  # noqa: E402
-from ddtp.names import CH2_GROUPS as GROUPS  # noqa: E402
-from ddtp.names import a_max_tag as tag  # noqa: E402
-from ddtp.plotting.chapter2 import _save, fig_deviation_speed, fig_xy_detail  # noqa: E402
-from ddtp.tracking import stage_run  # noqa: E402
+from ddtp.cli import StageContext
+from ddtp.config.schema import Config
+from ddtp.errors import DataError
+from ddtp.geometry.store import load_contours
+from ddtp.model.ann import AxisANN
+from ddtp.names import CH2_GROUPS as GROUPS
+from ddtp.names import a_max_tag as tag
+from ddtp.plotting.chapter2 import fig_ann_sigma, fig_deviation_speed, fig_xy_detail
+from ddtp.tracking import stage_run
 
 KINDS = ("baseline", "stage1", "optimised")
 
@@ -86,7 +82,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     models = [AxisANN.load(folder / f"{ax}.pt", expect={**expect, "axis": ax}) for ax in ("x", "y")]
     sweep = sorted(float(a) for a in oc.tradeoff.a_max)
     sigmas: dict[str, float] = {}
-    fig, ax = plt.subplots(figsize=(6, 3.8))
+    curves: dict[str, list[float]] = {}
     for group, names in GROUPS.items():
         sig = []
         for a in sweep:
@@ -104,15 +100,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             ]
             sig.append(float(np.std(np.concatenate(errs)) * 1e6) if errs else float("nan"))
             sigmas[f"{group}_ann_sigma_um_a_max_{a:g}"] = sig[-1]
-        if not all(np.isnan(sig)):
-            ax.plot(sweep, sig, marker="o", label=group)
-    ax.set_xscale("log")
-    ax.set_xlabel("a_max [m/s²]")
-    ax.set_ylabel("ANN prediction σ on the optimised input [µm]")
-    ax.set_title(f"Fig. 2.6: ANN `{oc.results.ann.rsplit('/', 1)[-1]}` against the twin (both axes pooled)", fontsize=9)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
-    _save(fig, figs / "fig_2_6_ann_sigma.png")
+        curves[group] = sig
+    fig_ann_sigma(sweep, curves, oc.results.ann.rsplit("/", 1)[-1], figs / "fig_2_6_ann_sigma.png")
     written.append("fig_2_6_ann_sigma.png")
     with stage_run(cfg, ctx) as log:
         log.metrics(sigmas)  # Fig. 2.6's points

@@ -20,50 +20,23 @@ from __future__ import annotations
 
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ddtp.cli import StageContext  # noqa: E402
-from ddtp.config.schema import Config  # noqa: E402
-from ddtp.errors import DataError  # noqa: E402
-from ddtp.geometry.references import constant_speed  # noqa: E402
-from ddtp.geometry.store import load_contours  # noqa: E402
-from ddtp.io import write_json, write_text  # noqa: E402
-from ddtp.names import CH2_GROUPS as GROUPS  # noqa: E402
-from ddtp.names import a_max_tag as tag  # noqa: E402
-from ddtp.optim.two_stage import hold, project_input  # noqa: E402
-from ddtp.plant import StageTwin  # noqa: E402
-from ddtp.plotting.chapter2 import TRACE_STYLE, _save  # noqa: E402
-from ddtp.reports import load_thesis_results, markdown_table  # noqa: E402
-from ddtp.tracking import stage_run  # noqa: E402
-
-
-def pooled_l2(contours: dict[str, Any], outputs: dict[str, np.ndarray]) -> float:
-    """sqrt(sum of d^2 / number of samples) over all output samples of the shapes, metres."""
-    sq = np.concatenate([contours[n].distance(g) ** 2 for n, g in outputs.items()])
-    return float(np.sqrt(sq.mean()))
-
-
-def interp_loglog(x: np.ndarray, y: np.ndarray, x0: float) -> float | None:
-    """y(x0) on the log-log polyline (x increasing); None outside the range."""
-    if not x[0] <= x0 <= x[-1]:
-        return None
-    return float(np.exp(np.interp(np.log(x0), np.log(x), np.log(y))))
-
-
-def time_at_accuracy(t: np.ndarray, l2: np.ndarray, target: float) -> float | None:
-    """The smallest T on the non-optimised curve whose L2 reaches ``target`` (log-log); None if never."""
-    below = np.flatnonzero(l2 <= target)
-    if len(below) == 0:
-        return None
-    j = below[0]
-    if j == 0:
-        return float(t[0])
-    f = (np.log(target) - np.log(l2[j - 1])) / (np.log(l2[j]) - np.log(l2[j - 1]))
-    return float(np.exp(np.log(t[j - 1]) + f * (np.log(t[j]) - np.log(t[j - 1]))))
+from ddtp.cli import StageContext
+from ddtp.config.schema import Config
+from ddtp.errors import DataError
+from ddtp.geometry.contour import pooled_l2
+from ddtp.geometry.references import constant_speed
+from ddtp.geometry.store import load_contours
+from ddtp.io import write_json, write_text
+from ddtp.names import CH2_GROUPS as GROUPS
+from ddtp.names import a_max_tag as tag
+from ddtp.optim.tradeoff import compare_to_baseline, constant_speed_curve
+from ddtp.optim.two_stage import hold, project_input
+from ddtp.plant import StageTwin
+from ddtp.plotting.chapter2 import fig_tradeoff
+from ddtp.reports import load_thesis_results, markdown_table
+from ddtp.tracking import stage_run
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
@@ -103,29 +76,23 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         if not rows:
             continue
         names = [n for n in GROUPS[g] if n in contours and n in rc.shapes]
-        length = sum(contours[n].length for n in names)
-        inputs, keys = [], []
-        for t_total in t_grid:
-            for n in names:
-                t_n = t_total * contours[n].length / length
-                inputs.append(hold(project_input(constant_speed(contours[n], t_n, rate), rate, oc, cfg.plant), settle))
-                keys.append((t_total, n))
-        outs = twin.run(inputs, rng, names=[f"{g} baseline T {t:.2f} s ({n})" for t, n in keys])
-        l2 = [pooled_l2(contours, {n: o for (t, n), o in zip(keys, outs) if t == t_total}) * 1e6 for t_total in t_grid]
-        curves[g] = {"T_s": [float(t) for t in t_grid], "L2_um": l2}
+        l2 = constant_speed_curve(
+            {n: contours[n] for n in names},
+            t_grid,
+            lambda c, t: hold(project_input(constant_speed(c, t, rate), rate, oc, cfg.plant), settle),
+            lambda inputs, labels, g=g: twin.run(inputs, rng, names=[f"{g} baseline {lab}" for lab in labels]),
+        )
+        curves[g] = {"T_s": [float(t) for t in t_grid], "L2_um": [v * 1e6 for v in l2]}
     # headline numbers
     for g, rows in points.items():
         if g not in curves:
             continue
         tb, lb = np.array(curves[g]["T_s"]), np.array(curves[g]["L2_um"])
         for row in rows:
-            base = interp_loglog(tb, lb, row["T_s"])
-            row["L2_baseline_same_T_um"] = base
-            row["accuracy_gain_pct"] = None if base is None else 100.0 * (1.0 - row["L2_optimised_um"] / base)
-            t_eq = time_at_accuracy(tb, lb, row["L2_optimised_um"])
-            row["T_baseline_same_L2_s"] = t_eq
-            row["time_fraction_pct"] = None if t_eq is None else 100.0 * row["T_s"] / t_eq
-    _figure(points, curves, ctx.out(cfg.paths.figures_dir) / "fig_2_11_tradeoff.png")
+            c = compare_to_baseline(row["T_s"], row["L2_optimised_um"], tb, lb)
+            row["L2_baseline_same_T_um"] = c.pop("L2_baseline_same_T")
+            row.update(c)
+    fig_tradeoff(points, curves, ctx.out(cfg.paths.figures_dir) / "fig_2_11_tradeoff.png")
     thesis = load_thesis_results(ctx.inp(cfg.paths.thesis_results))["chapter_2_headlines"]
     text = _report(points, curves, thesis, ", ".join(sorted(models)))
     write_text(ctx.out(cfg.paths.tables_dir) / "ch2_tradeoff.md", text)
@@ -139,62 +106,6 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.artifact(ctx.out(cfg.paths.figures_dir) / "fig_2_11_tradeoff.png", "figures")
         log.artifact(ctx.out(cfg.paths.tables_dir) / "ch2_tradeoff.md")
     return out
-
-
-def _figure(points: dict[str, list[dict[str, Any]]], curves: dict[str, dict[str, list[float]]], path: Any) -> None:
-    groups = [g for g in points if points[g]]
-    fig, axes = plt.subplots(2, len(groups), figsize=(5.2 * len(groups), 7.5), squeeze=False)
-    for j, g in enumerate(groups):
-        rows = points[g]
-        ax = axes[0, j]
-        if g in curves:
-            ax.loglog(
-                curves[g]["T_s"],
-                curves[g]["L2_um"],
-                color=TRACE_STYLE["baseline"][0],
-                marker=".",
-                label="non-optimised (twin)",
-            )
-        t = [r["T_s"] for r in rows]
-        for kind in ("optimised", "stage1"):
-            col, lab = TRACE_STYLE[kind]
-            ax.loglog(t, [r[f"L2_{kind}_um"] for r in rows], color=col, marker="o", label=f"{lab} (twin)")
-        if all("L2_predicted_um" in r for r in rows):
-            ax.loglog(
-                t,
-                [r["L2_predicted_um"] for r in rows],
-                color=TRACE_STYLE["optimised"][0],
-                ls="--",
-                marker="x",
-                label="optimised (ANN prediction)",
-            )
-        col, lab = TRACE_STYLE["kinematic"]
-        ax.loglog(
-            [r["T_kinematic_s"] for r in rows],
-            [r["L2_kinematic_um"] for r in rows],
-            color=col,
-            marker="s",
-            label=f"{lab} (twin)",
-        )
-        ax.set_xlabel("trajectory time T [s]")
-        ax.set_ylabel("L2 deviation [µm]")
-        ax.set_title(f"Fig. 2.11: {g}", fontsize=9)
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
-        ax2 = axes[1, j]
-        ax2.loglog([r["a_max"] for r in rows], t, marker="o", color=TRACE_STYLE["optimised"][0], label="optimised")
-        ax2.loglog(
-            [r["a_max"] for r in rows],
-            [r["T_kinematic_s"] for r in rows],
-            marker="s",
-            color=TRACE_STYLE["kinematic"][0],
-            label="kinematic time-optimal",
-        )
-        ax2.set_xlabel("a_max [m/s²]")
-        ax2.set_ylabel("T [s]")
-        ax2.grid(alpha=0.3, which="both")
-        ax2.legend(fontsize=7)
-    _save(fig, path)
 
 
 def _report(points: dict[str, list[dict[str, Any]]], curves: dict[str, Any], thesis: dict[str, Any], ann: str) -> str:

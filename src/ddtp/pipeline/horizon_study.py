@@ -12,22 +12,17 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ddtp.cli import StageContext  # noqa: E402
-from ddtp.config.schema import Config  # noqa: E402
-from ddtp.geometry.store import load_contours  # noqa: E402
-from ddtp.io import write_json  # noqa: E402
-from ddtp.names import CH2_GROUPS as GROUPS  # noqa: E402
-from ddtp.optim.receding import solve_stage1_receding  # noqa: E402
-from ddtp.optim.two_stage import check_limits, stage1_problem  # noqa: E402
-from ddtp.parallel import call, process_map  # noqa: E402
-from ddtp.plotting.chapter2 import _save  # noqa: E402
-from ddtp.sysid import LTIModel  # noqa: E402
-from ddtp.tracking import stage_run  # noqa: E402
+from ddtp.cli import StageContext
+from ddtp.config.schema import Config
+from ddtp.geometry.store import load_contours
+from ddtp.io import write_json
+from ddtp.names import CH2_GROUPS as GROUPS
+from ddtp.optim.receding import solve_stage1_receding
+from ddtp.optim.two_stage import check_limits, stage1_problem
+from ddtp.parallel import call, process_map
+from ddtp.plotting.chapter2 import fig_horizon
+from ddtp.sysid import LTIModel
+from ddtp.tracking import stage_run
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
@@ -81,23 +76,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         for r in rows:
             r["T_rel"], r["solve_rel"] = r["T_s"] / one["T_s"], r["solve_s"] / one["solve_s"]
         groups[g] = rows
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
-    for g, rows in groups.items():
-        hs_ = [r["H"] for r in rows]
-        a1.plot(hs_, [r["T_rel"] for r in rows], marker="o", label=g)
-        a2.plot(hs_, [r["solve_rel"] for r in rows], marker="o", label=g)
-    for ax, lab in ((a1, "trajectory time / one-shot"), (a2, "computation time / one-shot")):
-        ax.set_xscale("log", base=2)
-        ax.set_xlabel("horizon H [points]")
-        ax.set_ylabel(lab)
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8)
-    a1.set_title(
-        f"Fig. 2.12: stage 1, N = {hs.n_points}, ±{hs.tolerance_m * 1e6:.0f} µm, a_max {oc.a_max_m_s2:g} m/s²",
-        fontsize=9,
-    )
     fig_path = ctx.out(cfg.paths.figures_dir) / "fig_2_12_horizon.png"
-    _save(fig, fig_path)
+    fig_horizon(groups, hs.n_points, hs.tolerance_m, oc.a_max_m_s2, fig_path)
     out = {
         "a_max_m_s2": oc.a_max_m_s2,
         "n_points": hs.n_points,

@@ -21,7 +21,6 @@ Writes ``<ilc_dir>/inits.npz`` (``<duration>/<init>/target`` and ``/u0``) and
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from typing import Any
 
@@ -29,13 +28,13 @@ import numpy as np
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
-from ddtp.errors import DataError
+from ddtp.errors import ConfigError, DataError
 from ddtp.geometry.references import constant_speed
 from ddtp.geometry.store import load_contours
 from ddtp.io import atomic_path, write_json
-from ddtp.optim.stage1 import Stage1Result, solve_stage1, surrogate_target
-from ddtp.optim.stage2 import Stage2Problem, solve_stage2
-from ddtp.optim.two_stage import project_input, stage1_problem, stage2_settings, workspace_of
+from ddtp.optim.stage1 import DurationUnreachable, Stage1Result, a_max_for_duration, solve_stage1, surrogate_target
+from ddtp.optim.stage2 import solve_stage2
+from ddtp.optim.two_stage import project_input, stage1_input, stage1_problem, stage2_problem, stage2_settings
 from ddtp.pipeline.ilc_common import INITS_FILE, load_ann_pair, needed_inits
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
@@ -60,36 +59,22 @@ def stage1_at(cfg: Config, contour: Any, lti: LTIModel, a_max: float) -> Stage1R
 def search_a_max(
     cfg: Config, contour: Any, lti: LTIModel, duration: float
 ) -> tuple[float, Stage1Result, list[dict[str, float]]]:
-    """The a_max whose stage-1 time T_1 is closest below ``duration`` (bisection in log a_max)."""
-    lo, hi = cfg.ilc.inits.a_max_bracket
-    trace: list[dict[str, float]] = []
+    """Stage 1 at the a_max whose T_1 is just below ``duration`` (``ilc.inits``)."""
 
     def solve(a: float) -> Stage1Result:
         r = stage1_at(cfg, contour, lti, a)
-        trace.append({"a_max": a, "T_s": r.duration_s, "success": float(r.success)})
         print(f"  stage 1 at a_max {a:.4f}: T {r.duration_s:.4f} s ({r.status})")
         return r
 
-    best_a, best = hi, solve(hi)
-    if best.duration_s > duration:
-        raise DataError(
-            f"ilc.durations_s={duration}",
-            f"stage 1 needs {best.duration_s:.3f} s even at a_max {hi} "
-            f"(ilc.inits.a_max_bracket); raise the bracket or the duration",
+    try:
+        a_max, best, trace = a_max_for_duration(
+            solve, duration, cfg.ilc.inits.a_max_bracket, cfg.ilc.inits.search_iterations
         )
-    for _ in range(cfg.ilc.inits.search_iterations):
-        mid = math.sqrt(lo * hi)
-        r = solve(mid)
-        if r.success and r.duration_s <= duration:
-            hi, best_a, best = mid, mid, r
-        else:
-            lo = mid
-    return best_a, best, trace
-
-
-def stretched(res: Stage1Result, duration: float) -> Stage1Result:
-    f = duration / res.duration_s
-    return dataclasses.replace(res, t_s=res.t_s * f, duration_s=duration)
+    except DurationUnreachable as exc:
+        raise ConfigError(
+            "ilc.durations_s", f"{exc} (ilc.inits.a_max_bracket): raise the bracket or the duration"
+        ) from exc
+    return a_max, best, [{"a_max": a, "T_s": r.duration_s, "success": float(r.success)} for a, r in trace]
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
@@ -115,14 +100,11 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         if optimised:
             t0 = time.perf_counter()
             a_max, res1, trace = search_a_max(cfg, contour, lti, duration)
-            res = stretched(res1, duration)
+            res = res1.stretched(duration)
             xi_bar = surrogate_target(contour, res, rate)
             assert len(xi_bar) == n, (len(xi_bar), n)
-            t = np.arange(n) / rate
             oc = optim_for_ilc(cfg, a_max)
-            r1 = project_input(
-                np.column_stack([np.interp(t, res.t_s, res.r_m[:, j]) for j in range(2)]), rate, oc, cfg.plant
-            )
+            r1 = stage1_input(res, n, oc, cfg.plant)
             info.update(
                 {
                     "a_max_m_s2": a_max,
@@ -140,20 +122,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     continue
                 name = init.removeprefix("stage2_")
                 models = load_ann_pair(ctx.inp(ic.inits.stage2[name]), rate)
-                p2 = Stage2Problem(
-                    target_m=xi_bar,
-                    r_init_m=r1,
-                    models=models,
-                    dt_s=1.0 / rate,
-                    tolerance_m=oc.tolerance_m,
-                    workspace_m=workspace_of(cfg.plant),
-                    v_max_m_s=oc.v_max_m_s,
-                    a_max_m_s2=oc.a_max_m_s2,
-                    input_v_max_m_s=oc.v_max_m_s,
-                    input_a_max_m_s2=oc.input_limit_margin * cfg.plant.limits.a_abs_max_m_s2,
-                    tail=int(round(oc.settle_s * rate)),
-                )
-                res2 = solve_stage2(p2, stage2_settings(oc))
+                res2 = solve_stage2(stage2_problem(xi_bar, r1, models, oc, cfg.plant), stage2_settings(oc))
                 arrays[f"{dname}/{init}/u0"] = res2.r_m
                 info["inits"][init] = {"status": [a.status for a in res2.axes], "solve_s": res2.stats["solve_s"]}
                 print(f"{dname}: stage 2 with {name}: {[a.status for a in res2.axes]}, {res2.stats['solve_s']:.1f} s")

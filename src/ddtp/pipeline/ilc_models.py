@@ -31,7 +31,7 @@ from ddtp.errors import DataError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.ilc import LiftedLinearGradient
 from ddtp.io import atomic_path, write_json, write_text
-from ddtp.model.ann import AxisANN
+from ddtp.model.sensitivity import count_steps, staircase
 from ddtp.pipeline.ilc_common import load_ann_pair
 from ddtp.plotting.chapter3 import fig_staircase
 from ddtp.reports import fmt, load_thesis_results
@@ -39,47 +39,6 @@ from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
 TABLE = "table_3_1"
-
-
-def designed_acceleration(t: Any, rate: float) -> float:
-    """The trajectory's designed acceleration limit, else its input's peak acceleration."""
-    a = t.meta.get("a_max_m_s2")
-    if a is not None and np.isfinite(a):
-        return float(a)
-    return float(np.abs(np.diff(t.r, 2, axis=0)).max() * rate**2)
-
-
-def lifted_prediction(lm: LiftedLinearGradient, r: np.ndarray) -> np.ndarray:
-    n = len(r)
-    g = lm.matrix(n)
-    lift = np.concatenate([r[:, 0] - r[0, 0], r[:, 1] - r[0, 1]])
-    y = g @ lift
-    return np.column_stack([y[:n], y[n:]]) + r[0]
-
-
-def staircase(
-    model: AxisANN, l0: float, relative: float, points: int, float32_inputs: bool = False
-) -> tuple[np.ndarray, np.ndarray]:
-    """x = 80 l and the network's output minus its least-squares line, for u = {l, ..., 80 l}.
-
-    ``float32_inputs`` rounds the absolute input positions to float32 first, as a network fed
-    absolute positions in single precision sees them (at 80 m the float32 spacing is 7.6 um)."""
-    h = model.spec.history
-    ls = l0 * (1.0 + relative * np.linspace(0.0, 1.0, points))
-    k = np.arange(1, h + 1)
-    # one window per l: the output after the window u = {l, 2l, ..., h l}, i.e. at sample h
-    trajs = [np.concatenate([l * k, [l * h]]) for l in ls]
-    if float32_inputs:
-        trajs = [t.astype(np.float32).astype(np.float64) for t in trajs]
-    out = np.array([p[h] for p in model.predict(trajs)])
-    x = ls * h
-    fit = np.polyval(np.polyfit(x - x[0], out, 1), x - x[0])
-    return x, out - fit
-
-
-def count_steps(dev: np.ndarray, tol: float) -> int:
-    """Jumps of the residual larger than ``tol`` between neighbouring points."""
-    return int(np.sum(np.abs(np.diff(dev)) > tol))
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
@@ -92,7 +51,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         trajs += [
             t
             for t in logs.select(split="validation")
-            if designed_acceleration(t, rate) <= ic.table_3_1.max_acceleration_m_s2 + 1e-9
+            if t.designed_acceleration(rate) <= ic.table_3_1.max_acceleration_m_s2 + 1e-9
         ]
     if not trajs:
         raise DataError(
@@ -108,8 +67,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     errors: dict[str, list[np.ndarray]] = {"LM": [], "NL1": [], "NL2": []}
     truncated: list[np.ndarray] = []
     for t in trajs:
-        errors["LM"].append(t.gamma - lifted_prediction(lm, t.r))
-        truncated.append(t.gamma - lifted_prediction(lm_ilc, t.r))
+        errors["LM"].append(t.gamma - lm.predict_lifted(t.r))
+        truncated.append(t.gamma - lm_ilc.predict_lifted(t.r))
         for label, pair in (("NL1", nl1), ("NL2", nl2)):
             pred = np.column_stack([pair[k].predict([t.r[:, k]])[0] for k in range(2)])
             errors[label].append(t.gamma - pred)

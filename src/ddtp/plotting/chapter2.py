@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -225,4 +226,101 @@ def fig_deviation_speed(
     bot.set_ylabel("speed |dγ/dt| [mm/s]")
     bot.set_xlabel("progress s [mm]")
     bot.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def fig_ann_sigma(sweep: Sequence[float], sigmas_um: Mapping[str, Sequence[float]], ann: str, path: str | Path) -> None:
+    """Fig. 2.6 over the a_max sweep: the ANN's prediction sigma on the optimised inputs, per group."""
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    for group, sig in sigmas_um.items():
+        if not all(np.isnan(sig)):
+            ax.plot(sweep, sig, marker="o", label=group)
+    ax.set_xscale("log")
+    ax.set_xlabel("a_max [m/s²]")
+    ax.set_ylabel("ANN prediction σ on the optimised input [µm]")
+    ax.set_title(f"Fig. 2.6: ANN `{ann}` against the twin (both axes pooled)", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    _save(fig, path)
+
+
+def fig_horizon(
+    groups: Mapping[str, Sequence[Mapping[str, Any]]], n_points: int, tolerance_m: float, a_max: float, path: str | Path
+) -> None:
+    """Fig. 2.12: trajectory and computation time of the receding-horizon stage 1 over the horizon H,
+    relative to the one-shot solve (H = N); from ``horizon_study.json``'s groups."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for g, rows in groups.items():
+        hs_ = [r["H"] for r in rows]
+        a1.plot(hs_, [r["T_rel"] for r in rows], marker="o", label=g)
+        a2.plot(hs_, [r["solve_rel"] for r in rows], marker="o", label=g)
+    for ax, lab in ((a1, "trajectory time / one-shot"), (a2, "computation time / one-shot")):
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("horizon H [points]")
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    a1.set_title(f"Fig. 2.12: stage 1, N = {n_points}, ±{tolerance_m * 1e6:.0f} µm, a_max {a_max:g} m/s²", fontsize=9)
+    _save(fig, path)
+
+
+def fig_tradeoff(
+    points: Mapping[str, Sequence[Mapping[str, Any]]],
+    curves: Mapping[str, Mapping[str, Sequence[float]]],
+    path: str | Path,
+) -> None:
+    """Fig. 2.11: L2 on the twin against T per group (optimised, stage 1, kinematic, and the
+    non-optimised curve), and T against a_max; from ``ch2_tradeoff.json``'s points and curves."""
+    groups = [g for g in points if points[g]]
+    fig, axes = plt.subplots(2, len(groups), figsize=(5.2 * len(groups), 7.5), squeeze=False)
+    for j, g in enumerate(groups):
+        rows = points[g]
+        ax = axes[0, j]
+        if g in curves:
+            ax.loglog(
+                curves[g]["T_s"],
+                curves[g]["L2_um"],
+                color=TRACE_STYLE["baseline"][0],
+                marker=".",
+                label="non-optimised (twin)",
+            )
+        t = [r["T_s"] for r in rows]
+        for kind in ("optimised", "stage1"):
+            col, lab = TRACE_STYLE[kind]
+            ax.loglog(t, [r[f"L2_{kind}_um"] for r in rows], color=col, marker="o", label=f"{lab} (twin)")
+        if all("L2_predicted_um" in r for r in rows):
+            ax.loglog(
+                t,
+                [r["L2_predicted_um"] for r in rows],
+                color=TRACE_STYLE["optimised"][0],
+                ls="--",
+                marker="x",
+                label="optimised (ANN prediction)",
+            )
+        col, lab = TRACE_STYLE["kinematic"]
+        ax.loglog(
+            [r["T_kinematic_s"] for r in rows],
+            [r["L2_kinematic_um"] for r in rows],
+            color=col,
+            marker="s",
+            label=f"{lab} (twin)",
+        )
+        ax.set_xlabel("trajectory time T [s]")
+        ax.set_ylabel("L2 deviation [µm]")
+        ax.set_title(f"Fig. 2.11: {g}", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+        ax2 = axes[1, j]
+        ax2.loglog([r["a_max"] for r in rows], t, marker="o", color=TRACE_STYLE["optimised"][0], label="optimised")
+        ax2.loglog(
+            [r["a_max"] for r in rows],
+            [r["T_kinematic_s"] for r in rows],
+            marker="s",
+            color=TRACE_STYLE["kinematic"][0],
+            label="kinematic time-optimal",
+        )
+        ax2.set_xlabel("a_max [m/s²]")
+        ax2.set_ylabel("T [s]")
+        ax2.grid(alpha=0.3, which="both")
+        ax2.legend(fontsize=7)
     _save(fig, path)

@@ -1,0 +1,82 @@
+"""The accuracy/time trade-off of Sec. 2.5 (Fig. 2.11): optimised points against the non-optimised curve.
+
+The non-optimised input traced at constant speed gives a curve L2_base(T) (falling with T).  An
+optimised trajectory (T_opt, L2_opt) is compared with it two ways: the accuracy gain at equal time,
+1 - L2_opt / L2_base(T_opt), and the time at equal accuracy, T_opt / T_base(L2_opt), where T_base(L)
+is the smallest T whose L2_base reaches L.  Both interpolate the curve linearly in log-log, as
+Fig. 2.11 is drawn; outside the curve's T range they are None, never extrapolated.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ddtp.geometry.contour import Contour, pooled_l2
+
+
+def interp_loglog(x: ArrayLike, y: ArrayLike, x0: float) -> float | None:
+    """y(x0) on the log-log polyline through (x, y), x increasing; None outside [x_0, x_-1]."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if not x[0] <= x0 <= x[-1]:
+        return None
+    return float(np.exp(np.interp(np.log(x0), np.log(x), np.log(y))))
+
+
+def time_at_accuracy(t: ArrayLike, l2: ArrayLike, target: float) -> float | None:
+    """T_base(target): the smallest T on the curve (t increasing) whose L2 reaches ``target``, log-log
+    between the grid points around the first crossing; the first T if it is reached there already, None
+    if never."""
+    t, l2 = np.asarray(t, dtype=float), np.asarray(l2, dtype=float)
+    below = np.flatnonzero(l2 <= target)
+    if len(below) == 0:
+        return None
+    j = below[0]
+    if j == 0:
+        return float(t[0])
+    f = (np.log(target) - np.log(l2[j - 1])) / (np.log(l2[j]) - np.log(l2[j - 1]))
+    return float(np.exp(np.log(t[j - 1]) + f * (np.log(t[j]) - np.log(t[j - 1]))))
+
+
+def compare_to_baseline(t_s: float, l2: float, base_t_s: ArrayLike, base_l2: ArrayLike) -> dict[str, float | None]:
+    """The trade-off numbers of one optimised point (T, L2) against the curve (``base_t_s``, ``base_l2``).
+
+    Returns ``L2_baseline_same_T`` (L2_base(T)), ``accuracy_gain_pct`` (100 (1 - L2 / L2_base(T))),
+    ``T_baseline_same_L2_s`` (T_base(L2)) and ``time_fraction_pct`` (100 T / T_base(L2)); None where the
+    curve does not reach.  L2 in any unit, the curve's.
+    """
+    base = interp_loglog(base_t_s, base_l2, t_s)
+    t_eq = time_at_accuracy(base_t_s, base_l2, l2)
+    return {
+        "L2_baseline_same_T": base,
+        "accuracy_gain_pct": None if base is None else 100.0 * (1.0 - l2 / base),
+        "T_baseline_same_L2_s": t_eq,
+        "time_fraction_pct": None if t_eq is None else 100.0 * t_s / t_eq,
+    }
+
+
+def constant_speed_curve(
+    contours: Mapping[str, Contour],
+    t_grid_s: ArrayLike,
+    make_input: Callable[[Contour, float], NDArray[np.float64]],
+    run: Callable[[list[NDArray[np.float64]], list[str]], Sequence[NDArray[np.float64]]],
+) -> list[float]:
+    """The non-optimised curve L2_base(T) of a group of shapes, metres.
+
+    At each total time T of ``t_grid_s`` every shape gets its share of T by path length (one speed for
+    the whole group) and ``make_input(contour, T_shape)`` (the input traced at constant speed, as the
+    machine would get it); ``run(inputs, labels)`` runs all of them at once (on the twin, in this
+    order: T outer, shape inner) and the L2 (2.11b) is pooled over the group's outputs at each T.
+    """
+    t_grid = [float(t) for t in np.asarray(t_grid_s, dtype=float)]
+    names = list(contours)
+    length = sum(contours[n].length for n in names)
+    inputs, keys = [], []
+    for t_total in t_grid:
+        for n in names:
+            inputs.append(make_input(contours[n], t_total * contours[n].length / length))
+            keys.append((t_total, n))
+    outs = run(inputs, [f"T {t:.2f} s ({n})" for t, n in keys])
+    return [pooled_l2(contours, {n: o for (t, n), o in zip(keys, outs) if t == t_total}) for t_total in t_grid]
