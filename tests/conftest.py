@@ -1,11 +1,20 @@
-"""Shared fixtures: the composed smoke-profile config and a quiet MLflow."""
+"""Shared fixtures and helpers: the composed smoke-profile config, a quiet MLflow, and the small
+systems several test modules use (a known 4-state LTI, stage 1 on a circle, stage 2's toy network)."""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
+import torch
+
+from ddtp.geometry.shapes import circle
+from ddtp.model.ann import AxisANN, ModelSpec, Scaling
+from ddtp.optim import Stage1Problem
+from ddtp.optim.stage2 import AxisProblem, Stage2Settings
+from ddtp.sysid import LTIModel
 
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
@@ -28,3 +37,100 @@ def pytest_collection_modifyitems(items):
     ``pytest -n`` (the Makefile's ``make test``) one worker then runs the DAG while the others take
     the unit tests, instead of the DAG starting after them."""
     items.sort(key=lambda item: "project" not in getattr(item, "fixturenames", ()))
+
+
+def known_system() -> LTIModel:
+    """Two decoupled second-order axes (9 and 6 Hz, damping 0.7), unit DC gain: 4 states."""
+    blocks = []
+    for f in (9.0, 6.0):
+        w = 2 * np.pi * f
+        blocks.append(np.array([[0.0, 1.0], [-w * w, -2 * 0.7 * w]]))
+    a = np.zeros((4, 4))
+    a[:2, :2], a[2:, 2:] = blocks
+    b = np.zeros((4, 2))
+    b[1, 0] = (2 * np.pi * 9) ** 2
+    b[3, 1] = (2 * np.pi * 6) ** 2
+    c = np.zeros((2, 4))
+    c[0, 0] = c[1, 2] = 1.0
+    return LTIModel(a, b, c, np.zeros((2, 2)), {})
+
+
+WORKSPACE = (0.0, 0.3, 0.0, 0.25)
+
+
+def stage1_problem(a_max=1.0, tol=20e-6, n=40, penalty=None):
+    c = circle(0.005, n=400).transformed(offset=(0.1, 0.1))
+    # (2.8h) as a hard constraint: the formulation exactly as the thesis writes it
+    return Stage1Problem(
+        c,
+        known_system(),
+        n,
+        a_max,
+        1.5,
+        tol,
+        WORKSPACE,
+        initial_duration_s=1.0,
+        smoothness_weight=0.0,
+        tolerance_penalty=penalty,
+    )
+
+
+TOY_H = 16
+
+
+def toy_model(seed: int = 0, nonlinear: float = 0.3) -> AxisANN:
+    """A lagging stage: a FIR low-pass (exponential weights, time constant 3 samples, unit DC gain)
+    carried exactly through the LeakyReLU layers by +/- unit pairs, plus a small random nonlinear
+    part (up to ~20 um on the test's inputs).  Deterministic."""
+    spec = ModelSpec(
+        name="toy", axis="x", history=TOY_H, hidden=[16, 8], negative_slope=0.01, rate_hz=400.0, generation=1
+    )
+    model = AxisANN(spec, Scaling(input_scale_m=[1e-3] * TOY_H, output_mean_m=0.0, output_scale_m=1e-4))
+    gen = torch.Generator().manual_seed(seed)
+    age = np.arange(TOY_H)[::-1]  # 0 for the latest input r_{i-1}
+    c = np.exp(-age / 3.0)
+    c /= c.sum()
+    # features are mm (scale 1e-3 m), the output is in 0.1 mm: gamma - r_{i-1} = sum c_j (w_j - w_last)
+    a = torch.tensor(10.0 * c, dtype=torch.float32)
+    s = 1.0 + spec.negative_slope  # leaky(z) - leaky(-z) = s z
+    l0, l1, l2 = model.net.net[0], model.net.net[2], model.net.net[4]
+    with torch.no_grad():
+        l0.weight.copy_(0.3 * torch.randn(16, TOY_H, generator=gen))
+        l0.bias.copy_(0.1 * torch.randn(16, generator=gen))
+        l0.weight[0], l0.weight[1] = a, -a
+        l0.bias[:2] = 0.0
+        l1.weight.copy_(0.3 * torch.randn(8, 16, generator=gen))
+        l1.bias.copy_(0.1 * torch.randn(8, generator=gen))
+        l1.weight[:2, :] = 0.0
+        l1.weight[2:, :2] = 0.0
+        l1.weight[0, :2] = torch.tensor([1 / s, -1 / s])
+        l1.weight[1, :2] = torch.tensor([-1 / s, 1 / s])
+        l1.bias[:2] = 0.0
+        l2.weight.copy_(nonlinear * torch.randn(1, 8, generator=gen))
+        l2.weight[0, :2] = torch.tensor([1 / s, -1 / s])
+        l2.bias.zero_()
+    return model
+
+
+def toy_problem(seed: int = 0, nonlinear: float = 0.3) -> AxisProblem:
+    """M = 40 samples plus a 5-sample tail; a 300 um pulse the lagging model cannot follow within
+    20 um; input velocity and acceleration limits and the output velocity limit bind."""
+    m, tail = 40, 5
+    t = np.zeros(m)
+    t[8:24] = 300.0
+    s = Stage2Settings()
+    return AxisProblem(
+        model=toy_model(seed, nonlinear),
+        target_um=np.concatenate([t, np.full(tail, t[-1])]),
+        r_init_um=t.copy(),
+        tol_um=20.0,
+        lo_um=-30.0,
+        hi_um=400.0,
+        v_out_um=80.0,
+        a_out_um=40.0,
+        v_in_um=150.0,
+        a_in_um=60.0,
+        tail=tail,
+        rho_tol=s.tolerance_penalty,
+        rho_lim=s.limit_penalty,
+    )

@@ -6,34 +6,14 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from ddtp.geometry.shapes import circle
-from ddtp.optim import Stage1Problem, solve_stage1, surrogate_target
+from conftest import known_system, stage1_problem
+from ddtp.optim import solve_stage1, surrogate_target
 from ddtp.optim.stage1 import DurationUnreachable, Stage1Result, a_max_for_duration
-from test_sysid import known_system
-
-WORKSPACE = (0.0, 0.3, 0.0, 0.25)
-
-
-def problem(a_max=1.0, tol=20e-6, n=40, penalty=None):
-    c = circle(0.005, n=400).transformed(offset=(0.1, 0.1))
-    # (2.8h) as a hard constraint: the formulation exactly as the thesis writes it
-    return Stage1Problem(
-        c,
-        known_system(),
-        n,
-        a_max,
-        1.5,
-        tol,
-        WORKSPACE,
-        initial_duration_s=1.0,
-        smoothness_weight=0.0,
-        tolerance_penalty=penalty,
-    )
 
 
 @pytest.fixture(scope="module")
 def solved():
-    p = problem()
+    p = stage1_problem()
     return p, solve_stage1(p)
 
 
@@ -78,10 +58,10 @@ def test_velocity_and_acceleration_limits_hold(solved):
 
 def test_time_falls_with_a_looser_band_and_a_higher_acceleration_limit(solved):
     _, base = solved
-    loose = solve_stage1(problem(tol=200e-6))
+    loose = solve_stage1(stage1_problem(tol=200e-6))
     assert loose.success and loose.duration_s < base.duration_s
     # with the loose band the acceleration limit binds: a lower a_max must cost time
-    slow = solve_stage1(problem(tol=200e-6, a_max=0.2))
+    slow = solve_stage1(stage1_problem(tol=200e-6, a_max=0.2))
     assert slow.success and slow.duration_s > 1.05 * loose.duration_s
 
 
@@ -96,7 +76,7 @@ def test_surrogate_target_follows_the_time_profile(solved):
 def test_input_limit_and_rest_at_the_end_hold():
     # with w = 0 the free input accelerates at hundreds of m/s^2 (bang-bang); the machine's limit
     # makes the hard band unreachable here, so the band is the exact L1 penalty (the default)
-    p = problem(penalty=10.0)
+    p = stage1_problem(penalty=10.0)
     p.input_a_max_m_s2 = 4.0
     p.end_condition = "rest"
     res = solve_stage1(p)
@@ -104,7 +84,7 @@ def test_input_limit_and_rest_at_the_end_hold():
     tau = np.diff(res.t_s)
     d2r = (res.r_m[2:] - 2 * res.r_m[1:-1] + res.r_m[:-2]) / (tau[:-1] * tau[1:])[:, None]
     assert np.abs(d2r).max() <= 4.0 * (1 + 1e-6)
-    free = solve_stage1(problem(penalty=10.0))
+    free = solve_stage1(stage1_problem(penalty=10.0))
     tau_f = np.diff(free.t_s)
     d2r_free = (free.r_m[2:] - 2 * free.r_m[1:-1] + free.r_m[:-2]) / (tau_f[:-1] * tau_f[1:])[:, None]
     assert np.abs(d2r_free).max() > 4.0  # the limit binds: without it the input accelerates harder
@@ -132,7 +112,7 @@ def test_hold_end_condition_keeps_the_held_output_in_the_band():
     times = np.linspace(0.0, 0.25, 11)[1:]  # the default end_checks over settle_s
     held, free = {}, {}
     for cond, store in (("hold", held), ("free", free)):
-        p = problem()
+        p = stage1_problem()
         p.end_condition = cond
         res = solve_stage1(p)
         assert res.success, res.status
@@ -147,8 +127,8 @@ def test_hold_end_condition_keeps_the_held_output_in_the_band():
 def test_penalised_band_is_feasible_where_the_hard_band_is_not():
     # 0.5 um on a 5 mm circle at 40 points: the hard band is (numerically) out of reach, the
     # exact L1 penalty still returns a trajectory and reports its excess
-    hard = solve_stage1(problem(tol=0.5e-6, n=20))
-    soft = solve_stage1(problem(tol=0.5e-6, n=20, penalty=10.0))
+    hard = solve_stage1(stage1_problem(tol=0.5e-6, n=20))
+    soft = solve_stage1(stage1_problem(tol=0.5e-6, n=20, penalty=10.0))
     assert soft.success, soft.status
     assert not hard.success or np.abs(hard.deviation_m).max() <= 0.5e-6 * (1 + 1e-6)
     assert np.isfinite(soft.duration_s) and soft.duration_s > 0

@@ -6,25 +6,10 @@ import numpy as np
 import pytest
 import scipy.signal
 
+from conftest import known_system
 from ddtp.sysid import N4SID, DiscreteLTI, LTIModel
 
 DT = 1 / 400
-
-
-def known_system() -> LTIModel:
-    """Two decoupled second-order axes (9 and 6 Hz, damping 0.7), unit DC gain: 4 states."""
-    blocks = []
-    for f in (9.0, 6.0):
-        w = 2 * np.pi * f
-        blocks.append(np.array([[0.0, 1.0], [-w * w, -2 * 0.7 * w]]))
-    a = np.zeros((4, 4))
-    a[:2, :2], a[2:, 2:] = blocks
-    b = np.zeros((4, 2))
-    b[1, 0] = (2 * np.pi * 9) ** 2
-    b[3, 1] = (2 * np.pi * 6) ** 2
-    c = np.zeros((2, 4))
-    c[0, 0] = c[1, 2] = 1.0
-    return LTIModel(a, b, c, np.zeros((2, 2)), {})
 
 
 def experiments(model: LTIModel, count: int, n: int, noise: float, seed: int):

@@ -9,13 +9,12 @@ import pandas as pd
 import pytest
 import torch
 
-from conftest import ROOT, smoke_config
+from conftest import ROOT, known_system, smoke_config
 from ddtp.cli import StageContext
 from ddtp.errors import ConfigError, GeometryError
 from ddtp.model.ann import AxisANN, ModelSpec, Scaling
 from ddtp.pipeline.optimise_contour import run
 from ddtp.plant.limits import InputGuard
-from test_sysid import known_system
 
 
 def write_part(path, scale_mm=2.0):

@@ -5,70 +5,11 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-import torch
 
-from ddtp.model.ann import AxisANN, ModelSpec, Scaling
+from conftest import TOY_H, toy_problem
 from ddtp.model.sensitivity import window_index
 from ddtp.optim.stage2 import AxisProblem, Stage2Settings, input_difference_operators, solve_axis
 from ddtp.optim.stage2_ipopt import build_nlp, casadi_network, solve_axis_ipopt
-
-H = 16
-
-
-def toy_model(seed: int = 0, nonlinear: float = 0.3) -> AxisANN:
-    """A lagging stage: a FIR low-pass (exponential weights, time constant 3 samples, unit DC gain)
-    carried exactly through the LeakyReLU layers by +/- unit pairs, plus a small random nonlinear
-    part (up to ~20 um on the test's inputs).  Deterministic."""
-    spec = ModelSpec(name="toy", axis="x", history=H, hidden=[16, 8], negative_slope=0.01, rate_hz=400.0, generation=1)
-    model = AxisANN(spec, Scaling(input_scale_m=[1e-3] * H, output_mean_m=0.0, output_scale_m=1e-4))
-    gen = torch.Generator().manual_seed(seed)
-    age = np.arange(H)[::-1]  # 0 for the latest input r_{i-1}
-    c = np.exp(-age / 3.0)
-    c /= c.sum()
-    # features are mm (scale 1e-3 m), the output is in 0.1 mm: gamma - r_{i-1} = sum c_j (w_j - w_last)
-    a = torch.tensor(10.0 * c, dtype=torch.float32)
-    s = 1.0 + spec.negative_slope  # leaky(z) - leaky(-z) = s z
-    l0, l1, l2 = model.net.net[0], model.net.net[2], model.net.net[4]
-    with torch.no_grad():
-        l0.weight.copy_(0.3 * torch.randn(16, H, generator=gen))
-        l0.bias.copy_(0.1 * torch.randn(16, generator=gen))
-        l0.weight[0], l0.weight[1] = a, -a
-        l0.bias[:2] = 0.0
-        l1.weight.copy_(0.3 * torch.randn(8, 16, generator=gen))
-        l1.bias.copy_(0.1 * torch.randn(8, generator=gen))
-        l1.weight[:2, :] = 0.0
-        l1.weight[2:, :2] = 0.0
-        l1.weight[0, :2] = torch.tensor([1 / s, -1 / s])
-        l1.weight[1, :2] = torch.tensor([-1 / s, 1 / s])
-        l1.bias[:2] = 0.0
-        l2.weight.copy_(nonlinear * torch.randn(1, 8, generator=gen))
-        l2.weight[0, :2] = torch.tensor([1 / s, -1 / s])
-        l2.bias.zero_()
-    return model
-
-
-def toy_problem(seed: int = 0, nonlinear: float = 0.3) -> AxisProblem:
-    """M = 40 samples plus a 5-sample tail; a 300 um pulse the lagging model cannot follow within
-    20 um; input velocity and acceleration limits and the output velocity limit bind."""
-    m, tail = 40, 5
-    t = np.zeros(m)
-    t[8:24] = 300.0
-    s = Stage2Settings()
-    return AxisProblem(
-        model=toy_model(seed, nonlinear),
-        target_um=np.concatenate([t, np.full(tail, t[-1])]),
-        r_init_um=t.copy(),
-        tol_um=20.0,
-        lo_um=-30.0,
-        hi_um=400.0,
-        v_out_um=80.0,
-        a_out_um=40.0,
-        v_in_um=150.0,
-        a_in_um=60.0,
-        tail=tail,
-        rho_tol=s.tolerance_penalty,
-        rho_lim=s.limit_penalty,
-    )
 
 
 @pytest.fixture(scope="module")
@@ -108,8 +49,8 @@ def hard_violation(ap: AxisProblem, r_m: np.ndarray, gamma_m: np.ndarray) -> flo
 def test_casadi_network_matches_torch_model(ap):
     rng = np.random.default_rng(1)
     r = np.cumsum(rng.normal(0.0, 30.0, ap.n))
-    idx = window_index(ap.n, ap.n_out, H)
-    w = ca.MX.sym("w", H, ap.n_out)
+    idx = window_index(ap.n, ap.n_out, TOY_H)
+    w = ca.MX.sym("w", TOY_H, ap.n_out)
     f = ca.Function("f", [w], [casadi_network(ap.model)(w)])
     g_ca = np.asarray(f(ca.DM(r[idx].T)), dtype=float).ravel()
     g_torch, _ = ap.gamma(r, jacobian=False)

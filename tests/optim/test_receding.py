@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import stage1_problem
 from ddtp.optim.receding import solve_stage1_receding
 from ddtp.optim.stage1 import solve_stage1
-from test_optim_stage1 import problem
 
 
 @pytest.fixture(scope="module")
 def solved():
-    p = problem(tol=200e-6, n=48, penalty=10.0)
+    p = stage1_problem(tol=200e-6, n=48, penalty=10.0)
     return p, solve_stage1(p), {h: solve_stage1_receding(p, h) for h in (8, 16, 48)}
 
 
@@ -41,7 +41,7 @@ def test_windows_stitch_into_a_trajectory_that_keeps_the_limits(solved):
 
 
 def test_bad_horizon_is_refused():
-    p = problem(n=20)
+    p = stage1_problem(n=20)
     with pytest.raises(ValueError, match="horizon"):
         solve_stage1_receding(p, 3)
     with pytest.raises(ValueError, match="commit"):

@@ -6,9 +6,9 @@ import dataclasses
 
 import numpy as np
 
+from conftest import TOY_H, toy_model, toy_problem
 from ddtp.model.sensitivity import output_and_jacobian
 from ddtp.optim.stage2 import Stage2Settings, solve_axis
-from test_optim_stage2_ipopt import H, toy_model, toy_problem
 
 
 def test_jacobian_matches_finite_differences_and_is_causal():
@@ -33,7 +33,7 @@ def test_jacobian_matches_finite_differences_and_is_causal():
     # causal and banded: gamma_i depends on r_{i-h} .. r_{i-1} only (r_0 repeats before the start)
     for i in range(1, len(r)):
         assert np.all(jac[i, i:] == 0.0)
-        assert np.all(jac[i, 1 : max(1, i - H)] == 0.0)
+        assert np.all(jac[i, 1 : max(1, i - TOY_H)] == 0.0)
     # offset-free: shifting the whole input shifts every output by the same amount
     np.testing.assert_allclose(jac.sum(axis=1), 1.0, atol=1e-6)
 
