@@ -16,7 +16,6 @@ import time
 from typing import Any
 
 import numpy as np
-from joblib import Parallel, delayed
 
 from ddtp.cli import StageContext, config_keys
 from ddtp.config.schema import Config, DroneConfig
@@ -27,6 +26,7 @@ from ddtp.drone.planning import FreeSpace, Greedy, RecedingHorizon, ScanPredicto
 from ddtp.drone.terrain import Terrain
 from ddtp.errors import ConfigError
 from ddtp.io import write_json, write_npz
+from ddtp.parallel import call, process_map
 from ddtp.pipeline.drone_common import (
     FREE_FILE,
     TERRAIN_FILE,
@@ -146,9 +146,14 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     gp = sparse_gp(dc, grid0)
     snaps = tuple(s for s in dc.budget.snapshot_steps if 0 <= s <= dc.budget.steps)
     t0 = time.perf_counter()
-    results: list[MissionResult] = Parallel(n_jobs=min(2, len(dc.seeds)))(
-        delayed(one_flight)(dc, name, terrain, free, gp, sigma_t, fz["features"], s, snaps if i == 0 else ())
-        for i, s in enumerate(dc.seeds)
+    # the seeds' flights side by side over `workers` processes (ddtp.parallel; 0: one per core)
+    results: list[MissionResult] = process_map(
+        call,
+        [
+            (one_flight, (dc, name, terrain, free, gp, sigma_t, fz["features"], s, snaps if i == 0 else ()))
+            for i, s in enumerate(dc.seeds)
+        ],
+        cfg.workers,
     )
     wall = time.perf_counter() - t0
     arrays: dict[str, np.ndarray] = {}
