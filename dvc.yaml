@@ -164,8 +164,7 @@ stages:
     params:
       - conf/optim/default.yaml:
       - conf/benchmarks/default.yaml:
-      - conf/drone/default.yaml: [map, flight.rate_hz]
-      - conf/ilc/default.yaml: [osqp]
+      - conf/ilc/default.yaml: [settings]
       - conf/plant/stage_twin.yaml: *twin
       - conf/profile/${profile}.yaml: [drone, optim, benchmarks]
     outs: [{"${paths.reports_dir}/benchmarks.md": {cache: false}}]
@@ -294,7 +293,7 @@ stages:
       src/ddtp/optim, src/ddtp/model, src/ddtp/sysid, src/ddtp/geometry, "${paths.geometry}", "${paths.linear_model}",
       "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
     params:
-      - conf/ilc/default.yaml: [shape, durations_s, inits, campaigns, limits.a_max]
+      - conf/ilc/default.yaml: [shape, durations_s, inits, campaigns, settings]
       - conf/optim/default.yaml: [tolerance_m, v_max_m_s, settle_s, stage1, stage2]
       - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
       - conf/profile/${profile}.yaml: [optim, ilc]
@@ -311,7 +310,7 @@ stages:
         src/ddtp/optim, src/ddtp/model, src/ddtp/sysid, src/ddtp/geometry, src/ddtp/plant, "${paths.ilc_dir}/inits.npz",
         "${paths.linear_model}", "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
       params:
-        - conf/ilc/default.yaml: [cost, limits, step, osqp, gradients, "campaigns.${key}", "processes.${item.process}"]
+        - conf/ilc/default.yaml: [settings, gradients, "campaigns.${key}", "processes.${item.process}"]
         - conf/plant/stage_twin.yaml: *twin
         - conf/profile/${profile}.yaml: [ilc]
       outs: ["${paths.ilc_dir}/${key}.npz"]
@@ -323,7 +322,7 @@ stages:
     deps: [stages/ilc_figures.py, src/ddtp/pipeline/ilc_figures.py, src/ddtp/plotting/chapter3.py, src/ddtp/reports.py,
       "${paths.thesis_results}", "${paths.ilc_dir}"]
     params:
-      - conf/ilc/default.yaml: [durations_s, step, processes.nl2.disturbance_um, campaigns]
+      - conf/ilc/default.yaml: [durations_s, settings, processes.nl2.disturbance_um, campaigns]
       - conf/plant/stage_twin.yaml: [input_rate_hz]
     outs: [{"${paths.tables_dir}/ilc_campaigns.md": {cache: false}}]
     plots:
@@ -357,7 +356,7 @@ stages:
     deps: [stages/drone_localisation.py, src/ddtp/pipeline/drone_localisation.py, src/ddtp/pipeline/drone_common.py,
       src/ddtp/drone, "${paths.drone_dir}/terrain.npz"]
     params:
-      - conf/drone/default.yaml: [camera, features, localisation, start_xy]
+      - conf/drone/default.yaml:     # the whole group: camera and flight settings set here count too
       - conf/profile/${profile}.yaml: [drone]
     outs: ["${paths.drone_dir}/free_space.npz"]
     metrics: [{"${paths.metrics_dir}/drone_localisation.json": {cache: false}}]
@@ -371,7 +370,7 @@ stages:
       deps: [stages/drone_flight.py, src/ddtp/pipeline/drone_flight.py, src/ddtp/pipeline/drone_common.py,
         src/ddtp/drone, "${paths.drone_dir}/terrain.npz", "${paths.drone_dir}/free_space.npz"]
       params:
-        - conf/drone/default.yaml: [camera, localisation, flight, lidar, map, budget, start_xy, planners, seeds]
+        - conf/drone/default.yaml:
         - conf/profile/${profile}.yaml: [drone]
       outs: ["${paths.drone_dir}/flight_${item}.npz"]
       metrics: [{"${paths.metrics_dir}/drone_flight_${item}.json": {cache: false}}]
@@ -383,7 +382,7 @@ stages:
       src/ddtp/drone, src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py, src/ddtp/reports.py,
       "${paths.thesis_results}", "${paths.drone_dir}"]
     params:
-      - conf/drone/default.yaml: [terrain, localisation, lidar, budget, start_xy]
+      - conf/drone/default.yaml:
       - conf/profile/${profile}.yaml: [drone]
     outs:
       - ${paths.tables_dir}/volume.md: {cache: false}

@@ -3,6 +3,7 @@
 # stage scripts pass it on (ddtp.cli).  Run a stage by hand with e.g.
 #   python stages/train.py profile=smoke train.epochs=3
 defaults:
+  - ddtp_schema               # the structured schema (ddtp.config.schema.Config, registered by ddtp.config.load)
   - paths
   - tracking: mlflow
   - plant: stage_twin

@@ -11,6 +11,8 @@ paths:
   ilc_dir: data/processed/ilc
   drone_dir: data/processed/drone
   ann_dir: models/ann
+  ann_nl1: models/ann/nl1_gen3     # the final networks of the retraining cycle (generation 3)
+  ann_nl2: models/ann/nl2_gen3
   figures_dir: reports/figures
   tables_dir: reports/tables
   metrics_dir: reports/metrics

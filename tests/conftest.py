@@ -12,7 +12,7 @@ import torch
 
 from ddtp.geometry.shapes import circle
 from ddtp.model.ann import AxisANN, ModelSpec, Scaling
-from ddtp.optim import Stage1Problem
+from ddtp.optim import Stage1Problem, Stage1Settings
 from ddtp.optim.stage2 import AxisProblem, Stage2Settings
 from ddtp.sysid import LTIModel
 
@@ -71,9 +71,13 @@ def stage1_problem(a_max=1.0, tol=20e-6, n=40, penalty=None):
         WORKSPACE,
         initial_duration_s=1.0,
         smoothness_weight=0.0,
-        tolerance_penalty=penalty,
+        settings=Stage1Settings(tolerance_penalty=penalty),
     )
 
+
+# stage 2 as the thesis writes it, solved tightly: the exact Jacobian and OSQP to 1e-3 um / 1e-4
+# (the library's defaults smooth the Jacobian and stop OSQP earlier, the pipeline's speed choices)
+EXACT_SQP = Stage2Settings(jacobian_smoothing_um=0.0, osqp_eps_abs=1.0e-3, osqp_eps_rel=1.0e-4)
 
 TOY_H = 16
 

@@ -20,7 +20,18 @@ from conftest import ROOT
 
 SRC = ROOT / "src"
 # the CLI, the config schema and loading, MLflow logging, file I/O, errors, names, the process pool
-PLUMBING = ("ddtp.cli", "ddtp.config", "ddtp.tracking", "ddtp.io", "ddtp.errors", "ddtp.names", "ddtp.parallel")
+# ddtp.bounds and ddtp.status: the settings-field helper and the solver-status enum every solver imports
+PLUMBING = (
+    "ddtp.cli",
+    "ddtp.config",
+    "ddtp.tracking",
+    "ddtp.io",
+    "ddtp.errors",
+    "ddtp.names",
+    "ddtp.parallel",
+    "ddtp.bounds",
+    "ddtp.status",
+)
 
 
 def module_file(name: str) -> Path | None:

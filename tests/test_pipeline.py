@@ -465,7 +465,7 @@ def test_ilc_step_size_sweeps_with_hydra_multirun(project):
             "-m",
             "ilc.campaign=sim_models",
             "ilc.campaigns.sim_models.gradients=[lm]",
-            "ilc.step.c=0.2,0.9",
+            "ilc.settings.c=0.2,0.9",
         ],
         root,
     )
@@ -478,9 +478,9 @@ def test_ilc_step_size_sweeps_with_hydra_multirun(project):
     parent = [r for r in runs if r.info.run_name == "ilc_campaign-sweep"]
     assert len(parent) == 1
     jobs = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent[0].info.run_id]
-    assert sorted(r.data.params["ilc.step.c"] for r in jobs) == ["0.2", "0.9"]
+    assert sorted(r.data.params["ilc.settings.c"] for r in jobs) == ["0.2", "0.9"]
     for job in jobs:  # each job's one ILC run, with its convergence curve
         (point,) = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == job.info.run_id]
-        assert point.data.params["c"] == job.data.params["ilc.step.c"]
+        assert point.data.params["c"] == job.data.params["ilc.settings.c"]
         hist = client.get_metric_history(point.info.run_id, "rms_um")
         assert [m.step for m in hist] == [0, 1, 2] and hist[-1].value < hist[0].value

@@ -6,7 +6,6 @@ terrain:
   file: null               # source: file -> .npy / .npz (array "heights") / .csv, metres above the floor
   file_spacing_m: 0.1
   cone: {radius_m: 10.0, repose_deg: 30.0, spacing_m: 0.1, margin_m: 4.0}
-camera: {width_px: 1280, height_px: 960, fov_deg: 90.0, pixel_sigma: 0.5}
 features:                  # two panels on the east wall, facing the drone at yaw 0 (Fig 4.1)
   wall_x_m: 31.5
   panels:
@@ -17,35 +16,10 @@ localisation:
   yaw_rad: 0.0
   lattice_m: 0.5           # q_pos and Sigma^chi are computed on this lattice
   tau: 12.0                # C_free: q_pos > tau (1/m), i.e. sqrt(tr Sigma_p) < 8.3 cm
-  min_features: 6
   box: {x: [1.0, 28.0], y: [1.0, 31.0], z: [6.0, 8.0]}
   no_fly: [[0.0, 14.0, 27.0, 32.0]]   # [x0, x1, y0, y1]: a crane bay (the thesis's top region)
-flight:
-  rate_hz: 100.0
-  vision_hz: 20.0
-  v_max_m_s: 1.5
-  a_max_m_s2: 1.0
-  kp_pos: 2.0
-  kd_pos: 2.8
-  kp_att: 150.0
-  kd_att: 24.0
-  accel_sigma_m_s2: 0.05
-  gyro_walk_rad: 2.0e-3
-lidar:
-  samples_per_s: 10000.0   # the thesis's ~10^4 samples/s
-  revolutions_per_s: 10.0
-  d_min_m: 0.5
-  d_max_m: 12.0
-  range_sigma_m: 0.02
-  angle_sigma_rad: 0.002
-  step_m: 0.1              # ray-march step (the DEM's cells are 7-9 cm)
-map:
-  spacing_m: 0.5
-  prior_mean_m: 0.3        # h_0: the nominal height, also the planners' flat surface
-  prior_sigma_m: 1.0
-  lengthscale_m: 1.0
-  nu: 1.5
-  cutoff: 2.0              # gamma: the kernel is zero beyond gamma l
+# camera, flight (and the features a pose fix needs), lidar, map: ddtp.drone's Camera, FlightSettings,
+# Lidar and MapSettings, their defaults unless set here (`python stages/drone_flight.py --cfg job` prints all)
 budget:
   steps: 50                # the thesis's figures show 20 and 50 steps
   snapshot_steps: [20, 50]

@@ -1,11 +1,11 @@
 # Target geometries (ddtp.geometry): the letters and airfoil test cases and training shapes.
 letters:
   chars: urch                 # the letters of the thesis's test case (ETH logo: u, r, c, h)
-  font_size_m: 0.01           # DejaVu Sans Bold em size; gives kinematic 0.5-1.5 s per letter
+  font_size_m: 0.01           # DejaVu Sans Bold em size, sized for 0.5-1.5 s per letter (kinematic)
   origin_m: [0.10, 0.12]      # baseline-left of the first letter
   advance_m: 0.009
 airfoil:
-  chord_m: 0.024              # measured: kinematic traversal 1.32 s at a_max = 1 m/s^2 (target 1-1.5 s)
+  chord_m: 0.024              # sized for a kinematic traversal of 1-1.5 s at a_max = 1 m/s^2
   leading_edge_m: [0.12, 0.08]
   max_spacing_m: 2.0e-5
   spar_cut: {x_cut: 0.06, y_lo: -0.01, y_hi: 0.03}   # chord fractions (Fig. 2.2, "L")

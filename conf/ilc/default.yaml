@@ -3,38 +3,26 @@ shape: letter_r               # the target of every campaign (Sec. 3.4: the lett
 durations_s:                  # T = (N - 1) / rate; the trajectory has N samples at plant.input_rate_hz
   main: 0.7825                # N = 314 (Sec. 3.4: 314 points, 0.785 s; Fig. 3.11: 0.783 s)
   short: 0.5475               # N = 220 (Fig. 3.12: 0.548 s)
-cost:                         # (3.12a)
-  q_a: 1.0e6                  # on ||p - Xi||^2, m^-2
-  r_a: 1.0e-2                 # on ||d2 u||^2
-  regularise_per_sample: true # d2 u as a difference per sample^2 (no 1/dt^2; see ddtp.ilc.obilc): with 1/dt^2 the term
-                              # outweighs a 10 um error 250x at 400 Hz; letter r, 12 steps: 41.7 vs 11.9 um (QPs 15x faster)
-limits:                       # (3.12c-f) on the interior; across the rest transitions at both ends only boundary_a_max
-  v_max: 2.0
-  a_max: 2.0
-  j_max: 500.0
-  boundary_a_max: 38.8        # |u(1) - u(0)|, |u(N-1) - u(N-2)| <= this dt^2: the machine's limit (0.97 x 40, Table 1.1)
-  rest_padding: 3
-step:                         # (3.11): eta_k = eta0 k^-c; stop when rms(dz*) < tolerance_um
-  eta0: 1.0
-  c: 0.5                      # a campaign with its own `c` list sweeps it; `-m ilc.step.c=...` sweeps any campaign
-  tolerance_um: 0.05
-osqp: {eps_abs: 1.0e-2, eps_rel: 1.0e-2, max_iter: 20000}   # um and relative: the du of a step to 1 %, far below the 2 um noise (reports/benchmarks.md times the QPs)
+settings:                     # (3.10)-(3.12): ddtp.ilc.settings.ILCSettings, its defaults (weights, limits, eta0 and c of
+                              # (3.11), OSQP) unless set here; `-m ilc.settings.c=...` sweeps the step size of any campaign
+  rate_hz: ${plant.input_rate_hz}
+  workspace_m: ["${plant.workspace.x_min_m}", "${plant.workspace.x_max_m}", "${plant.workspace.y_min_m}", "${plant.workspace.y_max_m}"]
 processes:                    # the true process a campaign runs its trials on
   nl2:                        # the thesis's simulations: NL2 plus the non-repeating w of (3.1)
-    model: models/ann/nl2_gen3
+    model: ${paths.ann_nl2}
     disturbance_um: 2.0       # w iid Gaussian per sample and axis
     seed: 11
   twin:                       # its experiments: the stage twin (its own repeatability noise)
     seed: 12
 gradients:                    # the gradient models F (3.9a) the campaigns name
-  lm: {kind: linear, model: "${paths.linear_model}", rtol: 1.0e-3}   # Markov parameters below 0.1 % of the largest dropped (rms unchanged, QP 40 % faster than 1e-6)
-  nl1: {kind: ann, model: models/ann/nl1_gen3}
-  nl2: {kind: ann, model: models/ann/nl2_gen3}
-  nl1_smooth: {kind: ann_smooth, model: models/ann/nl1_gen3, sigma_um: 20.0, samples: 8, seed: 3}   # beyond the thesis
+  lm: {kind: linear, model: "${paths.linear_model}", rtol: 1.0e-3}   # Markov parameters below 0.1 % of the largest dropped (sparser QPs)
+  nl1: {kind: ann, model: "${paths.ann_nl1}"}
+  nl2: {kind: ann, model: "${paths.ann_nl2}"}
+  nl1_smooth: {kind: ann_smooth, model: "${paths.ann_nl1}", sigma_um: 20.0, samples: 8, seed: 3}   # beyond the thesis
 inits:                        # the initial inputs (ilc_inits): stage 1 at the a_max whose T is the duration
   a_max_bracket: [0.05, 3.0]  # bisection range (log scale) for stage 1's time-optimal T
   search_iterations: 10
-  stage2: {nl1: models/ann/nl1_gen3, nl2: models/ann/nl2_gen3}
+  stage2: {nl1: "${paths.ann_nl1}", nl2: "${paths.ann_nl2}"}
 table_3_1:
   logs: [gen1, gen2, gen3]    # validation split of these logs,
   max_acceleration_m_s2: 3.0  # trajectories designed with an acceleration up to this

@@ -4,31 +4,14 @@ a_max_m_s2: 1.0               # a_max of (2.8j) and (2.10f): the accuracy/time t
 v_max_m_s: 1.5                # v_max of (2.8i) and (2.10e)
 input_limit_margin: 0.97      # the input's acceleration limit is this times plant.limits.a_abs_max_m_s2
 settle_s: 0.25                # the input is held this long after the end; those outputs count
-stage1:
-  point_spacing_tolerances: 4.0   # N = ceil(S / (this * mu)) + 1; letter r: 2 -> 503 points, 42 s; 4 -> ~250, ~8 s
-  smoothness_weight: 1.0e-3   # w of (2.8a) times (N - 2), (m/s^2)^-2 s: the thesis's 1 makes T grow 30x here; 0 lets
-                              # the input chatter at +-40 m/s^2 (degenerate optimum), which the ANN and the twin punish
-                              # (letter h a_max 1, stage 1 alone on the twin: L2 54.8 -> 37.5 um, T 0.795 -> 0.940 s)
-  tolerance_penalty: 10.0     # s per mm of excess over mu, summed over points (exact L1 penalty)
-  rk4_substeps: 8
-  end_condition: hold         # after the end, the held r_N keeps the model within mu of Xi_N for settle_s
-                              # (rest: exact rest at Xi_N; free: nothing, T ends while the stage moves)
-  initial_slowdown: 1.2       # initial guess: kinematic time law slowed by this, model inverted
-  max_iter: 3000
-stage2:
-  max_iterations: 60
-  tolerance_penalty: 100.0    # per um of excess over mu (objective in um^2)
-  limit_penalty: 100.0        # per um of violation of (2.10d-f); 1e4 makes OSQP take 15k iterations
-  trust_radius_um: 100.0
-  osqp_eps_abs: 1.0e-2        # um; with 1e-3 / 1e-4 each QP took 2-3x the OSQP iterations, the objectives no better
-  osqp_eps_rel: 1.0e-3
-  input_smoothness: 1.0       # + w ||D2 r||^2 (um^2 per um^2), not in (2.10) (0 is the thesis's problem): without it
-                              # stage 2 exploits the ANN with chattering inputs (letter h a_max 1, gen-3 ANN: twin L2 51 -> 33 um)
-  jacobian_smoothing_um: 0.5  # the SQP's model takes the network's slope averaged over r + N(0, sigma^2) (ddtp.optim.stage2):
-  jacobian_samples: 4         # the exact slope holds only inside one linear region of the LeakyReLU network
+stage1:                       # the solver's settings: ddtp.optim.settings.Stage1Settings (its defaults; set any here)
+  point_spacing_tolerances: 4.0   # N = ceil(S / (this * mu)) + 1: the points of (2.8) per contour
+  smoothness_weight: 1.0e-3   # w of (2.8a) times (N - 2), (m/s^2)^-2 s: the thesis's 1 slows T many times over; 0 lets
+                              # the input chatter at the acceleration limit (a degenerate optimum the ANN and the twin punish)
+stage2: {}                    # the SQP's settings: ddtp.optim.settings.Stage2Settings (its defaults; set any here)
 results:                      # the ch2_results stage (Table 2.2, Sec. 2.5)
   shapes: [letter_u, letter_r, letter_c, letter_h, airfoil]
-  ann: models/ann/nl2_gen3    # generation 3 of the retraining cycle (dvc.yaml: retrain_inputs, train_opt)
+  ann: ${paths.ann_nl2}       # generation 3 of the retraining cycle
   seed: 5
   table_a_max: [1.0, 3.0]     # the columns of Table 2.2 (and of Table 2.1's a_max columns): must be in tradeoff.a_max
 tradeoff:                     # the a_max sweep: dvc.yaml fans ch2_results out over tradeoff.a_max (Fig. 2.11)

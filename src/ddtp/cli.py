@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ddtp.config import load, read_profile, validate
-from ddtp.config.load import conf_dir
+from ddtp.config.load import conf_dir, register_schema
 from ddtp.config.schema import Config
 from ddtp.errors import ArgumentError, ConfigError, DdtpError
 
@@ -120,6 +120,8 @@ def stage_main(run: StageFn, stage: str, script_file: str) -> None:
         except DdtpError as exc:
             fail(exc)
         return
+
+    register_schema()
 
     @hydra.main(config_path=str(conf_dir(root)), config_name="config", version_base="1.3")
     def _task(cfg: DictConfig) -> None:

@@ -29,12 +29,43 @@ def test_smoke_profile_composes(cfg):
         ("plant.log_rate_hz=300", "plant.log_rate_hz"),  # not a multiple of the input rate
         ("plant.workspace.x_min_m=0.5", "plant.workspace.x_min_m"),  # min above max
         ("plant.limits.a_recommended_m_s2=50", "plant.limits.a_recommended_m_s2"),  # above the absolute limit
+        # the library's settings types are the schema: their ranges are checked with the key's name
+        ("drone.lidar.step_m=-0.1", "drone.lidar.step_m"),
+        ("ilc.settings.eta0=1.5", "ilc.settings.eta0"),
+        ("optim.stage1.end_condition=later", "optim.stage1.end_condition"),
+        ("optim.stage2.jacobian_samples=0", "optim.stage2.jacobian_samples"),
+        ("+drone.map.colour=red", "drone.map.colour"),
     ],
 )
 def test_bad_config_values_are_refused_with_the_key(override, key):
     with pytest.raises(ConfigError) as err:
         smoke_config(override)
     assert key in str(err.value)
+
+
+def test_a_value_the_yaml_leaves_to_the_library_default_is_one_place_and_overridable():
+    import dataclasses
+
+    from ddtp.drone.lidar import Lidar
+    from ddtp.ilc.settings import ILCSettings
+    from ddtp.optim.settings import Stage2Settings
+
+    cfg = smoke_config()
+    # conf/ sets none of these: the value is the library's default, the same object type the library takes
+    assert isinstance(cfg.drone.lidar, Lidar) and cfg.drone.lidar.step_m == Lidar().step_m
+    assert isinstance(cfg.optim.stage2, Stage2Settings) and cfg.optim.stage2 == Stage2Settings()
+    # the ILC's rate and workspace are the plant's (interpolated in conf/ilc), the rest the defaults
+    s = cfg.ilc.settings
+    assert s.rate_hz == cfg.plant.input_rate_hz and list(s.workspace_m) == [
+        cfg.plant.workspace.x_min_m,
+        cfg.plant.workspace.x_max_m,
+        cfg.plant.workspace.y_min_m,
+        cfg.plant.workspace.y_max_m,
+    ]
+    assert dataclasses.replace(s, rate_hz=ILCSettings.rate_hz, workspace_m=ILCSettings.workspace_m) == ILCSettings()
+    # and an override reaches it without a "+", as for a key the YAML writes
+    assert smoke_config("drone.lidar.step_m=0.2").drone.lidar.step_m == 0.2
+    assert smoke_config("ilc.settings.c=0.3").ilc.settings.c == 0.3
 
 
 def run_stage(tmp_path, *args: str):

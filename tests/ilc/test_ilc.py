@@ -20,6 +20,7 @@ from ddtp.ilc import (
 )
 from ddtp.model.ann import AxisANN, ModelSpec, Scaling
 from ddtp.model.sensitivity import output_and_jacobian
+from ddtp.status import SolverStatus
 from ddtp.sysid import LTIModel
 
 RATE = 400.0
@@ -116,9 +117,9 @@ def test_obilc_converges_on_a_mismatched_linear_process_and_keeps_the_limits():
     u = res.last[0]
     dt = 1.0 / RATE
     tol = 1e-6  # OSQP's tolerance, relative to the limits
-    assert np.abs(np.diff(u, 1, axis=0)).max() / dt <= s.v_max * (1 + tol)
-    assert np.abs(np.diff(u, 2, axis=0)).max() / dt**2 <= s.a_max * 1.01
-    assert np.abs(np.diff(u, 3, axis=0)).max() / dt**3 <= s.j_max * 1.01
+    assert np.abs(np.diff(u, 1, axis=0)).max() / dt <= s.v_max_m_s * (1 + tol)
+    assert np.abs(np.diff(u, 2, axis=0)).max() / dt**2 <= s.a_max_m_s2 * 1.01
+    assert np.abs(np.diff(u, 3, axis=0)).max() / dt**3 <= s.j_max_m_s3 * 1.01
     assert [r.k for r in ilc.history] == list(range(1, 9))
     assert ilc.history[1].eta == pytest.approx(2**-0.5)  # eta_k = eta_0 k^-c
 
@@ -134,9 +135,10 @@ def test_obilc_stops_when_the_step_is_small():
 def test_a_failed_qp_is_reported_and_the_trials_so_far_are_kept():
     truth = stage_like_lti()
     target = letter_like_target()
-    ilc = init(target, LiftedLinearGradient(truth, RATE), settings(osqp_max_iter=1))
+    ilc = init(target, LiftedLinearGradient(truth, RATE), settings(osqp_max_iterations=1))
     res = run_trials(ilc, lambda u: truth.predict(u, 1.0 / RATE), 5)
-    assert "did not solve" in res.status and "maximum iterations" in res.status.lower()
+    assert res.status == SolverStatus.QP_FAILED
+    assert "did not solve" in res.message and "maximum iterations" in res.message.lower()
     assert len(res.rms_um) == 1 and len(ilc.history) == 1
     with pytest.raises(ILCSolveError, match="iteration 2"):
         ilc.step(truth.predict(ilc.input, 1.0 / RATE))
@@ -148,7 +150,7 @@ def test_bad_input_gives_one_line_errors():
     with pytest.raises(ArgumentError, match="'target'.*workspace"):
         init(target + [0.052, 0.0], lm, settings())
     with pytest.raises(ArgumentError, match="'target'.*v_max"):
-        init(target[::20], lm, settings(v_max=0.1))
+        init(target[::20], lm, settings(v_max_m_s=0.1))
     with pytest.raises(ArgumentError, match="'target'"):
         init(target[:, :1], lm, settings())
     with pytest.raises(ArgumentError, match="'rate_hz'"):
@@ -182,7 +184,7 @@ def test_obilc_with_an_ann_gradient_updates_its_qp_in_place():
     )  # both QPs solved to the same accuracy, well below the check's 0.05 um
     ilc = init(target, grad, tight)
     res = run_trials(ilc, lambda u: truth.predict(u, 1.0 / RATE), 4)
-    assert len(res.rms_um) == 5 and "did not solve" not in res.status
+    assert len(res.rms_um) == 5 and res.status != SolverStatus.QP_FAILED
     assert len(ilc._solvers) == 1 and ilc._qp_pattern is not None  # noqa: SLF001 - one setup, then updates
     # the in-place-updated QP predicts the same next output as a fresh QP at the same state (the
     # output is what the QP determines; du itself is loose in directions F barely sees)

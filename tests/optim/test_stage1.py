@@ -9,6 +9,7 @@ import scipy.linalg
 from conftest import known_system, stage1_problem
 from ddtp.optim import solve_stage1, surrogate_target
 from ddtp.optim.stage1 import DurationUnreachable, Stage1Result, a_max_for_duration
+from ddtp.status import SolverStatus
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +79,7 @@ def test_input_limit_and_rest_at_the_end_hold():
     # makes the hard band unreachable here, so the band is the exact L1 penalty (the default)
     p = stage1_problem(penalty=10.0)
     p.input_a_max_m_s2 = 4.0
-    p.end_condition = "rest"
+    p.settings.end_condition = "rest"
     res = solve_stage1(p)
     assert res.success, res.status
     tau = np.diff(res.t_s)
@@ -100,7 +101,7 @@ def _held_response(p, res, times):
 
     m = p.model
     z0 = -np.linalg.solve(m.A, m.B @ res.r_m[0])
-    z, _ = rk4_simulate(m, res.r_m, np.diff(res.t_s), z0, p.rk4_substeps)
+    z, _ = rk4_simulate(m, res.r_m, np.diff(res.t_s), z0, p.settings.rk4_substeps)
     out = []
     for t in times:
         e = scipy.linalg.expm(m.A * t)
@@ -113,7 +114,7 @@ def test_hold_end_condition_keeps_the_held_output_in_the_band():
     held, free = {}, {}
     for cond, store in (("hold", held), ("free", free)):
         p = stage1_problem()
-        p.end_condition = cond
+        p.settings.end_condition = cond
         res = solve_stage1(p)
         assert res.success, res.status
         store["dev"] = np.linalg.norm(_held_response(p, res, times) - p.contour.sample(p.n_points)[1][-1], axis=1)
@@ -157,7 +158,7 @@ def test_rk4_as_a_polynomial_in_the_step_equals_the_recursion():
 def _timed(duration_s: float, success: bool = True) -> Stage1Result:
     t = np.linspace(0.0, duration_s, 5)
     z = np.zeros((5, 2))
-    return Stage1Result(t, t, z, z, t, duration_s, success, "Solve_Succeeded" if success else "Infeasible")
+    return Stage1Result(t, t, z, z, t, duration_s, SolverStatus.CONVERGED if success else SolverStatus.INFEASIBLE)
 
 
 def test_a_max_for_duration_closes_in_from_below():

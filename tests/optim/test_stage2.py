@@ -6,9 +6,10 @@ import dataclasses
 
 import numpy as np
 
-from conftest import TOY_H, toy_model, toy_problem
+from conftest import EXACT_SQP, TOY_H, toy_model, toy_problem
 from ddtp.model.sensitivity import output_and_jacobian
-from ddtp.optim.stage2 import Stage2Settings, solve_axis
+from ddtp.optim.stage2 import solve_axis
+from ddtp.status import SolverStatus
 
 
 def test_jacobian_matches_finite_differences_and_is_causal():
@@ -40,7 +41,7 @@ def test_jacobian_matches_finite_differences_and_is_causal():
 
 def test_sqp_decreases_the_merit_and_keeps_the_input_limits():
     ap = toy_problem()
-    sol = solve_axis(ap, Stage2Settings())
+    sol = solve_axis(ap, EXACT_SQP)
     assert sol.success, sol.status
     phis = [phi for _, phi in sol.stats["history"]]
     assert all(b <= a + 1e-9 for a, b in zip(phis, phis[1:]))
@@ -55,9 +56,9 @@ def test_sqp_decreases_the_merit_and_keeps_the_input_limits():
 def test_an_infeasible_qp_is_reported_not_used():
     # a workspace that the initial output already leaves: the QP (hard workspace) is infeasible
     ap = dataclasses.replace(toy_problem(), hi_um=100.0)
-    sol = solve_axis(ap, Stage2Settings())
+    sol = solve_axis(ap, EXACT_SQP)
     assert not sol.success
-    assert sol.status.startswith("qp_failed") and "infeasible" in sol.status
+    assert sol.status == SolverStatus.QP_FAILED and "infeasible" in sol.message
     # nothing moved: the reported input is the (projected) start, not OSQP's garbage
     assert sol.stats["iterations"] == 1
     assert np.all(np.isfinite(sol.r_m))
@@ -70,7 +71,7 @@ def test_input_smoothness_term_smooths_the_input_and_is_scored():
 
     rough_p = toy_problem()
     smooth_p = dataclasses.replace(rough_p, w_in=1.0)
-    rough, smooth = solve_axis(rough_p, Stage2Settings()), solve_axis(smooth_p, Stage2Settings())
+    rough, smooth = solve_axis(rough_p, EXACT_SQP), solve_axis(smooth_p, EXACT_SQP)
     assert rough.success and smooth.success, (rough.status, smooth.status)
     d2 = input_difference_operators(rough_p.n)[1]
     energy = lambda sol: float(np.sum((d2 @ (sol.r_m * 1e6)) ** 2))  # noqa: E731
@@ -105,7 +106,7 @@ def test_smoothed_jacobian_is_the_mean_of_the_jacobians_it_samples():
 
 def test_sqp_with_a_smoothed_jacobian_decreases_the_exact_merit():
     ap = toy_problem()
-    sol = solve_axis(ap, Stage2Settings(jacobian_smoothing_um=0.5, jacobian_samples=4))
+    sol = solve_axis(ap, dataclasses.replace(EXACT_SQP, jacobian_smoothing_um=0.5, jacobian_samples=4))
     phis = [phi for _, phi in sol.stats["history"]]
     assert all(b <= a + 1e-9 for a, b in zip(phis, phis[1:]))
     g, _ = ap.gamma(sol.r_m * 1e6, jacobian=False)
@@ -113,6 +114,6 @@ def test_sqp_with_a_smoothed_jacobian_decreases_the_exact_merit():
     assert sol.stats["criticality_um2"] is not None and sol.stats["criticality_um2"] >= 0
     # it stops on its first-order measure (the smoothing shrinks with the trust radius, so the
     # model agrees with the merit near r), not on a collapsed trust region
-    s = Stage2Settings(jacobian_smoothing_um=0.5, jacobian_samples=4)
+    s = dataclasses.replace(EXACT_SQP, jacobian_smoothing_um=0.5, jacobian_samples=4)
     assert sol.success and sol.status == "converged", sol.status
     assert sol.stats["criticality_um2"] <= s.rel_tolerance * max(sol.objective, 1.0)

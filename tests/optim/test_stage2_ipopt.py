@@ -6,10 +6,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from conftest import TOY_H, toy_problem
+from conftest import EXACT_SQP, TOY_H, toy_problem
 from ddtp.model.sensitivity import window_index
-from ddtp.optim.stage2 import AxisProblem, Stage2Settings, input_difference_operators, solve_axis
+from ddtp.optim.stage2 import AxisProblem, input_difference_operators, solve_axis
 from ddtp.optim.stage2_ipopt import build_nlp, casadi_network, solve_axis_ipopt
+from ddtp.status import SolverStatus
 
 
 @pytest.fixture(scope="module")
@@ -19,7 +20,7 @@ def ap() -> AxisProblem:
 
 @pytest.fixture(scope="module")
 def ours(ap):
-    return solve_axis(ap, Stage2Settings())
+    return solve_axis(ap, EXACT_SQP)
 
 
 @pytest.fixture(scope="module", params=["lifted", "condensed"])
@@ -124,6 +125,7 @@ def test_ipopt_start_and_hessian_option(ap):
         solve_axis_ipopt(ap, hessian="bfgs")
     # a given start is used as is; a hit iteration limit is reported, not called a success
     sol = solve_axis_ipopt(ap, hessian="exact", max_iter=3, r_init_um=np.zeros(ap.n))
-    assert sol.status == "Maximum_Iterations_Exceeded" and not sol.success
+    assert sol.status == SolverStatus.MAX_ITERATIONS and not sol.success
+    assert sol.message == "Maximum_Iterations_Exceeded"  # IPOPT's own words beside it
     assert sol.stats["iterations"] == 3
     assert sol.stats["objective_initial_um2"] == pytest.approx(ap.merit(ap.gamma(np.zeros(ap.n), jacobian=False)[0]))

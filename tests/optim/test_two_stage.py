@@ -8,11 +8,12 @@ import pytest
 
 from ddtp.optim.stage1 import Stage1Result
 from ddtp.optim.two_stage import stage1_input, stage2_problem
+from ddtp.status import SolverStatus
 
 
 def _result(t_s, r_m):
     t_s, r_m = np.asarray(t_s, float), np.asarray(r_m, float)
-    return Stage1Result(t_s, t_s, r_m, r_m, t_s, float(t_s[-1]), True, "Solve_Succeeded")
+    return Stage1Result(t_s, t_s, r_m, r_m, t_s, float(t_s[-1]), SolverStatus.CONVERGED)
 
 
 def test_stage1_input_is_the_linear_input_at_the_machine_rate(cfg):

@@ -41,6 +41,9 @@ def validate(cfg: DictConfig | dict[str, Any]) -> Config:
     """
     raw = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(cfg)
     raw = OmegaConf.masked_copy(raw, [k for k in raw.keys() if k != "hydra"]) if "hydra" in raw else raw
+    # as plain data: a composed config is typed already (conf/config.yaml starts from the schema), and
+    # a key added to it with "+" must fail here like any unknown key
+    raw = OmegaConf.create(OmegaConf.to_container(raw, resolve=False))
     schema = OmegaConf.structured(Config)
     try:
         merged = OmegaConf.merge(schema, raw)
@@ -188,6 +191,18 @@ def read_profile(root: Path) -> str:
     return str(data.profile)
 
 
+SCHEMA_NAME = "ddtp_schema"  # conf/config.yaml's first default: the schema every YAML merges into
+
+
+def register_schema() -> None:
+    """Store :class:`Config` in Hydra's ConfigStore as ``ddtp_schema``, the base of ``conf/config.yaml``:
+    the composed config then holds every key of the schema, so a value the YAML leaves to a library
+    default (``drone.lidar.step_m``) is overridden like any other (``drone.lidar.step_m=0.2``, no ``+``)."""
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(name=SCHEMA_NAME, node=Config)
+
+
 def compose(root: Path, overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
     """Compose ``conf/<config_name>.yaml`` with Hydra's compose API (no working-dir change).
 
@@ -197,6 +212,7 @@ def compose(root: Path, overrides: Sequence[str] = (), config_name: str = "confi
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
+    register_schema()
     ov = list(overrides)
     if not any(o.lstrip("+~").startswith("profile=") for o in ov):
         ov.append(f"profile={read_profile(root)}")

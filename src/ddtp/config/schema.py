@@ -1,9 +1,13 @@
 """Structured configs: one dataclass per config group under ``conf/``.
 
-The schemas hold types and valid ranges only, never values: every value lives in exactly one
-YAML file under ``conf/`` (sizes in ``conf/profile/*.yaml``), so a schema default can never
-shadow a YAML value.  Range checks are declared as field metadata and enforced by
-:func:`ddtp.config.load.validate`:
+Where the library has a settings type, it is the schema (``optim.stage1``/``stage2``: the
+settings of :mod:`ddtp.optim.settings`; ``ilc.settings``: :class:`~ddtp.ilc.settings.ILCSettings`;
+``drone.camera``/``lidar``/``flight``/``map``): its defaults are the values, written once, and the
+YAML overrides only what it sets differently (``--cfg job`` prints every value).  The pipeline's
+own groups below hold types and valid ranges only, never values: those values live in exactly
+one YAML file under ``conf/`` (sizes in ``conf/profile/*.yaml``), so a schema default can never
+shadow a YAML value.  Range checks are declared as field metadata (:func:`ddtp.bounds.bounded`
+in the library) and enforced by :func:`ddtp.config.load.validate`:
 
 - ``gt`` / ``ge`` / ``le``: numeric bounds (applied to every element of a list);
 - ``choices``: allowed values;
@@ -16,6 +20,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from omegaconf import MISSING
+
+from ddtp.drone.flight import FlightSettings
+from ddtp.drone.fusion import MapSettings
+from ddtp.drone.lidar import Lidar
+from ddtp.drone.localisation import Camera
+from ddtp.ilc.settings import ILCSettings
+from ddtp.optim.settings import Stage1Settings, Stage2Settings
 
 
 def _f(**meta: Any) -> Any:
@@ -233,28 +244,12 @@ class RetrainConfig:
     include_stage1: bool = _f()
 
 
-@dataclass
-class Stage1Config:
-    point_spacing_tolerances: float = _f(**POS)
-    smoothness_weight: float = _f(**NONNEG)
-    tolerance_penalty: float = _f(**POS)
-    rk4_substeps: int = _f(ge=1)
-    end_condition: str = _f(choices=("hold", "rest", "free"))
-    initial_slowdown: float = _f(ge=1.0)
-    max_iter: int = _f(ge=1)
+@dataclass(kw_only=True)
+class Stage1Config(Stage1Settings):
+    """Stage 1's solver settings and how the pipeline sizes each instance (ddtp.optim.two_stage)."""
 
-
-@dataclass
-class Stage2Config:
-    max_iterations: int = _f(ge=1)
-    tolerance_penalty: float = _f(**POS)
-    limit_penalty: float = _f(**POS)
-    trust_radius_um: float = _f(**POS)
-    osqp_eps_abs: float = _f(**POS)
-    osqp_eps_rel: float = _f(**POS)
-    input_smoothness: float = _f(**NONNEG)
-    jacobian_smoothing_um: float = _f(**NONNEG)
-    jacobian_samples: int = _f(ge=1)
+    point_spacing_tolerances: float = _f(**POS)  # N = ceil(S / (this * mu)) + 1
+    smoothness_weight: float = _f(**NONNEG)  # w (N - 2) of (2.8a)
 
 
 @dataclass
@@ -287,7 +282,7 @@ class OptimConfig:
     input_limit_margin: float = _f(gt=0.0, le=1.0)
     settle_s: float = _f(**NONNEG)
     stage1: Stage1Config = field(default_factory=Stage1Config)
-    stage2: Stage2Config = field(default_factory=Stage2Config)
+    stage2: Stage2Settings = field(default_factory=Stage2Settings)
     results: ResultsConfig = field(default_factory=ResultsConfig)
     tradeoff: TradeoffConfig = field(default_factory=TradeoffConfig)
     horizon_study: HorizonStudyConfig = field(default_factory=HorizonStudyConfig)
@@ -332,36 +327,6 @@ class BenchmarksConfig:
 
 
 # ----------------------------------------------------------------------------------- ilc ----
-@dataclass
-class IlcCostConfig:
-    q_a: float = _f(**POS)
-    r_a: float = _f(**NONNEG)
-    regularise_per_sample: bool = _f()
-
-
-@dataclass
-class IlcLimitsConfig:
-    v_max: float = _f(**POS)
-    a_max: float = _f(**POS)
-    j_max: float = _f(**POS)
-    boundary_a_max: float = _f(**POS)
-    rest_padding: int = _f(ge=1)
-
-
-@dataclass
-class IlcStepConfig:
-    eta0: float = _f(gt=0.0, le=1.0)
-    c: float = _f(**NONNEG)
-    tolerance_um: float = _f(**NONNEG)
-
-
-@dataclass
-class IlcOsqpConfig:
-    eps_abs: float = _f(**POS)
-    eps_rel: float = _f(**POS)
-    max_iter: int = _f(ge=1)
-
-
 @dataclass
 class IlcGradientConfig:
     kind: str = _f(choices=("linear", "ann", "ann_smooth"))
@@ -414,10 +379,7 @@ class IlcCampaignConfig:
 class IlcConfig:
     shape: str = _f()
     durations_s: dict[str, float] = _f()
-    cost: IlcCostConfig = field(default_factory=IlcCostConfig)
-    limits: IlcLimitsConfig = field(default_factory=IlcLimitsConfig)
-    step: IlcStepConfig = field(default_factory=IlcStepConfig)
-    osqp: IlcOsqpConfig = field(default_factory=IlcOsqpConfig)
+    settings: ILCSettings = field(default_factory=ILCSettings)
     processes: dict[str, IlcProcessConfig] = _f()
     gradients: dict[str, IlcGradientConfig] = _f()
     inits: IlcInitsConfig = field(default_factory=IlcInitsConfig)
@@ -443,14 +405,6 @@ class DroneTerrainConfig:
     file: str | None = None
     file_spacing_m: float = _f(**POS)
     cone: DroneConeConfig = field(default_factory=DroneConeConfig)
-
-
-@dataclass
-class DroneCameraConfig:
-    width_px: int = _f(ge=1)
-    height_px: int = _f(ge=1)
-    fov_deg: float = _f(gt=0.0, le=179.0)
-    pixel_sigma: float = _f(**POS)
 
 
 @dataclass
@@ -480,44 +434,8 @@ class DroneLocalisationConfig:
     yaw_rad: float = _f()
     lattice_m: float = _f(**POS)
     tau: float = _f(**NONNEG)
-    min_features: int = _f(ge=3)
     box: DroneBoxConfig = field(default_factory=DroneBoxConfig)
     no_fly: list[list[float]] = _f()
-
-
-@dataclass
-class DroneFlightConfig:
-    rate_hz: float = _f(**POS)
-    vision_hz: float = _f(**POS)
-    v_max_m_s: float = _f(**POS)
-    a_max_m_s2: float = _f(**POS)
-    kp_pos: float = _f(**POS)
-    kd_pos: float = _f(**POS)
-    kp_att: float = _f(**POS)
-    kd_att: float = _f(**POS)
-    accel_sigma_m_s2: float = _f(**NONNEG)
-    gyro_walk_rad: float = _f(**NONNEG)
-
-
-@dataclass
-class DroneLidarConfig:
-    samples_per_s: float = _f(**POS)
-    revolutions_per_s: float = _f(**POS)
-    d_min_m: float = _f(**NONNEG)
-    d_max_m: float = _f(**POS)
-    range_sigma_m: float = _f(**NONNEG)
-    angle_sigma_rad: float = _f(**NONNEG)
-    step_m: float = _f(**POS)
-
-
-@dataclass
-class DroneMapConfig:
-    spacing_m: float = _f(**POS)
-    prior_mean_m: float = _f()
-    prior_sigma_m: float = _f(**POS)
-    lengthscale_m: float = _f(**POS)
-    nu: float = _f(choices=(0.5, 1.5, 2.5))
-    cutoff: float = _f(**POS)
 
 
 @dataclass
@@ -556,12 +474,12 @@ class DronePlannersConfig:
 @dataclass
 class DroneConfig:
     terrain: DroneTerrainConfig = field(default_factory=DroneTerrainConfig)
-    camera: DroneCameraConfig = field(default_factory=DroneCameraConfig)
+    camera: Camera = field(default_factory=Camera)
     features: DroneFeaturesConfig = field(default_factory=DroneFeaturesConfig)
     localisation: DroneLocalisationConfig = field(default_factory=DroneLocalisationConfig)
-    flight: DroneFlightConfig = field(default_factory=DroneFlightConfig)
-    lidar: DroneLidarConfig = field(default_factory=DroneLidarConfig)
-    map: DroneMapConfig = field(default_factory=DroneMapConfig)
+    flight: FlightSettings = field(default_factory=FlightSettings)
+    lidar: Lidar = field(default_factory=Lidar)
+    map: MapSettings = field(default_factory=MapSettings)
     budget: DroneBudgetConfig = field(default_factory=DroneBudgetConfig)
     start_xy: list[float] = _f()
     planners: DronePlannersConfig = field(default_factory=DronePlannersConfig)
@@ -591,6 +509,8 @@ class PathsConfig:
     ilc_dir: str = _f()
     drone_dir: str = _f()
     ann_dir: str = _f()
+    ann_nl1: str = _f()  # the final networks of the retraining cycle
+    ann_nl2: str = _f()
     figures_dir: str = _f()
     tables_dir: str = _f()
     metrics_dir: str = _f()

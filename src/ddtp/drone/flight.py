@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from ddtp.bounds import bounded
 from ddtp.drone.localisation import Camera, pose_covariance, rotation
 
 FloatArray = NDArray[np.float64]
@@ -55,19 +56,21 @@ class Quadcopter:
     max_tilt_rad: float = 0.5
 
 
-@dataclass(frozen=True)
+@dataclass
 class FlightSettings:
-    rate_hz: float = 100.0
-    vision_hz: float = 20.0
-    v_max_m_s: float = 1.5
-    a_max_m_s2: float = 1.0
-    kp_pos: float = 2.0
-    kd_pos: float = 2.8
-    kp_att: float = 150.0
-    kd_att: float = 24.0
-    accel_sigma_m_s2: float = 0.05
-    gyro_walk_rad: float = 2e-3  # attitude random walk of the gyro integration, rad / sqrt(s)
-    min_features: int = 6
+    """The flight twin's loop rates, limits, gains and sensor noise; the schema of ``drone.flight``."""
+
+    rate_hz: float = bounded(100.0, gt=0.0)
+    vision_hz: float = bounded(20.0, gt=0.0)
+    v_max_m_s: float = bounded(1.5, gt=0.0)
+    a_max_m_s2: float = bounded(1.0, gt=0.0)
+    kp_pos: float = bounded(2.0, gt=0.0)
+    kd_pos: float = bounded(2.8, gt=0.0)
+    kp_att: float = bounded(150.0, gt=0.0)
+    kd_att: float = bounded(24.0, gt=0.0)
+    accel_sigma_m_s2: float = bounded(0.05, ge=0.0)
+    gyro_walk_rad: float = bounded(2e-3, ge=0.0)  # attitude random walk of the gyro integration, rad / sqrt(s)
+    min_features: int = bounded(6, ge=3)  # features in view for a pose fix (and for C_free, free_space)
 
 
 def segment_duration(length_m: float, v_max: float, a_max: float) -> float:

@@ -13,9 +13,17 @@ for a static height this equals the sequential scalar Kalman updates exactly, in
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
+
+from ddtp.bounds import bounded
+
+if TYPE_CHECKING:
+    from ddtp.drone.gp import SparseGP
 
 FloatArray = NDArray[np.float64]
 
@@ -103,3 +111,36 @@ class HeightGrid:
         """Grid-only volume: A sum mu and A^2 sum sigma^2 (the form of (4.14b, c), without the GP)."""
         area = (self.x_m[1] - self.x_m[0]) * (self.y_m[1] - self.y_m[0])
         return float(area * self.mu.sum()), float(np.sqrt(area**2 * self.var.sum()))
+
+
+@dataclass
+class MapSettings:
+    """The surface map: the height grid's spacing and the prior and kernel of (4.11)-(4.13) that
+    the grid and the GP share; the schema of ``drone.map``."""
+
+    spacing_m: float = bounded(0.5, gt=0.0)
+    prior_mean_m: float = 0.3  # h_0: the nominal height, also the planners' flat surface
+    prior_sigma_m: float = bounded(1.0, gt=0.0)
+    lengthscale_m: float = bounded(1.0, gt=0.0)
+    nu: float = bounded(1.5, choices=(0.5, 1.5, 2.5))  # the Matern kernel's smoothness
+    cutoff: float = bounded(2.0, gt=0.0)  # gamma: the kernel is zero beyond gamma l
+
+    def grid(self, extent_m: tuple[float, float, float, float], sigma_t: float) -> HeightGrid:
+        """The height grid (4.11) over ``extent_m`` with the height noise ``sigma_t`` of one return."""
+        return HeightGrid.over(
+            extent_m,
+            self.spacing_m,
+            mu0_m=self.prior_mean_m,
+            sigma0_m=self.prior_sigma_m,
+            lengthscale_m=self.lengthscale_m,
+            sigma_t=sigma_t,
+            cutoff=self.cutoff,
+        )
+
+    def gp(self, grid: HeightGrid) -> SparseGP:
+        """The GP (4.12)-(4.14) over the grid's points."""
+        from ddtp.drone.gp import SparseGP  # scikit-learn's kernels: imported where a GP is built
+
+        return SparseGP(
+            grid.points, grid.area_m2, self.lengthscale_m, self.nu, self.cutoff, self.prior_mean_m, self.prior_sigma_m
+        )

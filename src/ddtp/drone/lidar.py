@@ -26,23 +26,24 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ddtp.bounds import bounded
 from ddtp.drone.localisation import rotations
 from ddtp.drone.terrain import Terrain
 
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
+@dataclass
 class Lidar:
-    """Sensor parameters: rate, rotation, range limits, noise."""
+    """Sensor parameters: rate, rotation, range limits, noise; the schema of ``drone.lidar``."""
 
-    samples_per_s: float = 10_000.0
-    revolutions_per_s: float = 10.0
-    d_min_m: float = 0.5
-    d_max_m: float = 12.0
-    range_sigma_m: float = 0.02
-    angle_sigma_rad: float = 0.002
-    step_m: float = 0.05
+    samples_per_s: float = bounded(10_000.0, gt=0.0)  # the thesis's ~10^4 samples/s
+    revolutions_per_s: float = bounded(10.0, gt=0.0)
+    d_min_m: float = bounded(0.5, ge=0.0)
+    d_max_m: float = bounded(12.0, gt=0.0)
+    range_sigma_m: float = bounded(0.02, ge=0.0)
+    angle_sigma_rad: float = bounded(0.002, ge=0.0)
+    step_m: float = bounded(0.1, gt=0.0)  # ray-march step of cast (the DEM's cells are 7-9 cm)
 
     def angles(self, t0_s: float, n: int) -> tuple[FloatArray, FloatArray]:
         """Sample times and beam angles of n consecutive samples from t0."""

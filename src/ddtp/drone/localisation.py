@@ -25,6 +25,8 @@ import numpy as np
 import scipy.optimize
 from numpy.typing import NDArray
 
+from ddtp.bounds import bounded
+
 FloatArray = NDArray[np.float64]
 # body (x fwd, y left, z up) -> camera (x right, y down, z fwd)
 _R_CB = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
@@ -49,14 +51,15 @@ def rotations(psi: FloatArray, theta: FloatArray, phi: FloatArray) -> FloatArray
     return r
 
 
-@dataclass(frozen=True)
+@dataclass
 class Camera:
-    """Pinhole camera: resolution (pixels), horizontal field of view, pixel noise sigma."""
+    """Pinhole camera: resolution (pixels), horizontal field of view, pixel noise sigma; the schema
+    of ``drone.camera``."""
 
-    width_px: int = 1280
-    height_px: int = 960
-    fov_deg: float = 90.0
-    pixel_sigma: float = 1.0
+    width_px: int = bounded(1280, ge=1)
+    height_px: int = bounded(960, ge=1)
+    fov_deg: float = bounded(90.0, gt=0.0, le=179.0)
+    pixel_sigma: float = bounded(0.5, gt=0.0)
 
     @property
     def focal_px(self) -> float:

@@ -2,26 +2,37 @@
 
 Usable on its own, against any process: ``ilc = init(target, model, settings)``, then per
 trial ``u = ilc.step(measured_output)`` until ``ilc.done``.
+
+The names below load on first use (PEP 562), so ``ddtp.ilc.settings`` imports without OSQP or torch.
 """
 
-from ddtp.ilc.campaign import ModelProcess, TrialRun, TwinProcess, run_trials
-from ddtp.ilc.gradients import ANNGradient, GradientModel, LiftedLinearGradient, SmoothedANNGradient, markov_parameters
-from ddtp.ilc.obilc import OBILC, ILCSettings, ILCSolveError, IterationRecord, init, rms_error_um
+from __future__ import annotations
 
-__all__ = [
-    "ANNGradient",
-    "GradientModel",
-    "ILCSettings",
-    "ILCSolveError",
-    "IterationRecord",
-    "LiftedLinearGradient",
-    "ModelProcess",
-    "TrialRun",
-    "TwinProcess",
-    "OBILC",
-    "SmoothedANNGradient",
-    "init",
-    "markov_parameters",
-    "rms_error_um",
-    "run_trials",
-]
+import importlib
+from typing import Any
+
+_WHERE = {
+    "ModelProcess": "campaign",
+    "TrialRun": "campaign",
+    "TwinProcess": "campaign",
+    "run_trials": "campaign",
+    "ANNGradient": "gradients",
+    "GradientModel": "gradients",
+    "LiftedLinearGradient": "gradients",
+    "SmoothedANNGradient": "gradients",
+    "markov_parameters": "gradients",
+    "OBILC": "obilc",
+    "ILCSolveError": "obilc",
+    "IterationRecord": "obilc",
+    "init": "obilc",
+    "rms_error_um": "obilc",
+    "ILCSettings": "settings",
+}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ddtp.ilc.obilc import OBILC, ILCSolveError, IterationRecord, rms_error_um
+from ddtp.status import SolverStatus
 
 FloatArray = NDArray[np.float64]
 Process = Callable[[FloatArray], FloatArray]
@@ -30,7 +31,8 @@ class TrialRun:
     records: list[IterationRecord] = field(default_factory=list)
     first: tuple[FloatArray, FloatArray] | None = None  # (u, y) of trial 0
     last: tuple[FloatArray, FloatArray] | None = None  # (u, y) of the last trial
-    status: str = "max_iterations"
+    status: SolverStatus = SolverStatus.MAX_ITERATIONS
+    message: str = ""  # why it stopped, in words (the QP's error when one failed)
     wall_s: float = 0.0  # the whole run: trials and SQP steps
 
     @property
@@ -57,16 +59,16 @@ def run_trials(
         if k == iterations:
             break
         if ilc.done:
-            out.status = "converged" if ilc.converged else "max_iterations"
+            out.status = SolverStatus.CONVERGED if ilc.converged else SolverStatus.MAX_ITERATIONS
             break
         try:
             ilc.step(y)
         except ILCSolveError as exc:
-            out.status = str(exc)
+            out.status, out.message = SolverStatus.QP_FAILED, str(exc)
             break
     out.records = list(ilc.history)
     if ilc.converged:
-        out.status = "converged"
+        out.status = SolverStatus.CONVERGED
     return out
 
 

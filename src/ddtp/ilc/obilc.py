@@ -23,10 +23,10 @@ Conventions (where the thesis is silent):
 - p_0 is the first measurement y_0 (the data-correction term of (3.10b) then starts at zero).
 - (3.12d-f) hold on the interior, over the ranges the thesis gives.  The machine rests at u(0)
   before the start and holds u(N-1) after the end; across those two transitions only the
-  machine's own limit is imposed, |u(1) - u(0)| and |u(N-1) - u(N-2)| <= ``boundary_a_max``
+  machine's own limit is imposed, |u(1) - u(0)| and |u(N-1) - u(N-2)| <= ``boundary_a_max_m_s2``
   dt^2 (the padded acceleration rows; the padded velocity rows are identically zero and the
   padded jerk rows are left out).  The inputs therefore start and stop with up to
-  ``boundary_a_max`` of acceleration and unbounded jerk, as the non-optimised input does.
+  ``boundary_a_max_m_s2`` of acceleration and unbounded jerk, as the non-optimised input does.
   Without this the interior limits a_max 2 / j_max 500 force a slow start from rest that costs
   some 120 um rms on letter r.
 - An initial input outside (3.12d-f) is accepted.  With eta_1 = eta_0 = 1 (the default) the first
@@ -61,6 +61,8 @@ from numpy.typing import NDArray
 
 from ddtp.errors import ArgumentError, DdtpError
 from ddtp.ilc.gradients import GradientModel, check_rate
+from ddtp.ilc.settings import ILCSettings
+from ddtp.status import SolverStatus
 
 FloatArray = NDArray[np.float64]
 UM = 1e6
@@ -71,33 +73,6 @@ class ILCSolveError(DdtpError):
     """The QP (3.10) of an iteration did not solve (status in the message)."""
 
     exit_code = 4
-
-
-@dataclass
-class ILCSettings:
-    """Weights, limits and solver settings of (3.10)-(3.12), SI units."""
-
-    rate_hz: float = 400.0
-    q_a: float = 1.0e6
-    r_a: float = 1.0e-2
-    regularise_per_sample: bool = True
-    v_max: float = 2.0
-    a_max: float = 2.0
-    j_max: float = 500.0
-    workspace_m: tuple[float, float, float, float] = (-0.2, 0.2, -0.2, 0.2)  # x_min, x_max, y_min, y_max
-    eta0: float = 1.0
-    c: float = 0.5
-    step_tolerance_um: float = 0.05
-    max_iterations: int = 20
-    rest_padding: int = 3
-    boundary_a_max: float = 38.8  # |d2 u| across the rest transitions at the start and end (the machine's limit)
-    osqp_eps_abs: float = 1e-2  # micrometres
-    osqp_eps_rel: float = 1e-2
-    osqp_max_iter: int = 20000
-
-    def eta(self, k: int) -> float:
-        """eta_k = eta_0 k^-c, k = 1, 2, ... (3.11)."""
-        return self.eta0 * float(k) ** (-self.c)
 
 
 @dataclass
@@ -112,7 +87,8 @@ class IterationRecord:
     jacobian_s: float
     qp_s: float
     qp_iterations: int
-    status: str  # OSQP's status ("solved", or "solved inaccurate", accepted and counted)
+    status: SolverStatus  # converged: OSQP solved the QP (3.10), accurately or not (message says which)
+    message: str  # OSQP's own status ("solved", "solved inaccurate", "primal infeasible", ...)
 
 
 def _difference(m: int, order: int) -> sp.csr_matrix:
@@ -188,10 +164,10 @@ class OBILC:
             raise ArgumentError("target", f"the target must be a finite (N >= 8, 2) array, got shape {target.shape}")
         cls._check_workspace(target, s, "target", "the target")
         v = np.abs(np.diff(target, axis=0)) * s.rate_hz
-        if v.max() > s.v_max * (1 + 1e-9):
+        if v.max() > s.v_max_m_s * (1 + 1e-9):
             i = int(np.argmax(v.max(axis=1)))
             raise ArgumentError(
-                "target", f"the target moves at {v.max():.3f} m/s at sample {i}, above v_max {s.v_max} m/s"
+                "target", f"the target moves at {v.max():.3f} m/s at sample {i}, above v_max {s.v_max_m_s} m/s"
             )
         return target
 
@@ -206,8 +182,8 @@ class OBILC:
         e = _padding(n, s.rest_padding)
         rows, lims = [], []
         pad = s.rest_padding
-        boundary = {1: s.v_max, 2: s.boundary_a_max, 3: np.inf}
-        for order, lim in ((1, s.v_max), (2, s.a_max), (3, s.j_max)):
+        boundary = {1: s.v_max_m_s, 2: s.boundary_a_max_m_s2, 3: np.inf}
+        for order, lim in ((1, s.v_max_m_s), (2, s.a_max_m_s2), (3, s.j_max_m_s3)):
             dpad = _difference(n + 2 * pad, order) @ e
             # row i of the padded difference spans samples i .. i + order of the padded input;
             # it is interior (3.12d-f) when all of them are u(0) .. u(N-1), else a rest transition
@@ -289,7 +265,7 @@ class OBILC:
                 warm_starting=True,
                 eps_abs=s.osqp_eps_abs,
                 eps_rel=s.osqp_eps_rel,
-                max_iter=s.osqp_max_iter,
+                max_iter=s.osqp_max_iterations,
             )
             self._solvers[with_workspace] = solver
         elif self.model.constant:
@@ -341,7 +317,7 @@ class OBILC:
                 res = self._solve(f, p_mat, q, lo, hi, w_lo, w_hi, with_workspace=True)
                 ok = res.info.status_val in [int(v) for v in _OK] and res.x is not None and np.all(np.isfinite(res.x))
         t2 = time.perf_counter()
-        status = str(res.info.status)
+        message = str(res.info.status)
         rec = IterationRecord(
             k=self.k,
             rms_um=rms_error_um(y, self.target),
@@ -351,11 +327,12 @@ class OBILC:
             jacobian_s=t1 - t0,
             qp_s=t2 - t1,
             qp_iterations=int(res.info.iter),
-            status=status,
+            status=SolverStatus.CONVERGED if ok else SolverStatus.QP_FAILED,
+            message=message,
         )
         if not ok:
             self.history.append(rec)
-            raise ILCSolveError(f"the QP (3.10) of iteration {self.k} did not solve: OSQP {status}")
+            raise ILCSolveError(f"the QP (3.10) of iteration {self.k} did not solve: OSQP {message}")
         du = np.asarray(res.x, dtype=float)
         dp = f @ du + (y_l - p_l)  # (3.10b)
         dz = np.concatenate([du, dp])

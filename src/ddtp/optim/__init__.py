@@ -1,5 +1,27 @@
-"""Reference-trajectory optimisation (Sec. 2.4): stage 1 (2.8) with the linear model."""
+"""Reference-trajectory optimisation (Sec. 2.4): stage 1 (2.8) with the linear model, stage 2 (2.10)
+with the ANN.
 
-from ddtp.optim.stage1 import Stage1Problem, Stage1Result, solve_stage1, surrogate_target
+The names below load on first use (PEP 562), so ``ddtp.optim.settings`` imports without CasADi or torch.
+"""
 
-__all__ = ["Stage1Problem", "Stage1Result", "solve_stage1", "surrogate_target"]
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_WHERE = {
+    "Stage1Problem": "stage1",
+    "Stage1Result": "stage1",
+    "solve_stage1": "stage1",
+    "surrogate_target": "stage1",
+    "Stage1Settings": "settings",
+    "Stage2Settings": "settings",
+}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ddtp.optim.stage1 import Stage1Problem, Stage1Result, Window, initial_guess, max_step, solve_stage1
+from ddtp.status import SolverStatus
 
 FloatArray = np.ndarray
 
@@ -40,7 +41,7 @@ class RecedingResult:
     solve_s: float  # IPOPT time summed over the windows
     wall_s: float  # wall time including the problem builds
     success: bool  # every window solved
-    statuses: list[str]
+    statuses: list[SolverStatus]
 
     @property
     def duration_s(self) -> float:

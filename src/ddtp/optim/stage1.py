@@ -42,6 +42,8 @@ from numpy.typing import NDArray
 from ddtp.errors import DdtpError
 from ddtp.geometry.contour import Contour
 from ddtp.geometry.kinematics import time_optimal_profile
+from ddtp.optim.settings import Stage1Settings
+from ddtp.status import SolverStatus, from_ipopt
 from ddtp.sysid import LTIModel
 
 FloatArray = NDArray[np.float64]
@@ -70,37 +72,14 @@ class Stage1Problem:
         w in (2.8a); ``None`` gives the thesis's 1/(N-2).
     initial_duration_s
         T of the constant-speed initial guess.
-    tau_min_s
-        Lower bound on each step (2.8d, kept strictly positive).
-    rk4_substeps, rk4_max_h_lambda
-        RK4 steps per interval Delta tau_k, and the bound h |lambda_max(A)| <= rk4_max_h_lambda on
-        every substep h (so Delta tau_k has an upper bound): without it IPOPT can wander into step
-        lengths where RK4 is inaccurate or unstable and the "model" no longer describes the stage.
     input_a_max_m_s2
         The machine's absolute limit on the input's acceleration (Table 1.1), imposed like (2.8j)
         on r with the stage at rest before the start and after the end; ``None``: no limit.
         Without it the optimiser may ask for inputs the machine refuses.
-    interval_checks
-        Also constrain the output inside each interval (at 1/4, 1/2, 3/4 of it) to the chord's
-        tolerance band.  Exact but slow for IPOPT; by default the step bound of
-        :func:`max_step` keeps the output near the contour between the points instead.
-    tolerance_penalty
-        rho, seconds per millimetre of deviation beyond mu summed over the points: (2.8h) as an
-        exact L1 penalty with slacks, so that the problem is feasible from any start (the
-        identified model is non-minimum phase, D = -0.44, and cannot follow every corner
-        within mu).  ``None``: (2.8h) as a hard constraint.
-    initial_slowdown, initial_settle_s, initial_smoothing
-        The initial guess (:func:`initial_guess`): the kinematic time law slowed by this factor,
-        the hold appended for the model inversion, and its input-smoothing weight.
-    end_condition
-        What happens after the last point, where the machine holds the last input r_N:
-        ``"hold"`` (default): the model's free response under the held r_N stays within mu of
-        Xi_N (both local coordinates) at ``end_checks`` times over ``settle_s``: a linear
-        constraint on (z_N, r_N), penalised like (2.8h);
-        ``"rest"``: exact rest at the last point, z_N = -A^{-1} B r_N (over-demanding: with the
-        non-minimum-phase model IPOPT then ends far off the contour on letter u at a_max 3);
-        ``"free"``: nothing, as in (2.8): T then "ends" while the stage still moves, and it
-        overshoots after the end.
+    settle_s
+        How long after the end the output counts (``end_condition`` "hold").
+    settings
+        How (2.8) is transcribed and solved (:class:`~ddtp.optim.settings.Stage1Settings`).
     """
 
     contour: Contour
@@ -112,18 +91,9 @@ class Stage1Problem:
     workspace_m: tuple[float, float, float, float]
     initial_duration_s: float
     smoothness_weight: float | None = None
-    tau_min_s: float = 1e-5
-    rk4_substeps: int = 8
-    rk4_max_h_lambda: float = 0.5
     input_a_max_m_s2: float | None = None
-    end_condition: str = "hold"
     settle_s: float = 0.25
-    end_checks: int = 10
-    interval_checks: bool = False
-    initial_slowdown: float = 1.2
-    tolerance_penalty: float | None = 10.0
-    initial_settle_s: float = 0.2
-    initial_smoothing: float = 1e-2
+    settings: Stage1Settings = field(default_factory=Stage1Settings)
 
 
 @dataclass
@@ -138,8 +108,8 @@ class Stage1Result:
     gamma_m : (N, 2) model output at the points
     deviation_m : (N,) nu_k2, signed deviation in the local frame
     duration_s : T
-    success : whether IPOPT reported an optimal (or acceptable) solution
-    status : IPOPT's return status
+    status : how IPOPT ended (:class:`~ddtp.status.SolverStatus`); ``success`` is ``status.ok``
+    message : IPOPT's return status
     stats : iterations, wall time, objective
     z_m : (N, n_z) the model's state at the points (the receding horizon starts from it)
     """
@@ -150,10 +120,14 @@ class Stage1Result:
     gamma_m: FloatArray
     deviation_m: FloatArray
     duration_s: float
-    success: bool
-    status: str
+    status: SolverStatus
+    message: str = ""
     stats: dict[str, Any] = field(default_factory=dict)
     z_m: FloatArray | None = None  # (N, n_z) model state at the points
+
+    @property
+    def success(self) -> bool:
+        return self.status.ok
 
     def stretched(self, duration_s: float) -> Stage1Result:
         """The same points and input values on the time law scaled to last ``duration_s``:
@@ -318,8 +292,8 @@ def max_step(p: Stage1Problem) -> float:
     2 sqrt(2 Delta s / a_max) for the point spacing Delta s: the bound is the larger of the two,
     and the first one governs when N is chosen from the tolerance (Delta s <= 2 mu).
     """
-    rk4 = p.rk4_substeps * p.rk4_max_h_lambda / float(np.max(np.abs(np.linalg.eigvals(p.model.A))))
-    if p.interval_checks:
+    rk4 = p.settings.rk4_substeps * p.settings.rk4_max_h_lambda / float(np.max(np.abs(np.linalg.eigvals(p.model.A))))
+    if p.settings.interval_checks:
         return float(rk4)
     spacing = p.contour.length / (p.n_points - 1)
     path = max(np.sqrt(8.0 * p.tolerance_m / p.a_max_m_s2), 2.0 * np.sqrt(2.0 * spacing / p.a_max_m_s2))
@@ -370,17 +344,17 @@ def initial_guess(
     millimetres-off local optimum (measured: letter u at a_max 3, objective 1371 s).
     """
     prof = time_optimal_profile(p.contour, p.a_max_m_s2, p.v_max_m_s, ds=min(2e-5, p.contour.length / (4 * len(s))))
-    t_k = p.initial_slowdown * np.interp(s, prof.s, prof.t)
+    t_k = p.settings.initial_slowdown * np.interp(s, prof.s, prof.t)
     dt_f = 1e-3
-    t_f = np.arange(0.0, t_k[-1] + p.initial_settle_s, dt_f)
+    t_f = np.arange(0.0, t_k[-1] + p.settings.initial_settle_s, dt_f)
     s_f = np.interp(t_f, t_k, s)
-    r_f = _inverse_input(p.model, p.contour.point_at(s_f), dt_f, p.initial_smoothing)
+    r_f = _inverse_input(p.model, p.contour.point_at(s_f), dt_f, p.settings.initial_smoothing)
     t_k = _crossing_times(p, t_f, r_f, xi, t_k)
-    dt0 = np.clip(np.diff(t_k), p.tau_min_s, tau_max)
+    dt0 = np.clip(np.diff(t_k), p.settings.tau_min_s, tau_max)
     t_k = np.concatenate([[0.0], np.cumsum(dt0)])
     r_k = np.column_stack([np.interp(t_k, t_f, r_f[:, j]) for j in range(2)])
     z0 = -np.linalg.solve(p.model.A, p.model.B @ r_k[0])
-    z_k, _ = rk4_simulate(p.model, r_k, dt0, z0, p.rk4_substeps)
+    z_k, _ = rk4_simulate(p.model, r_k, dt0, z0, p.settings.rk4_substeps)
     return dt0, r_k, z_k
 
 
@@ -465,30 +439,30 @@ def solve_stage1(
         assert window is not None and window.z0_m is not None and window.r0_m is not None
         opti.subject_to(z[0, :].T == ca.DM(window.z0_m * MM))
         opti.subject_to(r[0, :].T == ca.DM(window.r0_m * MM))
-    if p.end_condition not in ("hold", "rest", "free"):
-        raise ValueError(f"end_condition must be 'hold', 'rest' or 'free', got {p.end_condition!r}")
-    if p.end_condition == "rest" and final:
+    if p.settings.end_condition not in ("hold", "rest", "free"):
+        raise ValueError(f"end_condition must be 'hold', 'rest' or 'free', got {p.settings.end_condition!r}")
+    if p.settings.end_condition == "rest" and final:
         opti.subject_to(z[n - 1, :].T == ca.mtimes(ca.DM(rest), r[n - 1, :].T))
     # (2.5) over all intervals at once: RK4 on the linear model with the input linear over the
     # interval is a polynomial in Delta tau with constant matrix coefficients (rk4_polynomials), so
     # z_{k+1} = sum_m Delta tau_k^m C_m [z_k; r_k; r_{k+1}] is a handful of vector operations on
     # the whole trajectory (Horner in Delta tau): its derivatives cost 8x less to evaluate than
     # those of the RK4 recursion mapped interval by interval (measured at N = 1000)
-    polys = rk4_polynomials(a, b, p.rk4_substeps)
+    polys = rk4_polynomials(a, b, p.settings.rk4_substeps)
     u_all = ca.horzcat(z[:-1, :], r[:-1, :], r[1:, :])  # (n - 1, nz + 4)
     z_next = _horner(polys[-1], tau, u_all)  # (n - 1, nz)
     opti.subject_to(z[1:, :].T == z_next.T)
     # the output inside the interval, at the substeps 2/8, 4/8, 6/8 (interval_checks): only the
     # points Xi_k are constrained by (2.8h), and without these checks IPOPT takes 100 ms steps in
     # which the output leaves the contour by millimetres and comes back (measured on letter r)
-    checks = [j for j in range(1, p.rk4_substeps) if j % max(1, p.rk4_substeps // 4) == 0]
+    checks = [j for j in range(1, p.settings.rk4_substeps) if j % max(1, p.settings.rk4_substeps // 4) == 0]
     # chord frame of each interval: the output must stay within mu of the chord's line and
     # between its ends (extended by mu), a linear constraint on the intermediate outputs
     chord = xi[1:] - xi[:-1]
     clen = np.linalg.norm(chord, axis=1)
     cu = chord / clen[:, None]
-    for j in checks if p.interval_checks else []:
-        theta = j / p.rk4_substeps
+    for j in checks if p.settings.interval_checks else []:
+        theta = j / p.settings.rk4_substeps
         g_in = ca.mtimes(_horner(polys[j - 1], tau, u_all), ca.DM(c.T)) + ca.mtimes(
             r[:-1, :] + theta * (r[1:, :] - r[:-1, :]), ca.DM(d.T)
         )
@@ -506,7 +480,7 @@ def solve_stage1(
     nu2 = -ca.DM(sin) * ex + ca.DM(cos) * ey
     mu = p.tolerance_m * MM
     opti.subject_to(nu1 == 0)
-    if p.tolerance_penalty is None:
+    if p.settings.tolerance_penalty is None:
         opti.subject_to(opti.bounded(-mu, nu2, mu))
         excess = 0
     else:  # exact L1 penalty with slacks (as the thesis does in stage 2): always feasible
@@ -514,12 +488,12 @@ def solve_stage1(
         opti.subject_to(slack >= 0)
         opti.subject_to(opti.bounded(-mu - slack, nu2, mu + slack))
         opti.set_initial(slack, 0.0)
-        excess = p.tolerance_penalty * ca.sum1(slack)
+        excess = p.settings.tolerance_penalty * ca.sum1(slack)
     x0, x1, y0, y1 = (v * MM for v in p.workspace_m)
     opti.subject_to(opti.bounded(x0, gamma[:, 0], x1))
     opti.subject_to(opti.bounded(y0, gamma[:, 1], y1))
     tau_max = max_step(p)
-    tau_rk4 = p.rk4_substeps * p.rk4_max_h_lambda / float(np.max(np.abs(np.linalg.eigvals(a))))
+    tau_rk4 = p.settings.rk4_substeps * p.settings.rk4_max_h_lambda / float(np.max(np.abs(np.linalg.eigvals(a))))
     tau_hi = np.full(n - 1, tau_max)
     # the first step, from rest, may be as long as RK4 allows.  The identified model is non-minimum
     # phase (D = -0.44): the output's response at the end of an input ramp of length tau from rest
@@ -530,9 +504,9 @@ def solve_stage1(
     # max_step does not apply to this step.
     if first:
         tau_hi[0] = max(tau_max, tau_rk4)
-    if p.end_condition == "rest" and final:  # coming to rest takes the stage's settling time
+    if p.settings.end_condition == "rest" and final:  # coming to rest takes the stage's settling time
         tau_hi[-3:] = max(tau_max, tau_rk4)
-    opti.subject_to(opti.bounded(p.tau_min_s, tau, ca.DM(tau_hi)))
+    opti.subject_to(opti.bounded(p.settings.tau_min_s, tau, ca.DM(tau_hi)))
     dg = gamma[1:, :] - gamma[:-1, :]
     vmax = p.v_max_m_s * MM
     for j in range(2):
@@ -562,7 +536,7 @@ def solve_stage1(
                 opti.subject_to(opti.bounded(-ain * tp, r[1, j] - 2 * r[0, j] + r_p[j] * MM, ain * tp))
             if final:
                 opti.subject_to(opti.bounded(-ain * tau[-1] ** 2, r[n - 1, j] - r[n - 2, j], ain * tau[-1] ** 2))
-    if p.end_condition == "hold" and final:
+    if p.settings.end_condition == "hold" and final:
         excess = excess + _hold_constraints(opti, p, z[n - 1, :].T, r[n - 1, :].T, xi[-1] * MM, alpha[-1])
     opti.minimize(ca.sum1(tau) + w * ca.sumsqr(d2r) + excess)
 
@@ -581,7 +555,7 @@ def solve_stage1(
         "ipopt.print_level": 0,
         "print_time": False,
         "ipopt.sb": "yes",
-        "ipopt.max_iter": 3000,
+        "ipopt.max_iter": p.settings.max_iterations,
         "ipopt.tol": 1e-8,
         "ipopt.linear_solver": "mumps",
         "ipopt.mu_strategy": "adaptive",
@@ -598,8 +572,8 @@ def solve_stage1(
         ok = False
     wall = time.perf_counter() - t0
     stats = opti.stats()
-    status = str(stats.get("return_status", "unknown"))
-    ok = ok and status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    message = str(stats.get("return_status", "unknown"))
+    status = from_ipopt(message) if ok or not from_ipopt(message).ok else SolverStatus.FAILED
     tau_v = np.atleast_1d(np.asarray(sol.value(tau), dtype=float)).ravel()
     r_v = np.asarray(sol.value(r), dtype=float) / MM
     g_v = np.asarray(sol.value(gamma), dtype=float) / MM
@@ -613,8 +587,8 @@ def solve_stage1(
         gamma_m=g_v,
         deviation_m=nu2_v,
         duration_s=float(t[-1]),
-        success=ok,
         status=status,
+        message=message,
         z_m=z_v,
         stats={
             "iterations": int(stats.get("iter_count", -1)),
@@ -635,7 +609,7 @@ def _hold_constraints(
     rot = np.array([[np.cos(alpha_n), np.sin(alpha_n)], [-np.sin(alpha_n), np.cos(alpha_n)]])
     mu = p.tolerance_m * MM
     rows_z, rows_r, offs = [], [], []
-    for t in np.linspace(0.0, p.settle_s, p.end_checks + 1)[1:]:
+    for t in np.linspace(0.0, p.settle_s, p.settings.end_checks + 1)[1:]:
         e = scipy.linalg.expm(a * t)
         rows_z.append(rot @ c @ e)
         rows_r.append(rot @ (c @ np.linalg.solve(a, (e - np.eye(len(a))) @ b) + d))
@@ -645,14 +619,14 @@ def _hold_constraints(
         + ca.mtimes(ca.DM(np.vstack(rows_r)), r_n)
         - ca.DM(np.concatenate(offs))
     )
-    if p.tolerance_penalty is None:
+    if p.settings.tolerance_penalty is None:
         opti.subject_to(opti.bounded(-mu, nu, mu))
         return ca.MX(0)
     slack = opti.variable(nu.shape[0])
     opti.subject_to(slack >= 0)
     opti.subject_to(opti.bounded(-mu - slack, nu, mu + slack))
     opti.set_initial(slack, 0.0)
-    return p.tolerance_penalty * ca.sum1(slack)
+    return p.settings.tolerance_penalty * ca.sum1(slack)
 
 
 def surrogate_target(contour: Contour, result: Stage1Result, rate_hz: float) -> FloatArray:

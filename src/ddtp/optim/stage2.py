@@ -47,31 +47,12 @@ from numpy.typing import NDArray
 
 from ddtp.model.ann import AxisANN
 from ddtp.model.sensitivity import output_and_jacobian, smoothed_jacobian, window_index
+from ddtp.optim.settings import Stage2Settings
+from ddtp.status import SolverStatus
 
 FloatArray = NDArray[np.float64]
 UM = 1e6  # metres -> micrometres inside the QPs
 _OK = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
-
-
-@dataclass
-class Stage2Settings:
-    """Solver settings of the Gauss-Newton SQP (units: micrometres)."""
-
-    max_iterations: int = 60
-    tolerance_penalty: float = 100.0  # rho of (2.10c), per um of excess (objective in um^2)
-    limit_penalty: float = 100.0  # rho of (2.10e, f) and the workspace
-    trust_radius_um: float = 100.0  # initial Delta
-    min_trust_radius_um: float = 1.0e-3
-    rel_tolerance: float = 1.0e-3  # first-order optimal when chi <= rel_tolerance * phi
-    criticality_radius_um: float = 0.1  # the step bound Delta_c of the criticality measure chi (solve_axis)
-    jacobian_smoothing_um: float = 0.0  # largest sigma of the smoothed Jacobian (0: the exact one); see solve_axis
-    jacobian_samples: int = 4  # points it averages over (r and samples - 1 perturbations)
-    accept_ratio: float = 0.1
-    osqp_eps_abs: float = 1.0e-3
-    osqp_eps_rel: float = 1.0e-4
-    osqp_max_iter: int = 10000
-    time_limit_s: float = 600.0
-    input_smoothness: float = 0.0  # w of + w ||D2 r||^2 (um^2 per um^2 of input second difference)
 
 
 @dataclass
@@ -111,9 +92,13 @@ class AxisSolution:
     r_m: FloatArray
     gamma_m: FloatArray
     objective: float  # phi, um^2 (the exact penalty merit)
-    success: bool
-    status: str
+    status: SolverStatus
+    message: str = ""  # the solver's own account (IPOPT's return status, the SQP's reason)
     stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.status.ok
 
 
 @dataclass
@@ -133,8 +118,15 @@ class Stage2Result:
         return float(sum(a.objective for a in self.axes))
 
     @property
-    def status(self) -> str:
-        return "; ".join(f"{ax}: {a.status}" for ax, a in zip("xy", self.axes))
+    def status(self) -> SolverStatus:
+        """Converged when both axes did, else the first axis's that did not."""
+        return next((a.status for a in self.axes if not a.success), SolverStatus.CONVERGED)
+
+    @property
+    def message(self) -> str:
+        return "; ".join(
+            f"{ax}: {a.status}" + (f" ({a.message})" if a.message else "") for ax, a in zip("xy", self.axes)
+        )
 
     @property
     def stats(self) -> dict[str, Any]:
@@ -365,7 +357,7 @@ class _AxisQP:
                 warm_starting=True,
                 eps_abs=s.osqp_eps_abs,
                 eps_rel=s.osqp_eps_rel,
-                max_iter=s.osqp_max_iter,
+                max_iter=s.osqp_max_iterations,
             )
             self._pattern = a.indices.copy()
         else:
@@ -458,7 +450,7 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
     history = [(0.0, phi)]
     chis: list[tuple[int, float]] = []
     phi0 = phi
-    status, success = "max_iterations", False
+    status, message = SolverStatus.MAX_ITERATIONS, f"{s.max_iterations} iterations"
     it = qp_iter = rejected = 0
     sigma = min(s.jacobian_smoothing_um, s.trust_radius_um)
     t_jac = t_qp = 0.0
@@ -479,13 +471,13 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
         t_qp += time.perf_counter() - tq
         qp_iter += k
         if d is None:
-            status = f"qp_failed: OSQP {qp_status} at iteration {it}"
+            status, message = SolverStatus.QP_FAILED, f"OSQP {qp_status} at iteration {it}"
             break
         pred = phi - ap.merit(gamma + jac @ d, r + d)
         tol = s.rel_tolerance * max(phi, 1.0)
         if radius >= s.criticality_radius_um and pred <= tol:
             chis.append((it, max(pred, 0.0)))
-            status, success = "converged", True
+            status, message = SolverStatus.CONVERGED, f"predicted decrease {pred:.3g} um^2 at iteration {it}"
             break
         tj = time.perf_counter()
         g_new, _ = ap.gamma(r + d, jacobian=False)
@@ -513,22 +505,23 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
             if chi is not None:
                 chis.append((it, chi))
                 if chi <= s.rel_tolerance * max(phi, 1.0):
-                    status, success = "converged", True
+                    status, message = SolverStatus.CONVERGED, f"criticality {chi:.3g} um^2 at iteration {it}"
                     break
         if radius < s.min_trust_radius_um:
             last = chis[-1][1] if chis else float("nan")
-            status = f"stalled: trust region below {s.min_trust_radius_um:g} um with criticality {last:.3g} um^2"
+            status = SolverStatus.STALLED
+            message = f"trust region below {s.min_trust_radius_um:g} um with criticality {last:.3g} um^2"
             break
         if time.perf_counter() - t0 > s.time_limit_s:
-            status = "time_limit"
+            status, message = SolverStatus.TIME_LIMIT, f"{s.time_limit_s:g} s"
             break
     wall = time.perf_counter() - t0
     return AxisSolution(
         r_m=r / UM,
         gamma_m=gamma / UM,
         objective=phi,
-        success=success,
         status=status,
+        message=message,
         stats={
             "iterations": it,
             "rejected_steps": rejected,

@@ -75,8 +75,8 @@ import scipy.sparse as sp
 from ddtp.model.ann import AxisANN
 from ddtp.model.sensitivity import window_index
 from ddtp.optim.stage2 import UM, AxisProblem, AxisSolution, FloatArray, input_difference_operators, project_inputs
+from ddtp.status import from_ipopt
 
-_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 FORMULATIONS = ("lifted", "condensed")
 DERIVATIVES = ("structured", "ad")
 HESSIANS = ("exact", "limited-memory")
@@ -358,7 +358,7 @@ def solve_axis_ipopt(
     sol = solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     solve_s = time.perf_counter() - t0[0]
     st = solver.stats()
-    status = str(st.get("return_status", "unknown"))
+    message = str(st.get("return_status", "unknown"))
     r_opt = np.asarray(sol["x"], dtype=float).ravel()[:n]
 
     g_torch, _ = ap.gamma(r_opt, jacobian=False)
@@ -369,8 +369,8 @@ def solve_axis_ipopt(
         r_m=r_opt / UM,
         gamma_m=g_torch / UM,
         objective=phi,
-        success=status in _SUCCESS,
-        status=status,
+        status=from_ipopt(message),
+        message=message,
         stats={
             "iterations": int(st.get("iter_count", -1)),
             "solve_s": solve_s,

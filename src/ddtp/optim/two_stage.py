@@ -19,7 +19,7 @@ from ddtp.errors import ConfigError
 from ddtp.geometry.contour import Contour
 from ddtp.model.ann import AxisANN
 from ddtp.optim.stage1 import Stage1Problem, Stage1Result, solve_stage1, surrogate_target
-from ddtp.optim.stage2 import UM, Stage2Problem, Stage2Result, Stage2Settings, project_onto_input_limits, solve_stage2
+from ddtp.optim.stage2 import UM, Stage2Problem, Stage2Result, project_onto_input_limits, solve_stage2
 from ddtp.parallel import process_map
 from ddtp.sysid import LTIModel
 
@@ -59,6 +59,7 @@ class TwoStageResult:
             "samples": len(self.xi_bar_m),
             "success": self.success,
             "stage1_status": self.stage1.status,
+            "stage1_message": self.stage1.message,
             "stage1_iterations": self.stage1.stats["iterations"],
             "stage1_solve_s": self.stage1.stats["solve_s"],
             "stage1_points": self.stage1.stats["n_points"],
@@ -67,6 +68,7 @@ class TwoStageResult:
             out.update(
                 {
                     "stage2_status": self.stage2.status,
+                    "stage2_message": self.stage2.message,
                     "stage2_solve_s": self.stage2.stats["solve_s"],
                     "stage2_objective_um2": self.stage2.objective,
                     "stage2_iterations": {ax: a.stats["iterations"] for ax, a in zip("xy", self.stage2.axes)},
@@ -117,12 +119,9 @@ def stage1_problem(
         workspace_m=workspace_of(plant),
         initial_duration_s=1.0,
         smoothness_weight=s1.smoothness_weight / max(n - 2, 1),
-        rk4_substeps=s1.rk4_substeps,
         input_a_max_m_s2=cfg.input_limit_margin * plant.limits.a_abs_max_m_s2,
-        tolerance_penalty=s1.tolerance_penalty,
-        initial_slowdown=s1.initial_slowdown,
-        end_condition=s1.end_condition,
         settle_s=cfg.settle_s,
+        settings=s1,
     )
 
 
@@ -155,21 +154,6 @@ def stage2_problem(
     )
 
 
-def stage2_settings(cfg: OptimConfig) -> Stage2Settings:
-    s2 = cfg.stage2
-    return Stage2Settings(
-        max_iterations=s2.max_iterations,
-        tolerance_penalty=s2.tolerance_penalty,
-        limit_penalty=s2.limit_penalty,
-        trust_radius_um=s2.trust_radius_um,
-        osqp_eps_abs=s2.osqp_eps_abs,
-        osqp_eps_rel=s2.osqp_eps_rel,
-        input_smoothness=s2.input_smoothness,
-        jacobian_smoothing_um=s2.jacobian_smoothing_um,
-        jacobian_samples=s2.jacobian_samples,
-    )
-
-
 def optimise(
     contour: Contour,
     lti: LTIModel,
@@ -189,13 +173,13 @@ def optimise(
                     f"the ANN {m.spec.name}/{m.spec.axis} runs at {m.spec.rate_hz} Hz, "
                     f"the machine's input at {rate} Hz",
                 )
-    res1 = solve_stage1(stage1_problem(contour, lti, cfg, plant), {"ipopt.max_iter": cfg.stage1.max_iter})
+    res1 = solve_stage1(stage1_problem(contour, lti, cfg, plant))
     xi_bar = surrogate_target(contour, res1, rate)
     r1 = stage1_input(res1, len(xi_bar), cfg, plant)  # resampled, it must obey the limits at the input rate too
     settle = int(round(cfg.settle_s * rate))
     res2 = None
     if models is not None:
-        res2 = solve_stage2(stage2_problem(xi_bar, r1, models, cfg, plant), stage2_settings(cfg))
+        res2 = solve_stage2(stage2_problem(xi_bar, r1, models, cfg, plant), cfg.stage2)
     return TwoStageResult(
         contour=contour,
         rate_hz=rate,

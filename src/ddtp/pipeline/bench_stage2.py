@@ -34,7 +34,7 @@ from ddtp.optim.compare import SolverRun, compare
 from ddtp.optim.stage1 import solve_stage1, surrogate_target
 from ddtp.optim.stage2 import axis_problems, solve_axis
 from ddtp.optim.stage2_ipopt import solve_axis_ipopt
-from ddtp.optim.two_stage import stage1_input, stage1_problem, stage2_problem, stage2_settings
+from ddtp.optim.two_stage import stage1_input, stage1_problem, stage2_problem
 from ddtp.parallel import call, cores, process_map, worker_count
 from ddtp.reports import markdown_table
 from ddtp.sysid import LTIModel
@@ -64,12 +64,12 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     expect = {"history": cfg.model.history, "rate_hz": float(cfg.plant.input_rate_hz)}
     models = (AxisANN.load(folder / "x.pt", expect), AxisANN.load(folder / "y.pt", expect))
     rate = float(cfg.plant.input_rate_hz)
-    settings = stage2_settings(oc)
+    settings = oc.stage2
     rows: list[dict[str, Any]] = []
     instances: dict[str, Any] = {}
     jobs: list[tuple[tuple[str, str], str, Any]] = []
     for shape in bc.shapes:
-        res1 = solve_stage1(stage1_problem(contours[shape], lti, oc, cfg.plant), {"ipopt.max_iter": oc.stage1.max_iter})
+        res1 = solve_stage1(stage1_problem(contours[shape], lti, oc, cfg.plant))
         xi_bar = surrogate_target(contours[shape], res1, rate)
         p2 = stage2_problem(xi_bar, stage1_input(res1, len(xi_bar), oc, cfg.plant), models, oc, cfg.plant)
         instances[shape] = {

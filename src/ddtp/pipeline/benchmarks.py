@@ -81,9 +81,7 @@ def time_stage1(cfg: Config, ctx: StageContext) -> list[dict[str, Any]]:
     rows = []
     for n in b.points:
         t0 = time.perf_counter()
-        res = solve_stage1(
-            stage1_problem(contours[b.shape], lti, oc, cfg.plant, n_points=n), {"ipopt.max_iter": oc.stage1.max_iter}
-        )
+        res = solve_stage1(stage1_problem(contours[b.shape], lti, oc, cfg.plant, n_points=n))
         rows.append(
             {
                 "N": n,
@@ -297,7 +295,7 @@ def _ilc_section(cfg: Config, mdir: Any) -> list[str]:
         "As timed inside the `ilc_campaign` stages, per campaign and gradient model: the median over its runs of each "
         "run's median per iteration, and the slowest run's median. *Jacobian*: the gradient model's F (2N x 2N, both "
         "axes; LM is constant, built once); *QP*: (3.10) by OSQP (condensed, warm-started; "
-        f"eps_abs {cfg.ilc.osqp.eps_abs:g} µm, eps_rel {cfg.ilc.osqp.eps_rel:g}). *trial*: the rest of the wall time per iteration, mostly the process "
+        f"eps_abs {cfg.ilc.settings.osqp_eps_abs:g} µm, eps_rel {cfg.ilc.settings.osqp_eps_rel:g}). *trial*: the rest of the wall time per iteration, mostly the process "
         f"(NL2's forward pass, or the stage twin at {cfg.plant.control_rate_hz} Hz).",
         "",
         markdown_table(rows, list(rows[0].keys()), digits=1),

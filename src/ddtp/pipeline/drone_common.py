@@ -10,11 +10,7 @@ from typing import Any
 import numpy as np
 
 from ddtp.config.schema import DroneConfig
-from ddtp.drone import Camera, FlightBox, Terrain, cone, from_dem, from_file
-from ddtp.drone.flight import FlightSettings
-from ddtp.drone.fusion import HeightGrid
-from ddtp.drone.gp import SparseGP
-from ddtp.drone.lidar import Lidar
+from ddtp.drone import FlightBox, Terrain, cone, from_dem, from_file
 from ddtp.drone.planning import FreeSpace
 from ddtp.errors import ConfigError
 from ddtp.io import read_npz
@@ -52,11 +48,6 @@ def terrain_from(arrays: dict[str, np.ndarray]) -> Terrain:
     )
 
 
-def camera(dc: DroneConfig) -> Camera:
-    c = dc.camera
-    return Camera(width_px=c.width_px, height_px=c.height_px, fov_deg=c.fov_deg, pixel_sigma=c.pixel_sigma)
-
-
 def features(dc: DroneConfig) -> np.ndarray:
     """Feature positions (N, 3) on the wall x = wall_x_m, panel by panel."""
     pts = []
@@ -85,54 +76,6 @@ def free_from(arrays: dict[str, np.ndarray], dc: DroneConfig) -> FreeSpace:
         float(arrays["z"]),
         float(arrays["yaw"]),
     )
-
-
-def lidar(dc: DroneConfig) -> Lidar:
-    c = dc.lidar
-    return Lidar(
-        samples_per_s=c.samples_per_s,
-        revolutions_per_s=c.revolutions_per_s,
-        d_min_m=c.d_min_m,
-        d_max_m=c.d_max_m,
-        range_sigma_m=c.range_sigma_m,
-        angle_sigma_rad=c.angle_sigma_rad,
-        step_m=c.step_m,
-    )
-
-
-def flight_settings(dc: DroneConfig) -> FlightSettings:
-    f = dc.flight
-    return FlightSettings(
-        rate_hz=f.rate_hz,
-        vision_hz=f.vision_hz,
-        v_max_m_s=f.v_max_m_s,
-        a_max_m_s2=f.a_max_m_s2,
-        kp_pos=f.kp_pos,
-        kd_pos=f.kd_pos,
-        kp_att=f.kp_att,
-        kd_att=f.kd_att,
-        accel_sigma_m_s2=f.accel_sigma_m_s2,
-        gyro_walk_rad=f.gyro_walk_rad,
-        min_features=dc.localisation.min_features,
-    )
-
-
-def height_grid(dc: DroneConfig, terrain: Terrain, sigma_t: float) -> HeightGrid:
-    m = dc.map
-    return HeightGrid.over(
-        terrain.extent_m,
-        m.spacing_m,
-        mu0_m=m.prior_mean_m,
-        sigma0_m=m.prior_sigma_m,
-        lengthscale_m=m.lengthscale_m,
-        sigma_t=sigma_t,
-        cutoff=m.cutoff,
-    )
-
-
-def sparse_gp(dc: DroneConfig, grid: HeightGrid) -> SparseGP:
-    m = dc.map
-    return SparseGP(grid.points, grid.area_m2, m.lengthscale_m, m.nu, m.cutoff, m.prior_mean_m, m.prior_sigma_m)
 
 
 def summary(arrays: dict[str, np.ndarray]) -> dict[str, Any]:

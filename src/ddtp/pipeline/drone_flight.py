@@ -30,14 +30,9 @@ from ddtp.parallel import call, process_map
 from ddtp.pipeline.drone_common import (
     FREE_FILE,
     TERRAIN_FILE,
-    camera,
     flight_file,
-    flight_settings,
     free_from,
-    height_grid,
-    lidar,
     load_npz,
-    sparse_gp,
     terrain_from,
 )
 from ddtp.tracking import stage_run
@@ -71,7 +66,7 @@ def _planner(dc: DroneConfig, name: str, grid: Any, free: FreeSpace, sigma_t: fl
     seg = segment_duration(sw.step_m, dc.flight.v_max_m_s, dc.flight.a_max_m_s2)
     pc = dc.planners.predictor
     pred = ScanPredictor(
-        grid, lidar(dc), free, dc.map.prior_mean_m, sigma_t, seg, positions=pc.positions, beams=pc.beams
+        grid, dc.lidar, free, dc.map.prior_mean_m, sigma_t, seg, positions=pc.positions, beams=pc.beams
     )
     if name == "greedy":
         return Greedy(pred, sw.step_m, dc.planners.greedy.headings)
@@ -99,16 +94,16 @@ def one_flight(
     seed: int,
     snapshots: tuple[int, ...],
 ) -> MissionResult:
-    grid = height_grid(dc, terrain, sigma_t)
+    grid = dc.map.grid(terrain.extent_m, sigma_t)
     planner = make_planner(dc, name, grid, free, sigma_t)
     twin = FlightTwin(
-        camera(dc), feats, np.random.default_rng([seed, 0]), settings=flight_settings(dc), yaw=dc.localisation.yaw_rad
+        dc.camera, feats, np.random.default_rng([seed, 0]), settings=dc.flight, yaw=dc.localisation.yaw_rad
     )
     t0 = time.perf_counter()
     res = fly(
         planner,
         twin,
-        lidar(dc),
+        dc.lidar,
         terrain,
         grid,
         gp,
@@ -141,9 +136,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     start = np.asarray(dc.start_xy, dtype=float)
     if not free.free(start)[0]:
         raise ConfigError("drone.start_xy", f"start ({start[0]:.2f}, {start[1]:.2f}) m lies outside C_free")
-    grid0 = height_grid(dc, terrain, sigma_t)
+    grid0 = dc.map.grid(terrain.extent_m, sigma_t)
     make_planner(dc, name, grid0, free, sigma_t)  # a bad planner config fails here, before any flight
-    gp = sparse_gp(dc, grid0)
+    gp = dc.map.gp(grid0)
     snaps = tuple(s for s in dc.budget.snapshot_steps if 0 <= s <= dc.budget.steps)
     t0 = time.perf_counter()
     # the seeds' flights side by side over `workers` processes (ddtp.parallel; 0: one per core)

@@ -17,7 +17,7 @@ from ddtp.config.schema import Config
 from ddtp.drone.planning import free_space
 from ddtp.errors import ConfigError
 from ddtp.io import write_json, write_npz
-from ddtp.pipeline.drone_common import FREE_FILE, TERRAIN_FILE, box, camera, features, load_npz, terrain_from
+from ddtp.pipeline.drone_common import FREE_FILE, TERRAIN_FILE, box, features, load_npz, terrain_from
 from ddtp.tracking import stage_run
 
 
@@ -28,13 +28,15 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     xs = np.arange(x0, x1 + 1e-9, lc.lattice_m)
     ys = np.arange(y0, y1 + 1e-9, lc.lattice_m)
     feats = features(dc)
-    fs = free_space(camera(dc), feats, xs, ys, lc.altitude_m, lc.yaw_rad, box(dc), lc.no_fly, lc.tau, lc.min_features)
+    fs = free_space(
+        dc.camera, feats, xs, ys, lc.altitude_m, lc.yaw_rad, box(dc), lc.no_fly, lc.tau, dc.flight.min_features
+    )
     frac = fs.fraction_free()
     if frac == 0.0:
         raise ConfigError(
             "drone.features",
             f"no point of the hall at z = {lc.altitude_m} m lies in C_free (q_pos > {lc.tau}, "
-            f"{lc.min_features} features in view, inside the box): no feasible start",
+            f"{dc.flight.min_features} features in view, inside the box): no feasible start",
         )
     if not fs.free(np.asarray(dc.start_xy, dtype=float))[0]:
         raise ConfigError("drone.start_xy", f"start ({dc.start_xy[0]:.2f}, {dc.start_xy[1]:.2f}) m lies outside C_free")

@@ -43,7 +43,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     # (letter r, H 16: 0.79 s with two threads, 0.62 s with one, each run repeatable)
     results = process_map(
         call,
-        [(solve_stage1_receding, (p, h, None, {"ipopt.max_iter": oc.stage1.max_iter})) for _, h, p in jobs],
+        [(solve_stage1_receding, (p, h)) for _, h, p in jobs],
         cfg.workers,
     )
     for (name, h, _), res in zip(jobs, results):

@@ -5,8 +5,8 @@ process (``nl2``: the network NL2 plus a non-repeating disturbance, the thesis's
 ``twin``: the stage twin, its "experiments").  Every run starts from the initial input of
 ``ilc_inits`` and takes ``iterations`` SQP steps (Algorithm 1).  Each run is an MLflow child run
 of the stage's run, with ``rms_um`` logged per iteration (the convergence curve in the UI).
-A campaign without its own ``c`` list uses ``ilc.step.c``, so that
-``python stages/ilc_campaign.py -m ilc.campaign=sim_models ilc.step.c=0.2,0.5,0.9`` sweeps it.
+A campaign without its own ``c`` list uses ``ilc.settings.c``, so that
+``python stages/ilc_campaign.py -m ilc.campaign=sim_models ilc.settings.c=0.2,0.5,0.9`` sweeps it.
 
 Writes ``<ilc_dir>/<campaign>.npz`` (rms per trial, first and last input and output, target,
 and the summary as JSON) and ``<metrics_dir>/ilc_<campaign>.json`` (the same summary) (rms before and after, reduction, status, timings).
@@ -15,6 +15,7 @@ A run whose QP fails ends with that status; the runs and trials before it stay i
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from typing import Any
 
@@ -28,7 +29,7 @@ from ddtp.ilc.campaign import ILCJob, run_jobs
 from ddtp.ilc.gradients import ANNGradient
 from ddtp.io import atomic_path, write_json
 from ddtp.names import ilc_run_label as run_label
-from ddtp.pipeline.ilc_common import INITS_FILE, gradient_model, load_ann_pair, load_inits, settings
+from ddtp.pipeline.ilc_common import INITS_FILE, gradient_model, load_ann_pair, load_inits
 from ddtp.plant import StageTwin
 from ddtp.tracking import stage_run
 
@@ -54,7 +55,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         assert pc.model is not None and pc.disturbance_um is not None
         truth = ANNGradient(load_ann_pair(ctx.inp(pc.model), rate), name="NL2")
         make_process = lambda rng: ModelProcess(truth.predict, pc.disturbance_um * 1e-6, rng)  # noqa: E731
-    c_values = list(camp.c) or [ic.step.c]
+    c_values = list(camp.c) or [ic.settings.c]
     plan = [(g, init_name, c) for g in camp.gradients for init_name in camp.inits for c in c_values]
     # every run its own noise stream, spawned from the process's seed in the order of the plan: the
     # same numbers however many runs go side by side
@@ -64,7 +65,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             inits[f"{camp.duration}/{i}/target"],
             inits[f"{camp.duration}/{i}/u0"],
             models[g],
-            settings(cfg, c=c, iterations=camp.iterations),
+            dataclasses.replace(ic.settings, c=c, max_iterations=camp.iterations),
             make_process(np.random.default_rng(seq)),
             camp.iterations,
         )
@@ -88,6 +89,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     "init": init_name,
                     "c": c,
                     "status": res.status,
+                    "message": res.message,
                     "rms_um": res.rms_um,
                     "rms_before_um": res.rms_um[0],
                     "rms_after_um": res.rms_um[-1],
@@ -98,7 +100,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     "qp_s_median": float(np.median([r.qp_s for r in recs])) if recs else None,
                     "qp_iterations_median": float(np.median([r.qp_iterations for r in recs])) if recs else None,
                     "step_s_median": float(np.median([r.jacobian_s + r.qp_s for r in recs])) if recs else None,
-                    "qp_inaccurate": sum("inaccurate" in r.status for r in recs),
+                    "qp_inaccurate": sum("inaccurate" in r.message for r in recs),
                 }
                 child.metrics(
                     {

@@ -1,4 +1,4 @@
-"""Config glue shared by the Chapter 3 stages: settings, gradient models and the initial inputs."""
+"""Config glue shared by the Chapter 3 stages: gradient models and the initial inputs."""
 
 from __future__ import annotations
 
@@ -10,37 +10,12 @@ import numpy as np
 from ddtp.cli import config_keys
 from ddtp.config.schema import Config
 from ddtp.errors import DataError
-from ddtp.ilc import ANNGradient, ILCSettings, LiftedLinearGradient, SmoothedANNGradient
+from ddtp.ilc import ANNGradient, LiftedLinearGradient, SmoothedANNGradient
 from ddtp.ilc.gradients import GradientModel
 from ddtp.model.ann import AxisANN
-from ddtp.optim.two_stage import workspace_of
 from ddtp.sysid import LTIModel
 
 INITS_FILE = "inits.npz"
-
-
-def settings(cfg: Config, c: float | None = None, iterations: int = 20) -> ILCSettings:
-    """ILCSettings from ``conf/ilc`` (c overrides ilc.step.c)."""
-    ic = cfg.ilc
-    return ILCSettings(
-        rate_hz=float(cfg.plant.input_rate_hz),
-        q_a=ic.cost.q_a,
-        r_a=ic.cost.r_a,
-        regularise_per_sample=ic.cost.regularise_per_sample,
-        v_max=ic.limits.v_max,
-        a_max=ic.limits.a_max,
-        j_max=ic.limits.j_max,
-        boundary_a_max=ic.limits.boundary_a_max,
-        rest_padding=ic.limits.rest_padding,
-        workspace_m=workspace_of(cfg.plant),
-        eta0=ic.step.eta0,
-        c=ic.step.c if c is None else c,
-        step_tolerance_um=ic.step.tolerance_um,
-        max_iterations=iterations,
-        osqp_eps_abs=ic.osqp.eps_abs,
-        osqp_eps_rel=ic.osqp.eps_rel,
-        osqp_max_iter=ic.osqp.max_iter,
-    )
 
 
 def load_ann_pair(folder: Path, rate_hz: float) -> tuple[AxisANN, AxisANN]:

@@ -52,7 +52,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     rate = float(cfg.plant.input_rate_hz)
     th = load_thesis_results(ctx.inp(cfg.paths.thesis_results))["chapter_3_headlines"]
     figs = ctx.out(cfg.paths.figures_dir)
-    c0 = ic.step.c
+    c0 = ic.settings.c
     data = {name: _campaign(cfg, ctx, name) for name in ic.campaigns}
     written: list[str] = []
 
@@ -174,7 +174,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "# Chapter 3: OB-ILC campaigns, rms error [µm] before and after",
         "",
         f"Measured by the `ilc_campaign` stages, profile `{cfg.profile_name}`; target letter r, η_k = η_0 k^-c with "
-        f"η_0 = {ic.step.eta0:g}. rms = sqrt(mean_i ||y(i) − Ξ(i)||²). *nl2*: NL2 with a {ic.processes['nl2'].disturbance_um:g} µm",
+        f"η_0 = {ic.settings.eta0:g}. rms = sqrt(mean_i ||y(i) − Ξ(i)||²). *nl2*: NL2 with a {ic.processes['nl2'].disturbance_um:g} µm",
         "non-repeating disturbance as the true process (the thesis's simulations); *twin*: the stage twin (its experiments).",
         "The thesis gives rms values only for the experiments (Fig. 3.11, after nine iterations) and the starts of Fig. 3.4.",
         "",

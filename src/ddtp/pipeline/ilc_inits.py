@@ -34,7 +34,7 @@ from ddtp.geometry.store import load_contours
 from ddtp.io import atomic_path, write_json
 from ddtp.optim.stage1 import DurationUnreachable, Stage1Result, a_max_for_duration, solve_stage1, surrogate_target
 from ddtp.optim.stage2 import solve_stage2
-from ddtp.optim.two_stage import project_input, stage1_input, stage1_problem, stage2_problem, stage2_settings
+from ddtp.optim.two_stage import project_input, stage1_input, stage1_problem, stage2_problem
 from ddtp.pipeline.ilc_common import INITS_FILE, load_ann_pair, needed_inits
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
@@ -47,13 +47,13 @@ def samples_of(duration_s: float, rate: float) -> int:
 def optim_for_ilc(cfg: Config, a_max: float) -> Any:
     """conf/optim with this a_max and the input's acceleration limited to the ILC's a_max (3.12e)."""
     return dataclasses.replace(
-        cfg.optim, a_max_m_s2=a_max, input_limit_margin=cfg.ilc.limits.a_max / cfg.plant.limits.a_abs_max_m_s2
+        cfg.optim, a_max_m_s2=a_max, input_limit_margin=cfg.ilc.settings.a_max_m_s2 / cfg.plant.limits.a_abs_max_m_s2
     )
 
 
 def stage1_at(cfg: Config, contour: Any, lti: LTIModel, a_max: float) -> Stage1Result:
     oc = optim_for_ilc(cfg, a_max)
-    return solve_stage1(stage1_problem(contour, lti, oc, cfg.plant), {"ipopt.max_iter": oc.stage1.max_iter})
+    return solve_stage1(stage1_problem(contour, lti, oc, cfg.plant))
 
 
 def search_a_max(
@@ -122,7 +122,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     continue
                 name = init.removeprefix("stage2_")
                 models = load_ann_pair(ctx.inp(ic.inits.stage2[name]), rate)
-                res2 = solve_stage2(stage2_problem(xi_bar, r1, models, oc, cfg.plant), stage2_settings(oc))
+                res2 = solve_stage2(stage2_problem(xi_bar, r1, models, oc, cfg.plant), oc.stage2)
                 arrays[f"{dname}/{init}/u0"] = res2.r_m
                 info["inits"][init] = {"status": [a.status for a in res2.axes], "solve_s": res2.stats["solve_s"]}
                 print(f"{dname}: stage 2 with {name}: {[a.status for a in res2.axes]}, {res2.stats['solve_s']:.1f} s")
