@@ -67,7 +67,7 @@ stages:
     meta: {timed: true}
     cmd: python stages/sysid.py profile=${profile}
     deps: [stages/sysid.py, src/ddtp/pipeline/sysid.py, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry,
-      src/ddtp/plotting/chapter2.py, src/ddtp/reports.py, "${paths.logs_dir}/gen1.parquet"]
+      src/ddtp/model/accuracy.py, src/ddtp/plotting/chapter2.py, src/ddtp/reports.py, "${paths.logs_dir}/gen1.parquet"]
     params:
       - conf/sysid/n4sid.yaml:
       - conf/plant/stage_twin.yaml: [log_rate_hz]
@@ -129,8 +129,7 @@ stages:
   # Table 2.1 and Fig. 2.6's training curve
   model_accuracy:
     cmd: python stages/model_accuracy.py profile=${profile}
-    deps: [stages/model_accuracy.py, src/ddtp/pipeline/model_accuracy.py, src/ddtp/pipeline/train.py,
-      src/ddtp/pipeline/sysid.py, src/ddtp/model, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry,
+    deps: [stages/model_accuracy.py, src/ddtp/pipeline/model_accuracy.py, src/ddtp/pipeline/train.py, src/ddtp/model, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry,
       src/ddtp/reports.py, src/ddtp/plotting/chapter2.py, "${paths.thesis_results}", "${paths.logs_dir}/gen1.parquet",
       "${paths.linear_model}", "${paths.ann_dir}/nl2_gen1", "${paths.metrics_dir}/train_nl2_gen1.json",
       "${paths.ann_dir}/nl2_gen3", "${paths.results_dir}/a_max_1.npz", "${paths.results_dir}/a_max_3.npz"]

@@ -20,7 +20,8 @@ from conftest import ROOT
 
 SRC = ROOT / "src"
 # the CLI, the config schema and loading, MLflow logging, file I/O, errors, names, the process pool
-# ddtp.bounds and ddtp.status: the settings-field helper and the solver-status enum every solver imports
+# ddtp.bounds, ddtp.status, ddtp.lazy: the settings-field helper, the solver-status enum every solver
+# imports, the packages' lazy exports
 PLUMBING = (
     "ddtp.cli",
     "ddtp.config",
@@ -31,6 +32,7 @@ PLUMBING = (
     "ddtp.parallel",
     "ddtp.bounds",
     "ddtp.status",
+    "ddtp.lazy",
 )
 
 
@@ -46,14 +48,38 @@ def _plumbing(name: str) -> bool:
     return any(name == p or name.startswith(p + ".") for p in PLUMBING)
 
 
+def _runtime_nodes(tree: ast.AST):
+    """The nodes of ``tree`` that run: ``if TYPE_CHECKING:`` blocks are for the type checker only."""
+    todo = [tree]
+    while todo:
+        node = todo.pop()
+        yield node
+        if isinstance(node, ast.If) and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING":
+            todo.extend(node.orelse)
+            continue
+        todo.extend(ast.iter_child_nodes(node))
+
+
+@cache
+def lazy_exports(package: str) -> dict[str, str]:
+    """name -> submodule of a package whose ``__init__`` exports lazily (``ddtp.lazy.exports``)."""
+    f = module_file(package)
+    if f is None or f.name != "__init__.py":
+        return {}
+    for node in ast.parse(f.read_text()).body:
+        if isinstance(node, ast.Assign) and [getattr(t, "id", None) for t in node.targets] == ["_WHERE"]:
+            return ast.literal_eval(node.value)
+    return {}
+
+
 @cache
 def direct_imports(name: str) -> frozenset[str]:
-    """The ``ddtp`` modules that module ``name`` imports, each with the packages above it (whose
-    ``__init__`` runs first)."""
+    """The ``ddtp`` modules that module ``name`` imports at run time, each with the packages above it
+    (whose ``__init__`` runs first); a name a package exports lazily counts as its submodule."""
     f = module_file(name)
     package = name if f.name == "__init__.py" else name.rpartition(".")[0]
     found = set()
-    for node in ast.walk(ast.parse(f.read_text())):
+    for node in _runtime_nodes(ast.parse(f.read_text())):
         if isinstance(node, ast.Import):
             found.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -63,6 +89,8 @@ def direct_imports(name: str) -> frozenset[str]:
                 base = ".".join(parts + ([base] if base else []))
             found.add(base)
             found.update(f"{base}.{a.name}" for a in node.names)  # `from pkg import submodule`
+            lazy = lazy_exports(base)
+            found.update(f"{base}.{lazy[a.name]}" for a in node.names if a.name in lazy)
     out = set()
     for m in found:
         parts = m.split(".")
@@ -97,6 +125,8 @@ def _inert(name: str) -> bool:
     f = module_file(name)
     if f.name != "__init__.py":
         return False
+    if lazy_exports(name):  # it only maps names to submodules, which count where they are imported
+        return True
     body = ast.parse(f.read_text()).body
     return all(
         isinstance(s, ast.Expr)

@@ -23,11 +23,16 @@ def fmt(value: Any, digits: int = 1) -> str:
     return str(value)
 
 
-def markdown_table(rows: Sequence[Mapping[str, Any]], columns: Sequence[str], digits: int = 1) -> str:
-    """A GitHub Markdown table of ``rows`` restricted to ``columns``."""
-    head = "| " + " | ".join(columns) + " |"
-    sep = "|" + "|".join("---" for _ in columns) + "|"
-    body = ["| " + " | ".join(fmt(r.get(c), digits) for c in columns) + " |" for r in rows]
+def markdown_table(
+    rows: Sequence[Mapping[str, Any]], columns: Sequence[str] | Mapping[str, str], digits: int = 1
+) -> str:
+    """A GitHub Markdown table of ``rows`` restricted to ``columns``: the keys themselves as the
+    headers, or a mapping key -> header (headers may then repeat, e.g. "σ" under two groups)."""
+    keys = list(columns)
+    heads = [columns[k] for k in keys] if isinstance(columns, Mapping) else keys
+    head = "| " + " | ".join(heads) + " |"
+    sep = "|" + "|".join("---" for _ in keys) + "|"
+    body = ["| " + " | ".join(fmt(r.get(c), digits) for c in keys) + " |" for r in rows]
     return "\n".join([head, sep, *body]) + "\n"
 
 

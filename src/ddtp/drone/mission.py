@@ -133,3 +133,58 @@ def fly(
     result.path_length_m = float(np.sum(np.linalg.norm(np.diff(result.waypoints, axis=0), axis=1)))
     result.timings_s = tic
     return result
+
+
+def cell_means(terrain: Terrain, grid: HeightGrid, sub: int = 5) -> FloatArray:
+    """The true mean height of every grid cell (``sub`` x ``sub`` points per cell): a check on a
+    flight's map, never one of its inputs."""
+    dx, dy = grid.x_m[1] - grid.x_m[0], grid.y_m[1] - grid.y_m[0]
+    off = (np.arange(sub) - (sub - 1) / 2) / sub
+    return np.mean(
+        [terrain.height_at(grid.points[:, 0] + a * dx, grid.points[:, 1] + b * dy) for a in off for b in off], axis=0
+    )
+
+
+def check_against_truth(result: MissionResult, terrain: Terrain, grid: HeightGrid, prior_sigma_m: float) -> None:
+    """``result.checks``: the rms error of the final map against the true cell means, and the share of
+    cells seen (variance below 1 % of the prior's)."""
+    if result.final_mean_m is not None:
+        err = result.final_mean_m.ravel() - cell_means(terrain, grid)
+        result.checks["cell_rms_error_m"] = float(np.sqrt(np.mean(err**2)))
+    result.checks["cells_seen"] = float(np.mean(grid.var < 0.01 * prior_sigma_m**2))
+
+
+def score(result: MissionResult, true_volume_m3: float) -> dict[str, float | int | bool]:
+    """One flight against the true volume V: the relative error of the final estimate, its sigma
+    (diagonal (4.14c) and with the GP's covariances) over mu, and whether V lies within 2 sigma."""
+    v, sd, sd_full = float(result.volume_m3[-1]), float(result.volume_sd_m3[-1]), result.volume_sd_full_m3
+    return {
+        "volume_m3": v,
+        "sigma_v_m3": sd,
+        "sigma_v_full_m3": sd_full,
+        "rel_error_pct": 100 * (v - true_volume_m3) / true_volume_m3,
+        "sigma_over_mu_pct": 100 * sd / v,
+        "sigma_full_over_mu_pct": 100 * sd_full / v,
+        "within_2sigma": bool(abs(v - true_volume_m3) <= 2 * sd),
+        "within_2sigma_full": bool(abs(v - true_volume_m3) <= 2 * sd_full),
+        "samples": int(result.samples[-1]),
+        "path_length_m": result.path_length_m,
+        "flight_s": result.flight_s,
+    }
+
+
+def summarise(scores: list[dict]) -> dict[str, float]:
+    """Over several flights' :func:`score` records: the mean and spread of the error and of sigma
+    over mu, and the share of flights whose 2-sigma band holds V (its coverage)."""
+    err = np.array([s["rel_error_pct"] for s in scores])
+    som = np.array([s["sigma_over_mu_pct"] for s in scores])
+    return {
+        "rel_error_pct_mean": float(err.mean()),
+        "rel_error_pct_sd": float(err.std()),
+        "abs_rel_error_pct_mean": float(np.abs(err).mean()),
+        "abs_rel_error_pct_max": float(np.abs(err).max()),
+        "sigma_over_mu_pct_mean": float(som.mean()),
+        "sigma_over_mu_pct_sd": float(som.std()),
+        "coverage_2sigma": float(np.mean([s["within_2sigma"] for s in scores])),
+        "coverage_2sigma_full": float(np.mean([s["within_2sigma_full"] for s in scores])),
+    }

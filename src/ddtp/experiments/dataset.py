@@ -111,6 +111,22 @@ class TrajectorySet:
     def concat(self, other: TrajectorySet) -> TrajectorySet:
         return TrajectorySet(self.trajectories + other.trajectories)
 
+    def first_samples(self, max_samples: int) -> TrajectorySet:
+        """Whole trajectories, in order, until ``max_samples`` samples are reached (the last one
+        taken may pass it)."""
+        out, total = [], 0
+        for t in self.trajectories:
+            if total >= max_samples:
+                break
+            out.append(t)
+            total += len(t.r)
+        return TrajectorySet(out)
+
+    def offset_free(self) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        """(r - r_0, gamma - r_0) per trajectory: each relative to its first input, where the stage
+        rests (the data an offset-free model such as (2.3) is identified on)."""
+        return [(t.r - t.r[0], t.gamma - t.r[0]) for t in self.trajectories]  # type: ignore[operator]
+
     # ----------------------------------------------------------------------------------------
     def to_frame(self) -> pd.DataFrame:
         frames = []

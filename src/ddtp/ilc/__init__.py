@@ -8,8 +8,7 @@ The names below load on first use (PEP 562), so ``ddtp.ilc.settings`` imports wi
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from ddtp.lazy import exports
 
 _WHERE = {
     "ModelProcess": "campaign",
@@ -29,10 +28,4 @@ _WHERE = {
     "ILCSettings": "settings",
 }
 
-__all__ = sorted(_WHERE)
-
-
-def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)
+__getattr__, __all__ = exports(__name__, _WHERE)

@@ -1,5 +1,19 @@
-"""The per-axis causal ANN (2.4) and its training."""
+"""The per-axis causal ANN (2.4), its training, and the models' prediction error (Table 2.1).
 
-from ddtp.model.ann import AxisANN, CausalMLP, ModelSpec, Scaling, count_weights, select_device
+The names below load on first use (PEP 562), so ``ddtp.model.accuracy`` imports without torch.
+"""
 
-__all__ = ["AxisANN", "CausalMLP", "ModelSpec", "Scaling", "count_weights", "select_device"]
+from __future__ import annotations
+
+from ddtp.lazy import exports
+
+_WHERE = {
+    "AxisANN": "ann",
+    "CausalMLP": "ann",
+    "ModelSpec": "ann",
+    "Scaling": "ann",
+    "count_weights": "ann",
+    "select_device": "ann",
+}
+
+__getattr__, __all__ = exports(__name__, _WHERE)

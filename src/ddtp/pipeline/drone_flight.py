@@ -21,7 +21,7 @@ from ddtp.cli import StageContext, config_keys
 from ddtp.config.schema import Config, DroneConfig
 from ddtp.drone.flight import FlightTwin, segment_duration
 from ddtp.drone.gp import SparseGP
-from ddtp.drone.mission import MissionResult, fly
+from ddtp.drone.mission import MissionResult, check_against_truth, fly, score, summarise
 from ddtp.drone.planning import FreeSpace, Greedy, RecedingHorizon, ScanPredictor, SquareWave
 from ddtp.drone.terrain import Terrain
 from ddtp.errors import ConfigError
@@ -74,15 +74,6 @@ def _planner(dc: DroneConfig, name: str, grid: Any, free: FreeSpace, sigma_t: fl
     return RecedingHorizon(pred, sw.step_m, rh.headings, rh.horizon or 1, rh.beam or 1)
 
 
-def cell_means(terrain: Terrain, grid: Any, sub: int = 5) -> np.ndarray:
-    """The true mean height of every grid cell (sub x sub points per cell): a check, never an input."""
-    dx, dy = grid.x_m[1] - grid.x_m[0], grid.y_m[1] - grid.y_m[0]
-    off = (np.arange(sub) - (sub - 1) / 2) / sub
-    return np.mean(
-        [terrain.height_at(grid.points[:, 0] + a * dx, grid.points[:, 1] + b * dy) for a in off for b in off], axis=0
-    )
-
-
 def one_flight(
     dc: DroneConfig,
     name: str,
@@ -116,9 +107,7 @@ def one_flight(
     )
     res.timings_s["wall"] = time.perf_counter() - t0
     res.timings_s["fused"] = float(grid.fused)
-    err = res.final_mean_m.ravel() - cell_means(terrain, grid)
-    res.checks["cell_rms_error_m"] = float(np.sqrt(np.mean(err**2)))
-    res.checks["cells_seen"] = float(np.mean(grid.var < 0.01 * dc.map.prior_sigma_m**2))
+    check_against_truth(res, terrain, grid, dc.map.prior_sigma_m)
     return res
 
 
@@ -155,24 +144,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     per_seed = []
     with stage_run(cfg, ctx, {"planner": name}) as log:
         for seed, r in zip(dc.seeds, results):
-            v, sd = float(r.volume_m3[-1]), float(r.volume_sd_m3[-1])
-            rec = {
-                "seed": seed,
-                "volume_m3": v,
-                "sigma_v_m3": sd,
-                "sigma_v_full_m3": r.volume_sd_full_m3,
-                "rel_error_pct": 100 * (v - v_true) / v_true,
-                "sigma_over_mu_pct": 100 * sd / v,
-                "sigma_full_over_mu_pct": 100 * r.volume_sd_full_m3 / v,
-                "within_2sigma": bool(abs(v - v_true) <= 2 * sd),
-                "within_2sigma_full": bool(abs(v - v_true) <= 2 * r.volume_sd_full_m3),
-                "samples": int(r.samples[-1]),
-                "path_length_m": r.path_length_m,
-                "flight_s": r.flight_s,
-                "cell_rms_error_m": r.checks["cell_rms_error_m"],
-                "cells_seen": r.checks["cells_seen"],
-                "timings_s": r.timings_s,
-            }
+            rec = {"seed": seed, **score(r, v_true), **r.checks, "timings_s": r.timings_s}
             per_seed.append(rec)
             for key, val in (
                 ("waypoints", r.waypoints),
@@ -189,12 +161,10 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     child.metrics({"volume_m3": float(vk), "sigma_v_m3": float(sk)}, step=k)
                 child.metrics({"rel_error_pct": rec["rel_error_pct"], "sigma_over_mu_pct": rec["sigma_over_mu_pct"]})
             print(
-                f"{name} seed {seed}: V = {v:.2f} m^3 (true {v_true:.2f}), error {rec['rel_error_pct']:+.2f} %, "
+                f"{name} seed {seed}: V = {rec['volume_m3']:.2f} m^3 (true {v_true:.2f}), error {rec['rel_error_pct']:+.2f} %, "
                 f"sigma/mu {rec['sigma_over_mu_pct']:.3f} % (with covariances {rec['sigma_full_over_mu_pct']:.3f} %), "
                 f"{rec['samples']} returns, {r.flight_s:.0f} s flown, {r.timings_s['wall']:.1f} s wall"
             )
-        err = np.array([p["rel_error_pct"] for p in per_seed])
-        som = np.array([p["sigma_over_mu_pct"] for p in per_seed])
         fuse_s = sum(p["timings_s"]["fuse"] for p in per_seed)
         metrics = {
             "planner": name,
@@ -202,14 +172,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             "seeds": list(dc.seeds),
             "steps": dc.budget.steps,
             "step_m": square_wave(dc).step_m,
-            "rel_error_pct_mean": float(err.mean()),
-            "rel_error_pct_sd": float(err.std()),
-            "abs_rel_error_pct_mean": float(np.abs(err).mean()),
-            "abs_rel_error_pct_max": float(np.abs(err).max()),
-            "sigma_over_mu_pct_mean": float(som.mean()),
-            "sigma_over_mu_pct_sd": float(som.std()),
-            "coverage_2sigma": float(np.mean([p["within_2sigma"] for p in per_seed])),
-            "coverage_2sigma_full": float(np.mean([p["within_2sigma_full"] for p in per_seed])),
+            **summarise(per_seed),
             "fusion_measurements_per_s": float(sum(p["timings_s"]["fused"] for p in per_seed) / fuse_s)
             if fuse_s
             else None,

@@ -25,31 +25,15 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.experiments.dataset import Trajectory, TrajectorySet
 from ddtp.io import atomic_path, read_json, write_json, write_text
+from ddtp.model.accuracy import ann_errors, error_stats, linear_errors
 from ddtp.model.ann import AxisANN
-from ddtp.pipeline.sysid import take_points
 from ddtp.pipeline.train import AXES, checkpoint_dir
 from ddtp.plotting.chapter2 import fig_training_curves
-from ddtp.reports import fmt, load_thesis_results
+from ddtp.reports import load_thesis_results, markdown_table
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
 TABLE = "table_2_1"
-
-
-def linear_errors(model: LTIModel, logs: TrajectorySet, dt: float) -> np.ndarray:
-    return np.concatenate([t.gamma - model.predict(t.r, dt) for t in logs])  # type: ignore[operator]
-
-
-def ann_errors(models: dict[str, AxisANN], logs: TrajectorySet) -> np.ndarray:
-    cols = []
-    for k, ax in enumerate(AXES):
-        pred = models[ax].predict([t.r[:, k] for t in logs])
-        cols.append(np.concatenate([t.gamma[:, k] - p for t, p in zip(logs, pred)]))  # type: ignore[index]
-    return np.stack(cols, axis=1)
-
-
-def stats(err: np.ndarray) -> dict[str, list[float]]:
-    return {"mu_um": [float(v * 1e6) for v in err.mean(axis=0)], "sigma_um": [float(v * 1e6) for v in err.std(axis=0)]}
 
 
 LETTERS = ("letter_u", "letter_r", "letter_c", "letter_h")
@@ -70,8 +54,8 @@ def letters_after_optimisation(
     folder = ctx.inp(cfg.optim.results.ann)
     ann = {ax: AxisANN.load(folder / f"{ax}.pt", expect={**expect, "axis": ax}) for ax in AXES}
     return {
-        "linear": stats(linear_errors(linear, logs, 1.0 / cfg.plant.input_rate_hz)),
-        "nonlinear": stats(ann_errors(ann, logs)),
+        "linear": error_stats(linear_errors(linear, logs, 1.0 / cfg.plant.input_rate_hz)),
+        "nonlinear": error_stats(ann_errors(ann, logs)),
     }
 
 
@@ -111,13 +95,17 @@ def thesis_ratio(thesis: dict[str, Any]) -> list[float]:
     return [ref[("linear", ax)] / ref[("nonlinear", ax)] for ax in AXES]
 
 
+# Table 2.1's columns: the row key -> its header (the thesis's values beside ours)
+COLUMNS = dict(model="model", axis="axis", train_mu="train μ", train_sigma="train σ", val_mu="validation μ")
+COLUMNS |= dict(val_sigma="validation σ", thesis_train_val_mu="thesis μ", thesis_train_val_sigma="thesis σ")
+for _a in (1, 3):
+    COLUMNS |= {f"amax{_a}_mu": f"a_max {_a}: μ", f"amax{_a}_sigma": "σ"}
+    COLUMNS |= {f"thesis_amax{_a}_mu": "thesis μ", f"thesis_amax{_a}_sigma": "σ"}
+
+
 def markdown(
     rows: list[dict[str, Any]], ratio: list[float], cfg: Config, counts: dict[str, int], ref_ratio: list[float]
 ) -> str:
-    head = (
-        "| model | axis | train μ | train σ | validation μ | validation σ | thesis μ | thesis σ "
-        "| a_max 1: μ | σ | thesis μ | σ | a_max 3: μ | σ | thesis μ | σ |"
-    )
     lines = [
         "# Table 2.1: prediction error of the linear and non-linear models [µm]",
         "",
@@ -129,31 +117,7 @@ def markdown(
         f"that a_max (their optimised inputs and twin outputs, `ch2_results`), the ANN being `{cfg.optim.results.ann}`,",
         "the one that optimised them.",
         "",
-        head,
-        "|" + "---|" * 16,
-    ]
-    for r in rows:
-        cells = [r["model"], r["axis"]] + [
-            fmt(r[c], 1)
-            for c in (
-                "train_mu",
-                "train_sigma",
-                "val_mu",
-                "val_sigma",
-                "thesis_train_val_mu",
-                "thesis_train_val_sigma",
-                "amax1_mu",
-                "amax1_sigma",
-                "thesis_amax1_mu",
-                "thesis_amax1_sigma",
-                "amax3_mu",
-                "amax3_sigma",
-                "thesis_amax3_mu",
-                "thesis_amax3_sigma",
-            )
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
-    lines += [
+        markdown_table(rows, COLUMNS, digits=1).rstrip("\n"),
         "",
         f"Validation data: {counts['val_trajectories']} trajectories, {counts['val_samples']} samples; ANN training data:",
         f"{counts['train_trajectories']} trajectories; linear model: {counts['linear_train_trajectories']} random trajectories.",
@@ -177,13 +141,13 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     training = read_json(ctx.inp(cfg.paths.metrics_dir) / f"train_{name}.json")
     dt = 1.0 / cfg.plant.log_rate_hz
     train, val = logs.select(split="train"), logs.select(split="validation")
-    lin_train = take_points(train.select(source="random"), cfg.sysid.max_points)  # what sysid fitted on
+    lin_train = train.select(source="random").first_samples(cfg.sysid.max_points)  # what sysid fitted on
     ours = {
         "linear": {
-            "train": stats(linear_errors(linear, lin_train, dt)),
-            "validation": stats(linear_errors(linear, val, dt)),
+            "train": error_stats(linear_errors(linear, lin_train, dt)),
+            "validation": error_stats(linear_errors(linear, val, dt)),
         },
-        "nonlinear": {"train": stats(ann_errors(ann, train)), "validation": stats(ann_errors(ann, val))},
+        "nonlinear": {"train": error_stats(ann_errors(ann, train)), "validation": error_stats(ann_errors(ann, val))},
     }
     for a in cfg.optim.results.table_a_max:
         if float(a) in (1.0, 3.0):

@@ -19,41 +19,13 @@ from ddtp.config.schema import Config
 from ddtp.errors import DataError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.io import write_json, write_text
+from ddtp.model.accuracy import fit_percent, linear_errors
 from ddtp.plotting.chapter2 import fig_singular_values
 from ddtp.reports import markdown_table
 from ddtp.sysid import N4SID, LTIModel
 from ddtp.tracking import stage_run
 
 FIGURE = "sysid_singular_values.png"
-
-
-def offset_free(logs: TrajectorySet) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(r - r_0, gamma - r_0) per trajectory."""
-    return [(t.r - t.r[0], t.gamma - t.r[0]) for t in logs]  # type: ignore[operator]
-
-
-def take_points(logs: TrajectorySet, max_points: int) -> TrajectorySet:
-    """Whole trajectories, in order, until ``max_points`` samples are reached."""
-    out, total = [], 0
-    for t in logs:
-        if total >= max_points:
-            break
-        out.append(t)
-        total += len(t.r)
-    return TrajectorySet(out)
-
-
-def fit_errors(model: LTIModel, logs: TrajectorySet, dt: float) -> np.ndarray:
-    """gamma - gamma_hat over all samples, (N, 2), metres."""
-    return np.concatenate([t.gamma - model.predict(t.r, dt) for t in logs])  # type: ignore[operator]
-
-
-def fit_percent(err: np.ndarray, logs: TrajectorySet) -> list[float]:
-    """MATLAB-style fit 100 (1 - ||e|| / ||gamma - mean||) per axis, offset-free data."""
-    g = np.concatenate([t.gamma - t.r[0] for t in logs])  # type: ignore[operator]
-    return [
-        float(100.0 * (1.0 - np.linalg.norm(err[:, k]) / np.linalg.norm(g[:, k] - g[:, k].mean()))) for k in range(2)
-    ]
 
 
 def report(metrics: dict[str, Any], singular_values: np.ndarray, cfg: Config) -> str:
@@ -104,13 +76,13 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     train, val = logs.select(split="train"), logs.select(split="validation")
     if len(train) == 0 or len(val) == 0:
         raise DataError(path, "needs random trajectories in both the train and validation splits")
-    train = take_points(train, cfg.sysid.max_points)
+    train = train.first_samples(cfg.sysid.max_points)
     dt = 1.0 / cfg.plant.log_rate_hz
     t0 = time.perf_counter()
-    est = N4SID(cfg.sysid.order, cfg.sysid.block_rows, cfg.sysid.focus, dt).fit(offset_free(train))
+    est = N4SID(cfg.sysid.order, cfg.sysid.block_rows, cfg.sysid.focus, dt).fit(train.offset_free())
     fit_s = time.perf_counter() - t0
-    err_tr = fit_errors(LTIModel.from_discrete(est.model_), train, dt)
-    err_va = fit_errors(LTIModel.from_discrete(est.model_), val, dt)
+    err_tr = linear_errors(LTIModel.from_discrete(est.model_), train, dt)
+    err_va = linear_errors(LTIModel.from_discrete(est.model_), val, dt)
     info = {
         "method": f"N4SID (MOESP weighting, focus={cfg.sysid.focus}), block rows {cfg.sysid.block_rows}",
         "sample_rate_hz": cfg.plant.log_rate_hz,
