@@ -260,3 +260,51 @@ def test_svg_subpaths_and_several_paths(tmp_path):
     assert b.name == "b" and b.bounds[1] == pytest.approx(0.020)
     with pytest.raises(DataError, match="expected a number"):
         read_contour(_write(tmp_path, "bad.svg", _svg('<path d="M0 0 L 10"/>')))
+
+
+def test_svg_circle_in_a_rotated_group_of_an_mm_document(tmp_path):
+    # 50 mm over a 100-unit viewBox: one user unit is 0.5 mm; the circle's centre turns with the group
+    body = '<g transform="rotate(30)"><circle id="disc" cx="40" cy="20" r="10"/></g>'
+    tol = 1e-6
+    c = read_contour(
+        _write(tmp_path, "disc.svg", _svg(body, 'width="50mm" height="50mm" viewBox="0 0 100 100"')),
+        curve_tolerance_m=tol,
+    )
+    assert c.closed and c.name == "disc"
+    a = np.radians(30.0)
+    centre = 0.5e-3 * np.array([40 * np.cos(a) - 20 * np.sin(a), -(40 * np.sin(a) + 20 * np.cos(a))])
+    r = 5e-3
+    np.testing.assert_allclose(np.hypot(*(c.vertices - centre).T), r, rtol=0, atol=1e-15)
+    n = len(c.vertices)  # four quarter arcs, equally split: a regular n-gon inscribed in the circle
+    assert n % 4 == 0 and r * (1 - np.cos(np.pi / n)) <= tol
+    assert abs(c.signed_area()) == pytest.approx(n / 2 * r**2 * np.sin(2 * np.pi / n), rel=1e-12)
+    assert c.length == pytest.approx(2 * n * r * np.sin(np.pi / n), rel=1e-12)
+    validate_contour(c, declared_closed=True)
+
+
+def test_svg_rounded_rect_rotated_ellipse_polygon_and_polyline(tmp_path):
+    body = (
+        '<rect id="plate" x="0" y="0" width="40" height="20" rx="5"/>'
+        '<ellipse id="lens" cx="60" cy="30" rx="12" ry="4" transform="rotate(25 60 30)"/>'
+        '<polygon id="tri" points="0,0 30,0 0,20"/><polyline id="hook" points="0,0 10,0 10,5"/>'
+    )
+    path = _write(tmp_path, "shapes.svg", _svg(body))  # user unit = 1 mm
+    with pytest.raises(DataError, match=r"holds 4 <ellipse>/<polygon>/<polyline>/<rect> elements with an outline"):
+        read_contour(path)
+    tol = 1e-6
+    plate = read_contour(path, name="plate", curve_tolerance_m=tol)
+    exact = (40 * 20 - (4 - np.pi) * 5**2) * 1e-6  # corners of radius 5 mm cut off
+    arcs = 2 * np.pi * 5e-3  # the polygon is inscribed: it loses at most tol times the arc length
+    assert plate.closed and exact - arcs * tol <= abs(plate.signed_area()) <= exact
+    assert plate.bounds == pytest.approx((0.0, 0.040, -0.020, 0.0), abs=1e-15)
+    lens = read_contour(path, name="lens", curve_tolerance_m=tol)
+    b = np.radians(-25.0)  # y flipped: the rotation turns the other way
+    d = lens.vertices - [0.060, -0.030]
+    u, w = d @ [np.cos(b), np.sin(b)], d @ [-np.sin(b), np.cos(b)]
+    np.testing.assert_allclose((u / 0.012) ** 2 + (w / 0.004) ** 2, 1.0, rtol=0, atol=1e-12)
+    exact = np.pi * 12e-3 * 4e-3
+    assert exact - lens.length * tol <= abs(lens.signed_area()) <= exact
+    tri = read_contour(path, name="tri")
+    assert tri.closed and abs(tri.signed_area()) == pytest.approx(0.5 * 30e-3 * 20e-3, rel=1e-12)
+    hook = read_contour(path, name="hook")
+    assert not hook.closed and hook.length == pytest.approx(15e-3, rel=1e-12)
