@@ -70,6 +70,7 @@ def stage1_problem(a_max=1.0, tol=20e-6, n=40, penalty=None):
         tol,
         WORKSPACE,
         initial_duration_s=1.0,
+        settle_s=0.25,
         smoothness_weight=0.0,
         settings=Stage1Settings(tolerance_penalty=penalty),
     )

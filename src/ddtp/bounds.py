@@ -12,8 +12,10 @@ declared here is what :func:`ddtp.config.load.validate` checks a YAML value agai
 
 from __future__ import annotations
 
-from dataclasses import field
+from dataclasses import MISSING, field
 from typing import Any
+
+__all__ = ["MISSING", "bounded"]  # MISSING: a required field (no default) that still has a range
 
 
 def bounded(default: Any, **bounds: Any) -> Any:

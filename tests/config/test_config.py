@@ -44,7 +44,6 @@ def test_bad_config_values_are_refused_with_the_key(override, key):
 
 
 def test_a_value_the_yaml_leaves_to_the_library_default_is_one_place_and_overridable():
-    import dataclasses
 
     from ddtp.drone.lidar import Lidar
     from ddtp.ilc.settings import ILCSettings
@@ -62,7 +61,7 @@ def test_a_value_the_yaml_leaves_to_the_library_default_is_one_place_and_overrid
         cfg.plant.workspace.y_min_m,
         cfg.plant.workspace.y_max_m,
     ]
-    assert dataclasses.replace(s, rate_hz=ILCSettings.rate_hz, workspace_m=ILCSettings.workspace_m) == ILCSettings()
+    assert s == ILCSettings(rate_hz=s.rate_hz, workspace_m=s.workspace_m)
     # and an override reaches it without a "+", as for a key the YAML writes
     assert smoke_config("drone.lidar.step_m=0.2").drone.lidar.step_m == 0.2
     assert smoke_config("ilc.settings.c=0.3").ilc.settings.c == 0.3

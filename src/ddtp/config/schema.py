@@ -379,7 +379,7 @@ class IlcCampaignConfig:
 class IlcConfig:
     shape: str = _f()
     durations_s: dict[str, float] = _f()
-    settings: ILCSettings = field(default_factory=ILCSettings)
+    settings: ILCSettings = MISSING  # no default: the machine's rate and workspace come from conf/ilc (the plant)
     processes: dict[str, IlcProcessConfig] = _f()
     gradients: dict[str, IlcGradientConfig] = _f()
     inits: IlcInitsConfig = field(default_factory=IlcInitsConfig)

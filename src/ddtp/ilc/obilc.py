@@ -122,10 +122,10 @@ class OBILC:
         self,
         target: FloatArray,
         model: GradientModel,
-        settings: ILCSettings | None = None,
+        settings: ILCSettings,
         u0: FloatArray | None = None,
     ) -> None:
-        s = settings or ILCSettings()
+        s = settings
         self.settings = s
         self.target = self._check_target(np.asarray(target, dtype=float), s)
         n = len(self.target)
@@ -354,9 +354,7 @@ class OBILC:
         }
 
 
-def init(
-    target: FloatArray, model: GradientModel, settings: ILCSettings | None = None, u0: FloatArray | None = None
-) -> OBILC:
+def init(target: FloatArray, model: GradientModel, settings: ILCSettings, u0: FloatArray | None = None) -> OBILC:
     """Start an OB-ILC run: the policy whose :attr:`OBILC.input` is the first trial's input
     (``u0``, or the target itself, the non-optimised input)."""
     return OBILC(target, model, settings, u0)

@@ -1,18 +1,18 @@
 """The settings of Algorithm 1: weights, limits and solver settings of (3.10)-(3.12), SI units.
 
 :class:`ILCSettings` is also the schema of ``conf/ilc``'s ``settings`` (:mod:`ddtp.config.schema`):
-each default is written here, once; the YAML names only what it takes from elsewhere (the plant's
-input rate and workspace).  This module imports nothing heavy, so the config loads without OSQP.
+each default is written here, once.  The machine's own values, its input rate and workspace, have
+no default: the YAML takes them from the plant, a library user from the machine at hand.  This module imports nothing heavy, so the config loads without OSQP.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ddtp.bounds import bounded
+from ddtp.bounds import MISSING, bounded
 
 
-@dataclass
+@dataclass(kw_only=True)
 class ILCSettings:
     """Weights, limits and solver settings of (3.10)-(3.12), SI units.
 
@@ -45,7 +45,7 @@ class ILCSettings:
         2 um noise) and iteration limit.
     """
 
-    rate_hz: float = bounded(400.0, gt=0.0)
+    rate_hz: float = bounded(MISSING, gt=0.0)
     q_a: float = bounded(1.0e6, gt=0.0)
     r_a: float = bounded(1.0e-2, ge=0.0)
     regularise_per_sample: bool = True
@@ -54,7 +54,7 @@ class ILCSettings:
     j_max_m_s3: float = bounded(500.0, gt=0.0)
     boundary_a_max_m_s2: float = bounded(38.8, gt=0.0)
     rest_padding: int = bounded(3, ge=1)
-    workspace_m: tuple[float, float, float, float] = (-0.2, 0.2, -0.2, 0.2)
+    workspace_m: tuple[float, float, float, float]
     eta0: float = bounded(1.0, gt=0.0, le=1.0)
     c: float = bounded(0.5, ge=0.0)
     step_tolerance_um: float = bounded(0.05, ge=0.0)

@@ -90,9 +90,9 @@ class Stage1Problem:
     tolerance_m: float
     workspace_m: tuple[float, float, float, float]
     initial_duration_s: float
+    settle_s: float
     smoothness_weight: float | None = None
     input_a_max_m_s2: float | None = None
-    settle_s: float = 0.25
     settings: Stage1Settings = field(default_factory=Stage1Settings)
 
 
