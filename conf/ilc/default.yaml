@@ -14,11 +14,13 @@ processes:                    # the true process a campaign runs its trials on
     seed: 11
   twin:                       # its experiments: the stage twin (its own repeatability noise)
     seed: 12
-gradients:                    # the gradient models F (3.9a) the campaigns name
-  lm: {kind: linear, model: "${paths.linear_model}", rtol: 1.0e-3}   # Markov parameters below 0.1 % of the largest dropped (sparser QPs)
-  nl1: {kind: ann, model: "${paths.ann_nl1}"}
-  nl2: {kind: ann, model: "${paths.ann_nl2}"}
-  nl1_smooth: {kind: ann_smooth, model: "${paths.ann_nl1}", sigma_um: 20.0, samples: 8, seed: 3}   # beyond the thesis
+gradients:                    # the gradient models F (3.9a) the campaigns name: ddtp.ilc.gradients, built by
+                              # hydra.utils.instantiate at the machine's input rate (path: relative to the project)
+  lm: {_target_: ddtp.ilc.gradients.LiftedLinearGradient.load, path: "${paths.linear_model}", rtol: 1.0e-3, name: LM}   # Markov parameters below 0.1 % of the largest dropped (sparser QPs)
+  nl1: {_target_: ddtp.ilc.gradients.ANNGradient.load, path: "${paths.ann_nl1}", name: NL1}
+  nl2: {_target_: ddtp.ilc.gradients.ANNGradient.load, path: "${paths.ann_nl2}", name: NL2}
+  nl1_smooth: {_target_: ddtp.ilc.gradients.SmoothedANNGradient.load, path: "${paths.ann_nl1}", sigma_m: 2.0e-5, samples: 8,
+               seed: 3, name: NL1-smooth}   # beyond the thesis
 inits:                        # the initial inputs (ilc_inits): stage 1 at the a_max whose T is the duration
   a_max_bracket: [0.05, 3.0]  # bisection range (log scale) for stage 1's time-optimal T
   search_iterations: 10

@@ -128,8 +128,8 @@ def _check_ilc(cfg: Config) -> None:
     if not nl2.model or nl2.disturbance_um is None or nl2.disturbance_um < 0:
         raise ConfigError("ilc.processes.nl2", "needs model (the true network) and disturbance_um >= 0")
     for name, g in c.gradients.items():
-        if g.kind == "ann_smooth" and not (g.sigma_um and g.sigma_um > 0 and g.samples and g.samples >= 1):
-            raise ConfigError(f"ilc.gradients.{name}", "kind ann_smooth needs sigma_um > 0 and samples >= 1")
+        if not isinstance(g, dict) or "_target_" not in g or "path" not in g:
+            raise ConfigError(f"ilc.gradients.{name}", "needs _target_ (a ddtp.ilc.gradients loader) and path")
     for name, t in c.durations_s.items():
         if not t > 0:
             raise ConfigError(f"ilc.durations_s.{name}", f"must be > 0, got {t}")

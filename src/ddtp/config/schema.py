@@ -328,16 +328,6 @@ class BenchmarksConfig:
 
 # ----------------------------------------------------------------------------------- ilc ----
 @dataclass
-class IlcGradientConfig:
-    kind: str = _f(choices=("linear", "ann", "ann_smooth"))
-    model: str = _f()
-    rtol: float | None = None
-    sigma_um: float | None = None
-    samples: int | None = None
-    seed: int | None = None
-
-
-@dataclass
 class IlcProcessConfig:
     seed: int = _f(ge=0)
     model: str | None = None
@@ -381,7 +371,7 @@ class IlcConfig:
     durations_s: dict[str, float] = _f()
     settings: ILCSettings = MISSING  # no default: the machine's rate and workspace come from conf/ilc (the plant)
     processes: dict[str, IlcProcessConfig] = _f()
-    gradients: dict[str, IlcGradientConfig] = _f()
+    gradients: dict[str, Any] = _f()  # name -> {_target_: a ddtp.ilc.gradients loader, path, its arguments}
     inits: IlcInitsConfig = field(default_factory=IlcInitsConfig)
     table_3_1: IlcTableConfig = field(default_factory=IlcTableConfig)
     staircase: IlcStaircaseConfig = field(default_factory=IlcStaircaseConfig)

@@ -25,14 +25,15 @@ Second derivatives are zero for every model here (H = 0 in (3.9b), as in the the
 
 from __future__ import annotations
 
-from typing import Protocol
+from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from ddtp.errors import ArgumentError
-from ddtp.model.ann import AxisANN
+from ddtp.model.ann import AxisANN, load_pair
 from ddtp.model.sensitivity import output_and_jacobian, window_index
 from ddtp.sysid import LTIModel
 
@@ -71,6 +72,11 @@ class LiftedLinearGradient:
     def __init__(self, lti: LTIModel, rate_hz: float, rtol: float = 1e-6, name: str = "LM") -> None:
         self.name, self.rate_hz, self.lti, self.rtol = name, float(rate_hz), lti, rtol
         self._cache: dict[int, sp.csc_matrix] = {}
+
+    @classmethod
+    def load(cls, path: str | Path, rate_hz: float, **kw: Any) -> LiftedLinearGradient:
+        """LM from a saved linear model (``LTIModel.save``)."""
+        return cls(LTIModel.load(path), rate_hz, **kw)
 
     def matrix(self, n: int) -> sp.csc_matrix:
         """The lifted matrix G (2n x 2n) with y = y_rest + G (u - u(0)) for a stage at rest at u(0)."""
@@ -143,6 +149,12 @@ class ANNGradient:
         self.rate_hz = float(rates.pop())
         self.name = name or models[0].spec.name.upper()
         self._pattern: dict[int, tuple[sp.csc_matrix, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]] = {}
+
+    @classmethod
+    def load(cls, path: str | Path, rate_hz: float, **kw: Any) -> ANNGradient:
+        """From a checkpoint folder of the x and y networks (``ddtp.model.ann.load_pair``), checked
+        against the trajectory's rate; ``kw`` as the constructor's."""
+        return cls(load_pair(path, rate_hz=float(rate_hz)), **kw)
 
     def pattern(self, n: int) -> tuple[sp.csc_matrix, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
         """The fixed structural pattern for N = n: (matrix, block, row, col) of its stored entries."""

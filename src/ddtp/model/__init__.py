@@ -14,6 +14,7 @@ _WHERE = {
     "Scaling": "ann",
     "count_weights": "ann",
     "select_device": "ann",
+    "load_pair": "ann",
 }
 
 __getattr__, __all__ = exports(__name__, _WHERE)

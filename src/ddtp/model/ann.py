@@ -160,6 +160,22 @@ class AxisANN:
         return model.to(torch.device(device))
 
 
+def load_pair(folder: str | Path, device: str = "cpu", **expect: Any) -> tuple[AxisANN, AxisANN]:
+    """The x and y networks of a checkpoint folder (``x.pt``, ``y.pt``, as the train stage writes
+    them), each checked for its axis and the spec fields in ``expect`` (e.g. ``rate_hz=400.0``,
+    ``history=200``), and the two for the same history and rate."""
+    folder = Path(folder)
+    pair = tuple(AxisANN.load(folder / f"{ax}.pt", {**expect, "axis": ax}, device) for ax in ("x", "y"))
+    x, y = pair
+    if (x.spec.history, x.spec.rate_hz) != (y.spec.history, y.spec.rate_hz):
+        raise ModelFileError(
+            folder,
+            f"the x and y networks differ: history {x.spec.history} vs {y.spec.history}, "
+            f"rate {x.spec.rate_hz} vs {y.spec.rate_hz} Hz",
+        )
+    return pair  # type: ignore[return-value]
+
+
 def build_windows(
     inputs: Sequence[NDArray[np.float64]],
     outputs: Sequence[NDArray[np.float64]] | None,

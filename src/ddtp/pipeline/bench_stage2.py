@@ -29,7 +29,7 @@ from ddtp.config.schema import Config
 from ddtp.errors import DataError
 from ddtp.geometry.store import load_contours
 from ddtp.io import write_json, write_text
-from ddtp.model.ann import AxisANN
+from ddtp.model.ann import load_pair
 from ddtp.optim.compare import SolverRun, compare
 from ddtp.optim.stage1 import solve_stage1, surrogate_target
 from ddtp.optim.stage2 import axis_problems, solve_axis
@@ -61,8 +61,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         raise DataError(ctx.inp(cfg.paths.geometry), f"holds no contour named {missing} (benchmarks.stage2.shapes)")
     lti = LTIModel.load(ctx.inp(cfg.paths.linear_model))
     folder = ctx.inp(oc.results.ann)
-    expect = {"history": cfg.model.history, "rate_hz": float(cfg.plant.input_rate_hz)}
-    models = (AxisANN.load(folder / "x.pt", expect), AxisANN.load(folder / "y.pt", expect))
+    models = load_pair(folder, history=cfg.model.history, rate_hz=float(cfg.plant.input_rate_hz))
     rate = float(cfg.plant.input_rate_hz)
     settings = oc.stage2
     rows: list[dict[str, Any]] = []

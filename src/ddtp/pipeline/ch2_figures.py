@@ -19,7 +19,7 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import DataError
 from ddtp.geometry.store import load_contours
-from ddtp.model.ann import AxisANN
+from ddtp.model.ann import load_pair
 from ddtp.names import CH2_GROUPS as GROUPS
 from ddtp.names import a_max_tag as tag
 from ddtp.plotting.chapter2 import fig_ann_sigma, fig_deviation_speed, fig_xy_detail
@@ -77,9 +77,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         )
         written.append("fig_2_9_airfoil.png")
     # Fig. 2.6 over the a_max sweep: the ANN's prediction sigma on the optimised inputs, on the twin
-    expect = {"history": cfg.model.history, "rate_hz": float(cfg.plant.input_rate_hz)}
     folder = ctx.inp(oc.results.ann)
-    models = [AxisANN.load(folder / f"{ax}.pt", expect={**expect, "axis": ax}) for ax in ("x", "y")]
+    models = load_pair(folder, history=cfg.model.history, rate_hz=float(cfg.plant.input_rate_hz))
     sweep = sorted(float(a) for a in oc.tradeoff.a_max)
     sigmas: dict[str, float] = {}
     curves: dict[str, list[float]] = {}

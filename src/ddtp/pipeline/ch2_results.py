@@ -36,7 +36,7 @@ from ddtp.geometry.kinematics import time_optimal_profile
 from ddtp.geometry.references import constant_speed, from_profile
 from ddtp.geometry.store import load_contours
 from ddtp.io import atomic_path, write_json
-from ddtp.model.ann import AxisANN
+from ddtp.model.ann import load_pair
 from ddtp.names import a_max_tag as tag
 from ddtp.optim.two_stage import hold, optimise_many, project_input
 from ddtp.plant import StageTwin
@@ -52,8 +52,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         raise DataError(ctx.inp(cfg.paths.geometry), f"holds no contour named {missing} (optim.results.shapes)")
     lti = LTIModel.load(ctx.inp(cfg.paths.linear_model))
     folder = ctx.inp(oc.results.ann)
-    expect = {"history": cfg.model.history, "rate_hz": float(cfg.plant.input_rate_hz)}
-    models = (AxisANN.load(folder / "x.pt", expect), AxisANN.load(folder / "y.pt", expect))
+    models = load_pair(folder, history=cfg.model.history, rate_hz=float(cfg.plant.input_rate_hz))
     twin = StageTwin(cfg.plant)
     rng = np.random.default_rng(oc.results.seed)
     rate = float(cfg.plant.input_rate_hz)

@@ -28,8 +28,9 @@ from ddtp.ilc import ModelProcess, TwinProcess
 from ddtp.ilc.campaign import ILCJob, run_jobs
 from ddtp.ilc.gradients import ANNGradient
 from ddtp.io import atomic_path, write_json
+from ddtp.model.ann import load_pair
 from ddtp.names import ilc_run_label as run_label
-from ddtp.pipeline.ilc_common import INITS_FILE, gradient_model, load_ann_pair, load_inits
+from ddtp.pipeline.ilc_common import INITS_FILE, gradient_model, load_inits
 from ddtp.plant import StageTwin
 from ddtp.tracking import stage_run
 
@@ -53,7 +54,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         make_process: Any = lambda rng: TwinProcess(twin, rng)  # noqa: E731
     else:
         assert pc.model is not None and pc.disturbance_um is not None
-        truth = ANNGradient(load_ann_pair(ctx.inp(pc.model), rate), name="NL2")
+        truth = ANNGradient(load_pair(ctx.inp(pc.model), rate_hz=rate), name="NL2")
         make_process = lambda rng: ModelProcess(truth.predict, pc.disturbance_um * 1e-6, rng)  # noqa: E731
     c_values = list(camp.c) or [ic.settings.c]
     plan = [(g, init_name, c) for g in camp.gradients for init_name in camp.inits for c in c_values]

@@ -9,37 +9,26 @@ import numpy as np
 
 from ddtp.cli import config_keys
 from ddtp.config.schema import Config
-from ddtp.errors import DataError
-from ddtp.ilc import ANNGradient, LiftedLinearGradient, SmoothedANNGradient
+from ddtp.errors import ConfigError, DataError, DdtpError
 from ddtp.ilc.gradients import GradientModel
-from ddtp.model.ann import AxisANN
-from ddtp.sysid import LTIModel
 
 INITS_FILE = "inits.npz"
 
 
-def load_ann_pair(folder: Path, rate_hz: float) -> tuple[AxisANN, AxisANN]:
-    """The x and y networks of a checkpoint folder, checked against the trajectory's rate."""
-    return (
-        AxisANN.load(folder / "x.pt", {"axis": "x", "rate_hz": rate_hz}),
-        AxisANN.load(folder / "y.pt", {"axis": "y", "rate_hz": rate_hz}),
-    )
-
-
 def gradient_model(cfg: Config, root: Path, name: str) -> GradientModel:
-    """The gradient model ``ilc.gradients.<name>``."""
-    g = cfg.ilc.gradients[name]
-    rate = float(cfg.plant.input_rate_hz)
-    label = {"lm": "LM", "nl1": "NL1", "nl2": "NL2"}.get(name, name.upper().replace("_SMOOTH", "-smooth"))
-    if g.kind == "linear":
-        return LiftedLinearGradient(LTIModel.load(root / g.model), rate, rtol=g.rtol or 1e-6, name=label)
-    models = load_ann_pair(root / g.model, rate)
+    """The gradient model ``ilc.gradients.<name>``, instantiated at the machine's input rate."""
+    from hydra.errors import InstantiationException
+    from hydra.utils import instantiate
+
+    g = dict(cfg.ilc.gradients[name])
     key = f"ilc.gradients.{name}"
-    with config_keys(models=f"{key}.model", sigma_m=f"{key}.sigma_um", samples=f"{key}.samples"):
-        if g.kind == "ann":
-            return ANNGradient(models, name=label)
-        assert g.sigma_um is not None and g.samples is not None
-        return SmoothedANNGradient(models, g.sigma_um * 1e-6, g.samples, seed=g.seed or 0, name=label)
+    with config_keys(**{k: f"{key}.{k}" for k in ("models", "sigma_m", "samples", "rtol", "rate_hz")}):
+        try:
+            return instantiate(g, path=str(root / g["path"]), rate_hz=float(cfg.plant.input_rate_hz))
+        except InstantiationException as exc:
+            if isinstance(exc.__cause__, DdtpError):
+                raise exc.__cause__ from None
+            raise ConfigError(key, str(exc).strip().splitlines()[0]) from exc
 
 
 def needed_inits(cfg: Config) -> dict[str, list[str]]:

@@ -32,10 +32,11 @@ from ddtp.errors import ConfigError, DataError
 from ddtp.geometry.references import constant_speed
 from ddtp.geometry.store import load_contours
 from ddtp.io import atomic_path, write_json
+from ddtp.model.ann import load_pair
 from ddtp.optim.stage1 import DurationUnreachable, Stage1Result, a_max_for_duration, solve_stage1, surrogate_target
 from ddtp.optim.stage2 import solve_stage2
 from ddtp.optim.two_stage import project_input, stage1_input, stage1_problem, stage2_problem
-from ddtp.pipeline.ilc_common import INITS_FILE, load_ann_pair, needed_inits
+from ddtp.pipeline.ilc_common import INITS_FILE, needed_inits
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
@@ -121,7 +122,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     arrays[f"{dname}/stage1/u0"] = r1
                     continue
                 name = init.removeprefix("stage2_")
-                models = load_ann_pair(ctx.inp(ic.inits.stage2[name]), rate)
+                models = load_pair(ctx.inp(ic.inits.stage2[name]), rate_hz=rate)
                 res2 = solve_stage2(stage2_problem(xi_bar, r1, models, oc, cfg.plant), oc.stage2)
                 arrays[f"{dname}/{init}/u0"] = res2.r_m
                 info["inits"][init] = {"status": [a.status for a in res2.axes], "solve_s": res2.stats["solve_s"]}

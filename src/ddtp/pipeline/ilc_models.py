@@ -31,11 +31,11 @@ from ddtp.errors import DataError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.ilc import LiftedLinearGradient
 from ddtp.io import atomic_path, write_json, write_text
+from ddtp.model.ann import load_pair
 from ddtp.model.sensitivity import count_steps, staircase
-from ddtp.pipeline.ilc_common import load_ann_pair
+from ddtp.pipeline.ilc_common import gradient_model
 from ddtp.plotting.chapter3 import fig_staircase
 from ddtp.reports import fmt, load_thesis_results
-from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
 TABLE = "table_3_1"
@@ -59,11 +59,11 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             f"no validation trajectory of {ic.table_3_1.logs} was designed with "
             f"accelerations up to {ic.table_3_1.max_acceleration_m_s2} m/s^2 (ilc.table_3_1)",
         )
-    lm = LiftedLinearGradient(LTIModel.load(ctx.inp(cfg.paths.linear_model)), rate)
-    nl1 = load_ann_pair(ctx.inp(ic.gradients["nl1"].model), rate)
-    nl2 = load_ann_pair(ctx.inp(ic.processes["nl2"].model or ""), rate)
-    rtol = ic.gradients["lm"].rtol or 1e-6
-    lm_ilc = LiftedLinearGradient(lm.lti, rate, rtol=rtol)
+    lm_ilc = gradient_model(cfg, ctx.root, "lm")  # the truncated one the campaigns use
+    lm = LiftedLinearGradient(lm_ilc.lti, rate)  # every Markov parameter
+    rtol = lm_ilc.rtol
+    nl1 = gradient_model(cfg, ctx.root, "nl1").models
+    nl2 = load_pair(ctx.inp(ic.processes["nl2"].model or ""), rate_hz=rate)
     errors: dict[str, list[np.ndarray]] = {"LM": [], "NL1": [], "NL2": []}
     truncated: list[np.ndarray] = []
     for t in trajs:

@@ -26,7 +26,7 @@ from ddtp.config.schema import Config
 from ddtp.experiments.dataset import Trajectory, TrajectorySet
 from ddtp.io import atomic_path, read_json, write_json, write_text
 from ddtp.model.accuracy import ann_errors, error_stats, linear_errors
-from ddtp.model.ann import AxisANN
+from ddtp.model.ann import load_pair
 from ddtp.pipeline.train import AXES, checkpoint_dir
 from ddtp.plotting.chapter2 import fig_training_curves
 from ddtp.reports import load_thesis_results, markdown_table
@@ -50,9 +50,7 @@ def letters_after_optimisation(
     logs = TrajectorySet(
         [Trajectory(npz[f"{n}/optimised/r"], {"shape": n}, npz[f"{n}/optimised/gamma"]) for n in names]
     )
-    expect = {"history": cfg.model.history, "rate_hz": float(cfg.model.rate_hz)}
-    folder = ctx.inp(cfg.optim.results.ann)
-    ann = {ax: AxisANN.load(folder / f"{ax}.pt", expect={**expect, "axis": ax}) for ax in AXES}
+    ann = load_pair(ctx.inp(cfg.optim.results.ann), history=cfg.model.history, rate_hz=float(cfg.model.rate_hz))
     return {
         "linear": error_stats(linear_errors(linear, logs, 1.0 / cfg.plant.input_rate_hz)),
         "nonlinear": error_stats(ann_errors(ann, logs)),
@@ -135,8 +133,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     path = ctx.inp(cfg.paths.logs_dir) / f"{cfg.sysid.dataset}.parquet"
     logs = TrajectorySet.read(path, require_outputs=True)
     linear = LTIModel.load(ctx.inp(cfg.paths.linear_model))
-    expect = {"history": cfg.model.history, "rate_hz": float(cfg.model.rate_hz)}
-    ann = {ax: AxisANN.load(ctx.inp(checkpoint_dir(cfg)) / f"{ax}.pt", expect={**expect, "axis": ax}) for ax in AXES}
+    ann = load_pair(ctx.inp(checkpoint_dir(cfg)), history=cfg.model.history, rate_hz=float(cfg.model.rate_hz))
     name = checkpoint_dir(cfg).rsplit("/", 1)[-1]
     training = read_json(ctx.inp(cfg.paths.metrics_dir) / f"train_{name}.json")
     dt = 1.0 / cfg.plant.log_rate_hz

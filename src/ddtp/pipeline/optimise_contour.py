@@ -34,7 +34,7 @@ from ddtp.geometry.contour import deviation_norms
 from ddtp.geometry.references import constant_speed
 from ddtp.geometry.user_contour import load_user_contour
 from ddtp.io import atomic_path, write_json
-from ddtp.model.ann import AxisANN
+from ddtp.model.ann import AxisANN, load_pair
 from ddtp.model.sensitivity import output_and_jacobian
 from ddtp.optim.two_stage import check_limits, hold, optimise, workspace_of
 from ddtp.plant import StageTwin
@@ -47,8 +47,7 @@ def load_models(cfg: Config, ctx: StageContext) -> tuple[AxisANN, AxisANN] | Non
     if not cfg.contour.ann:
         return None
     folder = ctx.inp(cfg.contour.ann)
-    expect = {"history": cfg.model.history, "rate_hz": float(cfg.plant.input_rate_hz)}
-    return (AxisANN.load(folder / "x.pt", expect), AxisANN.load(folder / "y.pt", expect))
+    return load_pair(folder, history=cfg.model.history, rate_hz=float(cfg.plant.input_rate_hz))
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:

@@ -28,7 +28,7 @@ from ddtp.experiments.dataset import Trajectory, TrajectorySet
 from ddtp.geometry.contour import deviation_norms
 from ddtp.geometry.store import load_contours
 from ddtp.io import write_json
-from ddtp.model.ann import AxisANN
+from ddtp.model.ann import load_pair
 from ddtp.optim.two_stage import hold, optimise_many
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
@@ -47,10 +47,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         raise ConfigError("retrain.shapes", f"not training shapes of {cfg.paths.geometry}: {missing}")
     lti = LTIModel.load(ctx.inp(cfg.paths.linear_model))
     folder = ctx.inp(model_dir(cfg, k - 1))
-    expect = {"history": cfg.model.history, "rate_hz": float(cfg.plant.input_rate_hz)}
     if not (folder / "x.pt").exists():
         raise DataError(folder, f"generation {k - 1}'s ANN is needed to make generation {k}'s inputs")
-    models = (AxisANN.load(folder / "x.pt", expect), AxisANN.load(folder / "y.pt", expect))
+    models = load_pair(folder, history=cfg.model.history, rate_hz=float(cfg.plant.input_rate_hz))
     rate = float(cfg.plant.input_rate_hz)
     trajectories: list[Trajectory] = []
     cases: list[dict[str, Any]] = []

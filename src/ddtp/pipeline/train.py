@@ -25,7 +25,7 @@ from ddtp.config.schema import Config
 from ddtp.errors import ConfigError, DataError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.io import write_json
-from ddtp.model.ann import AxisANN, ModelSpec, count_weights, select_device
+from ddtp.model.ann import AxisANN, ModelSpec, count_weights, load_pair, select_device
 from ddtp.model.train import AxisJob, describe, prediction_errors, train_axes
 from ddtp.tracking import stage_run
 
@@ -71,9 +71,11 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         )
     init: dict[str, AxisANN | None] = {ax: None for ax in AXES}
     if cfg.train.init_from:
-        expect = {"history": cfg.model.history, "rate_hz": float(cfg.model.rate_hz), "hidden": list(cfg.model.hidden)}
-        for ax in AXES:
-            init[ax] = AxisANN.load(ctx.inp(cfg.train.init_from) / f"{ax}.pt", expect={**expect, "axis": ax})
+        m = cfg.model
+        pair = load_pair(
+            ctx.inp(cfg.train.init_from), history=m.history, rate_hz=float(m.rate_hz), hidden=list(m.hidden)
+        )
+        init = dict(zip(AXES, pair))
     device = select_device(cfg.train.device)
     tcfg = cfg.train
     if cfg.train.init_from:
