@@ -438,6 +438,17 @@ def test_drone_terrain_refuses_a_nan_heightmap(project):
     line = one_line_error(res)
     assert "pile_nan.npy" in line and "row 4, column 7" in line
     assert out.stat().st_mtime_ns == before
+    # a heightmap far smaller than the hall (2 x 3 cells, 0.1 x 0.15 m under a 30 m flight box) is refused
+    np.save(root / "data/raw/pile_tiny.npy", np.ones((3, 2)))
+    cmd = [
+        sys.executable,
+        "stages/drone_terrain.py",
+        "drone.terrain.source=file",
+        "drone.terrain.file=data/raw/pile_tiny.npy",
+    ]
+    line = one_line_error(sh([*cmd, "drone.terrain.file_spacing_m=0.05"], root, check=False))
+    assert "drone.localisation.box" in line and "leaves the terrain's domain" in line
+    assert out.stat().st_mtime_ns == before
 
 
 def test_stage_sweeps_with_hydra_multirun(project):

@@ -5,7 +5,7 @@ terrain:
   scale: 1.0e-3            # the thesis scaled its DEM by 1e-3 in all three directions
   file: null               # source: file -> .npy / .npz (array "heights") / .csv, metres above the floor
   file_spacing_m: 0.1
-  cone: {radius_m: 10.0, repose_deg: 30.0, spacing_m: 0.1, margin_m: 4.0}
+  cone: {radius_m: 10.0, repose_deg: 30.0, spacing_m: 0.1, margin_m: 4.0}   # spans 2 (radius + margin): the box below must fit
 features:                  # two panels on the east wall, facing the drone at yaw 0 (Fig 4.1)
   wall_x_m: 31.5
   panels:

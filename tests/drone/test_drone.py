@@ -21,6 +21,12 @@ from ddtp.drone import (
 from ddtp.errors import DataError
 
 
+def test_a_terrain_covers_a_box_only_inside_its_domain():
+    t = Terrain(np.zeros((3, 2)), 0.1, 0.075, 1.0, 2.0)  # D = [1, 1.1] x [2, 2.15]
+    assert t.covers((1.0, 1.1), (2.0, 2.15)) and t.covers((1.02, 1.05), (2.1, 2.12))
+    assert not t.covers((0.9, 1.05), (2.0, 2.1)) and not t.covers((1.0, 1.1), (2.0, 31.0))
+
+
 def test_cone_volume_matches_the_closed_form():
     t, exact = cone(radius_m=3.0, repose_deg=35.0, spacing_m=0.02)
     assert t.volume_m3() == pytest.approx(exact, rel=2e-3)

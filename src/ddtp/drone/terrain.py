@@ -56,6 +56,12 @@ class Terrain:
     def shape(self) -> tuple[int, int]:
         return self.heights_m.shape  # type: ignore[return-value]
 
+    def covers(self, x_m: tuple[float, float], y_m: tuple[float, float]) -> bool:
+        """Whether D holds the rectangle x_m x y_m (a flight box's ground footprint): outside D the
+        drone would map ground the height grid does not describe."""
+        x0, x1, y0, y1 = self.extent_m
+        return x0 <= x_m[0] and x_m[1] <= x1 and y0 <= y_m[0] and y_m[1] <= y1
+
     @property
     def x_m(self) -> FloatArray:
         return self.x0_m + self.dx_m * np.arange(self.shape[1])

@@ -13,6 +13,7 @@ from typing import Any
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
+from ddtp.errors import ConfigError
 from ddtp.io import write_json, write_npz
 from ddtp.pipeline.drone_common import TERRAIN_FILE, build_terrain
 from ddtp.plotting.chapter4 import fig_slopes
@@ -22,9 +23,17 @@ from ddtp.tracking import stage_run
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     dc = cfg.drone
     terrain, exact = build_terrain(dc, ctx.root)
+    x0, x1, y0, y1 = terrain.extent_m
+    b = dc.localisation.box
+    if not terrain.covers(tuple(b.x), tuple(b.y)):
+        raise ConfigError(
+            "drone.localisation.box",
+            f"the flight box x [{b.x[0]:g}, {b.x[1]:g}] m, y [{b.y[0]:g}, {b.y[1]:g}] m leaves the terrain's domain "
+            f"x [{x0:g}, {x1:g}] m, y [{y0:g}, {y1:g}] m ({terrain.shape[1]} x {terrain.shape[0]} cells, "
+            f"drone.terrain.source {dc.terrain.source}): give a height grid that spans the hall, or a box inside it",
+        )
     volume = terrain.volume_m3()
     sigma_t = terrain.slope_sigma()
-    x0, x1, y0, y1 = terrain.extent_m
     metrics = {
         "source": dc.terrain.source,
         "shape": list(terrain.shape),
