@@ -67,8 +67,8 @@ def lazy_exports(package: str) -> dict[str, str]:
     if f is None or f.name != "__init__.py":
         return {}
     for node in ast.parse(f.read_text()).body:
-        if isinstance(node, ast.Assign) and [getattr(t, "id", None) for t in node.targets] == ["_WHERE"]:
-            return ast.literal_eval(node.value)
+        if isinstance(node, ast.Assign) and [getattr(t, "id", None) for t in node.targets] == ["_EXPORTS"]:
+            return {name: module for module, names in ast.literal_eval(node.value).items() for name in names}
     return {}
 
 

@@ -4,12 +4,13 @@
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 
-def exports(package: str, where: Mapping[str, str]) -> tuple[Callable[[str], Any], list[str]]:
-    """``__getattr__`` and ``__all__`` for ``package``: ``where`` maps each name to its submodule."""
+def exports(package: str, names: Mapping[str, Sequence[str]]) -> tuple[Callable[[str], Any], list[str]]:
+    """``__getattr__`` and ``__all__`` for ``package``: ``names`` lists each submodule's exports."""
+    where = {name: module for module, listed in names.items() for name in listed}
 
     def __getattr__(name: str) -> Any:
         if name not in where:
