@@ -24,7 +24,7 @@ from omegaconf import MISSING
 from ddtp.drone.flight import FlightSettings
 from ddtp.drone.fusion import MapSettings
 from ddtp.drone.lidar import Lidar
-from ddtp.drone.localisation import Camera
+from ddtp.drone.localisation import Camera, FlightBox
 from ddtp.ilc.settings import ILCSettings
 from ddtp.optim.settings import Stage1Settings, Stage2Settings
 
@@ -412,19 +412,12 @@ class DroneFeaturesConfig:
 
 
 @dataclass
-class DroneBoxConfig:
-    x: list[float] = _f(increasing=True)
-    y: list[float] = _f(increasing=True)
-    z: list[float] = _f(increasing=True)
-
-
-@dataclass
 class DroneLocalisationConfig:
     altitude_m: float = _f(**POS)
     yaw_rad: float = _f()
     lattice_m: float = _f(**POS)
     tau: float = _f(**NONNEG)
-    box: DroneBoxConfig = field(default_factory=DroneBoxConfig)
+    box: FlightBox = MISSING  # conf/drone: the hall's, no default
     no_fly: list[list[float]] = _f()
 
 

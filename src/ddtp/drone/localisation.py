@@ -25,7 +25,7 @@ import numpy as np
 import scipy.optimize
 from numpy.typing import NDArray
 
-from ddtp.bounds import bounded
+from ddtp.bounds import MISSING, bounded
 
 FloatArray = NDArray[np.float64]
 # body (x fwd, y left, z up) -> camera (x right, y down, z fwd)
@@ -148,13 +148,14 @@ def estimate_pose(
     return sol.x, camera.pixel_sigma**2 * np.linalg.inv(j.T @ j)
 
 
-@dataclass(frozen=True)
+@dataclass
 class FlightBox:
-    """Position constraints of C: the box the drone may fly in (m)."""
+    """Position constraints of C: the box the drone may fly in (m); the schema of
+    ``drone.localisation.box`` (each a range [lo, hi])."""
 
-    x: tuple[float, float]
-    y: tuple[float, float]
-    z: tuple[float, float]
+    x: tuple[float, float] = bounded(MISSING, increasing=True)
+    y: tuple[float, float] = bounded(MISSING, increasing=True)
+    z: tuple[float, float] = bounded(MISSING, increasing=True)
 
     def contains(self, p: FloatArray) -> bool:
         return bool(

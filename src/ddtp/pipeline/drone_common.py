@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from ddtp.config.schema import DroneConfig
-from ddtp.drone import FlightBox, Terrain, cone, from_dem, from_file
+from ddtp.drone import Terrain, cone, from_dem, from_file
 from ddtp.drone.planning import FreeSpace
 from ddtp.errors import ConfigError
 from ddtp.io import read_npz
@@ -59,11 +59,6 @@ def features(dc: DroneConfig) -> np.ndarray:
     return np.concatenate(pts)
 
 
-def box(dc: DroneConfig) -> FlightBox:
-    b = dc.localisation.box
-    return FlightBox(tuple(b.x), tuple(b.y), tuple(b.z))  # type: ignore[arg-type]
-
-
 def free_from(arrays: dict[str, np.ndarray], dc: DroneConfig) -> FreeSpace:
     return FreeSpace(
         arrays["xs"],
@@ -71,7 +66,7 @@ def free_from(arrays: dict[str, np.ndarray], dc: DroneConfig) -> FreeSpace:
         arrays["q"],
         arrays["sigma"],
         float(arrays["tau"]),
-        box(dc),
+        dc.localisation.box,
         [tuple(r) for r in arrays["no_fly"].reshape(-1, 4)],
         float(arrays["z"]),
         float(arrays["yaw"]),

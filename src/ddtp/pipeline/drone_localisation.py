@@ -17,7 +17,7 @@ from ddtp.config.schema import Config
 from ddtp.drone.planning import free_space
 from ddtp.errors import ConfigError
 from ddtp.io import write_json, write_npz
-from ddtp.pipeline.drone_common import FREE_FILE, TERRAIN_FILE, box, features, load_npz, terrain_from
+from ddtp.pipeline.drone_common import FREE_FILE, TERRAIN_FILE, features, load_npz, terrain_from
 from ddtp.tracking import stage_run
 
 
@@ -29,7 +29,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     ys = np.arange(y0, y1 + 1e-9, lc.lattice_m)
     feats = features(dc)
     fs = free_space(
-        dc.camera, feats, xs, ys, lc.altitude_m, lc.yaw_rad, box(dc), lc.no_fly, lc.tau, dc.flight.min_features
+        dc.camera, feats, xs, ys, lc.altitude_m, lc.yaw_rad, lc.box, lc.no_fly, lc.tau, dc.flight.min_features
     )
     frac = fs.fraction_free()
     if frac == 0.0:
