@@ -65,7 +65,7 @@ def test_optimises_a_new_part_and_writes_a_runnable_reference(tmp_path, models):
     assert summary["duration_s"] == pytest.approx((summary["samples"] - 1) / 400.0)
     assert summary["stage1_status"] == "converged" and summary["stage1_message"] == "Solve_Succeeded"
     # the machine accepts it: inside the workspace and below its absolute acceleration limit
-    InputGuard.from_config(cfg.plant).check(ref[["r_x_m", "r_y_m"]].to_numpy(), 1 / 400.0, "reference")
+    InputGuard(cfg.plant.workspace, cfg.plant.limits).check(ref[["r_x_m", "r_y_m"]].to_numpy(), 1 / 400.0, "reference")
     # placed at the workspace centre
     w = cfg.plant.workspace
     centre = ref[["r_x_m", "r_y_m"]].to_numpy()[: summary["samples"]].mean(axis=0)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ddtp.config.schema import PlantConfig
+from ddtp.config.schema import LimitsConfig, WorkspaceConfig
 from ddtp.errors import PlantLimitError
 
 
@@ -31,24 +31,19 @@ def finite_differences(r: NDArray[np.float64], dt: float) -> tuple[NDArray[np.fl
 
 @dataclass(frozen=True)
 class InputGuard:
-    """Workspace box and limits, checked on every input before the stage moves."""
+    """Workspace box and limits (the plant's ``workspace`` and ``limits``), checked on every input
+    before the stage moves."""
 
-    x_range: tuple[float, float]
-    y_range: tuple[float, float]
-    a_abs_max: float
-    a_recommended: float
-    v_recommended: float
+    workspace: WorkspaceConfig
+    limits: LimitsConfig
 
-    @classmethod
-    def from_config(cls, cfg: PlantConfig) -> InputGuard:
-        w = cfg.workspace
-        return cls(
-            (w.x_min_m, w.x_max_m),
-            (w.y_min_m, w.y_max_m),
-            cfg.limits.a_abs_max_m_s2,
-            cfg.limits.a_recommended_m_s2,
-            cfg.limits.v_recommended_m_s,
-        )
+    @property
+    def x_range(self) -> tuple[float, float]:
+        return (self.workspace.x_min_m, self.workspace.x_max_m)
+
+    @property
+    def y_range(self) -> tuple[float, float]:
+        return (self.workspace.y_min_m, self.workspace.y_max_m)
 
     def check(self, r: NDArray[np.float64], dt: float, label: str) -> tuple[float, float]:
         """Raise :class:`PlantLimitError` if ``r`` is refused; return its peak (|v|, |a|)."""
@@ -67,11 +62,11 @@ class InputGuard:
                 )
         v, a = finite_differences(r, dt)
         a_peak = float(np.abs(a).max())
-        if a_peak > self.a_abs_max:
+        if a_peak > self.limits.a_abs_max_m_s2:
             i, j = np.unravel_index(int(np.argmax(np.abs(a))), a.shape)
             raise PlantLimitError(
                 f"{label}: acceleration {a_peak:.2f} m/s^2 on axis {'xy'[j]} at sample {i} exceeds the "
-                f"absolute limit {self.a_abs_max} m/s^2; the stage refuses it"
+                f"absolute limit {self.limits.a_abs_max_m_s2} m/s^2; the stage refuses it"
             )
         return float(np.abs(v).max()), a_peak
 
@@ -80,14 +75,14 @@ class InputGuard:
         over = []
         for r, label in zip(trajectories, labels):
             v_peak, a_peak = self.check(r, dt, label)
-            if v_peak > self.v_recommended or a_peak > self.a_recommended:
+            if v_peak > self.limits.v_recommended_m_s or a_peak > self.limits.a_recommended_m_s2:
                 over.append((label, v_peak, a_peak))
         if over:
             worst_a = max(o[2] for o in over)
             worst_v = max(o[1] for o in over)
             warnings.warn(
                 f"{len(over)} of {len(trajectories)} input(s) exceed the recommended limits "
-                f"({self.a_recommended} m/s^2, {self.v_recommended} m/s): peak {worst_a:.2f} m/s^2, "
+                f"({self.limits.a_recommended_m_s2} m/s^2, {self.limits.v_recommended_m_s} m/s): peak {worst_a:.2f} m/s^2, "
                 f"{worst_v:.3f} m/s (e.g. {over[0][0]}); running them anyway",
                 UserWarning,
                 stacklevel=3,

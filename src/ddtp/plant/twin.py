@@ -105,7 +105,7 @@ class StageTwin:
     def __init__(self, config: PlantConfig) -> None:
         self.config = config
         self.axes = [AxisParameters.from_config(config.x), AxisParameters.from_config(config.y)]
-        self.guard = InputGuard.from_config(config)
+        self.guard = InputGuard(config.workspace, config.limits)
         self.dt_control = 1.0 / config.control_rate_hz
         self.input_dt = 1.0 / config.input_rate_hz
         self.substeps = int(round(config.control_rate_hz / config.input_rate_hz))
