@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -123,3 +124,16 @@ def test_load_caches_the_validated_config_and_sees_every_change(tmp_path):
     plant.write_text(plant.read_text().replace("control_rate_hz: 10000", "control_rate_hz: 8000"))
     assert load(tmp_path).plant.control_rate_hz == 8000
     assert len(list((tmp_path / CACHE_DIR).glob("*.pkl"))) == 3
+
+
+def test_the_cache_key_covers_the_library_defaults_the_schema_takes():
+    """A library settings type's default is a value (drone.lidar.step_m is Lidar's): its source file is
+    part of the cache key, so editing the default cannot leave a stale cached Config."""
+    import ddtp.drone.lidar
+    import ddtp.ilc.settings
+    import ddtp.optim.settings
+    from ddtp.config.load import cache_files
+
+    files = {f.resolve() for f in cache_files(ROOT)}
+    for module in (ddtp.drone.lidar, ddtp.ilc.settings, ddtp.optim.settings):
+        assert Path(module.__file__).resolve() in files

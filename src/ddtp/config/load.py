@@ -4,8 +4,9 @@
 keys and wrong types fail with the key's full name; range checks declared in the schema's field
 metadata follow.  :func:`compose` builds a config with Hydra's compose API (tests, notebooks).
 :func:`load` does both, and keeps the validated result in ``.ddtp-cache/config/`` under a hash of
-every file it was built from (``conf/``, ``params.yaml``, this package's sources) and the
-overrides: composing and validating cost about 1.5 s of every stage's start.
+every file it was built from (``conf/``, ``params.yaml``, this package's sources and those of the
+library's settings types, whose defaults are values) and the overrides: composing and validating
+cost about 1.5 s of every stage's start.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import dataclasses
 import hashlib
 import os
 import pickle
+import sys
+import typing
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -225,14 +228,43 @@ def compose(root: Path, overrides: Sequence[str] = (), config_name: str = "confi
 CACHE_DIR = ".ddtp-cache/config"  # under the project root; ignored by git and DVC
 
 
-def cache_key(root: Path, overrides: Sequence[str] = ()) -> str:
-    """Hash of everything :func:`load` reads: the YAML under ``conf/``, ``params.yaml``, the sources
-    of this package (schema and checks), OmegaConf's version, and the overrides in order."""
+def schema_sources() -> list[Path]:
+    """The source files of every dataclass the schema is built from: this package's and the library's
+    settings types (``ddtp.optim.settings``, ``ddtp.drone.lidar``, ...), whose defaults are values."""
+    seen: set[type] = set()
+    todo: list[Any] = [Config]
+    while todo:
+        tp = todo.pop()
+        if dataclasses.is_dataclass(tp) and isinstance(tp, type):
+            if tp in seen:
+                continue
+            seen.add(tp)
+            todo.extend(typing.get_type_hints(tp).values())
+            todo.extend(b for b in tp.__mro__[1:] if dataclasses.is_dataclass(b))  # Stage1Config's base
+        else:
+            todo.extend(typing.get_args(tp))  # list[X], dict[str, X], X | None
+    return sorted({Path(sys.modules[c.__module__].__file__).resolve() for c in seen})  # type: ignore[arg-type]
+
+
+def cache_files(root: Path) -> list[Path]:
+    """What :func:`load` reads: the YAML under ``conf/``, ``params.yaml``, this package's sources
+    (schema and checks) and those of the library's settings types the schema uses."""
     root = Path(root).resolve()
-    h = hashlib.sha256(f"omegaconf {omegaconf.__version__}\0{list(overrides)!r}\0".encode())
     here = Path(__file__).resolve().parent
-    files = [*sorted(conf_dir(root).rglob("*.yaml")), root / "params.yaml", *sorted(here.glob("*.py"))]
-    for f in files:
+    own = sorted(here.glob("*.py"))
+    return [
+        *sorted(conf_dir(root).rglob("*.yaml")),
+        root / "params.yaml",
+        *own,
+        *[f for f in schema_sources() if f not in own],
+    ]
+
+
+def cache_key(root: Path, overrides: Sequence[str] = ()) -> str:
+    """Hash of every file in :func:`cache_files`, OmegaConf's version, and the overrides in order: a
+    changed library default (``Lidar.step_m``) makes a new key like a changed YAML value."""
+    h = hashlib.sha256(f"omegaconf {omegaconf.__version__}\0{list(overrides)!r}\0".encode())
+    for f in cache_files(root):
         h.update(f"{f}\0".encode())
         h.update(f.read_bytes() if f.is_file() else b"(none)")
         h.update(b"\0")
