@@ -4,7 +4,7 @@ Runs the pipeline as ``make repro`` does (:mod:`ddtp.repro`: ``dvc repro`` with 
 side by side; ``--force`` by default: every stage, as from a fresh clone), writes each stage's wall
 time and the total to ``reports/metrics/pipeline_timing.json`` and the timing section of
 ``reports/benchmarks.md``, and records that file in ``dvc.lock`` (``dvc commit benchmarks``) so the
-lock matches the tree.  ``make timing`` calls it.
+lock matches the tree; then reruns the ``report`` stage, whose page quotes this timing.  ``make timing`` calls it.
 """
 
 from __future__ import annotations
@@ -59,6 +59,8 @@ def main(argv: list[str] | None = None) -> int:
     if bench.is_file():
         write_text(bench, replace_section(bench.read_text(), timing_section(data)))
         subprocess.run(["dvc", "commit", "--force", "benchmarks"], cwd=ROOT, check=True)
+    # the results page reads the timing just written (it says how long the DAG took): a few seconds
+    subprocess.run(["dvc", "repro", "report"], cwd=ROOT, check=True)
     minutes, seconds = divmod(report.total_s, 60.0)
     print(
         f"time_pipeline: {len(report.outcomes)} stages in {int(minutes)} min {seconds:.0f} s; slowest: "

@@ -77,6 +77,16 @@ def config_keys(**keys: str) -> Iterator[None]:
         raise ConfigError(keys[exc.argument], exc.message) from exc
 
 
+@contextmanager
+def config_group(group: str) -> Iterator[None]:
+    """Map every :class:`~ddtp.errors.ArgumentError` of a library call given a whole config group
+    (its settings object) to a :class:`~ddtp.errors.ConfigError` naming ``<group>.<argument>``."""
+    try:
+        yield
+    except ArgumentError as exc:
+        raise ConfigError(f"{group}.{exc.argument}", exc.message) from exc
+
+
 def fail(exc: BaseException) -> None:
     """Print one error line and exit with the error's code."""
     print(f"error: {exc}", file=sys.stderr)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -46,3 +47,45 @@ def load_thesis_results(path: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise DataError(p, "not a YAML mapping")
     return data
+
+
+_NUMBER = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)")
+_SYMBOLS = {"%": "pct", "∞": "inf", "µ": "u", "μ": "mu", "σ": "sigma", "Δ": "delta", "±": "pm", "÷": "ratio"}
+
+
+def cell_number(cell: Any) -> float | None:
+    """A table cell's (leading) number: ``0.91`` or ``"0.910"`` -> 0.91, ``"+0.27 ± 0.28"`` -> 0.27;
+    None for text, booleans, NaN/Inf and empty cells."""
+    if isinstance(cell, bool) or cell is None:
+        return None
+    if isinstance(cell, (int, float)):
+        return float(cell) if math.isfinite(cell) else None
+    m = _NUMBER.match(str(cell))
+    return float(m.group(1)) if m else None
+
+
+def metric_key(*parts: Any) -> str:
+    """An MLflow metric name from ``parts`` joined by ``/``: symbols spelled out (``L∞ %`` ->
+    ``Linf_pct``), anything else MLflow refuses (it takes letters, digits and ``_-. :/``) as ``_``."""
+    out = []
+    for part in parts:
+        text = str(part)
+        for sym, word in _SYMBOLS.items():
+            text = text.replace(sym, f" {word} ")
+        text = re.sub(r"[^A-Za-z0-9_.\-]+", "_", text.strip()).strip("_")
+        out.append(text or "_")
+    return "/".join(out)
+
+
+def table_metrics(table: str, rows: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> dict[str, float]:
+    """Every numeric cell of a table as a metric ``<table>/<row's key cells>/<column>``, so that a
+    table's cells can be compared across runs in MLflow (``table_2_2/letter_r/a_max_1/L2_pct``).
+    A numeric key cell is named with its column (``a_max_1``)."""
+    out: dict[str, float] = {}
+    for row in rows:
+        ids = [f"{k}_{row[k]}" if cell_number(row[k]) is not None else row[k] for k in keys]
+        for column, cell in row.items():
+            value = cell_number(cell) if column not in keys else None
+            if value is not None:
+                out[metric_key(table, *ids, column)] = value
+    return out

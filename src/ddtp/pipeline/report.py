@@ -1,0 +1,57 @@
+"""Stage ``report``: the results page, ``reports/index.md`` and the self-contained
+``reports/index.html``, from the tables, figures and metrics the other stages wrote
+(:mod:`ddtp.report`), and ``reports/index.json``: each claim's verdict."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import yaml
+
+from ddtp.cli import StageContext, config_group
+from ddtp.config.schema import Config
+from ddtp.errors import DataError
+from ddtp.io import read_json, write_json, write_text
+from ddtp.report import Provenance, build_page, to_html
+from ddtp.reports import load_thesis_results
+from ddtp.tracking import git_commit, stage_run
+
+TIMING = "pipeline_timing"  # reports/metrics/pipeline_timing.json, written by `make timing`
+
+
+def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
+    reports = ctx.inp(cfg.paths.reports_dir)
+    metrics = {p.stem: read_json(p) for p in sorted(ctx.inp(cfg.paths.metrics_dir).glob("*.json"))}
+    figures_dir = ctx.inp(cfg.paths.figures_dir)
+    figures = [os.path.relpath(p, reports) for p in sorted(figures_dir.glob("*.png"))]
+    captions_file = ctx.inp(cfg.paths.thesis_figures)
+    if not captions_file.is_file():
+        raise DataError(captions_file, "missing (the thesis's figure captions)")
+    captions = (yaml.safe_load(captions_file.read_text()) or {}).get("figures")
+    if not isinstance(captions, dict):
+        raise DataError(captions_file, "has no 'figures' mapping (number -> kind, caption)")
+    provenance = Provenance(cfg.profile_name, git_commit(ctx.root), metrics.get(TIMING))
+    with stage_run(cfg, ctx) as log:
+        with config_group("report"):
+            page, results = build_page(
+                cfg.report,
+                reports_dir=reports,
+                thesis=load_thesis_results(ctx.inp(cfg.paths.thesis_results)),
+                captions={str(k): v for k, v in captions.items()},
+                metrics=metrics,
+                figures=figures,
+                provenance=provenance,
+            )
+        write_text(ctx.out(cfg.paths.report_md), page)
+        write_text(ctx.out(cfg.paths.report_html), to_html(page, reports, cfg.report.title))
+        summary = {
+            "claims": len(results),
+            "reproduced": sum(r.verdict.reproduced for r in results),
+            "verdicts": {r.claim.text: r.verdict.value for r in results},
+        }
+        write_json(ctx.out(cfg.paths.report_json), summary)
+        log.metrics({"claims": summary["claims"], "claims_reproduced": summary["reproduced"]})
+        log.artifact(ctx.out(cfg.paths.report_html))
+    print(f"report: {summary['reproduced']} of {summary['claims']} claims stand; {len(figures)} figures")
+    return summary

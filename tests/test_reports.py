@@ -1,0 +1,40 @@
+"""ddtp.reports: table cells as numbers and as MLflow metrics."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from ddtp.reports import cell_number, metric_key, table_metrics
+
+
+@pytest.mark.parametrize(
+    "cell, expect",
+    [(0.91, 0.91), ("0.910", 0.91), ("+0.27 ± 0.28", 0.27), ("1e-3 s", 1e-3), ("-.5", -0.5), (3, 3.0)],
+)
+def test_cell_number(cell, expect):
+    assert cell_number(cell) == pytest.approx(expect)
+
+
+@pytest.mark.parametrize("cell", ["–", "", None, True, math.nan, math.inf, "yes", "max_iterations"])
+def test_cell_without_a_number(cell):
+    assert cell_number(cell) is None
+
+
+def test_metric_keys_are_ones_mlflow_takes():
+    assert metric_key("table_2_2", "letter_r", "a_max_1", "L∞ %") == "table_2_2/letter_r/a_max_1/L_inf_pct"
+    assert metric_key("volume", "square wave", "σ^V/μ^V") == "volume/square_wave/sigma_V_mu_V"
+    assert metric_key("t", "") == "t/_"
+
+
+def test_table_metrics_takes_every_numeric_cell():
+    rows = [
+        {"shape": "letter_r", "a_max": "1", "T s": "0.608", "L2 %": 92.5, "converged": "yes"},
+        {"shape": "letter_r", "a_max": "3", "T s": "0.573", "L2 %": None, "converged": "no"},
+    ]
+    assert table_metrics("table_2_2", rows, ["shape", "a_max"]) == {
+        "table_2_2/letter_r/a_max_1/T_s": 0.608,
+        "table_2_2/letter_r/a_max_1/L2_pct": 92.5,
+        "table_2_2/letter_r/a_max_3/T_s": 0.573,
+    }
