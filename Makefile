@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 CODE   := src stages tests scripts
 export MLFLOW_DISABLE_TELEMETRY := true
 
-.PHONY: install lint repro test timing bench-stage2 ui clean-multirun
+.PHONY: install quickstart lint repro test timing bench-stage2 ui screenshots clean-multirun
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,6 +22,13 @@ install: $(STAMP)
 repro: install
 	PATH="$(CURDIR)/$(BIN):$$PATH" python -m ddtp.repro
 	$(BIN)/python -m ddtp.tracking flush   # the stages' MLflow runs, written by a detached process
+
+# the two models a user's part needs (README "Optimise your own part"): pulled from the DVC remote when it
+# holds them (seconds), else made by the stages before them (the retraining cycle, about 13 min here)
+MODELS := models/linear/lti.json models/ann/nl2_gen3
+quickstart: install
+	$(BIN)/dvc pull -q $(MODELS) || PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro sysid train_opt@gen3
+	@echo "ready: .venv/bin/python stages/optimise_contour.py contour.path=part.csv"
 
 lint: install   # ruff (pyproject.toml [tool.ruff]): the lint rules and the formatting, checked, never rewritten
 	$(BIN)/ruff check $(CODE)
@@ -37,11 +44,15 @@ timing: install   # the whole DAG from clean, stage by stage -> reports/metrics/
 bench-stage2: install   # stage 2 against IPOPT, long: three shapes, both axes, 10 min of CPU per IPOPT solve (~1 h on 2 cores)
 	$(BIN)/python stages/bench_stage2.py benchmarks.ipopt_max_cpu_s=600 benchmarks.stage2.shapes=[letter_r,letter_h,airfoil] \
 	  benchmarks.stage2.report=benchmarks_stage2_long
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro report   # the results page reads every metrics file
 	$(BIN)/python -m ddtp.tracking flush
 
-ui: install   # the runs table: http://127.0.0.1:5000/#/experiments/1?workflowType=machine_learning
-	@echo "runs: http://127.0.0.1:5000/#/experiments/1?workflowType=machine_learning (MLflow 3.18 opens the GenAI overview without ?workflowType)"
+ui: install   # one experiment per chapter; open one with ?workflowType=machine_learning (its runs table)
+	@echo "experiments: http://127.0.0.1:5000/#/experiments?workflowType=machine_learning (MLflow 3.18 opens the GenAI overview without ?workflowType)"
 	$(BIN)/mlflow ui --backend-store-uri sqlite:///mlflow.db --port 5000
+
+screenshots: install   # reports/screenshots/: the results page, the MLflow runs table and model registry (headless chromium)
+	$(BIN)/python scripts/screenshots.py
 
 clean-multirun:
 	rm -rf multirun

@@ -394,3 +394,26 @@ stages:
       - ${paths.figures_dir}/fig_4_7b_maps_receding_horizon.png: {cache: false}
       - ${paths.figures_dir}/fig_4_8_volume.png: {cache: false}
     metrics: [{"${paths.metrics_dir}/drone_report.json": {cache: false}}]
+
+  # every network folder logged to MLflow with the PyTorch flavour and registered (nl2, nl1: one version
+  # per generation, alias gen<g>), the linear model with its poles: models without a rerun
+  register_models:
+    cmd: python stages/register_models.py profile=${profile}
+    deps: [stages/register_models.py, src/ddtp/pipeline/register_models.py, src/ddtp/registry.py, src/ddtp/model,
+      src/ddtp/sysid, "${paths.ann_dir}", "${paths.linear_model}"]
+    metrics: [{"${paths.metrics_dir}/register_models.json": {cache: false}}]
+
+  # ------------------------------------------------------------------------------ the report ----
+  # reports/index.{md,html}: the thesis's claims checked, its tables beside ours, every figure under its
+  # number; it reads every table, figure and metrics file (pipeline_timing.json too: `make timing` reruns it)
+  report:
+    cmd: python stages/report.py profile=${profile}
+    deps: [stages/report.py, src/ddtp/pipeline/report.py, src/ddtp/report, src/ddtp/reports.py,
+      "${paths.thesis_results}", "${paths.thesis_figures}", "${paths.tables_dir}", "${paths.figures_dir}",
+      "${paths.metrics_dir}", "${paths.reports_dir}/twin_calibration.md", "${paths.reports_dir}/sysid.md"]
+    params:
+      - conf/report/default.yaml:
+    outs:
+      - ${paths.report_md}: {cache: false}
+      - ${paths.report_html}: {cache: false}
+    metrics: [{"${paths.report_json}": {cache: false}}]

@@ -19,6 +19,7 @@ defaults:
   - benchmarks: default
   - ilc: default
   - drone: default
+  - report: default
   - _self_
   - profile: ???              # after _self_: a profile may set the keys below (workers)
   - override hydra/job_logging: stdout

@@ -3,6 +3,7 @@
 paths:
   airfoil_dat: data/raw/airfoils/e344.dat
   thesis_results: data/raw/reference/thesis_results.yaml
+  thesis_figures: data/raw/reference/thesis_figures.yaml   # the thesis's figure captions
   geometry: data/processed/geometry/contours.parquet
   inputs_dir: data/processed/inputs
   logs_dir: data/raw/experiments
@@ -17,3 +18,6 @@ paths:
   tables_dir: reports/tables
   metrics_dir: reports/metrics
   reports_dir: reports
+  report_md: reports/index.md       # the results page (the report stage)
+  report_html: reports/index.html   # the same, self-contained
+  report_json: reports/index.json   # each thesis claim's verdict

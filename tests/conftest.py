@@ -139,3 +139,14 @@ def toy_problem(seed: int = 0, nonlinear: float = 0.3) -> AxisProblem:
         rho_tol=s.tolerance_penalty,
         rho_lim=s.limit_penalty,
     )
+
+
+@pytest.fixture(scope="session")
+def chromium():
+    """Headless Chromium (:class:`ddtp.browse.Chromium`); the test is skipped on a machine without it."""
+    from ddtp.browse import Chromium
+
+    try:
+        return Chromium()
+    except FileNotFoundError as exc:
+        pytest.skip(str(exc))

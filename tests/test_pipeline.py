@@ -59,6 +59,8 @@ STAGES = {
     "drone_flight@greedy",
     "drone_flight@receding_horizon",
     "drone_report",
+    "register_models",
+    "report",
 }
 
 
@@ -219,9 +221,20 @@ def test_every_stage_logged_an_mlflow_run(project):
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(tracking_uri=f"sqlite:///{root / 'mlflow.db'}")
-    exp = client.get_experiment_by_name("ddtp")
-    assert exp.artifact_location.startswith((root / "mlartifacts").as_uri())
-    runs = client.search_runs([exp.experiment_id])
+    # one experiment per chapter (conf/tracking), each a model-training one, and the default for the rest
+    exps = {e.name: e for e in client.search_experiments() if e.name != "Default"}  # MLflow's own, left empty
+    assert set(exps) == {"ddtp", "ddtp-chapter-2", "ddtp-chapter-3", "ddtp-chapter-4"}
+    assert not client.search_runs([client.get_experiment_by_name("Default").experiment_id])
+    for e in exps.values():
+        assert e.artifact_location.startswith((root / "mlartifacts").as_uri())
+        assert e.tags["mlflow.experimentKind"] == "custom_model_development"
+    runs = client.search_runs([e.experiment_id for e in exps.values()], max_results=5000)
+    where = {r.data.tags["stage"]: r.info.experiment_id for r in runs}
+    assert where["sysid"] == exps["ddtp-chapter-2"].experiment_id
+    assert where["ilc_campaign"] == exps["ddtp-chapter-3"].experiment_id
+    assert (
+        where["drone_report"] == exps["ddtp-chapter-4"].experiment_id and where["report"] == exps["ddtp"].experiment_id
+    )
     stages = {r.data.tags["stage"] for r in runs}
     assert stages == {
         "geometry",
@@ -247,6 +260,8 @@ def test_every_stage_logged_an_mlflow_run(project):
         "drone_localisation",
         "drone_flight",
         "drone_report",
+        "register_models",
+        "report",
     }
     points = [r for r in runs if "campaign_point" in r.data.tags]
     runs = [r for r in runs if "campaign_point" not in r.data.tags]
@@ -275,10 +290,127 @@ def test_every_stage_logged_an_mlflow_run(project):
     # every flight is a child of its planner's stage run, with the volume after every step as a history
     flights = {r.info.run_id: r for r in runs if r.data.tags["stage"] == "drone_flight"}
     drone_points = [p for p in points if p.data.tags["stage"] == "drone_flight"]
-    assert len(flights) == 3 and len(drone_points) == 3 * 2 and len(points) == len(ilc_points) + len(drone_points)
+    model_points = [p for p in points if p.data.tags["stage"] == "register_models"]
+    assert len(flights) == 3 and len(drone_points) == 3 * 2 and len(model_points) == 4
+    assert len(points) == len(ilc_points) + len(drone_points) + len(model_points)
     for p in drone_points:
         assert p.data.tags["mlflow.parentRunId"] in flights
         assert len(client.get_metric_history(p.info.run_id, "volume_m3")) == 7  # smoke: the prior and 6 steps
+
+
+def test_mlflow_holds_every_table_cell_the_inputs_and_the_models(project, monkeypatch):
+    import mlflow.pytorch
+    import numpy as np
+    import torch
+    import yaml
+    from mlflow.tracking import MlflowClient
+
+    root, _ = project
+    uri = f"sqlite:///{root / 'mlflow.db'}"
+    client = MlflowClient(tracking_uri=uri)
+    runs = client.search_runs([e.experiment_id for e in client.search_experiments()], max_results=5000)
+    by_stage = {}
+    for r in runs:
+        if "campaign_point" not in r.data.tags:
+            by_stage.setdefault(r.data.tags["stage"], []).append(r)
+    # every cell of the thesis's tables is a metric of the run that made it
+    rows = json.loads((root / "reports/metrics/table_2_2.json").read_text())["rows"]
+    (t22,) = by_stage["table_2_2"]
+    for row in rows:
+        key = f"table_2_2/{row['shape']}/a_max_{row['a_max']}/L2_pct"
+        assert t22.data.metrics[key] == pytest.approx(row["L2 %"]), key
+    (t21,) = by_stage["model_accuracy"]
+    acc = json.loads((root / "reports/metrics/model_accuracy.json").read_text())
+    assert t21.data.metrics["table_2_1/nonlinear/y/val_sigma"] == pytest.approx(
+        acc["nonlinear"]["validation"]["sigma_um"][1]
+    )
+    (t31,) = by_stage["ilc_models"]
+    assert {k for k in t31.data.metrics if k.startswith("table_3_1/") and k.endswith("/sigma_um")} == {
+        "table_3_1/LM/sigma_um",
+        "table_3_1/NL1/sigma_um",
+        "table_3_1/NL2/sigma_um",
+    }
+    (vol,) = by_stage["drone_report"]
+    assert (
+        "volume/greedy/rel_error_pct" in vol.data.metrics
+        and "volume/square_wave/thesis_rel_error_pct" in vol.data.metrics
+    )
+    # a stage's data inputs are MLflow datasets with DVC's digest (as in dvc.lock)
+    lock = yaml.safe_load((root / "dvc.lock").read_text())["stages"]
+    digest = {d["path"]: d["md5"] for d in lock["sysid"]["deps"] if "md5" in d}
+    (sysid,) = by_stage["sysid"]
+    inputs = {d.dataset.name: d.dataset for d in client.get_run(sysid.info.run_id).inputs.dataset_inputs}
+    assert "data/raw/experiments/gen1.parquet" in inputs and not any(n.startswith("src/") for n in inputs)
+    ds = inputs["data/raw/experiments/gen1.parquet"]
+    assert ds.digest == digest["data/raw/experiments/gen1.parquet"] and "num_rows" in ds.profile
+    # the networks: registered, one version per generation, loadable with the PyTorch flavour
+    versions = {v.tags["generation"]: v for v in client.search_model_versions("name='nl2'")}
+    assert sorted(versions) == ["1", "2", "3"] and len(client.search_model_versions("name='nl1'")) == 1
+    assert str(client.get_model_version_by_alias("nl2", "gen3").version) == str(versions["3"].version)
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
+    model = mlflow.pytorch.load_model("models:/nl2@gen3")
+    from ddtp.model.ann import load_pair
+
+    x, y = load_pair(root / "models/ann/nl2_gen3")
+    r = np.stack([0.05 + 0.01 * np.sin(np.linspace(0, 6, 300)), 0.05 + 0.01 * np.cos(np.linspace(0, 6, 300))], axis=1)
+    np.testing.assert_allclose(model(torch.as_tensor(r)).numpy()[:, 1], y.predict(r[:, 1])[0])
+    (reg,) = by_stage["register_models"]
+    assert set(reg.data.metrics) >= {"linear_pole_0_hz", "linear_pole_0_damping"}
+
+
+def test_the_mlflow_ui_shows_the_runs_and_their_metrics(project, chromium, tmp_path):
+    """`mlflow ui` on loopback against the smoke runs, read by headless Chromium as a person would."""
+    from mlflow.tracking import MlflowClient
+
+    from ddtp.browse import mlflow_ui
+
+    root, _ = project
+    with mlflow_ui(f"sqlite:///{root / 'mlflow.db'}", root) as base:
+        client = MlflowClient(tracking_uri=f"sqlite:///{root / 'mlflow.db'}")
+        exp = client.get_experiment_by_name("ddtp-chapter-2")
+        # the runs table (a model-training experiment; the link the README gives)
+        url = f"{base}/#/experiments/{exp.experiment_id}?workflowType=machine_learning"
+        dom = chromium.dom(url, wait_ms=5000)
+        for name in ("sysid", "table_2_2", "model_accuracy"):
+            assert f">{name}<" in dom, name
+        chromium.screenshot(url, tmp_path / "mlflow_runs.png", size=(1400, 1000), wait_ms=5000)
+        # a run's page: its metrics, names and values
+        (run,) = client.search_runs([exp.experiment_id], "tags.stage = 'table_2_2'")
+        key = "table_2_2/letter_r/a_max_1/L2_pct"
+        dom = chromium.dom(f"{base}/#/experiments/{exp.experiment_id}/runs/{run.info.run_id}", wait_ms=5000)
+        assert key in dom and repr(run.data.metrics[key]) in dom
+        print(f"screenshot: {tmp_path / 'mlflow_runs.png'}")
+
+
+def test_a_fresh_clone_pulls_the_outputs_and_optimises_a_part(project, tmp_path):
+    """`dvc push` to a remote, then a fresh clone: `dvc pull`, nothing left to run, a part optimised."""
+    root, _ = project
+    remote = tmp_path / "remote"
+    sh([sys.executable, "-m", "dvc", "remote", "add", "-f", "-d", "ci", str(remote)], root)
+    sh([sys.executable, "-m", "dvc", "push", "-q"], root)
+    assert any(remote.rglob("*")), "nothing pushed"
+    sh(["git", "add", "-A"], root)
+    sh(["git", "commit", "-qm", "outputs of the smoke DAG"], root)
+    clone = tmp_path / "clone"
+    sh(["git", "clone", "-q", str(root), str(clone)], tmp_path)
+    assert not (clone / "models/ann/nl2_gen3").exists()
+    sh([sys.executable, "-m", "dvc", "pull", "-q"], clone)
+    status = sh([sys.executable, "-m", "dvc", "status", "--json"], clone)
+    assert json.loads(status.stdout) == {}, status.stdout  # the pulled outputs are the lock's
+    part = tmp_path / "part.csv"
+    part.write_text("# closed: true\nx_mm,y_mm\n0,0\n6,0\n6,4\n3,6\n0,4\n")
+    res = sh(
+        [
+            sys.executable,
+            "stages/optimise_contour.py",
+            "profile=smoke",
+            f"contour.path={part}",
+            "tracking.enabled=false",
+        ],
+        clone,
+    )
+    summary = json.loads((clone / "outputs/user/part/summary.json").read_text())
+    assert (clone / "outputs/user/part/reference.csv").is_file() and summary, res.stdout
 
 
 def test_second_repro_does_nothing(project):
@@ -301,11 +433,12 @@ def test_changed_value_reruns_only_its_readers(project):
         "ilc_campaign@sim_stepsize",
         "ilc_figures",
         "benchmarks",
+        "report",  # it reads every table, figure and metrics file
     }
 
     set_param(root / "conf/plant/stage_twin.yaml", "calibration.slow_factor", 7.0)
     res = sh([sys.executable, "-m", "dvc", "repro"], root)
-    assert ran(res.stdout) == {"twin_calibration"}
+    assert ran(res.stdout) == {"twin_calibration", "report"}
 
 
 def test_missing_model_stops_before_writing(project):
@@ -345,6 +478,25 @@ def test_refused_input_stops_experiments_before_writing(project):
     line = one_line_error(res)
     assert "outside.parquet" in line and "workspace" in line
     assert not (root / "data/raw/experiments/outside.parquet").exists()
+
+
+def test_the_results_page(project, chromium):
+    root, _ = project
+    page = (root / "reports/index.md").read_text()
+    verdicts = json.loads((root / "reports/index.json").read_text())
+    assert verdicts["claims"] == len(verdicts["verdicts"]) > 10 and 0 <= verdicts["reproduced"] <= verdicts["claims"]
+    assert f"{verdicts['reproduced']} of {verdicts['claims']} claims stand" in page and "Profile `smoke`" in page
+    for table in ("Table 2.1", "Table 2.2", "Table 3.1"):  # beside the thesis, with the difference
+        assert f"### {table}: ours, the thesis's, and the difference" in page
+    figures = sorted(p.name for p in (root / "reports/figures").glob("*.png"))
+    for name in figures:  # every figure, once
+        assert page.count(f"figures/{name})") == 1, name
+    assert "**Fig. 2.8** (thesis): Letter “r” of the ETH Zürich Logo." in page
+    # the HTML renders whole in headless Chromium: every figure embedded and decoded
+    html = root / "reports/index.html"
+    dom = chromium.dom(html.as_uri())
+    assert f'data-images-ok="{len(figures)}"' in dom and f'data-images="{len(figures)}"' in dom
+    assert not re.search(r'(src|href)="https?://', html.read_text())  # nothing fetched
 
 
 def test_chapter_4_reports(project):
@@ -461,7 +613,7 @@ def test_stage_sweeps_with_hydra_multirun(project):
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(tracking_uri=f"sqlite:///{root / 'mlflow.db'}")
-    exp = client.get_experiment_by_name("ddtp")
+    exp = client.get_experiment_by_name("ddtp-chapter-2")  # sysid is Chapter 2's
     runs = client.search_runs([exp.experiment_id], "tags.stage = 'sysid'")
     parents = [r for r in runs if r.info.run_name == "sysid-sweep"]
     assert len(parents) == 1
@@ -486,7 +638,7 @@ def test_ilc_step_size_sweeps_with_hydra_multirun(project):
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(tracking_uri=f"sqlite:///{root / 'mlflow.db'}")
-    exp = client.get_experiment_by_name("ddtp")
+    exp = client.get_experiment_by_name("ddtp-chapter-3")
     runs = client.search_runs([exp.experiment_id], "tags.stage = 'ilc_campaign'")
     parent = [r for r in runs if r.info.run_name == "ilc_campaign-sweep"]
     assert len(parent) == 1

@@ -73,3 +73,47 @@ def test_an_experiment_made_before_the_kind_tag_gets_it(tmp_path):
     assert EXPERIMENT_KIND[0] not in client.get_experiment_by_name("ddtp").tags
     _log_a_stage(tmp_path, deferred=False)
     assert client.get_experiment_by_name("ddtp").tags[EXPERIMENT_KIND[0]] == EXPERIMENT_KIND[1]
+
+
+def test_each_chapter_has_its_experiment():
+    from ddtp.tracking import experiment_for
+
+    cfg = smoke_config()
+    assert experiment_for(cfg, "sysid") == "ddtp-chapter-2" and experiment_for(cfg, "ilc_campaign") == "ddtp-chapter-3"
+    assert experiment_for(cfg, "drone_flight") == "ddtp-chapter-4" and experiment_for(cfg, "report") == "ddtp"
+
+
+def test_a_stage_in_two_experiments_is_refused():
+    import pytest
+
+    from ddtp.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="tracking.experiments.ddtp-chapter-3.*'sysid'"):
+        smoke_config("tracking.experiments.ddtp-chapter-3=[sysid,ilc_models]")
+
+
+def test_a_stages_data_inputs_are_its_dvc_deps(tmp_path):
+    import hashlib
+    import subprocess
+    import sys
+
+    import pandas as pd
+
+    from ddtp.tracking import dvc_inputs
+
+    dvc = [sys.executable, "-m", "dvc"]
+    subprocess.run(["git", "init", "-q"], cwd=tmp_path, check=True)
+    subprocess.run([*dvc, "init", "-q"], cwd=tmp_path, check=True)
+    (tmp_path / "src").mkdir()
+    (tmp_path / "src/code.py").write_text("print(1)\n")
+    (tmp_path / "params.yaml").write_text("n: 1\n")
+    pd.DataFrame({"t": [0.0, 0.1, 0.2], "x": [1.0, 2.0, 3.0]}).to_parquet(tmp_path / "logs.parquet")
+    (tmp_path / "dvc.yaml").write_text(
+        "stages:\n  fit:\n    cmd: python src/code.py\n    deps: [src/code.py, logs.parquet]\n"
+        "    params: [n]\n    outs: [out.txt]\n"
+    )
+    (ds,) = dvc_inputs(tmp_path, "fit")  # neither the code nor the params
+    assert ds.dataset.name == "logs.parquet" and ds.tags[0].value == "input"
+    assert ds.dataset.digest == hashlib.md5((tmp_path / "logs.parquet").read_bytes()).hexdigest()  # as dvc.lock
+    assert '"num_rows": 3' in ds.dataset.profile and '"name": "x"' in ds.dataset.schema
+    assert dvc_inputs(tmp_path, "no_such_stage") == []  # the run is written without its datasets

@@ -16,6 +16,11 @@ A stage records its run in memory (:class:`RunRecord`) and hands it over when it
   the UI is the stage's).  Writers take turns on a file lock (SQLite takes one writer at a time).
   :func:`flush` writes whatever is spooled and waits (``make repro`` and the tests call it).
 - sweeps (Hydra multirun) and ``tracking.deferred: false`` write at once, under the same lock.
+
+Each chapter has its experiment (``tracking.experiments``: name -> its stages), created as a
+model-training experiment.  Under ``dvc repro`` a stage's data inputs, its deps in ``dvc.yaml``
+other than code and params, are logged as MLflow datasets (``Dataset`` inputs with DVC's md5 as
+the digest, a Parquet file's schema and row count), resolved by the writer from ``$DVC_STAGE``.
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 
 PARENT_RUN_FILE = "mlflow_parent_run_id"
+DVC_STAGE_TAG = "dvc_stage"  # the stage's address in dvc.yaml (``experiments@gen2``), from $DVC_STAGE
 # the experiment's kind as MLflow 3 records it (its UI sets the same tag when a user picks one): a
 # model-training experiment.  The page the 3.18 UI opens is its own switch, not this tag: a link with
 # ``?workflowType=machine_learning`` (README, ``make ui``) opens the runs table, a plain one the GenAI
@@ -79,6 +85,14 @@ def git_commit(root: Path) -> str:
         return "unknown"
 
 
+def experiment_for(cfg: Config, stage: str) -> str:
+    """The experiment a stage's runs go to: its chapter's (``tracking.experiments``), else the default."""
+    for name, stages in cfg.tracking.experiments.items():
+        if stage in stages:
+            return name
+    return cfg.tracking.experiment
+
+
 def tracking_uri(cfg: Config, root: Path) -> str:
     """``MLFLOW_TRACKING_URI`` if set, else the project's SQLite database."""
     env = os.environ.get("MLFLOW_TRACKING_URI")
@@ -101,6 +115,9 @@ class RunRecord:
     metrics: list[tuple[str, float, int, int]] = field(default_factory=list)  # key, value, step, time (ms)
     artifacts: list[tuple[str, str | None]] = field(default_factory=list)  # file, artifact folder
     children: list[RunRecord] = field(default_factory=list)
+    # PyTorch models to log with MLflow's flavour and register: file (torch.save of the module),
+    # registered model name, alias, version tags
+    models: list[dict[str, Any]] = field(default_factory=list)
     start_ms: int = field(default_factory=_now_ms)
     end_ms: int | None = None
     status: str = "FINISHED"
@@ -117,6 +134,7 @@ class RunRecord:
             metrics=[tuple(m) for m in d["metrics"]],
             artifacts=[tuple(a) for a in d["artifacts"]],  # type: ignore[misc]
             children=[cls.from_json(c) for c in d["children"]],
+            models=list(d.get("models", [])),
             start_ms=d["start_ms"],
             end_ms=d["end_ms"],
             status=d["status"],
@@ -148,6 +166,25 @@ class RunLogger:
             shutil.copy2(src, dst)
             src = dst
         self.record.artifacts.append((str(src.resolve()), folder))
+
+    def model(
+        self, module: Any, registered: str, alias: str | None = None, tags: Mapping[str, str] | None = None
+    ) -> None:
+        """Log a ``torch.nn.Module`` with MLflow's PyTorch flavour (artifact ``model``) and register it
+        as a new version of ``registered``, with ``alias`` pointing at it and ``tags`` on it."""
+        if self.record is None:
+            return
+        import tempfile
+
+        import torch
+
+        folder = self._files if self._files is not None else Path(tempfile.mkdtemp(prefix="ddtp-model-"))
+        dst = folder / uuid.uuid4().hex / "model.pt"
+        dst.parent.mkdir(parents=True)
+        torch.save(module, dst)
+        self.record.models.append(
+            {"file": str(dst.resolve()), "registered": registered, "alias": alias, "tags": dict(tags or {})}
+        )
 
     def tags(self, values: Mapping[str, str]) -> None:
         if self.record is not None:
@@ -183,6 +220,8 @@ def stage_run(cfg: Config, ctx: StageContext, extra_tags: Mapping[str, str] | No
         yield RunLogger(None)
         return
     tags = {"stage": ctx.stage, "git_commit": git_commit(ctx.root), "profile": cfg.profile_name, **(extra_tags or {})}
+    if os.environ.get("DVC_STAGE") and cfg.tracking.datasets:
+        tags[DVC_STAGE_TAG] = os.environ["DVC_STAGE"]
     record = RunRecord(
         name=ctx.stage,
         tags=tags,
@@ -201,7 +240,8 @@ def stage_run(cfg: Config, ctx: StageContext, extra_tags: Mapping[str, str] | No
         record.end_ms = _now_ms()
         target = {
             "uri": tracking_uri(cfg, ctx.root),
-            "experiment": cfg.tracking.experiment,
+            "experiment": experiment_for(cfg, ctx.stage),
+            "root": str(Path(ctx.root).resolve()),
             "artifact_location": None
             if os.environ.get("MLFLOW_TRACKING_URI")
             else (Path(ctx.root) / cfg.tracking.artifact_dir).resolve().as_uri(),
@@ -297,12 +337,85 @@ def write_record(record: RunRecord, target: Mapping[str, Any], parent_run_id: st
             client.log_batch(rid, metrics=metrics[lo : lo + 1000])
         for file, folder in rec.artifacts:
             client.log_artifact(rid, file, artifact_path=folder)
+        for model in rec.models:
+            _log_torch_model(client, rid, model)
+        if rec.tags.get(DVC_STAGE_TAG) and target.get("root"):
+            datasets = dvc_inputs(Path(target["root"]), rec.tags[DVC_STAGE_TAG])
+            if datasets:
+                client.log_inputs(rid, datasets=datasets)
         for child in rec.children:
             write(child, rid)
         client.set_terminated(rid, status=rec.status, end_time=rec.end_ms)
         return rid
 
     return write(record, parent_run_id)
+
+
+def _log_torch_model(client: Any, run_id: str, model: Mapping[str, Any]) -> None:
+    """One :meth:`RunLogger.model` entry: saved with the PyTorch flavour as the run's artifact ``model``,
+    registered as a new version (source ``runs:/<run>/model``), aliased and tagged.  Through the client
+    only: MLflow's fluent API would set the process's tracking URI (and ``$MLFLOW_TRACKING_URI``)."""
+    import tempfile
+
+    import mlflow.pytorch
+    import torch
+    from mlflow.exceptions import MlflowException
+
+    module = torch.load(model["file"], weights_only=False)  # our own file, written by RunLogger.model
+    name = model["registered"]
+    with tempfile.TemporaryDirectory() as tmp:
+        mlflow.pytorch.save_model(
+            module,
+            f"{tmp}/model",
+            serialization_format="pickle",  # the module calls numpy in forward: not a traceable graph
+            pip_requirements=[f"torch=={torch.__version__.split('+')[0]}", "ddtp"],
+        )
+        client.log_artifacts(run_id, f"{tmp}/model", "model")
+    try:
+        client.create_registered_model(name)
+    except MlflowException:
+        pass  # registered by an earlier run
+    version = client.create_model_version(name, f"runs:/{run_id}/model", run_id=run_id).version
+    for key, value in model["tags"].items():
+        client.set_model_version_tag(name, str(version), key, value)
+    if model.get("alias"):
+        client.set_registered_model_alias(name, model["alias"], str(version))
+    shutil.rmtree(Path(model["file"]).parent, ignore_errors=True)
+
+
+def dvc_inputs(root: Path, address: str) -> list[Any]:
+    """The data inputs of DVC stage ``address`` as MLflow ``DatasetInput``s: every dep that is not
+    code (``src/``, ``stages/``) or params, digested by DVC (md5, as in ``dvc.lock``), with a Parquet
+    file's schema and row count; [] when the stage cannot be resolved (its error is printed)."""
+    from dvc.dependency.param import ParamsDependency
+    from dvc.repo import Repo
+    from mlflow.entities import Dataset, DatasetInput, InputTag
+
+    try:
+        with Repo(str(root)) as repo:
+            (stage,) = repo.stage.collect(f"{Path(root) / 'dvc.yaml'}:{address}")  # not relative to the cwd
+            deps = [d for d in stage.deps if not isinstance(d, ParamsDependency)]
+            found = []
+            for dep in deps:
+                rel = str(dep.def_path)
+                if rel.startswith(("src/", "stages/")) or not dep.exists:
+                    continue
+                found.append((rel, Path(dep.fs_path), dep.get_hash().value))
+    except Exception as exc:  # noqa: BLE001 - the run is written without its datasets, never lost
+        print(f"ddtp.tracking: no datasets for {address}: {exc}", file=sys.stderr)
+        return []
+    out = []
+    for rel, path, digest in found:
+        schema = profile = None
+        if path.suffix == ".parquet":
+            import pyarrow.parquet as pq
+
+            meta = pq.read_metadata(path)
+            cols = [{"name": f.name, "type": str(f.type)} for f in meta.schema.to_arrow_schema()]
+            schema, profile = json.dumps({"columns": cols}), json.dumps({"num_rows": meta.num_rows})
+        ds = Dataset(rel, str(digest)[:36], "local", json.dumps({"uri": rel}), schema, profile)
+        out.append(DatasetInput(ds, [InputTag("mlflow.data.context", "input")]))
+    return out
 
 
 def _sweep_parent(ctx: StageContext, target: Mapping[str, Any]) -> str | None:

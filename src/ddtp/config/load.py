@@ -89,6 +89,14 @@ def _check_consistency(cfg: Config) -> None:
             "plant.limits.a_recommended_m_s2",
             f"must not exceed plant.limits.a_abs_max_m_s2 ({p.limits.a_abs_max_m_s2}), got {p.limits.a_recommended_m_s2}",
         )
+    owner: dict[str, str] = {}
+    for name, stages in cfg.tracking.experiments.items():
+        for stage in stages:
+            if stage in owner:
+                raise ConfigError(
+                    f"tracking.experiments.{name}", f"stage {stage!r} is listed under {owner[stage]!r} too"
+                )
+            owner[stage] = name
     a = cfg.optim.a_max_m_s2
     if not a > 0 or a > p.limits.a_abs_max_m_s2:
         raise ConfigError(

@@ -27,6 +27,7 @@ from ddtp.drone.lidar import Lidar
 from ddtp.drone.localisation import Camera, FlightBox
 from ddtp.ilc.settings import ILCSettings
 from ddtp.optim.settings import Stage1Settings, Stage2Settings
+from ddtp.report.settings import ReportSettings
 
 
 def _f(**meta: Any) -> Any:
@@ -475,7 +476,9 @@ class DroneConfig:
 class TrackingConfig:
     enabled: bool = _f()
     deferred: bool = _f()  # a single run is written to MLflow by a detached process (ddtp.tracking)
-    experiment: str = _f()
+    experiment: str = _f()  # the runs of a stage that no chapter's experiment lists
+    experiments: dict[str, list[str]] = field(default_factory=dict)  # experiment -> its stages (one per chapter)
+    datasets: bool = _f()  # log each stage's data inputs (its DVC deps) as MLflow datasets
     db_file: str = _f()
     artifact_dir: str = _f()
 
@@ -484,6 +487,7 @@ class TrackingConfig:
 class PathsConfig:
     airfoil_dat: str = _f()
     thesis_results: str = _f()
+    thesis_figures: str = _f()
     geometry: str = _f()
     inputs_dir: str = _f()
     logs_dir: str = _f()
@@ -498,6 +502,9 @@ class PathsConfig:
     tables_dir: str = _f()
     metrics_dir: str = _f()
     reports_dir: str = _f()
+    report_md: str = _f()
+    report_html: str = _f()
+    report_json: str = _f()
 
 
 @dataclass
@@ -521,3 +528,4 @@ class Config:
     benchmarks: BenchmarksConfig = field(default_factory=BenchmarksConfig)
     ilc: IlcConfig = field(default_factory=IlcConfig)
     drone: DroneConfig = field(default_factory=DroneConfig)
+    report: ReportSettings = field(default_factory=ReportSettings)

@@ -23,7 +23,7 @@ from ddtp.pipeline.drone_common import (
     terrain_from,
 )
 from ddtp.plotting.chapter4 import fig_maps, fig_scene, fig_truth_qpos, fig_volume
-from ddtp.reports import fmt, load_thesis_results, markdown_table
+from ddtp.reports import fmt, load_thesis_results, markdown_table, table_metrics
 from ddtp.tracking import stage_run
 
 FIGS = {
@@ -220,6 +220,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     f"{p}_sigma_over_mu_pct": sums[p]["sigma_over_mu_pct_mean"],
                 }
             )
+        log.metrics(table_metrics("volume", rows, ["planner"]))  # every cell
         log.artifact(tables / "volume.md")
         log.artifact(tables / "volume.csv")
         for f in sorted(figs.glob("fig_4_*.png")):

@@ -35,7 +35,7 @@ from ddtp.model.ann import load_pair
 from ddtp.model.sensitivity import count_steps, staircase
 from ddtp.pipeline.ilc_common import gradient_model
 from ddtp.plotting.chapter3 import fig_staircase
-from ddtp.reports import fmt, load_thesis_results
+from ddtp.reports import fmt, load_thesis_results, table_metrics
 from ddtp.tracking import stage_run
 
 TABLE = "table_3_1"
@@ -154,6 +154,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     write_json(mpath, metrics)
     with stage_run(cfg, ctx) as log:
         log.metrics({f"sigma_{r['model']}_um": r["sigma_um"] for r in rows})
+        log.metrics(table_metrics("table_3_1", rows, ["model"]))  # every cell
         log.artifact(tables / f"{TABLE}.md", "tables")
         log.artifact(fig, "figures")
         log.artifact(mpath)

@@ -29,7 +29,7 @@ from ddtp.model.accuracy import ann_errors, error_stats, linear_errors
 from ddtp.model.ann import load_pair
 from ddtp.pipeline.train import AXES, checkpoint_dir
 from ddtp.plotting.chapter2 import fig_training_curves
-from ddtp.reports import load_thesis_results, markdown_table
+from ddtp.reports import load_thesis_results, markdown_table, table_metrics
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
@@ -188,6 +188,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             }
         )
         log.metrics({f"sigma_ratio_{ax}": ratio[k] for k, ax in enumerate(AXES)})
+        log.metrics(table_metrics("table_2_1", rows, ["model", "axis"]))  # every cell
         log.artifact(tables / f"{TABLE}.md", "tables")
         log.artifact(tables / f"{TABLE}.csv", "tables")
         log.artifact(fig, "figures")

@@ -10,7 +10,7 @@ from ddtp.config.schema import Config
 from ddtp.errors import DataError
 from ddtp.io import read_json, write_json, write_text
 from ddtp.names import a_max_tag as tag
-from ddtp.reports import load_thesis_results, markdown_table
+from ddtp.reports import load_thesis_results, markdown_table, table_metrics
 from ddtp.tracking import stage_run
 
 
@@ -82,6 +82,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     write_json(ctx.out(cfg.paths.metrics_dir) / "table_2_2.json", {"rows": rows, "all_improve": all_improve})
     with stage_run(cfg, ctx) as log:
         log.metrics({"all_improve": float(all_improve)})
+        log.metrics(table_metrics("table_2_2", rows, ["shape", "a_max"]))  # every cell
         log.artifact(ctx.out(cfg.paths.tables_dir) / "table_2_2.md")
     return {"rows": rows, "all_improve": all_improve}
 

@@ -1,0 +1,102 @@
+"""The pages people read, as a browser shows them: headless Chromium (Debian's ``chromium``) and a
+local ``mlflow ui``, for the tests that check the results page and the MLflow UI, and for
+``make screenshots`` (``scripts/screenshots.py``)."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+
+
+class Chromium:
+    """Headless Chromium: a page's DOM once it has loaded, and its screenshot.
+
+    ``wait_ms`` gives the page's scripts that much virtual time (a single-page app such as the
+    MLflow UI fetches its data after the load event)."""
+
+    def __init__(self, exe: str | None = None) -> None:
+        found = exe or shutil.which("chromium") or shutil.which("chromium-browser")
+        if found is None:
+            raise FileNotFoundError("no chromium on PATH (Debian: apt install chromium)")
+        self.exe = found
+
+    def _run(self, url: str, flags: list[str], wait_ms: int, timeout: float) -> str:
+        args = [self.exe, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", *flags]
+        if wait_ms:
+            args.append(f"--virtual-time-budget={wait_ms}")
+        res = subprocess.run([*args, url], capture_output=True, text=True, timeout=timeout)
+        if res.returncode != 0:
+            raise RuntimeError(f"chromium failed on {url} ({res.returncode}): {res.stderr[-1000:]}")
+        return res.stdout
+
+    def dom(self, url: str, wait_ms: int = 0, timeout: float = 120) -> str:
+        """The DOM, serialised."""
+        return self._run(url, ["--dump-dom"], wait_ms, timeout)
+
+    def screenshot(
+        self, url: str, path: str | os.PathLike[str], size: tuple[int, int] = (1200, 1600), wait_ms: int = 0
+    ) -> Path:
+        """A PNG of the page's first ``size`` pixels."""
+        out = Path(path)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        self._run(url, [f"--window-size={size[0]},{size[1]}", f"--screenshot={out}"], wait_ms, 120)
+        if not out.is_file():
+            raise RuntimeError(f"chromium wrote no screenshot of {url}")
+        return out
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+@contextlib.contextmanager
+def mlflow_ui(backend_uri: str, cwd: str | os.PathLike[str], timeout_s: float = 90) -> Iterator[str]:
+    """``mlflow ui`` on loopback against ``backend_uri``: yields its base URL once it answers
+    (15-30 s), and stops it after."""
+    port = free_port()
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "mlflow",
+            "ui",
+            "--backend-store-uri",
+            backend_uri,
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+        ],
+        cwd=cwd,
+        env={**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                if urllib.request.urlopen(f"{base}/health", timeout=2).status == 200:
+                    break
+            except OSError:
+                if proc.poll() is not None or time.monotonic() > deadline:
+                    raise RuntimeError(f"mlflow ui did not answer on {base} within {timeout_s:.0f} s") from None
+                time.sleep(0.5)
+        yield base
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=30)
