@@ -11,14 +11,13 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from conftest import ROOT
+from conftest import copy_checkout
 
 pytestmark = pytest.mark.slow
 
@@ -104,20 +103,7 @@ def set_param(path: Path, key: str, value) -> None:
 
 @pytest.fixture(scope="module")
 def project(tmp_path_factory):
-    dst = tmp_path_factory.mktemp("project")
-    files = subprocess.run(
-        ["git", "ls-files", "--cached", "--others", "--exclude-standard"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.split()
-    generated = ("data/processed/", "data/raw/experiments/", "models/", "multirun/", "mlflow.db", "mlartifacts/")
-    for rel in files:
-        src = ROOT / rel
-        if src.is_file() and not rel.startswith(generated):
-            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(src, dst / rel)
+    dst = copy_checkout(tmp_path_factory.mktemp("project"))
     set_param(dst / "params.yaml", "profile", "smoke")
     # the a_max sweep of Fig. 2.11 fans ch2_results out in dvc.yaml (from conf/optim/default.yaml, not
     # the profile): in CI it is Table 2.2's two points, which also exercises the sweep's fan-out
@@ -619,6 +605,27 @@ def test_stage_sweeps_with_hydra_multirun(project):
     assert len(parents) == 1
     children = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parents[0].info.run_id]
     assert sorted(r.data.params["sysid.block_rows"] for r in children) == ["10", "12"]
+
+
+@pytest.mark.parametrize("launcher, rows", [("cores", [11, 13, 15]), ("local_jobs", [9, 17])])
+def test_a_sweep_on_a_parallel_launcher_loses_no_run(project, launcher, rows):
+    """conf/hydra/launcher: joblib on the cores (2 jobs at once) and submitit's local processes (all at
+    once), both writing to the SQLite file: every job's run is there, under the sweep's parent."""
+    root, _ = project
+    extra = ["hydra.launcher.n_jobs=2"] if launcher == "cores" else []
+    values = ",".join(map(str, rows))
+    cmd = ["stages/sysid.py", "-m", f"hydra/launcher={launcher}", *extra, f"sysid.block_rows={values}", "workers=1"]
+    sh([sys.executable, *cmd], root)
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=f"sqlite:///{root / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("ddtp-chapter-2")
+    runs = client.search_runs([exp.experiment_id], "tags.stage = 'sysid'")
+    mine = [r for r in runs if r.data.params.get("sysid.block_rows") in {str(v) for v in rows}]
+    assert sorted(int(r.data.params["sysid.block_rows"]) for r in mine) == rows
+    (parent,) = {r.data.tags["mlflow.parentRunId"] for r in mine}
+    assert client.get_run(parent).info.run_name == "sysid-sweep"
+    assert all(r.info.status == "FINISHED" for r in mine)
 
 
 def test_ilc_step_size_sweeps_with_hydra_multirun(project):
