@@ -21,6 +21,30 @@ os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
 os.environ.setdefault("MLFLOW_SUPPRESS_PRINTING_URL_TO_STDOUT", "true")
 
 
+GENERATED = ("data/processed/", "data/raw/experiments/", "models/", "multirun/", "mlflow.db", "mlartifacts/")
+
+
+def copy_checkout(dst: Path) -> Path:
+    """The checkout's files as git sees them (tracked and untracked, not ignored), without what the
+    pipeline generates: a project to run stages in without touching this one."""
+    import shutil
+    import subprocess
+
+    files = subprocess.run(
+        ["git", "ls-files", "--cached", "--others", "--exclude-standard"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    for rel in files:
+        src = ROOT / rel
+        if src.is_file() and not rel.startswith(GENERATED):
+            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dst / rel)
+    return dst
+
+
 def smoke_config(*overrides: str):
     from ddtp.config import load
 

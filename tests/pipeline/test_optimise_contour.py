@@ -11,7 +11,7 @@ import torch
 
 from conftest import ROOT, known_system, smoke_config
 from ddtp.cli import StageContext
-from ddtp.errors import ConfigError, GeometryError
+from ddtp.errors import ConfigError, DataError
 from ddtp.model.ann import AxisANN, ModelSpec, Scaling
 from ddtp.pipeline.optimise_contour import run
 from ddtp.plant.limits import InputGuard
@@ -77,7 +77,7 @@ def test_optimises_a_new_part_and_writes_a_runnable_reference(tmp_path, models):
 def test_bad_part_or_limit_is_refused_before_writing(tmp_path, models):
     big = tmp_path / "big.csv"
     write_part(big, scale_mm=400.0)
-    with pytest.raises(GeometryError, match="workspace"):
+    with pytest.raises(DataError, match="big.csv.*workspace"):  # the part is wrong: its file is named
         run(config(tmp_path, models, big), StageContext("optimise_contour", ROOT, tmp_path))
     with pytest.raises(ConfigError, match="contour.path"):
         run(smoke_config("tracking.enabled=false"), StageContext("optimise_contour", ROOT, tmp_path))

@@ -166,6 +166,10 @@ def _check_ranges(obj: Any, prefix: str) -> None:
         if dataclasses.is_dataclass(value):
             _check_ranges(value, key + ".")
             continue
+        if isinstance(value, list | tuple) and value and all(dataclasses.is_dataclass(v) for v in value):
+            for i, item in enumerate(value):  # a list of settings (report.claims): each entry, by its index
+                _check_ranges(item, f"{key}[{i}].")
+            continue
         meta = f.metadata
         if not meta or value is None:
             continue

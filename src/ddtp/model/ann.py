@@ -149,7 +149,7 @@ class AxisANN:
             spec = ModelSpec(**payload["spec"])
             scaling = Scaling(**payload["scaling"])
         except Exception as exc:
-            raise ModelFileError(p, f"not a readable ANN checkpoint: {exc}") from exc
+            raise ModelFileError(p, f"not a readable ANN checkpoint: {str(exc).strip().splitlines()[0]}") from exc
         for key, value in (expect or {}).items():
             have = getattr(spec, key)
             if have != value:

@@ -29,8 +29,8 @@ import pandas as pd
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
-from ddtp.errors import ConfigError, DataError
-from ddtp.geometry.contour import deviation_norms
+from ddtp.errors import ConfigError, DataError, GeometryError
+from ddtp.geometry.contour import Contour, deviation_norms
 from ddtp.geometry.references import constant_speed
 from ddtp.geometry.user_contour import load_user_contour
 from ddtp.io import atomic_path, write_json
@@ -50,19 +50,30 @@ def load_models(cfg: Config, ctx: StageContext) -> tuple[AxisANN, AxisANN] | Non
     return load_pair(folder, history=cfg.model.history, rate_hz=float(cfg.plant.input_rate_hz))
 
 
+def load_part(cfg: Config, ctx: StageContext) -> Contour:
+    """The user's part, read, validated and placed (:func:`load_user_contour`): what is wrong with the
+    part names its file, a placement that leaves the workspace names ``contour.centre_m``."""
+    c = cfg.contour
+    path = ctx.inp(c.path) if not Path(c.path).is_absolute() else Path(c.path)
+    args = {"units": c.units, "closed": c.closed, "margin_m": c.margin_m}
+    try:
+        part = load_user_contour(path, workspace_of(cfg.plant), **args)  # the part itself, centred
+    except GeometryError as exc:
+        raise DataError(path, str(exc).removeprefix(f"file '{path}': ")) from exc
+    if c.centre_m is None:
+        return part
+    try:
+        return load_user_contour(path, workspace_of(cfg.plant), centre_m=tuple(c.centre_m), **args)
+    except GeometryError as exc:
+        raise ConfigError("contour.centre_m", str(exc)) from exc
+
+
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     c = cfg.contour
     if not c.path:
         raise ConfigError("contour.path", "name the part's contour file: contour.path=part.csv (or .svg)")
     check_limits(cfg.optim, cfg.plant)
-    contour = load_user_contour(
-        ctx.inp(c.path) if not Path(c.path).is_absolute() else Path(c.path),
-        workspace_of(cfg.plant),
-        units=c.units,
-        closed=c.closed,
-        centre_m=tuple(c.centre_m) if c.centre_m else None,
-        margin_m=c.margin_m,
-    )
+    contour = load_part(cfg, ctx)
     lti = LTIModel.load(ctx.inp(c.linear_model))
     models = load_models(cfg, ctx)
     res = optimise(contour, lti, models, cfg.optim, cfg.plant)
