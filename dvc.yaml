@@ -281,7 +281,7 @@ stages:
     params:
       - conf/ilc/default.yaml: [table_3_1, staircase, processes.nl2.model, gradients.nl1, gradients.lm]
       - conf/plant/stage_twin.yaml: [input_rate_hz]
-    outs: [{"${paths.tables_dir}/table_3_1.md": {cache: false}}]
+    outs: [{"${paths.tables_dir}/table_3_1.md": {cache: false}}, {"${paths.tables_dir}/table_3_1.csv": {cache: false}}]
     plots: [{"${paths.figures_dir}/fig_3_10_nl1_staircase.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/ilc_models.json": {cache: false}}]
 
@@ -323,7 +323,7 @@ stages:
     params:
       - conf/ilc/default.yaml: [durations_s, settings, processes.nl2.disturbance_um, campaigns]
       - conf/plant/stage_twin.yaml: [input_rate_hz]
-    outs: [{"${paths.tables_dir}/ilc_campaigns.md": {cache: false}}]
+    outs: [{"${paths.tables_dir}/ilc_campaigns.md": {cache: false}}, {"${paths.tables_dir}/ilc_campaigns.csv": {cache: false}}]
     plots:
       - ${paths.figures_dir}/fig_3_3_sim_models.png: {cache: false}
       - ${paths.figures_dir}/fig_3_4_sim_inits.png: {cache: false}
@@ -395,8 +395,7 @@ stages:
       - ${paths.figures_dir}/fig_4_8_volume.png: {cache: false}
     metrics: [{"${paths.metrics_dir}/drone_report.json": {cache: false}}]
 
-  # every network folder logged to MLflow with the PyTorch flavour and registered (nl2, nl1: one version
-  # per generation, alias gen<g>), the linear model with its poles: models without a rerun
+  # the networks in MLflow's model registry (PyTorch flavour, alias gen<g>), the linear model with its poles
   register_models:
     cmd: python stages/register_models.py profile=${profile}
     deps: [stages/register_models.py, src/ddtp/pipeline/register_models.py, src/ddtp/registry.py, src/ddtp/model,
@@ -404,8 +403,7 @@ stages:
     metrics: [{"${paths.metrics_dir}/register_models.json": {cache: false}}]
 
   # ------------------------------------------------------------------------------ the report ----
-  # reports/index.{md,html}: the thesis's claims checked, its tables beside ours, every figure under its
-  # number; it reads every table, figure and metrics file (pipeline_timing.json too: `make timing` reruns it)
+  # reports/index.{md,html} from every table, figure and metrics file (`make timing` reruns it after)
   report:
     cmd: python stages/report.py profile=${profile}
     deps: [stages/report.py, src/ddtp/pipeline/report.py, src/ddtp/report, src/ddtp/reports.py,
@@ -413,7 +411,5 @@ stages:
       "${paths.metrics_dir}", "${paths.reports_dir}/twin_calibration.md", "${paths.reports_dir}/sysid.md"]
     params:
       - conf/report/default.yaml:
-    outs:
-      - ${paths.report_md}: {cache: false}
-      - ${paths.report_html}: {cache: false}
+    outs: [{"${paths.report_md}": {cache: false}}, {"${paths.report_html}": {cache: false}}]
     metrics: [{"${paths.report_json}": {cache: false}}]

@@ -11,13 +11,13 @@ from ddtp.reports import cell_number, metric_key, table_metrics
 
 @pytest.mark.parametrize(
     "cell, expect",
-    [(0.91, 0.91), ("0.910", 0.91), ("+0.27 ± 0.28", 0.27), ("1e-3 s", 1e-3), ("-.5", -0.5), (3, 3.0)],
+    [(0.91, 0.91), ("0.910", 0.91), ("+0.27 ± 0.28", 0.27), ("1e-3 s", 1e-3), ("-.5", -0.5), (3, 3.0), ("1/5", 0.2)],
 )
 def test_cell_number(cell, expect):
     assert cell_number(cell) == pytest.approx(expect)
 
 
-@pytest.mark.parametrize("cell", ["–", "", None, True, math.nan, math.inf, "yes", "max_iterations"])
+@pytest.mark.parametrize("cell", ["–", "", None, True, math.nan, math.inf, "yes", "max_iterations", "3/0"])
 def test_cell_without_a_number(cell):
     assert cell_number(cell) is None
 

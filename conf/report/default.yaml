@@ -40,6 +40,7 @@ claims:
     text: "Table 2.2: L2 deviation reduced by the optimised input, same T, every shape and a_max"
     thesis: "table_2_2.rows[*].L2"
     ours: 'table_2_2:rows[*]."L2 %"'
+    pairwise: true            # the same shapes/axes in the same order
     unit: "%"
     better: higher
     why: *twin
@@ -47,18 +48,21 @@ claims:
     text: "Table 2.1: the ANN's prediction σ on validation data, x and y"
     thesis: "table_2_1.rows[?model=='nonlinear'].train_val_sigma"
     ours: "model_accuracy:nonlinear.validation.sigma_um"
+    pairwise: true            # x with x, y with y
     unit: µm
     better: lower
   - chapter: 2
-    text: "Table 2.1: the linear model's prediction σ (thesis: its training set; here: validation), x and y"
+    text: "Table 2.1: the linear model's prediction σ on its training set, x and y"
     thesis: "table_2_1.rows[?model=='linear'].train_val_sigma"
-    ours: "model_accuracy:linear.validation.sigma_um"
+    ours: "model_accuracy:linear.train.sigma_um"
+    pairwise: true            # x with x, y with y
     unit: µm
     why: *twin
   - chapter: 2
     text: "Table 2.1: the ANN's σ on the letters after optimisation at a_max 1, x and y"
     thesis: "table_2_1.rows[?model=='nonlinear'].amax1_sigma"
     ours: "model_accuracy:nonlinear.amax1.sigma_um"
+    pairwise: true            # x with x, y with y
     unit: µm
     better: lower
   - chapter: 2
@@ -126,13 +130,13 @@ claims:
       identified from the twin's logs) errs far less.  The cause is not established.
   # ---------------------------------------------------------------------------------- Chapter 4 --
   - chapter: 4
-    text: "Volume error |μ^V − V| / V, square wave (Sec. 4.6)"
+    text: "Volume error |μ^V − V| / V, square wave (Sec. 4.6; here the mean over the seeds, the thesis one flight)"
     thesis: chapter_4_headlines.square_wave.relative_error_pct
     ours: "drone_report:abs(square_wave.rel_error_pct_mean)"
     unit: "%"
     better: lower
   - chapter: 4
-    text: "Volume error |μ^V − V| / V, greedy planner (Sec. 4.6)"
+    text: "Volume error |μ^V − V| / V, greedy planner (Sec. 4.6; here the mean over the seeds, the thesis one flight)"
     thesis: chapter_4_headlines.greedy.relative_error_pct
     ours: "drone_report:abs(greedy.rel_error_pct_mean)"
     unit: "%"
@@ -161,7 +165,9 @@ comparisons:
     chapter: 2
     source: tables/table_2_1.csv
     keys: [model, axis]
-    pairs: [val_sigma=thesis_train_val_sigma, amax1_sigma=thesis_amax1_sigma, amax3_sigma=thesis_amax3_sigma]
+    # the thesis's "train/val" column: the linear model on its training set, the ANN on its validation set
+    pairs: [train_sigma=thesis_train_val_sigma, val_sigma=thesis_train_val_sigma, amax1_sigma=thesis_amax1_sigma,
+      amax3_sigma=thesis_amax3_sigma]
   - title: Table 2.2
     chapter: 2
     source: "table_2_2:rows"

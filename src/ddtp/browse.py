@@ -92,9 +92,10 @@ def mlflow_ui(backend_uri: str, cwd: str | os.PathLike[str], timeout_s: float = 
                 if urllib.request.urlopen(f"{base}/health", timeout=2).status == 200:
                     break
             except OSError:
-                if proc.poll() is not None or time.monotonic() > deadline:
-                    raise RuntimeError(f"mlflow ui did not answer on {base} within {timeout_s:.0f} s") from None
-                time.sleep(0.5)
+                pass
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"mlflow ui did not answer on {base} within {timeout_s:.0f} s")
+            time.sleep(0.5)
         yield base
     finally:
         with contextlib.suppress(ProcessLookupError):

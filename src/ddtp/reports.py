@@ -50,23 +50,27 @@ def load_thesis_results(path: str | Path) -> dict[str, Any]:
 
 
 _NUMBER = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)")
+_FRACTION = re.compile(r"^\s*(\d+)\s*/\s*(\d+)\s*$")
 _SYMBOLS = {"%": "pct", "∞": "inf", "µ": "u", "μ": "mu", "σ": "sigma", "Δ": "delta", "±": "pm", "÷": "ratio"}
 
 
 def cell_number(cell: Any) -> float | None:
-    """A table cell's (leading) number: ``0.91`` or ``"0.910"`` -> 0.91, ``"+0.27 ± 0.28"`` -> 0.27;
-    None for text, booleans, NaN/Inf and empty cells."""
+    """A table cell's (leading) number: ``0.91`` or ``"0.910"`` -> 0.91, ``"+0.27 ± 0.28"`` -> 0.27,
+    a count of a total ``"1/5"`` -> 0.2; None for text, booleans, NaN/Inf and empty cells."""
     if isinstance(cell, bool) or cell is None:
         return None
     if isinstance(cell, (int, float)):
         return float(cell) if math.isfinite(cell) else None
+    frac = _FRACTION.match(str(cell))
+    if frac:
+        return int(frac.group(1)) / int(frac.group(2)) if int(frac.group(2)) else None
     m = _NUMBER.match(str(cell))
     return float(m.group(1)) if m else None
 
 
 def metric_key(*parts: Any) -> str:
     """An MLflow metric name from ``parts`` joined by ``/``: symbols spelled out (``L∞ %`` ->
-    ``Linf_pct``), anything else MLflow refuses (it takes letters, digits and ``_-. :/``) as ``_``."""
+    ``L_inf_pct``), anything else MLflow refuses (it takes letters, digits and ``_-. :/``) as ``_``."""
     out = []
     for part in parts:
         text = str(part)

@@ -368,13 +368,15 @@ def _log_torch_model(client: Any, run_id: str, model: Mapping[str, Any]) -> None
             module,
             f"{tmp}/model",
             serialization_format="pickle",  # the module calls numpy in forward: not a traceable graph
-            pip_requirements=[f"torch=={torch.__version__.split('+')[0]}", "ddtp"],
+            # and ddtp itself, installed from this checkout (the module's class is ddtp.registry's)
+            pip_requirements=[f"torch=={torch.__version__.split('+')[0]}"],
         )
         client.log_artifacts(run_id, f"{tmp}/model", "model")
     try:
         client.create_registered_model(name)
-    except MlflowException:
-        pass  # registered by an earlier run
+    except MlflowException as exc:
+        if exc.error_code != "RESOURCE_ALREADY_EXISTS":  # registered by an earlier run: go on
+            raise
     version = client.create_model_version(name, f"runs:/{run_id}/model", run_id=run_id).version
     for key, value in model["tags"].items():
         client.set_model_version_tag(name, str(version), key, value)

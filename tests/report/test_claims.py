@@ -25,7 +25,7 @@ def test_span_of_a_query_over_every_case():
     r = check(claim(better="higher"), THESIS, METRICS)
     assert (r.thesis, r.ours) == (Span(30, 60), Span(89.5, 94.0))
     assert r.verdict is Verdict.BETTER and r.verdict.reproduced
-    assert "thesis 30.0–60.0, here 89.5–94.0 (better than the thesis)" in r.line()
+    assert "thesis 30–60, here 89.5–94 (better than the thesis)" in r.line()
 
 
 @pytest.mark.parametrize(
@@ -45,6 +45,26 @@ def test_span_of_a_query_over_every_case():
 )
 def test_verdict(ours, better, tolerance, expect):
     assert verdict(claim(better=better, tolerance=tolerance), Span(30, 60), ours) is expect
+
+
+def test_lists_of_one_length_are_compared_pair_by_pair():
+    # per axis: x 17 % above the thesis, y below it; the ranges overlap, the pairs do not match
+    data = {"t": {"sigma": [3.2, 6.0]}}
+    mixed = {"m": {"s": [3.75, 5.16]}, "w": {"s": [4.0, 7.0]}, "ok": {"s": [3.3, 5.8]}}
+    c = claim(thesis="t.sigma", ours="m:s", better="lower", tolerance=0.1, pairwise=True)
+    assert check(c, data, mixed).verdict is Verdict.DIFFERS
+    assert check(claim(thesis="t.sigma", ours="m:s", better="lower"), data, mixed).verdict is Verdict.MATCHES  # ranges
+    assert (
+        check(claim(thesis="t.sigma", ours="w:s", better="lower", pairwise=True), data, mixed).verdict is Verdict.WORSE
+    )
+    ok = claim(thesis="t.sigma", ours="ok:s", better="lower", pairwise=True)
+    assert check(ok, data, mixed).verdict is Verdict.MATCHES
+
+
+def test_a_thesis_query_that_finds_nothing_is_an_error():
+    with pytest.raises(ArgumentError) as err:
+        check(claim(thesis="ch2.no_such_number"), THESIS, METRICS)
+    assert err.value.argument == "thesis" and "finds nothing" in err.value.message
 
 
 def test_a_finding_is_a_comparison_that_holds_or_not():

@@ -35,7 +35,9 @@ def settings(**kw) -> ReportSettings:
         "title": "Results",
         "chapters": {"2": "Chapter 2"},
         "tables": ["2:tables/t.md", "2:calib.md"],
-        "claims": [Claim(chapter=2, text="σ | ANN", thesis="t.sigma", ours="m:s", unit="µm", better="lower")],
+        "claims": [
+            Claim(chapter=2, text="σ | ANN", thesis="t.sigma", ours="m:s", unit="µm", better="lower", pairwise=True)
+        ],
         "comparisons": [
             Comparison(title="Table T", chapter=2, source="tables/t.csv", keys=["m"], pairs=["s=thesis_s"])
         ],
@@ -65,9 +67,10 @@ def test_figure_numbers():
 def test_the_page(tmp_path):
     text, results = page(tmp_path)
     assert "Profile `smoke`, commit `abc123`." in text and "2 stages in 2 min 5 s" in text
-    # the claim: its row (| escaped) and its verdict; worse than the thesis with no cause given
-    assert "| σ \\| ANN | 3.2–6.0\u00a0µm | 4.0–9.0\u00a0µm | matches |" in text
-    assert results[0].verdict.value == "matches" and "0 of 1" not in text and "1 of 1 claims" in text
+    # the claim: its row (| escaped) and its verdict, pair by pair (x 4 against 3.2, y 9 against 6)
+    assert "| σ \\| ANN | 3.2–6\u00a0µm | 4–9\u00a0µm | worse than the thesis |" in text
+    assert results[0].verdict.value == "worse than the thesis" and "0 of 1 claims" in text
+    assert "- No cause established yet:\n  - σ | ANN: thesis 3.2–6\u00a0µm, here 4–9\u00a0µm" in text
     # figures under their thesis number and caption; the thesis's 2.9 (a result) has no counterpart;
     # its diagram 2.1 is not asked for; a figure an embedded table shows is not repeated
     assert "**Fig. 2.8** (thesis): Letter r optimised." in text and "Here: `fig_2_8_letter_r.png`" in text
@@ -83,7 +86,7 @@ def test_a_claim_that_differs_is_listed_with_its_cause(tmp_path):
     c = Claim(chapter=2, text="gain", thesis="t.sigma", ours="m:s[1]", better="lower", why="The twin is easier.")
     text, results = page(tmp_path, claims=[c])
     assert results[0].verdict.value == "worse than the thesis"
-    assert "- The twin is easier.\n  - gain: thesis 3.2–6.0, here 9.0 (worse than the thesis)" in text
+    assert "- The twin is easier.\n  - gain: thesis 3.2–6, here 9 (worse than the thesis)" in text
 
 
 def test_errors_name_the_entry(tmp_path):

@@ -31,6 +31,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     captions = (yaml.safe_load(captions_file.read_text()) or {}).get("figures")
     if not isinstance(captions, dict):
         raise DataError(captions_file, "has no 'figures' mapping (number -> kind, caption)")
+    for number, entry in captions.items():
+        if not isinstance(entry, dict) or not isinstance(entry.get("caption"), str) or "kind" not in entry:
+            raise DataError(captions_file, f"figure {number!r}: needs a 'kind' and a 'caption'")
     provenance = Provenance(cfg.profile_name, git_commit(ctx.root), metrics.get(TIMING))
     with stage_run(cfg, ctx) as log:
         with config_group("report"):

@@ -4,8 +4,12 @@ A claim's numbers come from JMESPath queries (:mod:`ddtp.report.settings`): its 
 ``thesis_results.yaml``, its side here from the metrics the stages wrote.  A list of numbers is shown
 as its range [lo, hi]; two ranges *match* when they overlap once the thesis's is widened by the
 claim's relative tolerance.  When they do not, ours is *better* or *worse* than the thesis in the
-claim's direction (``better: lower | higher``), or just *differs*.  A boolean is a finding that
-*holds* or *fails*; a query that finds nothing is *not measured* (a profile may not run every case).
+claim's direction (``better: lower | higher``), or just *differs*.  A ``pairwise`` claim compares two
+lists of the same length and order (per axis, per shape) pair by pair: they match when every pair
+matches, are better (worse) when every pair is matched or better (worse), and differ when the pairs
+disagree (lists of other lengths, as when a profile runs fewer cases, are compared as ranges).
+A boolean is a finding that *holds* or *fails*; a query of ours that finds nothing is *not
+measured* (a profile may not run every case); a thesis query that finds nothing is an error.
 """
 
 from __future__ import annotations
@@ -55,10 +59,16 @@ class Span:
     def overlaps(self, other: Span) -> bool:
         return self.lo <= other.hi and other.lo <= self.hi
 
-    def text(self, digits: int) -> str:
-        if self.lo == self.hi:
-            return f"{self.lo:.{digits}f}"
-        return f"{self.lo:.{digits}f}–{self.hi:.{digits}f}"
+    def text(self, digits: int = 4) -> str:
+        """``digits`` significant digits (0.05405, 13.77, 305.6; 5250 without an exponent); a range whose
+        ends read the same is one number."""
+        lo, hi = significant(self.lo, digits), significant(self.hi, digits)
+        return lo if lo == hi else f"{lo}–{hi}"
+
+
+def significant(value: float, digits: int = 4) -> str:
+    """``value`` to ``digits`` significant digits, never in exponent form above 1 (5250, not 5.25e+03)."""
+    return f"{value:.0f}" if abs(value) >= 10 ** (digits - 1) else f"{value:.{digits}g}"
 
 
 Value = Span | bool | str | None
@@ -100,6 +110,26 @@ def as_value(found: Any) -> Value:
     return None
 
 
+def numbers(found: Any) -> list[float] | None:
+    """A query's result as a flat list of finite numbers, or None when it is not one."""
+    if not isinstance(found, list) or not found:
+        return None
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in found):
+        return [float(v) for v in found]
+    return None
+
+
+def pairwise(claim: Claim, thesis: Sequence[float], ours: Sequence[float]) -> Verdict:
+    """Element by element (x with x, y with y): one verdict for the lists."""
+    each = {verdict(claim, Span(t, t), Span(o, o)) for t, o in zip(thesis, ours, strict=True)}
+    if each == {Verdict.MATCHES}:
+        return Verdict.MATCHES
+    for side in (Verdict.BETTER, Verdict.WORSE):
+        if each <= {Verdict.MATCHES, side}:
+            return side
+    return Verdict.DIFFERS
+
+
 def verdict(claim: Claim, thesis: Value, ours: Value) -> Verdict:
     """How ``ours`` stands against ``thesis`` for ``claim`` (see the module's docstring)."""
     if ours is None:
@@ -123,7 +153,7 @@ class ClaimResult:
     ours: Value
     verdict: Verdict
 
-    def cell(self, value: Value, digits: int = 1) -> str:
+    def cell(self, value: Value, digits: int = 4) -> str:
         if value is None:
             return "–"
         if isinstance(value, bool):
@@ -144,6 +174,12 @@ def check(claim: Claim, thesis: Mapping[str, Any], metrics: Mapping[str, Any]) -
     A metrics file the claim names but the run did not write gives *not measured*, as does a query
     that finds nothing; an invalid query raises :class:`ArgumentError` naming the claim's field."""
     stem, expression = split_source(claim.ours, "ours")
-    ours = as_value(query(expression, metrics[stem], "ours")) if stem in metrics else None
-    theirs = as_value(query(claim.thesis, thesis, "thesis"))
+    found = query(expression, metrics[stem], "ours") if stem in metrics else None
+    found_thesis = query(claim.thesis, thesis, "thesis")
+    if found_thesis is None or found_thesis == []:
+        raise ArgumentError("thesis", f"{claim.thesis!r} finds nothing in the thesis's results")
+    ours, theirs = as_value(found), as_value(found_thesis)
+    a, b = numbers(found_thesis), numbers(found)
+    if claim.pairwise and a is not None and b is not None and len(a) == len(b) > 1:
+        return ClaimResult(claim, theirs, ours, pairwise(claim, a, b))
     return ClaimResult(claim, theirs, ours, verdict(claim, theirs, ours))

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ddtp.errors import ArgumentError, DataError
-from ddtp.report.claims import ClaimResult, Verdict, check, query, split_source
+from ddtp.report.claims import ClaimResult, Verdict, check, query, significant, split_source
 from ddtp.report.settings import Comparison, ReportSettings
 from ddtp.reports import cell_number, markdown_table
 
@@ -62,7 +62,7 @@ def _cell(value: Any) -> Any:
 
 
 def _g(value: float | None) -> str:
-    return "–" if value is None else f"{value:.4g}"
+    return "–" if value is None else significant(value)
 
 
 def demote(markdown: str, levels: int) -> str:
@@ -156,7 +156,8 @@ def build_page(
     by_chapter: dict[int, list[str]] = {}
     for fig in sorted((f for f in figures if f not in linked), key=_figure_key):
         n = figure_number(Path(fig).name)
-        by_chapter.setdefault(int(n.split(".")[0]) if n else 0, []).append(fig)
+        chapter = int(n.split(".")[0]) if n else 0
+        by_chapter.setdefault(chapter if chapter in _chapters(settings) else 0, []).append(fig)
     shown = {figure_number(Path(f).name) for f in figures}
     lines = [f"# {settings.title}", "", *provenance.lines(), ""]
     reproduced = sum(r.verdict.reproduced for r in results)
@@ -184,7 +185,7 @@ def build_page(
     missing = [
         n
         for n, c in captions.items()
-        if c.get("kind") == "result" and n not in shown and int(n.split(".")[0]) in _chapters(settings)
+        if c.get("kind") == "result" and n not in shown and n.split(".")[0] in settings.chapters
     ]
     if missing:
         lines += [

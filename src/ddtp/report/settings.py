@@ -39,6 +39,9 @@ class Claim:
         Which way beats the thesis: ``lower``, ``higher``, or ``none`` (a value to match, not beat).
     tolerance
         Relative: ours matches a thesis value v within ``v (1 ± tolerance)``.
+    pairwise
+        The thesis's and our values are lists in the same order (per axis, per shape): compare them
+        pair by pair, not as two ranges.
     why
         Why ours differs from the thesis, said on the page when it does.
     """
@@ -50,6 +53,7 @@ class Claim:
     unit: str = ""
     better: str = bounded("none", choices=("lower", "higher", "none"))
     tolerance: float = bounded(0.1, ge=0.0)
+    pairwise: bool = False
     why: str = ""
 
 
