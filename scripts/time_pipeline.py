@@ -4,7 +4,9 @@ Runs the pipeline as ``make repro`` does (:mod:`ddtp.repro`: ``dvc repro`` with 
 side by side; ``--force`` by default: every stage, as from a fresh clone), writes each stage's wall
 time and the total to ``reports/metrics/pipeline_timing.json`` and the timing section of
 ``reports/benchmarks.md``, and records that file in ``dvc.lock`` (``dvc commit benchmarks``) so the
-lock matches the tree; then reruns the ``report`` stage, whose page quotes this timing.  ``make timing`` calls it.
+lock matches the tree; then reruns the ``report`` stage, whose page quotes this timing.  It refuses a tree
+with uncommitted or untracked code or config (``--allow-dirty`` to run anyway): its outputs are the ones
+committed, and must come from the code on main.  ``make timing`` calls it.
 """
 
 from __future__ import annotations
@@ -30,7 +32,23 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-force", action="store_true", help="run only the stages that changed")
     ap.add_argument("-j", "--jobs", type=int, default=0, help="stages at once (default 0: one per core)")
+    ap.add_argument("--allow-dirty", action="store_true", help="run on a tree with uncommitted code or config")
     args = ap.parse_args(argv)
+    # its outputs (dvc.lock, reports/) are what gets committed: from the committed code and config only
+    dirty = subprocess.run(
+        ["git", "status", "--porcelain", "--", "src", "stages", "conf", "dvc.yaml", "params.yaml"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
+    if dirty and not args.allow_dirty:
+        first = dirty.splitlines()[0].strip()
+        print(
+            f"error: uncommitted or untracked files under src/, stages/, conf/ ({first}, ...): commit them first, "
+            "so that the outputs match the code, or pass --allow-dirty",
+            file=sys.stderr,
+        )
+        return 2
     cfg = load(ROOT, [f"profile={read_profile(ROOT)}"])
     commit = git_commit(ROOT)
     timing_file = ROOT / cfg.paths.metrics_dir / "pipeline_timing.json"
