@@ -2,7 +2,7 @@
 
 Writes ``reports/screenshots/`` (or OUT_DIR): ``index.png``, the top of the results page
 (``reports/index.html``); ``mlflow_runs.png``, the runs table of Chapter 2's experiment in the MLflow
-UI; ``mlflow_models.png``, the model registry.  Uses the project's ``mlflow.db`` (run ``make repro``
+UI; ``mlflow_models.png``, the registered model ``nl2`` (its versions and aliases).  Uses the project's ``mlflow.db`` (run ``make repro``
 first) and Debian's headless ``chromium``."""
 
 from __future__ import annotations
@@ -38,7 +38,8 @@ def main(argv: list[str] | None = None) -> int:
         if exp is not None:
             url = f"{base}/#/experiments/{exp.experiment_id}?workflowType=machine_learning"
             shots.append(browser.screenshot(url, out / "mlflow_runs.png", size=(1400, 1000), wait_ms=8000))
-        shots.append(browser.screenshot(f"{base}/#/models", out / "mlflow_models.png", size=(1400, 700), wait_ms=8000))
+        url = f"{base}/#/models/nl2?workflowType=machine_learning"  # its versions, aliases and tags
+        shots.append(browser.screenshot(url, out / "mlflow_models.png", size=(1400, 800), wait_ms=8000))
     for shot in shots:
         print(f"screenshots: {shot.relative_to(ROOT) if shot.is_relative_to(ROOT) else shot}")
     return 0
