@@ -411,5 +411,5 @@ stages:
       "${paths.metrics_dir}", "${paths.reports_dir}/twin_calibration.md", "${paths.reports_dir}/sysid.md"]
     params:
       - conf/report/default.yaml:
-    outs: [{"${paths.report_md}": {cache: false}}, {"${paths.report_html}": {cache: false}}]
+    outs: [{"${paths.report_md}": {cache: false}}, "${paths.report_html}"]  # the html (4 MB, its figures inside) in DVC, not git
     metrics: [{"${paths.report_json}": {cache: false}}]
