@@ -12,6 +12,7 @@ import torch
 from conftest import ROOT, known_system, smoke_config
 from ddtp.cli import StageContext
 from ddtp.errors import ConfigError, DataError
+from ddtp.geometry.references import constant_speed
 from ddtp.model.ann import AxisANN, ModelSpec, Scaling
 from ddtp.pipeline.optimise_contour import run
 from ddtp.plant.limits import InputGuard
@@ -82,3 +83,24 @@ def test_bad_part_or_limit_is_refused_before_writing(tmp_path, models):
     with pytest.raises(ConfigError, match="contour.path"):
         run(smoke_config("tracking.enabled=false"), StageContext("optimise_contour", ROOT, tmp_path))
     assert not (tmp_path / "out").exists()
+
+
+def test_a_baseline_the_machine_refuses_does_not_lose_the_result(tmp_path, models, monkeypatch, capsys):
+    """A part with sharp corners: its constant-speed baseline of the optimised T may exceed the machine's
+    absolute acceleration (the twin refuses it); the optimised reference is still written."""
+    import ddtp.pipeline.optimise_contour as command
+
+    part = tmp_path / "sharp.csv"
+    write_part(part)
+
+    def jerky(contour, duration_s, rate):  # a baseline with a step in it: far beyond 40 m/s^2
+        r = constant_speed(contour, duration_s, rate)
+        r[len(r) // 2 :, 0] += 1e-3
+        return r
+
+    monkeypatch.setattr(command, "constant_speed", jerky)
+    summary = run(config(tmp_path, models, part), StageContext("optimise_contour", ROOT, tmp_path))
+    assert "acceleration" in summary["baseline_refused"] and summary["twin_um"]["baseline"] is None
+    assert summary["twin_um"]["optimised"]["L2_um"] > 0
+    assert (tmp_path / "out" / "sharp" / "reference.csv").is_file()
+    assert "no twin baseline" in capsys.readouterr().err

@@ -29,7 +29,7 @@ import pandas as pd
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
-from ddtp.errors import ConfigError, DataError, GeometryError
+from ddtp.errors import ConfigError, DataError, GeometryError, PlantLimitError
 from ddtp.geometry.contour import Contour, deviation_norms
 from ddtp.geometry.references import constant_speed
 from ddtp.geometry.user_contour import load_user_contour
@@ -98,10 +98,17 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     if c.run_on_twin:
         twin = StageTwin(cfg.plant)
         base = hold(constant_speed(contour, res.duration_s, rate), res.settle)
-        out_opt, out_base = twin.run([r, base], np.random.default_rng(c.seed), names=["optimised", "baseline"])
+        try:  # the baseline is for comparison only: a machine that refuses it does not lose the result
+            twin.guard.check(base, twin.input_dt, "baseline")
+        except PlantLimitError as exc:
+            summary["baseline_refused"] = str(exc)
+            print(f"warning: no twin baseline to compare with: {exc}", file=sys.stderr)
+            base = None
+        inputs, names = ([r], ["optimised"]) if base is None else ([r, base], ["optimised", "baseline"])
+        runs = twin.run(inputs, np.random.default_rng(c.seed), names=names)
         summary["twin_um"] = {
-            "optimised": deviation_norms(contour, out_opt).as_um(),
-            "baseline": deviation_norms(contour, out_base).as_um(),
+            "optimised": deviation_norms(contour, runs[0]).as_um(),
+            "baseline": deviation_norms(contour, runs[1]).as_um() if base is not None else None,
         }
     out_dir = ctx.out(c.output_dir) / contour.name
     frame = pd.DataFrame(
@@ -131,9 +138,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.artifact(out_dir / "summary.json")
     line = f"{contour.name}: T = {res.duration_s:.3f} s, predicted L2 {summary['predicted_um']['L2_um']:.1f} um"
     if "twin_um" in summary:
-        line += (
-            f", twin L2 {summary['twin_um']['optimised']['L2_um']:.1f} um "
-            f"(baseline {summary['twin_um']['baseline']['L2_um']:.1f} um)"
+        baseline = summary["twin_um"]["baseline"]
+        line += f", twin L2 {summary['twin_um']['optimised']['L2_um']:.1f} um " + (
+            f"(baseline {baseline['L2_um']:.1f} um)" if baseline else "(baseline refused by the machine)"
         )
     print(f"{line}; wrote {out_dir}/reference.csv")
     if not res.success:
