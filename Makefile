@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 CODE   := src stages tests scripts
 export MLFLOW_DISABLE_TELEMETRY := true
 
-.PHONY: install quickstart lint repro test timing bench-stage2 ui screenshots clean-multirun
+.PHONY: install system-deps quickstart lint repro test timing bench-stage2 ui server server-stop screenshots clean-multirun
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -34,7 +34,10 @@ lint: install   # ruff (pyproject.toml [tool.ruff]): the lint rules and the form
 	$(BIN)/ruff check $(CODE)
 	$(BIN)/ruff format --check $(CODE)
 
-test: install lint
+system-deps:   # chromium and postgresql for the browser and tracking-server tests: installed as root where missing, else those tests skip
+	@bash scripts/system_deps.sh
+
+test: install lint system-deps
 	PATH="$(CURDIR)/$(BIN):$$PATH" MLFLOW_SUPPRESS_PRINTING_URL_TO_STDOUT=true python -m pytest -q -n auto --dist loadfile   # one worker per core, a test file per worker (the smoke DAG on one, the rest beside it)
 
 timing: install   # the whole DAG from clean, stage by stage -> reports/metrics/pipeline_timing.json, benchmarks.md
@@ -50,6 +53,12 @@ bench-stage2: install   # stage 2 against IPOPT, long: three shapes, both axes, 
 ui: install   # one experiment per chapter; open one with ?workflowType=machine_learning (its runs table)
 	@echo "experiments: http://127.0.0.1:5000/#/experiments?workflowType=machine_learning (MLflow 3.18 opens the GenAI overview without ?workflowType)"
 	$(BIN)/mlflow ui --backend-store-uri sqlite:///mlflow.db --port 5000
+
+server: install   # the team's tracking server: mlflow server + PostgreSQL, state in .mlflow-server/ (ddtp.tracking_server)
+	$(BIN)/python -m ddtp.tracking_server start
+
+server-stop: install
+	$(BIN)/python -m ddtp.tracking_server stop
 
 screenshots: install   # reports/screenshots/: the results page, the MLflow runs table and model registry (headless chromium)
 	$(BIN)/python scripts/screenshots.py
