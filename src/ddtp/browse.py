@@ -11,9 +11,10 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.request
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 
@@ -29,18 +30,45 @@ class Chromium:
             raise FileNotFoundError("no chromium on PATH (Debian: apt install chromium)")
         self.exe = found
 
-    def _run(self, url: str, flags: list[str], wait_ms: int, timeout: float) -> str:
-        args = [self.exe, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", *flags]
-        if wait_ms:
-            args.append(f"--virtual-time-budget={wait_ms}")
-        res = subprocess.run([*args, url], capture_output=True, text=True, timeout=timeout)
-        if res.returncode != 0:
-            raise RuntimeError(f"chromium failed on {url} ({res.returncode}): {res.stderr[-1000:]}")
-        return res.stdout
+    # no network beyond loopback here: without these Chromium keeps trying Google's hosts (updates,
+    # sync, QUIC probes) from every start; each run gets a fresh profile
+    QUIET = (
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--disable-quic",
+        "--disable-dev-shm-usage",
+    )
 
-    def dom(self, url: str, wait_ms: int = 0, timeout: float = 120) -> str:
+    def _run(self, url: str, flags: list[str], wait_ms: int, timeout: float, done: Callable[[str], bool]) -> str:
+        """Chromium's stdout once ``done(stdout)`` holds.  Headless Chromium hangs now and then with a
+        virtual time budget, or after its work at exit (chromium/cypress reports; seen here about one
+        run in ten with both cores busy): a run that has not ended after ``timeout`` s is killed, and
+        its output kept when it is complete, else the run is tried again (3 tries)."""
+        errors = []
+        for _ in range(3):
+            with tempfile.TemporaryDirectory(prefix="ddtp-chromium-") as profile:
+                args = [self.exe, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", *self.QUIET]
+                args += [f"--user-data-dir={profile}", *flags]
+                if wait_ms:
+                    args.append(f"--virtual-time-budget={wait_ms}")
+                try:
+                    res = subprocess.run([*args, url], capture_output=True, text=True, timeout=timeout)
+                except subprocess.TimeoutExpired as exc:
+                    out = exc.stdout.decode(errors="replace") if isinstance(exc.stdout, bytes) else exc.stdout or ""
+                    if done(out):
+                        return out
+                    errors.append(f"no answer in {timeout:.0f} s")
+                    continue
+            if res.returncode == 0 and done(res.stdout):
+                return res.stdout
+            errors.append(f"exit {res.returncode}: {res.stderr[-500:]}")
+        raise RuntimeError(f"chromium failed on {url}: {'; '.join(errors)}")
+
+    def dom(self, url: str, wait_ms: int = 0, timeout: float = 60) -> str:
         """The DOM, serialised."""
-        return self._run(url, ["--dump-dom"], wait_ms, timeout)
+        return self._run(url, ["--dump-dom"], wait_ms, timeout, lambda out: "</html>" in out)
 
     def screenshot(
         self, url: str, path: str | os.PathLike[str], size: tuple[int, int] = (1200, 1600), wait_ms: int = 0
@@ -48,9 +76,9 @@ class Chromium:
         """A PNG of the page's first ``size`` pixels."""
         out = Path(path)
         out.parent.mkdir(parents=True, exist_ok=True)
-        self._run(url, [f"--window-size={size[0]},{size[1]}", f"--screenshot={out}"], wait_ms, 120)
-        if not out.is_file():
-            raise RuntimeError(f"chromium wrote no screenshot of {url}")
+        out.unlink(missing_ok=True)
+        shot = [f"--window-size={size[0]},{size[1]}", f"--screenshot={out}"]
+        self._run(url, shot, wait_ms, 60, lambda _: out.is_file() and out.read_bytes()[-12:-4] == b"\0\0\0\0IEND")
         return out
 
 
