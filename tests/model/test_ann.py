@@ -181,3 +181,29 @@ def test_staircase_of_a_linear_network_is_flat_and_a_kinked_one_is_not():
 def test_count_steps_counts_jumps_above_the_tolerance():
     dev = np.array([0.0, 0.0, 1.0, 1.0, 1.05, 3.0])
     assert count_steps(dev, 0.5) == 2 and count_steps(dev, 0.01) == 3 and count_steps(dev, 5.0) == 0
+
+
+
+def weights_on(cfg, thread_counts, **over):
+    """The trained weights of the toy problem with the process on each of ``thread_counts`` threads."""
+    ins, outs = toy_data(14, nonlinear=True, seed=2)
+    out = []
+    saved = torch.get_num_threads()
+    try:
+        for threads in thread_counts:
+            torch.set_num_threads(threads)
+            tc = train_cfg(cfg, batch_size=1024, learning_rate=3e-4, **over)
+            res = train_axis(spec(), ins[:11], outs[:11], ins[11:], outs[11:], tc, torch.device("cpu"))
+            assert torch.get_num_threads() == threads  # the caller's count is given back
+            out.append(torch.cat([p.detach().flatten() for p in res.model.net.parameters()]))
+    finally:
+        torch.set_num_threads(saved)
+    return out
+
+
+def test_training_gives_the_same_weights_whatever_the_process_thread_count(cfg):
+    """TrainConfig.threads (1): the CPU products' summation order, hence the weights, is fixed, so a
+    laptop, a 32-core box and one axis per worker (ddtp.parallel) train the same network (with
+    ``threads: 0`` the same runs differ, by up to 7e-7 here)."""
+    four, one = weights_on(cfg, (4, 1))
+    assert torch.equal(four, one)

@@ -232,6 +232,7 @@ class TrainConfig:
     eval_windows: int = _f(ge=1)
     seed: int = _f(ge=0)
     device: str = _f(choices=("auto", "cpu", "cuda"))
+    threads: int = _f(ge=0)  # torch's CPU threads while training (ddtp.model.train: the weights depend on it); 0: as set
     continue_epochs: int = _f(ge=1)  # epochs when continuing from init_from (the retraining cycle)
     continue_learning_rate: float = _f(**POS)
     repeat: dict[str, int] = _f()  # log set -> times each of its trajectories counts

@@ -4,6 +4,15 @@ Windows are gathered on the fly from the concatenated input series (a batch of 1
 indexing operation), so memory holds the series, not the (windows x history) matrix.  Training
 is resumable: a previous generation's checkpoint seeds the weights and keeps its scaling, as the
 retraining cycle (generation k -> k+1) needs.
+
+Determinism: the same data, settings and seed give the same weights bit for bit.  The CPU's matrix
+products sum in an order that depends on torch's thread count (3 epochs of the toy problem in
+``tests/model/test_ann.py``, measured: weights apart by up to 1e-5 between 1 and 2 threads in float32,
+7e-7 between 1 and 4 in bfloat16, a gap that grows over a long training), so training runs on
+``TrainConfig.threads`` threads (1 by default): the weights are the same on a laptop and on a 32-core
+box, and whether the two axes train side by side (``ddtp.parallel``) or one after the other.
+``threads: 0`` keeps the process's own count (faster on a big machine, reproducible only on the
+same count).  On a GPU the kernels are cuDNN's/cuBLAS's and the count does not apply.
 """
 
 from __future__ import annotations
@@ -119,6 +128,30 @@ def shorter_history(source: AxisANN, spec: ModelSpec) -> AxisANN:
 
 
 def train_axis(
+    spec: ModelSpec,
+    train_inputs: Sequence[NDArray[np.float64]],
+    train_outputs: Sequence[NDArray[np.float64]],
+    val_inputs: Sequence[NDArray[np.float64]],
+    val_outputs: Sequence[NDArray[np.float64]],
+    cfg: TrainConfig,
+    device: torch.device,
+    init: AxisANN | None = None,
+    on_epoch: EpochCallback | None = None,
+    progress: bool = False,
+) -> TrainResult:
+    """Train one axis's network (:func:`_train_axis`) on ``cfg.threads`` CPU threads (0: as set)."""
+    saved = torch.get_num_threads()
+    if cfg.threads > 0 and device.type == "cpu":
+        torch.set_num_threads(cfg.threads)
+    try:
+        return _train_axis(
+            spec, train_inputs, train_outputs, val_inputs, val_outputs, cfg, device, init, on_epoch, progress
+        )
+    finally:
+        torch.set_num_threads(saved)
+
+
+def _train_axis(
     spec: ModelSpec,
     train_inputs: Sequence[NDArray[np.float64]],
     train_outputs: Sequence[NDArray[np.float64]],
