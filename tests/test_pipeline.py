@@ -11,9 +11,11 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -101,9 +103,9 @@ def set_param(path: Path, key: str, value) -> None:
         data[last] = value
 
 
-@pytest.fixture(scope="module")
-def project(tmp_path_factory):
-    dst = copy_checkout(tmp_path_factory.mktemp("project"))
+def smoke_project(dst: Path) -> Path:
+    """A copy of the checkout on the smoke profile, committed, with no results."""
+    copy_checkout(dst)
     set_param(dst / "params.yaml", "profile", "smoke")
     # the a_max sweep of Fig. 2.11 fans ch2_results out in dvc.yaml (from conf/optim/default.yaml, not
     # the profile): in CI it is Table 2.2's two points, which also exercises the sweep's fan-out
@@ -112,12 +114,35 @@ def project(tmp_path_factory):
     sh(["git", "init", "-q"], dst)
     sh(["git", "add", "-A"], dst)
     sh(["git", "commit", "-qm", "copy"], dst)
+    return dst
+
+
+_RERUN: dict[str, Any] = {}  # the second smoke DAG from clean (test_the_dag_twice_from_clean_...)
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory):
+    dst = smoke_project(tmp_path_factory.mktemp("project"))
+    again = smoke_project(tmp_path_factory.mktemp("project_again"))
     # smoke timings are read by nobody: the timed stages may run beside others too
     first = sh([sys.executable, "-m", "ddtp.repro", "--all-parallel"], dst)
     from ddtp.tracking import flush
 
     flush(dst)  # the stages' runs, spooled for the detached writer: all in MLflow from here on
-    return dst, first.stdout
+    first_metrics = tmp_path_factory.mktemp("first_metrics")  # as the first run left them (tests rerun stages)
+    shutil.copytree(dst / "reports/metrics", first_metrics, dirs_exist_ok=True)
+    # the same DAG again from clean, with plain `dvc repro` (one stage at a time), while this module's
+    # other tests run on the first copy; the last test compares the two runs' metrics
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"}
+    env["PYTHONPATH"] = str(again / "src")
+    env.pop("MLFLOW_TRACKING_URI", None)
+    log = open(again / "repro.log", "w")
+    proc = subprocess.Popen(["dvc", "repro"], cwd=again, env=env, stdout=log, stderr=subprocess.STDOUT)
+    _RERUN.update(root=again, proc=proc, log=again / "repro.log", first=first_metrics)
+    yield dst, first.stdout
+    if proc.poll() is None:  # the comparison was not selected
+        proc.kill()
+        proc.wait()
 
 
 def test_repro_runs_every_stage_and_writes_the_reports(project):
@@ -656,3 +681,23 @@ def test_ilc_step_size_sweeps_with_hydra_multirun(project):
         assert point.data.params["c"] == job.data.params["ilc.settings.c"]
         hist = client.get_metric_history(point.info.run_id, "rms_um")
         assert [m.step for m in hist] == [0, 1, 2] and hist[-1].value < hist[0].value
+
+
+def test_the_dag_twice_from_clean_gives_the_same_metrics(project):
+    """Reliability: the smoke DAG run twice from clean (``ddtp.repro`` with stages side by side, then a
+    plain ``dvc repro`` one stage at a time) gives every value of ``reports/metrics/*.json`` bit for bit,
+    the measurements of speed excepted (``ddtp.determinism.TIMING_FILES`` / ``TIMING_KEY``)."""
+    from ddtp.determinism import compared_values, differences
+
+    proc = _RERUN["proc"]
+    assert proc.wait(timeout=1800) == 0, _RERUN["log"].read_text()[-3000:]
+    compared = compared_values(_RERUN["root"])
+    assert len(compared) > 1000  # every stage's metrics, not a few files
+    assert {f for f, _ in compared} >= {
+        "model_accuracy.json",
+        "table_2_2.json",
+        "ilc_sim_models.json",
+        "drone_report.json",
+    }
+    diff = differences(_RERUN["first"], _RERUN["root"])
+    assert not diff, "\n".join(diff[:40])
