@@ -8,8 +8,8 @@
 # measures a time or a speed for reports/benchmarks.md; `python -m ddtp.repro` runs it alone.
 vars:
   - conf/paths.yaml
-  - conf/optim/default.yaml     # tradeoff.a_max: the a_max sweep ch2_results fans out over
-  - conf/ilc/default.yaml       # campaigns: ilc_campaign fans out over their names
+  - conf/optim/default.yaml:tradeoff   # tradeoff.a_max: the a_max sweep ch2_results fans out over
+  - conf/ilc/default.yaml:campaigns    # campaigns: ilc_campaign fans out over their names
 
 stages:
   # ------------------------------------------------------------------------------ Chapter 2 ----
@@ -134,7 +134,8 @@ stages:
       "${paths.linear_model}", "${paths.ann_dir}/nl2_gen1", "${paths.metrics_dir}/train_nl2_gen1.json",
       "${paths.ann_dir}/nl2_gen3", "${paths.results_dir}/a_max_1.npz", "${paths.results_dir}/a_max_3.npz"]
     params:
-      - conf/optim/default.yaml: [results.ann, results.table_a_max]
+      - conf/optim/default.yaml: [results.table_a_max]
+      - conf/optim/links.yaml: [results.ann]
       - conf/plant/stage_twin.yaml: [log_rate_hz, input_rate_hz, calibration.lti_over_ann_min]
       - conf/sysid/n4sid.yaml: [dataset]
       - conf/profile/${profile}.yaml: [sysid]
@@ -162,8 +163,10 @@ stages:
       "${paths.metrics_dir}/drone_flight_greedy.json", "${paths.metrics_dir}/drone_flight_receding_horizon.json"]
     params:
       - conf/optim/default.yaml:
+      - conf/optim/links.yaml:
       - conf/benchmarks/default.yaml:
       - conf/ilc/default.yaml: [settings]
+      - conf/ilc/links.yaml: [settings]
       - conf/plant/stage_twin.yaml: *twin
       - conf/profile/${profile}.yaml: [drone, optim, benchmarks]
     outs: [{"${paths.reports_dir}/benchmarks.md": {cache: false}}]
@@ -177,8 +180,8 @@ stages:
     deps: [stages/bench_stage2.py, src/ddtp/pipeline/bench_stage2.py, src/ddtp/optim, src/ddtp/model, src/ddtp/sysid,
       src/ddtp/geometry, src/ddtp/reports.py, "${paths.geometry}", "${paths.linear_model}", "${paths.ann_dir}/nl2_gen3"]
     params:
-      - conf/optim/default.yaml: [a_max_m_s2, results.ann, tolerance_m, v_max_m_s, input_limit_margin, settle_s,
-          stage1, stage2]
+      - conf/optim/default.yaml: [a_max_m_s2, tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
+      - conf/optim/links.yaml: [results.ann]
       - conf/profile/${profile}.yaml: [benchmarks, optim]
       - conf/benchmarks/default.yaml: [stage2]
       - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
@@ -197,6 +200,7 @@ stages:
         "${paths.ann_dir}/nl2_gen3"]
       params:
         - conf/optim/default.yaml: [results, tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
+        - conf/optim/links.yaml: [results]
         - conf/plant/stage_twin.yaml: *twin
         - conf/model/nl2.yaml: [history]
         - conf/profile/${profile}.yaml: [optim]
@@ -219,7 +223,8 @@ stages:
     deps: [stages/ch2_figures.py, src/ddtp/pipeline/ch2_figures.py, src/ddtp/plotting/chapter2.py, src/ddtp/model,
       src/ddtp/geometry, src/ddtp/experiments, "${paths.geometry}", "${paths.results_dir}", "${paths.ann_dir}/nl2_gen3"]
     params:
-      - conf/optim/default.yaml: [tolerance_m, results.shapes, results.ann, results.table_a_max, tradeoff.a_max]
+      - conf/optim/default.yaml: [tolerance_m, results.shapes, results.table_a_max, tradeoff.a_max]
+      - conf/optim/links.yaml: [results.ann]
       - conf/plant/stage_twin.yaml: [input_rate_hz]
       - conf/model/nl2.yaml: [history]
       - conf/profile/${profile}.yaml: [optim]
@@ -279,7 +284,8 @@ stages:
       "${paths.logs_dir}/gen2.parquet", "${paths.logs_dir}/gen3.parquet", "${paths.linear_model}",
       "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
     params:
-      - conf/ilc/default.yaml: [table_3_1, staircase, processes.nl2.model, gradients.nl1, gradients.lm]
+      - conf/ilc/default.yaml: [table_3_1, staircase, gradients.nl1, gradients.lm]
+      - conf/ilc/links.yaml: [processes.nl2.model, gradients.nl1, gradients.lm]
       - conf/plant/stage_twin.yaml: [input_rate_hz]
     outs: [{"${paths.tables_dir}/table_3_1.md": {cache: false}}, {"${paths.tables_dir}/table_3_1.csv": {cache: false}}]
     plots: [{"${paths.figures_dir}/fig_3_10_nl1_staircase.png": {cache: false}}]
@@ -293,6 +299,7 @@ stages:
       "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
     params:
       - conf/ilc/default.yaml: [shape, durations_s, inits, campaigns, settings]
+      - conf/ilc/links.yaml: [inits, settings]
       - conf/optim/default.yaml: [tolerance_m, v_max_m_s, settle_s, stage1, stage2]
       - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
       - conf/profile/${profile}.yaml: [optim, ilc]
@@ -310,6 +317,7 @@ stages:
         "${paths.linear_model}", "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
       params:
         - conf/ilc/default.yaml: [settings, gradients, "campaigns.${key}", "processes.${item.process}"]
+        - conf/ilc/links.yaml: [settings, gradients, "processes.${item.process}"]
         - conf/plant/stage_twin.yaml: *twin
         - conf/profile/${profile}.yaml: [ilc]
       outs: ["${paths.ilc_dir}/${key}.npz"]
@@ -322,6 +330,7 @@ stages:
       "${paths.thesis_results}", "${paths.ilc_dir}"]
     params:
       - conf/ilc/default.yaml: [durations_s, settings, processes.nl2.disturbance_um, campaigns]
+      - conf/ilc/links.yaml: [settings]
       - conf/plant/stage_twin.yaml: [input_rate_hz]
     outs: [{"${paths.tables_dir}/ilc_campaigns.md": {cache: false}}, {"${paths.tables_dir}/ilc_campaigns.csv": {cache: false}}]
     plots:

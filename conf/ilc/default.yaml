@@ -1,30 +1,31 @@
 # Chapter 3: optimisation-based ILC with SQP steps (ddtp.ilc, Algorithm 1).  SI units unless stated.
+# The values this group takes from the plant and paths groups (the input rate, the workspace, the
+# models' folders) are in links.yaml, merged in here.
+defaults:
+  - links
+  - _self_
 shape: letter_r               # the target of every campaign (Sec. 3.4: the letter r)
 durations_s:                  # T = (N - 1) / rate; the trajectory has N samples at plant.input_rate_hz
   main: 0.7825                # N = 314 (Sec. 3.4: 314 points, 0.785 s; Fig. 3.11: 0.783 s)
   short: 0.5475               # N = 220 (Fig. 3.12: 0.548 s)
-settings:                     # (3.10)-(3.12): ddtp.ilc.settings.ILCSettings, its defaults (weights, limits, eta0 and c of
+settings: {}                  # (3.10)-(3.12): ddtp.ilc.settings.ILCSettings, its defaults (weights, limits, eta0 and c of
                               # (3.11), OSQP) unless set here; `-m ilc.settings.c=...` sweeps the step size of any campaign
-  rate_hz: ${plant.input_rate_hz}
-  workspace_m: ["${plant.workspace.x_min_m}", "${plant.workspace.x_max_m}", "${plant.workspace.y_min_m}", "${plant.workspace.y_max_m}"]
 processes:                    # the true process a campaign runs its trials on
-  nl2:                        # the thesis's simulations: NL2 plus the non-repeating w of (3.1)
-    model: ${paths.ann_nl2}
+  nl2:                        # the thesis's simulations: NL2 (links.yaml) plus the non-repeating w of (3.1)
     disturbance_um: 2.0       # w iid Gaussian per sample and axis
     seed: 11
   twin:                       # its experiments: the stage twin (its own repeatability noise)
     seed: 12
 gradients:                    # the gradient models F (3.9a) the campaigns name: ddtp.ilc.gradients, built by
-                              # hydra.utils.instantiate at the machine's input rate (path: relative to the project)
-  lm: {_target_: ddtp.ilc.gradients.LiftedLinearGradient.load, path: "${paths.linear_model}", rtol: 1.0e-3, name: LM}   # Markov parameters below 0.1 % of the largest dropped (sparser QPs)
-  nl1: {_target_: ddtp.ilc.gradients.ANNGradient.load, path: "${paths.ann_nl1}", name: NL1}
-  nl2: {_target_: ddtp.ilc.gradients.ANNGradient.load, path: "${paths.ann_nl2}", name: NL2}
-  nl1_smooth: {_target_: ddtp.ilc.gradients.SmoothedANNGradient.load, path: "${paths.ann_nl1}", sigma_m: 2.0e-5, samples: 8,
+                              # hydra.utils.instantiate at the machine's input rate (their model paths: links.yaml)
+  lm: {_target_: ddtp.ilc.gradients.LiftedLinearGradient.load, rtol: 1.0e-3, name: LM}   # Markov parameters below 0.1 % of the largest dropped (sparser QPs)
+  nl1: {_target_: ddtp.ilc.gradients.ANNGradient.load, name: NL1}
+  nl2: {_target_: ddtp.ilc.gradients.ANNGradient.load, name: NL2}
+  nl1_smooth: {_target_: ddtp.ilc.gradients.SmoothedANNGradient.load, sigma_m: 2.0e-5, samples: 8,
                seed: 3, name: NL1-smooth}   # beyond the thesis
 inits:                        # the initial inputs (ilc_inits): stage 1 at the a_max whose T is the duration
   a_max_bracket: [0.05, 3.0]  # bisection range (log scale) for stage 1's time-optimal T
   search_iterations: 10
-  stage2: {nl1: "${paths.ann_nl1}", nl2: "${paths.ann_nl2}"}
 table_3_1:
   logs: [gen1, gen2, gen3]    # validation split of these logs,
   max_acceleration_m_s2: 3.0  # trajectories designed with an acceleration up to this

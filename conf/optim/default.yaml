@@ -1,4 +1,8 @@
 # The two-stage reference optimisation of Sec. 2.4 (ddtp.optim).  SI units unless stated.
+# The value this group takes from the paths group (the ANN of results) is in links.yaml, merged in here.
+defaults:
+  - links
+  - _self_
 tolerance_m: 2.0e-5           # mu of (2.8h) and (2.10c): 20 um
 a_max_m_s2: 1.0               # a_max of (2.8j) and (2.10f): the accuracy/time trade-off knob
 v_max_m_s: 1.5                # v_max of (2.8i) and (2.10e)
@@ -11,7 +15,6 @@ stage1:                       # the solver's settings: ddtp.optim.settings.Stage
 stage2: {}                    # the SQP's settings: ddtp.optim.settings.Stage2Settings (its defaults; set any here)
 results:                      # the ch2_results stage (Table 2.2, Sec. 2.5)
   shapes: [letter_u, letter_r, letter_c, letter_h, airfoil]
-  ann: ${paths.ann_nl2}       # generation 3 of the retraining cycle
   seed: 5
   table_a_max: [1.0, 3.0]     # the columns of Table 2.2 (and of Table 2.1's a_max columns): must be in tradeoff.a_max
 tradeoff:                     # the a_max sweep: dvc.yaml fans ch2_results out over tradeoff.a_max (Fig. 2.11)
