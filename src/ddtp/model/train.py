@@ -17,6 +17,8 @@ same count).  On a GPU the kernels are cuDNN's/cuBLAS's and the count does not a
 
 from __future__ import annotations
 
+import functools
+import inspect
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -127,6 +129,25 @@ def shorter_history(source: AxisANN, spec: ModelSpec) -> AxisANN:
     return model
 
 
+def _on_training_threads(fn: Callable[..., TrainResult]) -> Callable[..., TrainResult]:
+    """Run ``fn`` on ``cfg.threads`` torch CPU threads (0: as set), the caller's count given back after."""
+    signature = inspect.signature(fn)
+
+    @functools.wraps(fn)
+    def run(*args: Any, **kwargs: Any) -> TrainResult:
+        bound = signature.bind(*args, **kwargs).arguments
+        saved = torch.get_num_threads()
+        if bound["cfg"].threads > 0 and bound["device"].type == "cpu":
+            torch.set_num_threads(bound["cfg"].threads)
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            torch.set_num_threads(saved)
+
+    return run
+
+
+@_on_training_threads
 def train_axis(
     spec: ModelSpec,
     train_inputs: Sequence[NDArray[np.float64]],
@@ -139,31 +160,7 @@ def train_axis(
     on_epoch: EpochCallback | None = None,
     progress: bool = False,
 ) -> TrainResult:
-    """Train one axis's network (:func:`_train_axis`) on ``cfg.threads`` CPU threads (0: as set)."""
-    saved = torch.get_num_threads()
-    if cfg.threads > 0 and device.type == "cpu":
-        torch.set_num_threads(cfg.threads)
-    try:
-        return _train_axis(
-            spec, train_inputs, train_outputs, val_inputs, val_outputs, cfg, device, init, on_epoch, progress
-        )
-    finally:
-        torch.set_num_threads(saved)
-
-
-def _train_axis(
-    spec: ModelSpec,
-    train_inputs: Sequence[NDArray[np.float64]],
-    train_outputs: Sequence[NDArray[np.float64]],
-    val_inputs: Sequence[NDArray[np.float64]],
-    val_outputs: Sequence[NDArray[np.float64]],
-    cfg: TrainConfig,
-    device: torch.device,
-    init: AxisANN | None = None,
-    on_epoch: EpochCallback | None = None,
-    progress: bool = False,
-) -> TrainResult:
-    """Train one axis's network.
+    """Train one axis's network, on ``cfg.threads`` torch CPU threads (the module's docstring: why).
 
     Parameters
     ----------
