@@ -27,6 +27,10 @@ defaults:
 # processes a stage spreads its independent pieces over (shapes, ILC runs, the two axes' networks;
 # ddtp.parallel): 0 for one per core.  How the work is split never changes a result.
 workers: 0
+# torch and BLAS/LAPACK threads per process: their products' summation order depends on the count,
+# so 1 gives the same numbers on any machine, whatever runs beside; 0: each process its share of the
+# cores (faster where pieces are fewer than cores; the last digits then depend on the machine)
+threads: 1
 
 hydra:
   run:

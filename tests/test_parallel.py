@@ -38,3 +38,34 @@ def test_one_piece_or_one_worker_runs_here():
 def test_an_exception_in_a_piece_is_raised_by_the_map():
     with pytest.raises(ValueError, match="piece 2 failed"):
         process_map(_fail, range(4), workers=2)
+
+
+def _pools(_: int) -> tuple[int, set[int]]:
+    import torch
+    from threadpoolctl import threadpool_info
+
+    return torch.get_num_threads(), {p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"}
+
+
+def test_set_threads_fixes_torch_and_blas_here_and_in_every_worker(monkeypatch):
+    """``threads`` (conf/config.yaml): the same torch and BLAS thread count in the stage's process and in
+    each worker, whatever the worker count (the numbers depend on it: ddtp.parallel's docstring)."""
+    from ddtp.parallel import BLAS_VARIABLES, set_threads
+
+    for name in BLAS_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
+    from threadpoolctl import threadpool_limits
+
+    torch_saved, blas_saved = _pools(0)
+    try:
+        set_threads(3)
+        assert _pools(0) == (3, {3})
+        assert process_map(_pools, range(2), workers=2) == [(3, {3}), (3, {3})]
+    finally:
+        set_threads(0)
+        import torch
+
+        torch.set_num_threads(torch_saved)
+        threadpool_limits(max(blas_saved), user_api="blas")
+    share = max(1, cores() // 2)
+    assert [p[0] for p in process_map(_pools, range(2), workers=2)] == [share, share]  # 0: the cores' share

@@ -10,7 +10,5 @@ backward_precision: bf16      # on the CPU the backward matrix products in bfloa
 grad_clip: 1.0                # max gradient norm per step (0: off); keeps rare extreme batches from undoing progress
 seed: 7
 device: auto                  # CUDA when present, else CPU
-threads: 1                    # torch's CPU threads per axis: the products' summation order, hence the weights, depend
-                              # on it; 1 gives the same weights on any machine and worker count (0: the worker's share)
 repeat: {}                    # log set -> how many times each of its trajectories counts (the
                               # retraining cycle's small optimised sets beside gen1)

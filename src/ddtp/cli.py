@@ -10,6 +10,8 @@ whose task only validates the config and calls one typed function ``run(cfg, ctx
   ``error: ...`` line on stderr and exit code 2, before any output is written (a single run is
   composed and validated by Hydra's compose API, so even an unknown override gives one line; a
   single run does not start Hydra's app, sweeps and ``--cfg``/``--help`` do);
+- threads: torch and BLAS run on ``threads`` threads (``conf/config.yaml``; :func:`ddtp.parallel.set_threads`:
+  why the count is fixed);
 - outputs: in a sweep each job writes under its own ``multirun/...`` folder and logs an MLflow
   child run under the sweep's parent run.
 """
@@ -28,6 +30,7 @@ from ddtp.config import load, read_profile, validate
 from ddtp.config.load import conf_dir, register_schema
 from ddtp.config.schema import Config
 from ddtp.errors import ArgumentError, ConfigError, DdtpError
+from ddtp.parallel import set_threads
 
 
 @dataclass(frozen=True)
@@ -126,6 +129,7 @@ def stage_main(run: StageFn, stage: str, script_file: str) -> None:
         # only start-up time here, and is used for sweeps and the --cfg / --help flags
         try:
             cfg = load(root, overrides)
+            set_threads(cfg.threads)
             run(cfg, StageContext(stage, root, root, started_s=started))
         except DdtpError as exc:
             fail(exc)
@@ -141,7 +145,9 @@ def stage_main(run: StageFn, stage: str, script_file: str) -> None:
         else:
             ctx = StageContext(stage, root, root, started_s=started)
         try:
-            run(validate(cfg), ctx)
+            typed = validate(cfg)
+            set_threads(typed.threads)
+            run(typed, ctx)
         except DdtpError as exc:
             fail(exc)
 

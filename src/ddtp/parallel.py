@@ -6,6 +6,17 @@ fresh process (``spawn``: torch's and numba's thread pools do not survive a fork
 share of the cores, so two single-threaded workers on two cores do not fight over them, and a
 piece computes the same numbers whichever worker runs it.  With one worker (or one piece) the
 map runs in the calling process.
+
+Threads, and why they are fixed: the matrix products of torch and of BLAS/LAPACK (numpy, scipy,
+scikit-learn's GP, IPOPT's MUMPS) sum in an order that depends on their thread count, so the same
+stage on 1 or 2 threads gives numbers apart in the last digits, and the difference grows through
+an iterative solver or a training run (measured here: the 4-state model's poles apart by 4e-7
+relative between the smoke DAG run with stages side by side, each on one core, and run one at a
+time on two, and every later table with them).  :func:`set_threads` (``threads`` in
+``conf/config.yaml``, set for every stage by :mod:`ddtp.cli`) fixes the count in the stage's process
+and in every worker it starts: with 1 (the default) a stage gives the same numbers on a laptop and a
+32-core box, however the work is split and whatever else runs beside it.  numba's loops over
+independent trajectories (the twin) do not depend on it and keep the process's share of the cores.
 """
 
 from __future__ import annotations
@@ -17,9 +28,12 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+BLAS_VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 T = TypeVar("T")
 R = TypeVar("R")
+
+_threads = 0  # torch/BLAS threads of this process and its workers (set_threads); 0: the cores' share
 
 
 def cores() -> int:
@@ -36,35 +50,58 @@ def worker_count(pieces: int, workers: int = 0) -> int:
     return max(1, min(want, pieces))
 
 
-def limit_threads(threads: int) -> None:
-    """Cap torch's and numba's thread pools in this process (a worker's share of the cores)."""
-    import numba
+def set_threads(threads: int) -> None:
+    """Run torch and BLAS/LAPACK on ``threads`` threads in this process and in the workers of
+    :func:`process_map` (0: each its share of the cores).  Libraries loaded later (IPOPT's) read the
+    environment variables set here."""
+    global _threads
+    _threads = threads
+    if threads <= 0:
+        return
+    from threadpoolctl import threadpool_limits
+
+    os.environ.update({name: str(threads) for name in BLAS_VARIABLES})
+    threadpool_limits(threads, user_api="blas")
     import torch
 
     torch.set_num_threads(threads)
-    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+
+
+def limit_threads(threads: int, numba_threads: int) -> None:
+    """A worker's thread pools: torch and BLAS on ``threads``, numba on ``numba_threads``."""
+    import numba
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(threads, user_api="blas")
+    torch.set_num_threads(threads)
+    numba.set_num_threads(min(numba_threads, numba.config.NUMBA_NUM_THREADS))
 
 
 def process_map(fn: Callable[[T], R], items: Iterable[T], workers: int = 0) -> list[R]:
     """``[fn(x) for x in items]``, the pieces spread over worker processes, results in order.
 
     ``fn`` and the items must pickle (a module-level function, dataclasses, arrays, models).
-    ``workers``: 0 for one per core.  Each worker gets cores // workers threads.  An exception in
+    ``workers``: 0 for one per core.  Each worker gets :func:`set_threads`'s torch/BLAS threads (else
+    cores // workers) and cores // workers numba threads.  An exception in
     a piece is raised here, as in the plain loop.
     """
     items = list(items)
     k = worker_count(len(items), workers)
     if k == 1:
         return [fn(x) for x in items]
-    threads = max(1, cores() // k)
+    share = max(1, cores() // k)
+    threads = _threads if _threads > 0 else share
     ctx = multiprocessing.get_context("spawn")
     # the BLAS and OpenMP pools of numpy, IPOPT's MUMPS and torch read these when they load: without
     # them an idle pool thread of each worker spins (sched_yield) on the core another worker needs
-    env = {name: str(threads) for name in THREAD_VARIABLES}
+    env = {name: str(share) for name in THREAD_VARIABLES}
+    env.update({name: str(threads) for name in BLAS_VARIABLES})
     saved = {name: os.environ.get(name) for name in env}
     os.environ.update(env)
     try:
-        with ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=limit_threads, initargs=(threads,)) as pool:
+        init = (threads, share)
+        with ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=limit_threads, initargs=init) as pool:
             return list(pool.map(fn, items))
     finally:
         for name, value in saved.items():

@@ -183,27 +183,32 @@ def test_count_steps_counts_jumps_above_the_tolerance():
     assert count_steps(dev, 0.5) == 2 and count_steps(dev, 0.01) == 3 and count_steps(dev, 5.0) == 0
 
 
-
-def weights_on(cfg, thread_counts, **over):
-    """The trained weights of the toy problem with the process on each of ``thread_counts`` threads."""
+def train_toy(train_settings) -> np.ndarray:
+    """The weights of the toy problem trained with ``train_settings`` (module level: a worker runs it)."""
     ins, outs = toy_data(14, nonlinear=True, seed=2)
-    out = []
-    saved = torch.get_num_threads()
+    res = train_axis(spec(), ins[:11], outs[:11], ins[11:], outs[11:], train_settings, torch.device("cpu"))
+    return torch.cat([p.detach().flatten() for p in res.model.net.parameters()]).numpy()
+
+
+def test_training_gives_the_same_weights_in_the_stage_process_and_in_a_worker(cfg, monkeypatch):
+    """ddtp.parallel.set_threads (``threads: 1``, what ddtp.cli sets for a stage): one axis trained in
+    the stage's process, started on 4 torch threads, and two in worker processes (the axes side by
+    side) give the same weights bit for bit; with the count left to each process they do not."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from ddtp.parallel import BLAS_VARIABLES, process_map, set_threads
+
+    for name in BLAS_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
+    tc = train_cfg(cfg, batch_size=1024, learning_rate=3e-4)
+    saved = torch.get_num_threads(), max(p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas")
     try:
-        for threads in thread_counts:
-            torch.set_num_threads(threads)
-            tc = train_cfg(cfg, batch_size=1024, learning_rate=3e-4, **over)
-            res = train_axis(spec(), ins[:11], outs[:11], ins[11:], outs[11:], tc, torch.device("cpu"))
-            assert torch.get_num_threads() == threads  # the caller's count is given back
-            out.append(torch.cat([p.detach().flatten() for p in res.model.net.parameters()]))
+        torch.set_num_threads(4)
+        set_threads(1)
+        here = train_toy(tc)
+        there = process_map(train_toy, [tc, tc], workers=2)
     finally:
-        torch.set_num_threads(saved)
-    return out
-
-
-def test_training_gives_the_same_weights_whatever_the_process_thread_count(cfg):
-    """TrainConfig.threads (1): the CPU products' summation order, hence the weights, is fixed, so a
-    laptop, a 32-core box and one axis per worker (ddtp.parallel) train the same network (with
-    ``threads: 0`` the same runs differ, by up to 7e-7 here)."""
-    four, one = weights_on(cfg, (4, 1))
-    assert torch.equal(four, one)
+        set_threads(0)
+        torch.set_num_threads(saved[0])
+        threadpool_limits(saved[1], user_api="blas")
+    assert np.array_equal(here, there[0]) and np.array_equal(here, there[1])

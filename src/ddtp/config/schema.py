@@ -232,7 +232,6 @@ class TrainConfig:
     eval_windows: int = _f(ge=1)
     seed: int = _f(ge=0)
     device: str = _f(choices=("auto", "cpu", "cuda"))
-    threads: int = _f(ge=0)  # torch's CPU threads while training (ddtp.model.train: the weights depend on it); 0: as set
     continue_epochs: int = _f(ge=1)  # epochs when continuing from init_from (the retraining cycle)
     continue_learning_rate: float = _f(**POS)
     repeat: dict[str, int] = _f()  # log set -> times each of its trajectories counts
@@ -514,6 +513,7 @@ class Config:
 
     profile_name: str = _f(choices=("smoke", "default", "full"))
     workers: int = _f(ge=0)  # processes a stage may run its independent pieces on (ddtp.parallel); 0: one per core
+    threads: int = _f(ge=0)  # torch and BLAS threads per process (ddtp.parallel.set_threads); 0: its share of the cores
     paths: PathsConfig = field(default_factory=PathsConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     plant: PlantConfig = field(default_factory=PlantConfig)

@@ -5,20 +5,17 @@ indexing operation), so memory holds the series, not the (windows x history) mat
 is resumable: a previous generation's checkpoint seeds the weights and keeps its scaling, as the
 retraining cycle (generation k -> k+1) needs.
 
-Determinism: the same data, settings and seed give the same weights bit for bit.  The CPU's matrix
-products sum in an order that depends on torch's thread count (3 epochs of the toy problem in
-``tests/model/test_ann.py``, measured: weights apart by up to 1e-5 between 1 and 2 threads in float32,
-7e-7 between 1 and 4 in bfloat16, a gap that grows over a long training), so training runs on
-``TrainConfig.threads`` threads (1 by default): the weights are the same on a laptop and on a 32-core
-box, and whether the two axes train side by side (``ddtp.parallel``) or one after the other.
-``threads: 0`` keeps the process's own count (faster on a big machine, reproducible only on the
-same count).  On a GPU the kernels are cuDNN's/cuBLAS's and the count does not apply.
+Determinism: the same data, settings and seed give the same weights bit for bit on the same torch
+thread count.  The CPU's matrix products sum in an order that depends on that count (the toy problem
+of ``tests/model/test_ann.py``, measured: weights apart by up to 1e-5 after 3 epochs between 1 and 2
+threads in float32, 7e-7 between 1 and 4 in bfloat16, a gap that grows over a long training), so the
+stages fix it (``threads`` in ``conf/config.yaml``, :func:`ddtp.parallel.set_threads`): the weights are
+the same on a laptop and on a 32-core box, and whether the two axes train side by side or one after
+the other.  On a GPU the kernels are cuBLAS's and the count does not apply.
 """
 
 from __future__ import annotations
 
-import functools
-import inspect
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -129,25 +126,6 @@ def shorter_history(source: AxisANN, spec: ModelSpec) -> AxisANN:
     return model
 
 
-def _on_training_threads(fn: Callable[..., TrainResult]) -> Callable[..., TrainResult]:
-    """Run ``fn`` on ``cfg.threads`` torch CPU threads (0: as set), the caller's count given back after."""
-    signature = inspect.signature(fn)
-
-    @functools.wraps(fn)
-    def run(*args: Any, **kwargs: Any) -> TrainResult:
-        bound = signature.bind(*args, **kwargs).arguments
-        saved = torch.get_num_threads()
-        if bound["cfg"].threads > 0 and bound["device"].type == "cpu":
-            torch.set_num_threads(bound["cfg"].threads)
-        try:
-            return fn(*args, **kwargs)
-        finally:
-            torch.set_num_threads(saved)
-
-    return run
-
-
-@_on_training_threads
 def train_axis(
     spec: ModelSpec,
     train_inputs: Sequence[NDArray[np.float64]],
@@ -160,7 +138,7 @@ def train_axis(
     on_epoch: EpochCallback | None = None,
     progress: bool = False,
 ) -> TrainResult:
-    """Train one axis's network, on ``cfg.threads`` torch CPU threads (the module's docstring: why).
+    """Train one axis's network (on the process's torch threads: the module's docstring says why they matter).
 
     Parameters
     ----------
