@@ -2,7 +2,7 @@
 # place it is chosen) on its command line: a profile change reruns every stage, whose sizes come from
 # conf/profile/<profile>.yaml.  params: the conf files, or the keys of them, a stage reads (a changed
 # value reruns exactly those stages and shows in `dvc params diff`); conf/config.yaml only picks the
-# groups and the worker count, which changes no result.  deps: every ddtp module a stage imports
+# groups, the worker count and the thread count, which change no result (threads: 1, ddtp.parallel).  deps: every ddtp module a stage imports
 # except the plumbing all stages share (tests/test_dvc_deps.py checks it), so that a log message
 # does not retrain the models (`dvc repro -f` if it must).  `meta: {timed: true}`: the stage
 # measures a time or a speed for reports/benchmarks.md; `python -m ddtp.repro` runs it alone.

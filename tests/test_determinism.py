@@ -16,6 +16,8 @@ def test_timings_are_left_out_and_results_are_not():
         ("experiments_gen1.json", "twin_speed_traj_s_per_s"),
         ("drone_flight_greedy.json", "per_seed.0.timings_s.gp"),
         ("ilc_figures.json", "rows.2.qp_ms"),
+        ("table_2_2.json", "rows.0.solve s"),
+        ("horizon_study.json", "groups.letters.0.solve_rel"),
         ("pipeline_timing.json", "stages.sysid"),
         ("benchmarks_stage2_long.json", "instances.letter_r.x.best_objective"),
     ]:
@@ -27,6 +29,9 @@ def test_timings_are_left_out_and_results_are_not():
         ("train_nl2_gen1.json", "x.val_sigma_um"),
         ("table_2_2.json", "letter_r.a_max_1.L2_pct"),
         ("ilc_inits.json", "durations.main.stage1_T_s"),
+        ("table_2_2.json", "rows.0.T s"),
+        ("table_2_2.json", "rows.0.T kinematic s"),
+        ("horizon_study.json", "groups.letters.0.T_rel"),
     ]:
         assert not is_timing(file, key), (file, key)
 
@@ -45,3 +50,4 @@ def test_differences_name_each_changed_or_missing_value(tmp_path, capsys):
     assert diff == ["extra.json: k: '<missing>' != 1", "train.json: x.val_sigma_um: 3.673 != 3.699"]
     assert main([str(a), str(b)]) == 1
     assert "2 of 4 values differ" in capsys.readouterr().out
+    assert main([str(a), str(tmp_path / "nowhere")]) == 2  # a wrong folder is no pass

@@ -6,7 +6,7 @@ the measurements of speed, which no two runs share:
 - whole files that are benchmarks (:data:`TIMING_FILES`): the DAG's stage times, the solver and
   training benchmarks (IPOPT there stops on a CPU-time limit, so even its objective is a timing);
 - in every other file, the keys whose last part is a time or a rate measured on the clock
-  (:data:`TIMING_KEY`: ``wall_s``, ``solve_s``, ``epoch_s``, ``..._s_median``, ``..._ms``,
+  (:data:`TIMING_KEY`: ``wall_s``, ``solve_s`` (a table's ``solve s``), ``solve_rel``, ``epoch_s``, ``..._s_median``, ``..._ms``,
   ``..._per_s``, a flight's ``timings_s``, the machine's ``cpu``, ...).  Durations that are *results* (a trajectory's ``T_s``, ``duration_s``)
   are compared like every other number.
 
@@ -26,7 +26,8 @@ from typing import Any
 
 TIMING_FILES = ("pipeline_timing.json", "benchmarks*.json", "bench_stage2.json")
 TIMING_KEY = re.compile(
-    r"(^|_)(wall|solve|search|epoch|build|n4sid|jacobian|qp|step)_s(_median)?$"  # seconds on the clock
+    r"(^|[_ ])(wall|solve|search|epoch|build|n4sid|jacobian|qp|step)[_ ]s(_median)?$"  # seconds on the clock
+    r"|^solve_rel$"  # a solve time relative to another
     r"|^timings_s$|_ms$"  # a breakdown of a flight's wall time; milliseconds per ILC step
     r"|per_s$|_per_s_|roofline"  # rates measured on the clock
     r"|^cpu$"  # the machine that ran it
@@ -87,6 +88,10 @@ def main(argv: list[str] | None = None) -> int:
         print(
             "usage: python -m ddtp.determinism RUN_A RUN_B  (project roots or reports/metrics folders)", file=sys.stderr
         )
+        return 2
+    empty = [a for a in args if not any(metrics_folder(a).glob("*.json"))]
+    if empty:
+        print(f"ddtp.determinism: no metrics (*.json) in {', '.join(empty)}", file=sys.stderr)
         return 2
     diff = differences(*args)
     n = len(compared_values(args[0]))
