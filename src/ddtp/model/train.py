@@ -4,14 +4,6 @@ Windows are gathered on the fly from the concatenated input series (a batch of 1
 indexing operation), so memory holds the series, not the (windows x history) matrix.  Training
 is resumable: a previous generation's checkpoint seeds the weights and keeps its scaling, as the
 retraining cycle (generation k -> k+1) needs.
-
-Determinism: the same data, settings and seed give the same weights bit for bit on the same torch
-thread count.  The CPU's matrix products sum in an order that depends on that count (the toy problem
-of ``tests/model/test_ann.py``, measured: weights apart by up to 1e-5 after 3 epochs between 1 and 2
-threads in float32, 7e-7 between 1 and 4 in bfloat16, a gap that grows over a long training), so the
-stages fix it (``threads`` in ``conf/config.yaml``, :func:`ddtp.parallel.set_threads`): the weights are
-the same on a laptop and on a 32-core box, and whether the two axes train side by side or one after
-the other.  On a GPU the kernels are cuBLAS's and the count does not apply.
 """
 
 from __future__ import annotations
@@ -138,7 +130,7 @@ def train_axis(
     on_epoch: EpochCallback | None = None,
     progress: bool = False,
 ) -> TrainResult:
-    """Train one axis's network (on the process's torch threads: the module's docstring says why they matter).
+    """Train one axis's network.
 
     Parameters
     ----------
