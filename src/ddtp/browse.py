@@ -82,6 +82,14 @@ class Chromium:
         return out
 
 
+def mlflow_answers(base: str) -> bool:
+    """Whether an MLflow server (``mlflow ui`` or ``mlflow server``) at ``base`` answers its health check."""
+    try:
+        return urllib.request.urlopen(f"{base}/health", timeout=2).status == 200
+    except OSError:
+        return False
+
+
 def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
@@ -115,12 +123,7 @@ def mlflow_ui(backend_uri: str, cwd: str | os.PathLike[str], timeout_s: float = 
     base = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + timeout_s
-        while True:
-            try:
-                if urllib.request.urlopen(f"{base}/health", timeout=2).status == 200:
-                    break
-            except OSError:
-                pass
+        while not mlflow_answers(base):
             if proc.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f"mlflow ui did not answer on {base} within {timeout_s:.0f} s")
             time.sleep(0.5)

@@ -38,10 +38,10 @@ import signal
 import subprocess
 import sys
 import time
-import urllib.request
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from ddtp.browse import mlflow_answers
 from ddtp.errors import ConfigError
 
 PG_USER = "mlflow"  # the database role that owns the store
@@ -191,10 +191,7 @@ class TrackingServer:
             return None
 
     def _healthy(self) -> bool:
-        try:
-            return urllib.request.urlopen(f"{self.uri}/health", timeout=2).status == 200
-        except OSError:
-            return False
+        return mlflow_answers(self.uri)
 
     def _start_mlflow(self) -> None:
         if self._mlflow_pid() is not None:
