@@ -153,9 +153,9 @@ def test_chunked_fusion_equals_sequential_kalman_updates():
     chunk.update(pts, var)
     seq = HeightGrid(x, x, 0.5, 1.0, lengthscale_m=0.3, sigma_t=0.4)
     for p, v in zip(pts, var):  # (4.15) one measurement at a time, per grid point in reach
-        idx = seq.tree.query_ball_point(p[:2], r=seq.radius)
-        for i in idx:
-            s = np.linalg.norm(seq.points[i] - p[:2])
+        dist = np.linalg.norm(seq.points - p[:2], axis=1)
+        for i in np.nonzero(dist <= seq.radius)[0]:  # every grid point in reach, found by brute force
+            s = dist[i]
             k = seq.var[i] / (seq.var[i] + v + seq.sigma_t**2 * np.expm1(s / seq.l))
             seq.mu[i] += k * (p[2] - seq.mu[i])
             seq.var[i] *= 1 - k
@@ -244,6 +244,37 @@ def test_local_sparse_gp_equals_the_dense_gp_when_the_cutoff_covers_the_grid():
 
     r = np.clip(d / 8.0, 0, 1)  # (4.12), scikit-learn's, times the taper
     assert np.allclose(k, Matern(length_scale=0.8, nu=1.5)(pts) * (1 - r) ** 4 * (4 * r + 1))
+
+
+def test_the_incremental_gp_prediction_equals_a_fresh_one_bit_for_bit():
+    from ddtp.drone.fusion import HeightGrid
+    from ddtp.drone.gp import SparseGP
+
+    grid = HeightGrid.over((0.0, 12.0, 0.0, 10.0), 0.5, mu0_m=0.3, sigma0_m=1.0, lengthscale_m=1.0, sigma_t=0.2)
+
+    def fresh() -> SparseGP:
+        return SparseGP(grid.points, grid.area_m2, 1.0, 1.5, 2.0, prior_mean_m=0.3, prior_sigma_m=1.0)
+
+    gp = fresh()
+    gp.predict(grid.mu, grid.var)
+    rng = np.random.default_rng(5)
+    for corner in (1.0, 8.0):  # two updates in different corners: the second leaves most points as they were
+        pts = np.column_stack(
+            [rng.uniform(corner, corner + 2, 300), rng.uniform(1, 3, 300), rng.normal(0.8, 0.05, 300)]
+        )
+        grid.update(pts, np.full(300, 1e-3))
+        inc, new = gp.predict(grid.mu, grid.var), fresh().predict(grid.mu, grid.var)
+        assert np.array_equal(inc.mean_m, new.mean_m) and np.array_equal(inc.var_m2, new.var_m2)
+        assert inc.volume_m3 == new.volume_m3 and inc.volume_sd_m3 == new.volume_sd_m3
+    assert inc.var_m2.min() < 0.01 and inc.var_m2.max() > 0.2  # seen and unseen points both: a partial update
+
+
+def test_the_height_grid_must_be_regular():
+    from ddtp.drone.fusion import HeightGrid
+    from ddtp.errors import ArgumentError
+
+    with pytest.raises(ArgumentError, match="evenly spaced"):
+        HeightGrid(np.array([0.0, 0.5, 1.5]), np.linspace(0, 1, 3), 0.3, 1.0, lengthscale_m=1.0, sigma_t=0.2)
 
 
 def test_the_tapered_kernel_is_a_covariance_where_the_cut_off_one_is_not():

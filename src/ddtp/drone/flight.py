@@ -21,17 +21,21 @@ its state estimated from the IMU and the camera-feature localisation (4.5)-(4.6)
   filters together stand in for the thesis's EKF (Sec. 4.3).  The mapping pose covariance Sigma^x
   of (4.9) is the position filter's block beside the attitude filter's variances; the filter uses the
   Joseph form, which keeps its covariance positive definite.
+- A segment's control steps and vision fixes run in one compiled loop (numba, :func:`_control_steps`);
+  its noise comes from the twin's ``numpy.random.Generator`` in the order numpy would draw it (numba
+  shares the generator's state and its algorithms).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from ddtp.bounds import bounded
-from ddtp.drone.localisation import Camera, pose_covariance, rotation
+from ddtp.drone.localisation import Camera, _pose_covariance, rotation
 
 FloatArray = NDArray[np.float64]
 G = 9.81
@@ -137,27 +141,16 @@ class FlightTwin:
         self.p_att = np.full(3, 1e-3**2)
         self._step_count = 0
         self._wp = self.p.copy()
+        self._features = np.ascontiguousarray(self.features_g, dtype=float)
+        self._intrinsics = self.camera._intrinsics()
         self._vision()
 
     def _vision(self) -> None:
-        chi = np.concatenate([self.p, self.ang])
-        sigma, _ = pose_covariance(self.camera, chi, self.features_g, self.settings.min_features)
-        if sigma is None:  # too few features: dead reckoning until the next fix
-            return
-        err = self.rng.multivariate_normal(np.zeros(6), sigma)
-        z, r = self.p + err[:3], sigma[:3, :3]
-        h = np.hstack([np.eye(3), np.zeros((3, 3))])
-        s = h @ self.P @ h.T + r
-        k = np.linalg.solve(s, h @ self.P).T
-        self.x_hat = self.x_hat + k @ (z - self.x_hat[:3])
-        ikh = np.eye(6) - k @ h
-        self.P = ikh @ self.P @ ikh.T + k @ r @ k.T  # Joseph form: stays symmetric positive definite
-        self.P = 0.5 * (self.P + self.P.T)
-        # attitude: the gyro-propagated estimate's error, corrected by the fix's (a Kalman filter per axis)
-        r_att = np.diag(sigma)[3:]
-        gain = self.p_att / (self.p_att + r_att)
-        self.att_err = self.att_err + gain * (err[3:] - self.att_err)
-        self.p_att = (1.0 - gain) * self.p_att
+        """A vision fix: the position and attitude filters' update (the module docstring)."""
+        _vision_update(
+            self.p, self.ang, self.x_hat, self.P, self.att_err, self.p_att, self._features, self._intrinsics,
+            self.settings.min_features, self.rng,
+        )  # fmt: skip
 
     def fly_segment(self, p_to: FloatArray) -> Track:
         """Fly from the current reference point (the last waypoint) to ``p_to``, at rest at both ends."""
@@ -170,63 +163,127 @@ class FlightTwin:
         tt = np.arange(1, n + 1) * dt
         pr, vr, ar = reference(p_from, p_to, dur, tt)
         vision_every = max(int(round(st.rate_hz / st.vision_hz)), 1)
-        J = np.array(q.inertia_kg_m2)
-        e3 = np.array([0.0, 0.0, 1.0])
-        f_pos = np.array([1.0, 1.0, 0.0])
-        qa = st.accel_sigma_m_s2**2
         F = np.eye(6)
         F[:3, 3:] = dt * np.eye(3)
         B = np.vstack([dt**2 * np.eye(3), dt * np.eye(3)])  # the semi-implicit Euler step of the truth
-        Qk = qa * B @ B.T
+        Qk = st.accel_sigma_m_s2**2 * B @ B.T
+        gains = np.array(
+            [dt, q.mass_kg, q.drag_n_s_m, q.max_thrust_n, q.max_tilt_rad, st.kp_pos, st.kd_pos, st.kp_att, st.kd_att]
+        )
+        noise = np.array([st.accel_sigma_m_s2, st.gyro_walk_rad**2 * dt, st.gyro_walk_rad * np.sqrt(dt)])
+        inertia = np.array(q.inertia_kg_m2, dtype=float)
         out_t, out_true, out_est, out_sig = np.empty(n), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6, 6))
-        for k in range(n):
-            ang_hat = self.ang + self.att_err
-            p_hat, v_hat = self.x_hat[:3], self.x_hat[3:]
-            a_cmd = ar[k] + st.kp_pos * (pr[k] - p_hat) + st.kd_pos * (vr[k] - v_hat)
-            force = q.mass_kg * (a_cmd + G * e3) + q.drag_n_s_m * v_hat * f_pos
-            cy, sy = np.cos(self.yaw), np.sin(self.yaw)
-            b = np.array([cy * force[0] + sy * force[1], -sy * force[0] + cy * force[1], force[2]])
-            tilt = np.arctan2(np.hypot(b[0], b[1]), b[2])
-            if tilt > q.max_tilt_rad:  # keep the vertical component, shorten the horizontal
-                b[:2] *= b[2] * np.tan(q.max_tilt_rad) / np.hypot(b[0], b[1])
-            thrust = min(float(np.linalg.norm(b)), q.max_thrust_n)
-            bn = b / np.linalg.norm(b)
-            phi_d, theta_d = np.arcsin(-bn[1]), np.arctan2(bn[0], bn[2])
-            err = np.array([self.yaw, theta_d, phi_d]) - ang_hat
-            err[0] = (err[0] + np.pi) % (2 * np.pi) - np.pi
-            # body-rate command from the angle errors (psi, theta, phi) -> (r, q, p)
-            w_err = np.array([err[2], err[1], err[0]])
-            tau = J * (st.kp_att * w_err - st.kd_att * self.w)
-            # true dynamics, semi-implicit Euler
-            r_gb = rotation(*self.ang)
-            acc = r_gb @ (thrust / q.mass_kg * e3) - G * e3 - q.drag_n_s_m / q.mass_kg * self.v * f_pos
-            self.w = self.w + dt * (tau - np.cross(self.w, J * self.w)) / J
-            psi, theta, phi = self.ang
-            pw, qw, rw = self.w
-            dphi = pw + np.sin(phi) * np.tan(theta) * qw + np.cos(phi) * np.tan(theta) * rw
-            dtheta = np.cos(phi) * qw - np.sin(phi) * rw
-            dpsi = (np.sin(phi) * qw + np.cos(phi) * rw) / np.cos(theta)
-            self.ang = self.ang + dt * np.array([dpsi, dtheta, dphi])
-            self.v = self.v + dt * acc
-            self.p = self.p + dt * self.v
-            self.t += dt
-            # estimator: IMU prediction, vision update
-            a_meas = acc + self.rng.normal(0.0, st.accel_sigma_m_s2, 3)
-            a_world = (
-                rotation(*ang_hat) @ r_gb.T @ (a_meas + G * e3) - G * e3
-            )  # specific force in the body frame, rotated back
-            self.x_hat = F @ self.x_hat + B @ a_world
-            self.P = F @ self.P @ F.T + Qk
-            self.p_att = self.p_att + st.gyro_walk_rad**2 * dt
-            self.att_err = self.att_err + self.rng.normal(0.0, st.gyro_walk_rad * np.sqrt(dt), 3)
-            self._step_count += 1
-            if self._step_count % vision_every == 0:
-                self._vision()
-            out_t[k] = self.t
-            out_true[k, :3], out_true[k, 3:] = self.p, self.ang
-            out_est[k, :3], out_est[k, 3:] = self.x_hat[:3], self.ang + self.att_err
-            sig = np.zeros((6, 6))
-            sig[:3, :3], sig[3:, 3:] = self.P[:3, :3], np.diag(self.p_att)
-            out_sig[k] = sig
+        clock = np.array([self.t, float(self._step_count)])
+        _control_steps(
+            n, vision_every, clock, self.p, self.v, self.ang, self.w, self.x_hat, self.P, self.att_err, self.p_att,
+            pr, vr, ar, self.yaw, gains, noise, inertia, F, B, Qk, self._features, self._intrinsics,
+            st.min_features, self.rng, out_t, out_true, out_est, out_sig,
+        )  # fmt: skip
+        self.t, self._step_count = float(clock[0]), int(clock[1])
         self._wp = p_to
         return Track(out_t, out_true, out_est, out_sig, pr)
+
+
+@numba.njit(cache=True)
+def _vision_update(p, ang, x_hat, P, att_err, p_att, features_g, intrinsics, min_features, rng):  # pragma: no cover
+    """A vision fix at the true pose (p, ang): its error drawn from Sigma^chi (4.6) as
+    ``rng.multivariate_normal`` draws it (z @ (U sqrt(S))' from the SVD), the position filter's update
+    in Joseph form and the per-axis attitude filters' update, all in place; no fix (and no draw)
+    where the pose is not observable."""
+    chi = np.empty(6)
+    chi[:3], chi[3:] = p, ang
+    sigma, _, ok = _pose_covariance(chi, features_g, intrinsics, min_features, 1e-6)
+    if not ok:  # too few features: dead reckoning until the next fix
+        return
+    z = rng.standard_normal(6)
+    u, s, _ = np.linalg.svd(sigma)
+    err = (u * np.sqrt(s)) @ z
+    h = np.zeros((3, 6))
+    h[0, 0] = h[1, 1] = h[2, 2] = 1.0
+    r = sigma[:3, :3].copy()
+    gain = np.linalg.solve(h @ P @ h.T + r, h @ P).T
+    x_hat[:] = x_hat + gain @ (p + err[:3] - x_hat[:3])
+    ikh = np.eye(6) - gain @ h
+    p_new = ikh @ P @ ikh.T + gain @ r @ gain.T  # Joseph form: stays symmetric positive definite
+    P[:] = 0.5 * (p_new + p_new.T)
+    for i in range(3):  # attitude: the gyro-propagated estimate's error, corrected by the fix's
+        g_att = p_att[i] / (p_att[i] + sigma[3 + i, 3 + i])
+        att_err[i] = att_err[i] + g_att * (err[3 + i] - att_err[i])
+        p_att[i] = (1.0 - g_att) * p_att[i]
+
+
+@numba.njit(cache=True)
+def _log_step(k, t, p, ang, x_hat, att_err, P, p_att, out_t, out_true, out_est, out_sig):  # pragma: no cover
+    """Row k of the segment's :class:`Track`: time, true and estimated pose, mapping covariance Sigma^x."""
+    out_t[k] = t
+    out_true[k, :3], out_true[k, 3:] = p, ang
+    out_est[k, :3], out_est[k, 3:] = x_hat[:3], ang + att_err
+    out_sig[k] = 0.0
+    out_sig[k, :3, :3] = P[:3, :3]
+    for i in range(3):
+        out_sig[k, 3 + i, 3 + i] = p_att[i]
+
+
+@numba.njit(cache=True)
+def _control_steps(
+    n, vision_every, clock, p, v, ang, w, x_hat, P, att_err, p_att, pr, vr, ar, yaw, gains, noise, inertia,
+    F, B, Qk, features_g, intrinsics, min_features, rng, out_t, out_true, out_est, out_sig,
+):  # fmt: skip  # pragma: no cover - compiled
+    """The n control steps of a segment (the module docstring's controller, dynamics, IMU prediction
+    and a vision fix every ``vision_every`` steps), state updated in place, one row of the
+    :class:`Track` per step.  ``rng`` draws the noise step after step (accelerometer, gyro, fix)."""
+    dt, m, drag, max_thrust, max_tilt, kp, kd, kp_att, kd_att = gains
+    accel_sigma, att_var_rate, att_step_sigma = noise
+    g = 9.81
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    force, b, err, tau, acc = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for k in range(n):
+        ang_hat = ang + att_err
+        for i in range(3):
+            a_cmd = ar[k, i] + kp * (pr[k, i] - x_hat[i]) + kd * (vr[k, i] - x_hat[3 + i])
+            force[i] = m * (a_cmd + (g if i == 2 else 0.0)) + (drag * x_hat[3 + i] if i < 2 else 0.0)
+        b[0], b[1], b[2] = cy * force[0] + sy * force[1], -sy * force[0] + cy * force[1], force[2]
+        horiz = np.hypot(b[0], b[1])
+        if np.arctan2(horiz, b[2]) > max_tilt:  # keep the vertical component, shorten the horizontal
+            scale = b[2] * np.tan(max_tilt) / horiz
+            b[0], b[1] = b[0] * scale, b[1] * scale
+        norm_b = np.sqrt(b[0] ** 2 + b[1] ** 2 + b[2] ** 2)
+        thrust = min(norm_b, max_thrust)
+        phi_d, theta_d = np.arcsin(-b[1] / norm_b), np.arctan2(b[0] / norm_b, b[2] / norm_b)
+        err[0], err[1], err[2] = yaw - ang_hat[0], theta_d - ang_hat[1], phi_d - ang_hat[2]
+        err[0] = (err[0] + np.pi) % (2 * np.pi) - np.pi
+        # body-rate command from the angle errors (psi, theta, phi) -> (r, q, p)
+        for i in range(3):
+            tau[i] = inertia[i] * (kp_att * err[2 - i] - kd_att * w[i])
+        r_gb = rotation(ang[0], ang[1], ang[2])
+        for i in range(3):  # true dynamics, semi-implicit Euler
+            acc[i] = r_gb[i, 2] * thrust / m - (g if i == 2 else 0.0) - (drag / m * v[i] if i < 2 else 0.0)
+        jw = inertia * w
+        cross = np.array([w[1] * jw[2] - w[2] * jw[1], w[2] * jw[0] - w[0] * jw[2], w[0] * jw[1] - w[1] * jw[0]])
+        for i in range(3):
+            w[i] = w[i] + dt * (tau[i] - cross[i]) / inertia[i]
+        theta, phi = ang[1], ang[2]
+        pw, qw, rw = w[0], w[1], w[2]
+        dphi = pw + np.sin(phi) * np.tan(theta) * qw + np.cos(phi) * np.tan(theta) * rw
+        dtheta = np.cos(phi) * qw - np.sin(phi) * rw
+        dpsi = (np.sin(phi) * qw + np.cos(phi) * rw) / np.cos(theta)
+        ang[0], ang[1], ang[2] = ang[0] + dt * dpsi, ang[1] + dt * dtheta, ang[2] + dt * dphi
+        for i in range(3):
+            v[i] = v[i] + dt * acc[i]
+            p[i] = p[i] + dt * v[i]
+        clock[0] += dt
+        # estimator: IMU prediction (specific force in the body frame, rotated back with the estimate)
+        a_meas = acc + rng.normal(0.0, accel_sigma, 3)
+        a_meas[2] += g
+        a_world = rotation(ang_hat[0], ang_hat[1], ang_hat[2]) @ (r_gb.T @ a_meas)
+        a_world[2] -= g
+        x_new = F @ x_hat + B @ a_world
+        x_hat[:] = x_new
+        P[:] = F @ P @ F.T + Qk
+        for i in range(3):
+            p_att[i] += att_var_rate
+        att_err[:] = att_err + rng.normal(0.0, att_step_sigma, 3)
+        clock[1] += 1.0
+        if int(clock[1]) % vision_every == 0:
+            _vision_update(p, ang, x_hat, P, att_err, p_att, features_g, intrinsics, min_features, rng)
+        _log_step(k, clock[0], p, ang, x_hat, att_err, P, p_att, out_t, out_true, out_est, out_sig)

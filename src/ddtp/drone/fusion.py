@@ -3,7 +3,9 @@
 Every grid point (i, j) holds h_ij ~ N(mu_ij, sigma_ij^2).  A measurement z (height) with
 variance Sigma_(z) (4.10) updates every grid point within the cut-off radius gamma l of it, with
 the variance inflated by distance s: R = Sigma_(z) + sigma_t^2 (e^(s/l) - 1) (Sec. 4.4, "Update").
-The neighbours come from k-d trees over the grid and the chunk (:class:`scipy.spatial.cKDTree`).
+The grid is regular, so the points within gamma l of a measurement are a window of rows and columns
+around it: one compiled pass (numba) over the measurements sums each one's 1/R and z/R into the
+points of its window within gamma l, without forming the (point, measurement) pairs.
 
 The thesis writes (4.15) with sigma_k = (1 - K) sigma_(k-1); the Kalman filter's variance update
 is sigma_k^2 = (1 - K) sigma_(k-1)^2, used here.  A chunk of measurements is fused at once in
@@ -16,11 +18,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from ddtp.bounds import bounded
+from ddtp.errors import ArgumentError
 
 if TYPE_CHECKING:
     from ddtp.drone.gp import SparseGP
@@ -44,12 +47,14 @@ class HeightGrid:
         self.x_m, self.y_m = np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float)
         xx, yy = np.meshgrid(self.x_m, self.y_m)
         self.points = np.column_stack([xx.ravel(), yy.ravel()])
-        self.tree = cKDTree(self.points)
         n = len(self.points)
         self.mu = np.full(n, float(mu0_m))
         self.var = np.full(n, float(sigma0_m) ** 2)
         self.l, self.sigma_t, self.radius = float(lengthscale_m), float(sigma_t), float(cutoff) * float(lengthscale_m)
         self.fused = 0
+        steps = [np.diff(a) for a in (self.x_m, self.y_m)]
+        if any(len(d) == 0 or np.any(d <= 0) or np.ptp(d) > 1e-9 * d[0] for d in steps):
+            raise ArgumentError("x_m, y_m", "the height grid needs >= 2 points per axis, evenly spaced and increasing")
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -61,38 +66,33 @@ class HeightGrid:
     def std_grid(self) -> FloatArray:
         return np.sqrt(self.var).reshape(self.shape)
 
-    def _pairs(self, pts: FloatArray, height_var_m2: FloatArray) -> tuple[np.ndarray, np.ndarray, FloatArray]:
-        """(grid point, measurement, R) for every grid point within gamma l of a measurement.
-
-        The pairs and their distances come at once from a k-d tree over the chunk against the grid's
-        (:meth:`scipy.spatial.cKDTree.sparse_distance_matrix`, 3.4x faster than a ball query per point)."""
-        pairs = cKDTree(pts[:, :2]).sparse_distance_matrix(self.tree, self.radius, output_type="ndarray")
-        meas, cells, s = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64), pairs["v"]
-        r = np.asarray(height_var_m2, dtype=float)[meas] + self.sigma_t**2 * np.expm1(s / self.l)
-        return cells, meas, r
-
     def information(self, points_m: FloatArray, height_var_m2: FloatArray) -> FloatArray:
         """The precision sum 1/R these measurements would add at every grid point (the map is unchanged)."""
-        pts = np.asarray(points_m, dtype=float)
-        cells, _, r = self._pairs(pts, height_var_m2)
-        return np.bincount(cells, weights=1.0 / r, minlength=len(self.mu))
+        pts = np.ascontiguousarray(points_m, dtype=float)
+        info = np.zeros(len(self.mu))
+        if len(pts):
+            self._accumulate(pts, height_var_m2, info, np.zeros(0))
+        return info
 
     def update(self, points_m: FloatArray, height_var_m2: FloatArray) -> int:
         """Fuse measurements (n, 3) with their height variances (n,); returns the (point, measurement) pairs used."""
-        pts = np.asarray(points_m, dtype=float)
+        pts = np.ascontiguousarray(points_m, dtype=float)
         if len(pts) == 0:
             return 0
-        cells, meas, r = self._pairs(pts, height_var_m2)
-        if len(cells) == 0:
-            return 0
         n = len(self.mu)
-        info = np.bincount(cells, weights=1.0 / r, minlength=n)
-        info_z = np.bincount(cells, weights=pts[meas, 2] / r, minlength=n)
+        info, info_z = np.zeros(n), np.zeros(n)
+        pairs = self._accumulate(pts, height_var_m2, info, info_z)
+        if pairs == 0:
+            return 0
         prec = 1.0 / self.var + info
         self.mu = (self.mu / self.var + info_z) / prec
         self.var = 1.0 / prec
         self.fused += len(pts)
-        return int(len(cells))
+        return pairs
+
+    def _accumulate(self, pts: FloatArray, height_var_m2: FloatArray, info: FloatArray, info_z: FloatArray) -> int:
+        hv = np.ascontiguousarray(height_var_m2, dtype=float)
+        return int(_accumulate(pts, hv, self.x_m, self.y_m, self.radius, self.l, self.sigma_t**2, info, info_z))
 
     @property
     def area_m2(self) -> float:
@@ -144,3 +144,40 @@ class MapSettings:
         return SparseGP(
             grid.points, grid.area_m2, self.lengthscale_m, self.nu, self.cutoff, self.prior_mean_m, self.prior_sigma_m
         )
+
+
+@numba.njit(cache=True)
+def _accumulate(pts, height_var, x_m, y_m, radius, l, sigma_t2, info, info_z):  # pragma: no cover - compiled
+    """For every measurement k and grid point c = (x_j, y_i) within ``radius`` of it (distance s):
+    R = Sigma_(z),k + sigma_t^2 (e^(s/l) - 1); info[c] += 1/R and, if ``info_z`` is not empty,
+    info_z[c] += z_k/R.  The even spacing bounds the window searched (one point wider each way).
+    Returns the number of pairs."""
+    nx, ny = x_m.shape[0], y_m.shape[0]
+    x0, y0 = x_m[0], y_m[0]
+    dx, dy = (x_m[-1] - x0) / (nx - 1), (y_m[-1] - y0) / (ny - 1)
+    with_z = info_z.shape[0] > 0
+    r2_outer = radius * radius * (1.0 + 1e-9)
+    pairs = 0
+    for k in range(pts.shape[0]):
+        x, y = pts[k, 0], pts[k, 1]
+        j0 = max(int(np.floor((x - radius - x0) / dx)), 0)
+        j1 = min(int(np.ceil((x + radius - x0) / dx)), nx - 1)
+        i0 = max(int(np.floor((y - radius - y0) / dy)), 0)
+        i1 = min(int(np.ceil((y + radius - y0) / dy)), ny - 1)
+        for i in range(i0, i1 + 1):
+            ddy = y_m[i] - y
+            for j in range(j0, j1 + 1):
+                ddx = x_m[j] - x
+                d2 = ddx * ddx + ddy * ddy
+                if d2 > r2_outer:  # clearly outside: no square root
+                    continue
+                s = np.sqrt(d2)
+                if s <= radius:
+                    r = height_var[k] + sigma_t2 * (np.exp(s / l) - 1.0)  # exp, not expm1: about 2x faster in numba; at
+                    # s/l near 0, where expm1 is exact and exp - 1 is not, adds < 1e-16 sigma_t^2 to R
+                    c = i * nx + j
+                    info[c] += 1.0 / r
+                    if with_z:
+                        info_z[c] += pts[k, 2] / r
+                    pairs += 1
+    return pairs

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -86,6 +87,10 @@ class SparseGP:
             valid, self.k(np.linalg.norm(self.points[safe] - self.points[:, None, :], axis=-1)), 0.0
         )
         self._valid, self._safe = valid, safe
+        self._width = valid.sum(axis=1)  # each neighbourhood's size (the padding comes after it)
+        self._last: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = (
+            None  # inputs and outputs of the last predict
+        )
 
     def k(self, s: FloatArray) -> FloatArray:
         """sigma_0^2 k(s) of (4.12) at distances s (any shape), from scikit-learn's Matern, times the
@@ -96,18 +101,25 @@ class SparseGP:
         return self.s0**2 * matern * (1.0 - r) ** 4 * (4.0 * r + 1.0)
 
     def predict(self, mu_m: FloatArray, var_m2: FloatArray) -> GPPrediction:
-        """(4.13) at the grid points from the grid's means and variances, and (4.14b, c)."""
+        """(4.13) at the grid points from the grid's means and variances, and (4.14b, c).
+
+        Incremental: a point's prediction depends only on the means and variances within gamma l of
+        it, so only the points whose neighbourhood holds a value that changed since the last call are
+        solved again (the rest are the last call's, bit for bit: each local system is solved alone).
+        Each local system is solved by :func:`_local_solves`."""
         z = np.asarray(mu_m, dtype=float) - self.mu0
         var = np.asarray(var_m2, dtype=float)
-        a = self._k_local.copy()
-        w = a.shape[1]
-        diag_noise = np.where(self._valid, var[self._safe], 1.0)  # padding: unit noise, zero kernel
-        a[:, np.arange(w), np.arange(w)] += diag_noise
-        rhs = np.stack([np.where(self._valid, z[self._safe], 0.0), self._k_star], axis=-1)
-        sol = np.linalg.solve(a, rhs)
-        mean = self.mu0 + np.einsum("nw,nw->n", self._k_star, sol[..., 0])
-        v = np.clip(self.s0**2 - np.einsum("nw,nw->n", self._k_star, sol[..., 1]), 0.0, None)
-        return GPPrediction(mean, v, float(self.area * mean.sum()), float(self.area * np.sqrt(v.sum())))
+        last = self._last
+        if last is None:
+            rows = np.arange(len(z))
+            mean, v = np.empty(len(z)), np.empty(len(z))
+        else:
+            changed = (z != last[0]) | (var != last[1])
+            rows = np.nonzero(np.any(changed[self._safe] & self._valid, axis=1))[0]
+            mean, v = last[2].copy(), last[3].copy()
+        _local_solves(rows, self._k_local, self._k_star, self._safe, self._width, z, var, mean, v, self.mu0, self.s0**2)
+        self._last = (z.copy(), var.copy(), mean, v)
+        return GPPrediction(mean.copy(), v.copy(), float(self.area * mean.sum()), float(self.area * np.sqrt(v.sum())))
 
     def volume_sd_full(self, var_m2: FloatArray) -> float:
         """A sqrt(1' Sigma^f* 1) with Sigma^f* = K - K (K + diag sigma^2)^-1 K over the whole grid."""
@@ -117,3 +129,38 @@ class SparseGP:
         if quad < 0:  # a covariance cannot give this; only rounding could
             raise ArithmeticError(f"1' Sigma^f* 1 = {quad:.3g} < 0: the GP's covariance is not positive semidefinite")
         return float(self.area * np.sqrt(quad))
+
+
+@numba.njit(cache=True)
+def _local_solves(rows, k_local, k_star, nb, width, z, var, mean, v, mu0, s02):  # pragma: no cover - compiled
+    """(4.13) at the points ``rows``: with A = K_local + diag(sigma^2) over a point's neighbourhood
+    (Cholesky, A = L L') and alpha = A^-1 k_*, the mean mu_0 + alpha' Z and the variance
+    sigma_0^2 - alpha' k_*.  Written here, not batched through :func:`numpy.linalg.solve`, because the
+    systems are small (about 50 points) and many: numpy's batched LU copies each matrix and factors
+    a general one, a compiled Cholesky pass over the rows does neither."""
+    w_max = k_local.shape[1]
+    L, y = np.empty((w_max, w_max)), np.empty(w_max)
+    for r in rows:
+        m = width[r]
+        for i in range(m):
+            for j in range(i + 1):
+                acc = k_local[r, i, j] + (var[nb[r, i]] if i == j else 0.0)
+                for q in range(j):
+                    acc -= L[i, q] * L[j, q]
+                L[i, j] = np.sqrt(acc) if i == j else acc / L[j, j]
+        for i in range(m):  # L y = k_*
+            acc = k_star[r, i]
+            for q in range(i):
+                acc -= L[i, q] * y[q]
+            y[i] = acc / L[i, i]
+        for i in range(m - 1, -1, -1):  # L' alpha = y
+            acc = y[i]
+            for q in range(i + 1, m):
+                acc -= L[q, i] * y[q]
+            y[i] = acc / L[i, i]
+        mz, mk = 0.0, 0.0
+        for i in range(m):
+            mz += y[i] * z[nb[r, i]]
+            mk += y[i] * k_star[r, i]
+        mean[r] = mu0 + mz
+        v[r] = max(s02 - mk, 0.0)

@@ -4,8 +4,8 @@ from the *estimated* pose, and their covariance condensed to a height variance.
 The scan plane is the drone's body y-z plane (across the flight direction); the beam at angle
 alpha points along d(alpha) = (0, sin alpha, -cos alpha) in the body frame (alpha = 0: straight
 down).  Rays are cast against the bilinear terrain by marching at ``step_m`` from d_min to d_max
-and refining the first crossing by bisection, all rays of a chunk at once (numpy), each from its
-own pose; the march runs only inside the slab min h <= z <= max h, where a crossing can be.  A ray
+and refining the first crossing by bisection, ray by ray in one compiled pass (numba; a flight casts
+some 10^6 rays, each from its own pose); the march runs only inside the slab min h <= z <= max h, where a crossing can be.  A ray
 that meets the terrain behind a ridge stops there, so shadows arise by themselves.  Returns beyond the range
 limits [d_min, d_max] are dropped.
 
@@ -23,12 +23,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from ddtp.bounds import bounded
-from ddtp.drone.localisation import rotations
-from ddtp.drone.terrain import Terrain
+from ddtp.drone.localisation import rotation_into
+from ddtp.drone.terrain import Terrain, bilinear
 
 FloatArray = NDArray[np.float64]
 
@@ -69,71 +70,89 @@ def cast(
 
     ``origin`` is one point (3,) or one per ray (n, 3).  The march at ``step`` finds the first sample
     below the surface, bisection then refines the crossing; a ray that starts below the surface or
-    leaves D before crossing has no return."""
-    d = np.asarray(directions_g, dtype=float)
-    n = len(d)
-    o = np.broadcast_to(np.asarray(origin, dtype=float), (n, 3))
-    h_lo, h_hi = float(terrain.heights_m.min()), float(terrain.heights_m.max())
-    dz = d[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_hi = np.where(dz != 0, (h_hi - o[:, 2]) / dz, np.where(o[:, 2] <= h_hi, -np.inf, np.inf))  # where z = max h
-        t_lo = np.where(dz != 0, (h_lo - o[:, 2]) / dz, np.where(o[:, 2] >= h_lo, -np.inf, np.inf))  # where z = min h
-    t_enter = np.where(dz < 0, t_hi, np.where(dz > 0, t_lo, -np.inf))
-    t_exit = np.where(dz < 0, t_lo, np.where(dz > 0, t_hi, np.inf))
-    if np.any(dz == 0):
-        flat = dz == 0
-        inside_slab = (o[:, 2] >= h_lo) & (o[:, 2] <= h_hi)
-        t_enter[flat] = np.where(inside_slab[flat], -np.inf, np.inf)
-    t0 = np.maximum(d_min, t_enter - step)  # a step above the slab, so a ray entering it on a top is caught
-    t1 = np.minimum(d_max, t_exit + step)  # past the slab by a step: rounding at z = min h must not lose the hit
-    out = np.full(n, np.nan)
-    active = np.nonzero(t0 <= t1)[0]
-    lo = t0[active]
-    ox, oy, oz = o[active, 0], o[active, 1], o[active, 2]
-    dx_, dy_, dz_ = d[active, 0], d[active, 1], d[active, 2]
-    x_min, x_max, y_min, y_max = terrain.extent_m
-
-    def gap(idx: np.ndarray, t: np.ndarray) -> np.ndarray:
-        x, y = ox[idx] + t * dx_[idx], oy[idx] + t * dy_[idx]
-        g = oz[idx] + t * dz_[idx] - terrain.height_at(x, y)
-        return np.where((x >= x_min) & (x <= x_max) & (y >= y_min) & (y <= y_max), g, np.inf)
-
-    idx = np.arange(len(active))
-    g0 = gap(idx, lo)
-    alive = g0 > 0  # a ray that starts at or below the surface has no return
-    idx, prev = idx[alive], lo[alive]
-    end = t1[active]
-    hit_idx, hit_lo, hit_hi = [], [], []
-    while len(idx):
-        t = np.minimum(prev + step, end[idx])
-        g = gap(idx, t)
-        crossed = g <= 0
-        hit_idx.append(idx[crossed])
-        hit_lo.append(prev[crossed])
-        hit_hi.append(t[crossed])
-        go_on = ~crossed & (t < end[idx])
-        idx, prev = idx[go_on], t[go_on]
-    if hit_idx:
-        k = np.concatenate(hit_idx)
-        a, b = np.concatenate(hit_lo), np.concatenate(hit_hi)
-        for _ in range(bisections):  # the crossing lies in [a, b]: halve it (steep walls defeat a linear guess)
-            mid = 0.5 * (a + b)
-            above = gap(k, mid) > 0
-            a, b = np.where(above, mid, a), np.where(above, b, mid)
-        out[active[k]] = 0.5 * (a + b)
+    leaves D before crossing has no return.  One compiled pass over the rays (:func:`_cast`)."""
+    d = np.ascontiguousarray(directions_g, dtype=float)
+    o = np.ascontiguousarray(np.broadcast_to(np.asarray(origin, dtype=float), (len(d), 3)))
+    out = np.full(len(d), np.nan)
+    _cast(*terrain.grid_args(), o, d, float(d_min), float(d_max), float(step), int(bisections), out)
     return out
+
+
+@numba.njit(cache=True)
+def _cast(heights, dx, dy, x0, y0, origins, dirs, d_min, d_max, step, bisections, out):  # pragma: no cover
+    """:func:`cast` ray by ray: the march runs only inside the slab min h <= z <= max h (from a step
+    above it to a step below it, within [d_min, d_max]); outside D the gap is +inf (no crossing)."""
+    h_lo, h_hi = heights.min(), heights.max()
+    ny, nx = heights.shape
+    x_max, y_max = x0 + dx * (nx - 1), y0 + dy * (ny - 1)
+    for r in range(dirs.shape[0]):
+        ox, oy, oz = origins[r, 0], origins[r, 1], origins[r, 2]
+        ux, uy, uz = dirs[r, 0], dirs[r, 1], dirs[r, 2]
+        if uz < 0:
+            t_enter, t_exit = (h_hi - oz) / uz, (h_lo - oz) / uz
+        elif uz > 0:
+            t_enter, t_exit = (h_lo - oz) / uz, (h_hi - oz) / uz
+        else:  # level: the whole ray or none of it lies in the slab
+            t_enter = -np.inf if h_lo <= oz <= h_hi else np.inf
+            t_exit = np.inf
+        t0 = max(d_min, t_enter - step)  # a step above the slab, so a ray entering it on a top is caught
+        t1 = min(d_max, t_exit + step)  # past the slab by a step: rounding at z = min h must not lose the hit
+        if not t0 <= t1 or not _gap(heights, dx, dy, x0, y0, x_max, y_max, ox, oy, oz, ux, uy, uz, t0) > 0:
+            continue  # no slab within range, or the ray starts at or below the surface: no return
+        prev = t0
+        while True:
+            t = min(prev + step, t1)
+            if _gap(heights, dx, dy, x0, y0, x_max, y_max, ox, oy, oz, ux, uy, uz, t) <= 0:
+                a, b = prev, t
+                for _ in range(bisections):  # the crossing lies in [a, b]: halve it (steep walls defeat a linear guess)
+                    mid = 0.5 * (a + b)
+                    if _gap(heights, dx, dy, x0, y0, x_max, y_max, ox, oy, oz, ux, uy, uz, mid) > 0:
+                        a = mid
+                    else:
+                        b = mid
+                out[r] = 0.5 * (a + b)
+                break
+            if not t < t1:
+                break
+            prev = t
+
+
+@numba.njit(cache=True, inline="always")
+def _gap(heights, dx, dy, x0, y0, x_max, y_max, ox, oy, oz, ux, uy, uz, t):  # pragma: no cover - compiled
+    """Height of the ray's point at range t above the terrain; +inf outside D."""
+    x, y = ox + t * ux, oy + t * uy
+    if not (x0 <= x <= x_max and y0 <= y <= y_max):
+        return np.inf
+    return oz + t * uz - bilinear(heights, dx, dy, x0, y0, x, y)
 
 
 def _poses(chi: FloatArray, n: int) -> FloatArray:
     c = np.asarray(chi, dtype=float)
-    return np.broadcast_to(c, (n, 6)) if c.ndim == 1 else c
+    return np.ascontiguousarray(np.broadcast_to(c, (n, 6)) if c.ndim == 1 else c)
 
 
 def hit_points(chi: FloatArray, alpha: FloatArray, ranges: FloatArray) -> FloatArray:
     """(4.8): z^m = p + R(psi, theta, phi) d_l d(alpha), (n, 3); chi is one pose (6,) or one per beam (n, 6)."""
-    c = _poses(chi, len(alpha))
-    r = rotations(c[:, 3], c[:, 4], c[:, 5])
-    return c[:, :3] + np.einsum("nij,nj->ni", r, ranges[:, None] * beam_directions(alpha))
+    a = np.ascontiguousarray(alpha, dtype=float)
+    out = np.empty((len(a), 3))
+    _hit_points(_poses(chi, len(a)), a, np.ascontiguousarray(ranges, dtype=float), out)
+    return out
+
+
+@numba.njit(cache=True)
+def _hit_point(chi, alpha, d, r, out):  # pragma: no cover - compiled
+    """(4.8) for one beam: out = p + R(psi, theta, phi) d (0, sin alpha, -cos alpha); r: a (3, 3) buffer."""
+    rotation_into(chi[3], chi[4], chi[5], r)
+    by, bz = d * np.sin(alpha), -d * np.cos(alpha)
+    for i in range(3):
+        out[i] = chi[i] + r[i, 1] * by + r[i, 2] * bz
+
+
+@numba.njit(cache=True)
+def _hit_points(chi, alpha, ranges, out):  # pragma: no cover - compiled
+    r = np.empty((3, 3))
+    for k in range(alpha.shape[0]):
+        _hit_point(chi[k], alpha[k], ranges[k], r, out[k])
 
 
 def hit_covariance(
@@ -146,25 +165,55 @@ def hit_covariance(
     eps: float = 1e-6,
 ) -> FloatArray:
     """(4.9): Sigma^m (n, 3, 3) of the hit points, from the pose covariance ((6, 6) or (n, 6, 6)), angle and
-    range noise; the attitude columns of the pose Jacobian by central differences."""
-    n = len(alpha)
-    c = np.array(_poses(chi, n))
-    j_x = np.zeros((n, 3, 6))
-    j_x[:, :, :3] = np.eye(3)
-    for k in range(3):
-        dp, dm = c.copy(), c.copy()
-        dp[:, 3 + k] += eps
-        dm[:, 3 + k] -= eps
-        j_x[:, :, 3 + k] = (hit_points(dp, alpha, ranges) - hit_points(dm, alpha, ranges)) / (2 * eps)
-    r = rotations(c[:, 3], c[:, 4], c[:, 5])
-    j_d = np.einsum("nij,nj->ni", r, beam_directions(alpha))  # dz/dd
-    j_a = np.einsum(
-        "nij,nj->ni", r, ranges[:, None] * np.column_stack([np.zeros(n), np.cos(alpha), np.sin(alpha)])
-    )  # dz/dalpha
+    range noise; the attitude columns of the pose Jacobian by central differences (``eps``)."""
+    a = np.ascontiguousarray(alpha, dtype=float)
+    n = len(a)
     sig = np.asarray(sigma_chi, dtype=float)
-    cov = np.einsum("nij,jk,nlk->nil", j_x, sig, j_x) if sig.ndim == 2 else np.einsum("nij,njk,nlk->nil", j_x, sig, j_x)
-    cov += angle_sigma**2 * np.einsum("ni,nj->nij", j_a, j_a) + range_sigma**2 * np.einsum("ni,nj->nij", j_d, j_d)
-    return cov
+    sig = np.ascontiguousarray(np.broadcast_to(sig, (n, 6, 6)) if sig.ndim == 2 else sig)
+    out = np.empty((n, 3, 3))
+    _hit_covariance(
+        _poses(chi, n), a, np.ascontiguousarray(ranges, dtype=float), sig, angle_sigma, range_sigma, eps, out
+    )
+    return out
+
+
+@numba.njit(cache=True)
+def _hit_covariance(chi, alpha, ranges, sigma_chi, angle_sigma, range_sigma, eps, out):  # pragma: no cover
+    """(4.9) beam by beam: J_x = [I | dz/d(psi, theta, phi)], J_alpha = R d_l (0, cos a, sin a),
+    J_d = R (0, sin a, -cos a); Sigma^m = J_x Sigma^x J_x' + sigma_a^2 J_a J_a' + sigma_d^2 J_d J_d'."""
+    j_x, js = np.zeros((3, 6)), np.empty((3, 6))
+    up, dn, c, j_a, j_d = np.empty(3), np.empty(3), np.empty(6), np.empty(3), np.empty(3)
+    r = np.empty((3, 3))
+    for i in range(3):
+        j_x[i, i] = 1.0
+    for n in range(alpha.shape[0]):
+        a, d = alpha[n], ranges[n]
+        for k in range(3):
+            c[:] = chi[n]
+            c[3 + k] += eps
+            _hit_point(c, a, d, r, up)
+            c[3 + k] -= 2 * eps
+            _hit_point(c, a, d, r, dn)
+            for i in range(3):
+                j_x[i, 3 + k] = (up[i] - dn[i]) / (2 * eps)
+        rotation_into(chi[n, 3], chi[n, 4], chi[n, 5], r)
+        ca, sa = np.cos(a), np.sin(a)
+        for i in range(3):
+            j_d[i] = r[i, 1] * sa - r[i, 2] * ca
+            j_a[i] = d * (r[i, 1] * ca + r[i, 2] * sa)
+        s = sigma_chi[n]
+        for i in range(3):  # J_x Sigma^x
+            for q in range(6):
+                acc = 0.0
+                for p in range(6):
+                    acc += j_x[i, p] * s[p, q]
+                js[i, q] = acc
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for q in range(6):
+                    acc += js[i, q] * j_x[j, q]
+                out[n, i, j] = acc + angle_sigma**2 * j_a[i] * j_a[j] + range_sigma**2 * j_d[i] * j_d[j]
 
 
 def height_variance(cov_m: FloatArray, sigma_t: float) -> FloatArray:
@@ -198,8 +247,7 @@ def scan(
     Poses are one (6,) for the chunk or one per beam (n, 6); ``sigma_chi`` (6, 6) or (n, 6, 6)."""
     n = len(alpha)
     ct, ce = _poses(chi_true, n), _poses(chi_est, n)
-    rt = rotations(ct[:, 3], ct[:, 4], ct[:, 5])
-    dirs_g = np.einsum("nij,nj->ni", rt, beam_directions(alpha))
+    dirs_g = hit_points(np.column_stack([np.zeros((n, 3)), ct[:, 3:]]), alpha, np.ones(n))  # R(chi) d(alpha)
     d = cast(terrain, ct[:, :3], dirs_g, lidar.d_min_m, lidar.d_max_m, lidar.step_m)
     ok = np.nonzero(np.isfinite(d))[0]
     a, d = alpha[ok], d[ok]

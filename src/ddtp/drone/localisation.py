@@ -13,6 +13,9 @@ y down, z forward), pinhole with focal length f (pixels) from the horizontal fie
 - (4.7) :func:`q_pos` = 1 / sqrt(tr Sigma_p) and :func:`feasible`: q_pos > tau, inside the flight
   box, at least ``min_features`` in view.
 
+The projection and (4.6) are compiled (numba): the flight twin computes Sigma^chi at every vision
+fix (20 Hz) and :func:`q_pos_map` at every lattice node.
+
 q_pos uses the trace of the *position* block of Sigma^chi (m^2): the thesis's tr(Sigma^chi) adds
 rad^2 to m^2; the position block is the "quality of position fix" its name says.
 """
@@ -21,6 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.optimize
 from numpy.typing import NDArray
@@ -28,27 +32,24 @@ from numpy.typing import NDArray
 from ddtp.bounds import MISSING, bounded
 
 FloatArray = NDArray[np.float64]
-# body (x fwd, y left, z up) -> camera (x right, y down, z fwd)
-_R_CB = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
 
 
-def rotation(psi: float, theta: float, phi: float) -> FloatArray:
-    """R_gb (body -> global) for yaw psi, pitch theta, roll phi (ZYX)."""
-    cy, sy, cp, sp, cr, sr = np.cos(psi), np.sin(psi), np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
-    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    return rz @ ry @ rx
-
-
-def rotations(psi: FloatArray, theta: FloatArray, phi: FloatArray) -> FloatArray:
-    """R_gb for arrays of yaw, pitch, roll: (n, 3, 3), equal to :func:`rotation` per element."""
-    cy, sy, cp, sp, cr, sr = np.cos(psi), np.sin(psi), np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
-    r = np.empty((len(np.atleast_1d(psi)), 3, 3))
-    r[:, 0, 0], r[:, 0, 1], r[:, 0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
-    r[:, 1, 0], r[:, 1, 1], r[:, 1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
-    r[:, 2, 0], r[:, 2, 1], r[:, 2, 2] = -sp, cp * sr, cp * cr
+@numba.njit(cache=True)
+def rotation(psi: float, theta: float, phi: float) -> FloatArray:  # pragma: no cover - compiled
+    """R_gb (body -> global) for yaw psi, pitch theta, roll phi (ZYX): R_z(psi) R_y(theta) R_x(phi)
+    multiplied out."""
+    r = np.empty((3, 3))
+    rotation_into(psi, theta, phi, r)
     return r
+
+
+@numba.njit(cache=True)
+def rotation_into(psi: float, theta: float, phi: float, r: FloatArray) -> None:  # pragma: no cover - compiled
+    """:func:`rotation` into a (3, 3) buffer (compiled loops call it per beam without allocating)."""
+    cy, sy, cp, sp, cr, sr = np.cos(psi), np.sin(psi), np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
+    r[0, 0], r[0, 1], r[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+    r[1, 0], r[1, 1], r[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    r[2, 0], r[2, 1], r[2, 2] = -sp, cp * sr, cp * cr
 
 
 @dataclass
@@ -67,17 +68,62 @@ class Camera:
 
     def project(self, chi: FloatArray, points_g: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
         """(4.4): image coordinates (N, 2) of the features and whether each is visible."""
-        p, (psi, theta, phi) = np.asarray(chi[:3], dtype=float), chi[3:6]
-        r_cg = _R_CB @ rotation(psi, theta, phi).T
-        pc = (np.asarray(points_g, dtype=float) - p) @ r_cg.T
-        z = pc[:, 2]
-        safe = np.where(z > 1e-9, z, 1.0)
-        f = self.focal_px
-        uv = np.column_stack([f * pc[:, 0] / safe + self.width_px / 2, f * pc[:, 1] / safe + self.height_px / 2])
-        vis = (
-            (z > 1e-9) & (uv[:, 0] >= 0) & (uv[:, 0] <= self.width_px) & (uv[:, 1] >= 0) & (uv[:, 1] <= self.height_px)
-        )
+        pts = np.ascontiguousarray(points_g, dtype=float)
+        uv, vis = np.empty((len(pts), 2)), np.empty(len(pts), dtype=np.bool_)
+        _project(np.asarray(chi, dtype=float)[:6].copy(), pts, self._intrinsics(), uv, vis)
         return uv, vis
+
+    def _intrinsics(self) -> FloatArray:
+        """(f, width, height, pixel sigma): what the compiled kernels read."""
+        return np.array([self.focal_px, float(self.width_px), float(self.height_px), self.pixel_sigma])
+
+
+@numba.njit(cache=True)
+def _project(chi, points_g, intrinsics, uv, vis):  # pragma: no cover - compiled
+    """(4.4) for one pose, into uv (N, 2) and vis (N,): P_im = C_im^c T_c^g(chi) P_g, visible where in
+    front of the camera (depth > 1e-9 m) and inside the image."""
+    f, width, height = intrinsics[0], intrinsics[1], intrinsics[2]
+    r_gb = rotation(chi[3], chi[4], chi[5])
+    for k in range(points_g.shape[0]):
+        dx, dy, dz = points_g[k, 0] - chi[0], points_g[k, 1] - chi[1], points_g[k, 2] - chi[2]
+        # body coordinates R_gb' d, then camera (x right, y down, z fwd) = (-y_b, -z_b, x_b)
+        xb = r_gb[0, 0] * dx + r_gb[1, 0] * dy + r_gb[2, 0] * dz
+        yb = r_gb[0, 1] * dx + r_gb[1, 1] * dy + r_gb[2, 1] * dz
+        zb = r_gb[0, 2] * dx + r_gb[1, 2] * dy + r_gb[2, 2] * dz
+        depth = xb
+        safe = depth if depth > 1e-9 else 1.0
+        u, v = f * -yb / safe + width / 2, f * -zb / safe + height / 2
+        uv[k, 0], uv[k, 1] = u, v
+        vis[k] = depth > 1e-9 and u >= 0 and u <= width and v >= 0 and v <= height
+
+
+@numba.njit(cache=True)
+def _pose_covariance(chi, features_g, intrinsics, min_features, step):  # pragma: no cover - compiled
+    """(4.6) at chi: (Sigma^chi, features in view, whether observable); J by central differences
+    over the visible features, observable if >= ``min_features`` are in view and cond(J'J) <= 1e14."""
+    n_all = features_g.shape[0]
+    uv, vis = np.empty((n_all, 2)), np.empty(n_all, dtype=np.bool_)
+    _project(chi, features_g, intrinsics, uv, vis)
+    n = int(vis.sum())
+    sigma = np.zeros((6, 6))
+    if n < min_features:
+        return sigma, n, False
+    pts = features_g[vis]
+    j = np.empty((2 * n, 6))
+    up, dn = np.empty((n, 2)), np.empty((n, 2))
+    seen = np.empty(n, dtype=np.bool_)
+    for k in range(6):
+        c = chi.copy()
+        c[k] += step
+        _project(c, pts, intrinsics, up, seen)
+        c[k] -= 2 * step
+        _project(c, pts, intrinsics, dn, seen)
+        j[:, k] = ((up - dn) / (2 * step)).ravel()
+    jtj = j.T @ j
+    s = np.linalg.svd(jtj)[1]
+    if s[0] > 1e14 * s[-1]:
+        return sigma, n, False
+    return intrinsics[3] ** 2 * np.linalg.inv(jtj), n, True
 
 
 def wall_features(
@@ -99,32 +145,19 @@ def wall_features(
     return pts
 
 
-def projection_jacobian(camera: Camera, chi: FloatArray, points_g: FloatArray, step: float = 1e-6) -> FloatArray:
-    """J = dP_im / dchi (2N x 6) at chi, central differences, for the given (visible) features."""
-    chi = np.asarray(chi, dtype=float)
-    cols = []
-    for k in range(6):
-        d = np.zeros(6)
-        d[k] = step
-        up, _ = camera.project(chi + d, points_g)
-        dn, _ = camera.project(chi - d, points_g)
-        cols.append(((up - dn) / (2 * step)).ravel())
-    return np.column_stack(cols)
-
-
 def pose_covariance(
-    camera: Camera, chi: FloatArray, features_g: FloatArray, min_features: int = 4
+    camera: Camera, chi: FloatArray, features_g: FloatArray, min_features: int = 4, step: float = 1e-6
 ) -> tuple[FloatArray | None, int]:
-    """(4.6): Sigma^chi = sigma^2 (J'J)^-1 at the true pose, from the features in view (None if too few)."""
-    _, vis = camera.project(chi, features_g)
-    n = int(vis.sum())
-    if n < min_features:
-        return None, n
-    j = projection_jacobian(camera, chi, features_g[vis])
-    jtj = j.T @ j
-    if np.linalg.cond(jtj) > 1e14:
-        return None, n
-    return camera.pixel_sigma**2 * np.linalg.inv(jtj), n
+    """(4.6): Sigma^chi = sigma^2 (J'J)^-1 at the true pose, J = dP_im/dchi by central differences
+    (``step``) over the features in view; None if fewer than ``min_features`` or J'J is singular."""
+    sigma, n, ok = _pose_covariance(
+        np.asarray(chi, dtype=float)[:6].copy(),
+        np.ascontiguousarray(features_g, dtype=float),
+        camera._intrinsics(),
+        int(min_features),
+        float(step),
+    )
+    return (sigma if ok else None), int(n)
 
 
 def q_pos(sigma: FloatArray | None) -> float:

@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 import scipy.integrate
 from numpy.typing import NDArray
@@ -50,7 +51,7 @@ class Terrain:
             )
         if not (self.dx_m > 0 and self.dy_m > 0):
             raise DataError("terrain", f"grid spacing must be > 0, got dx {self.dx_m}, dy {self.dy_m}")
-        object.__setattr__(self, "heights_m", h)
+        object.__setattr__(self, "heights_m", np.ascontiguousarray(h))
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -93,21 +94,35 @@ class Terrain:
         return float(np.sqrt(np.mean(s**2)))
 
     def height_at(self, x_m: FloatArray, y_m: FloatArray) -> FloatArray:
-        """Bilinear interpolation of h at points (x, y); points outside D get the nearest edge value.
+        """Bilinear interpolation of h at points (x, y); points outside D get the nearest edge value
+        (:func:`bilinear`, compiled: the ray caster calls it some 10^7 times a flight)."""
+        x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
+        out = np.empty(x.shape)
+        _bilinear_many(*self.grid_args(), np.ascontiguousarray(x).ravel(), np.ascontiguousarray(y).ravel(), out.ravel())
+        return out
 
-        Written out (four gathers) rather than through :class:`scipy.interpolate.RegularGridInterpolator`:
-        the ray caster calls it some 10^7 times a flight and this is twice as fast (equal to 1e-14)."""
-        h = self.heights_m
-        ny, nx = h.shape
-        fx = np.clip((np.asarray(x_m, dtype=float) - self.x0_m) / self.dx_m, 0.0, nx - 1 - 1e-9)
-        fy = np.clip((np.asarray(y_m, dtype=float) - self.y0_m) / self.dy_m, 0.0, ny - 1 - 1e-9)
-        j, i = fx.astype(np.intp), fy.astype(np.intp)
-        ax, ay = fx - j, fy - i
-        k = i * nx + j
-        flat = h.ravel()
-        return (flat[k] * (1 - ax) + flat[k + 1] * ax) * (1 - ay) + (
-            flat[k + nx] * (1 - ax) + flat[k + nx + 1] * ax
-        ) * ay
+    def grid_args(self) -> tuple[FloatArray, float, float, float, float]:
+        """(heights, dx, dy, x0, y0): the grid as the compiled kernels take it."""
+        return self.heights_m, float(self.dx_m), float(self.dy_m), float(self.x0_m), float(self.y0_m)
+
+
+@numba.njit(cache=True)
+def bilinear(heights, dx, dy, x0, y0, x, y):  # pragma: no cover - compiled
+    """h at (x, y) from the grid's four nodes around it (clamped to D)."""
+    ny, nx = heights.shape
+    fx = min(max((x - x0) / dx, 0.0), nx - 1 - 1e-9)
+    fy = min(max((y - y0) / dy, 0.0), ny - 1 - 1e-9)
+    j, i = int(fx), int(fy)
+    ax, ay = fx - j, fy - i
+    return (heights[i, j] * (1 - ax) + heights[i, j + 1] * ax) * (1 - ay) + (
+        heights[i + 1, j] * (1 - ax) + heights[i + 1, j + 1] * ax
+    ) * ay
+
+
+@numba.njit(cache=True)
+def _bilinear_many(heights, dx, dy, x0, y0, x, y, out):  # pragma: no cover - compiled
+    for k in range(x.shape[0]):
+        out[k] = bilinear(heights, dx, dy, x0, y0, x[k], y[k])
 
 
 def from_dem(scale: float = 1e-3, window: tuple[int, int, int, int] | None = None, floor: str = "min") -> Terrain:
