@@ -395,6 +395,7 @@ stages:
     outs:
       - ${paths.tables_dir}/volume.md: {cache: false}
       - ${paths.tables_dir}/volume.csv: {cache: false}
+      - ${paths.tables_dir}/volume_flights.csv: {cache: false}
     plots:
       - ${paths.figures_dir}/fig_4_1_scene.png: {cache: false}
       - ${paths.figures_dir}/fig_4_5_truth_qpos.png: {cache: false}

@@ -515,21 +515,26 @@ def test_chapter_4_reports(project):
 
     root, _ = project
     table = (root / "reports/tables/volume.md").read_text()
-    rows = {
-        ln.split("|")[1].strip(): [c.strip() for c in ln.strip().strip("|").split("|")]
-        for ln in table.splitlines()
-        if ln.startswith(("| square wave", "| greedy", "| receding horizon"))
-    }
-    assert sorted(rows) == ["greedy", "receding horizon", "square wave"]
-    assert rows["greedy"][4] == "2.53" and rows["square wave"][6] == "2.42"  # the thesis's values beside ours
-    assert rows["receding horizon"][4] == "–"
+    cells = [[c.strip() for c in ln.strip().strip("|").split("|")] for ln in table.splitlines()]
+    rows = {(c[0], c[1]): c for c in cells if len(c) > 2 and c[1] in ("thesis (4.14c)", "calibrated")}
+    planners = ["greedy", "receding horizon", "square wave"]
+    assert sorted(rows) == sorted((p, e) for p in planners for e in ("thesis (4.14c)", "calibrated"))
+    th = "thesis (4.14c)"
+    assert rows[("greedy", th)][5] == "2.53" and rows[("square wave", th)][7] == "2.42"  # the thesis's beside ours
+    assert rows[("receding horizon", th)][5] == "–" and rows[("greedy", "calibrated")][5] == "–"
     for name in ("square_wave", "greedy", "receding_horizon"):
         m = json.loads((root / f"reports/metrics/drone_flight_{name}.json").read_text())
         assert len(m["per_seed"]) == 2 and m["steps"] == 6
-        assert all(p["samples"] > 10_000 and p["volume_m3"] > 0 for p in m["per_seed"])
-        inside = [abs(p["volume_m3"] - m["true_volume_m3"]) <= 2 * p["sigma_v_m3"] for p in m["per_seed"]]
+        assert all(p["samples"] > 10_000 and p["volume_m3"] > 0 and p["cal_volume_m3"] > 0 for p in m["per_seed"])
+        v = m["true_volume_m3"]
+        inside = [abs(p["volume_m3"] - v) <= 2 * p["sigma_v_m3"] for p in m["per_seed"]]
+        inside_cal = [abs(p["cal_volume_m3"] - v) <= 2 * p["cal_sigma_v_m3"] for p in m["per_seed"]]
         assert m["coverage_2sigma"] == pytest.approx(np.mean(inside)) and m["fusion_measurements_per_s"] > 0
-        assert f"| {name.replace('_', ' ')} |" in table and f"{sum(inside)}/2" in rows[name.replace("_", " ")]
+        assert m["cal_coverage_2sigma"] == pytest.approx(np.mean(inside_cal))
+        planner = name.replace("_", " ")
+        assert (
+            rows[(planner, th)][9] == f"{sum(inside)}/2" and rows[(planner, "calibrated")][9] == f"{sum(inside_cal)}/2"
+        )
     for f in (
         "fig_4_1_scene",
         "fig_4_4_slopes",

@@ -18,8 +18,8 @@ localisation:
   tau: 12.0                # C_free: q_pos > tau (1/m), i.e. sqrt(tr Sigma_p) < 8.3 cm
   box: {x: [1.0, 28.0], y: [1.0, 31.0], z: [6.0, 8.0]}
   no_fly: [[0.0, 14.0, 27.0, 32.0]]   # [x0, x1, y0, y1]: a crane bay (the thesis's top region)
-# camera, flight (and the features a pose fix needs), lidar, map: ddtp.drone's Camera, FlightSettings,
-# Lidar and MapSettings, their defaults unless set here (`python stages/drone_flight.py --cfg job` prints all)
+# camera, flight (and the features a pose fix needs), lidar, map, volume: ddtp.drone's Camera, FlightSettings,
+# Lidar, MapSettings and VolumeSettings (the calibrated estimator), their defaults unless set here (`python stages/drone_flight.py --cfg job` prints all)
 budget:
   steps: 50                # the thesis's figures show 20 and 50 steps
   snapshot_steps: [20, 50]
@@ -30,4 +30,4 @@ planners:
   receding_horizon: {headings: 16, horizon: 3, beam: 3}
   predictor: {positions: 8, beams: 48}
 planner: square_wave       # the drone_flight stage's planner (dvc.yaml runs each)
-seeds: [0, 1, 2, 3, 4]
+seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]   # each planner flies once per seed; both estimators see the same flights

@@ -18,5 +18,4 @@ retrain:
   a_max_m_s2: [0.5, 1.0, 2.0, 3.0]
 optim: {}
 ilc: {}                     # conf/ilc/default.yaml as it is
-drone:
-  seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+drone: {}

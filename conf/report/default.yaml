@@ -181,5 +181,5 @@ comparisons:
   - title: The volume table (Sec. 4.6)
     chapter: 4
     source: tables/volume.csv
-    keys: [planner]
+    keys: [planner, estimator]
     pairs: [rel_error_pct=thesis_rel_error_pct, sigma_over_mu_pct=thesis_sigma_over_mu_pct]

@@ -25,6 +25,7 @@ from ddtp.drone.flight import FlightSettings
 from ddtp.drone.fusion import MapSettings
 from ddtp.drone.lidar import Lidar
 from ddtp.drone.localisation import Camera, FlightBox
+from ddtp.drone.volume import VolumeSettings
 from ddtp.ilc.settings import ILCSettings
 from ddtp.optim.settings import Stage1Settings, Stage2Settings
 from ddtp.report.settings import ReportSettings
@@ -464,6 +465,7 @@ class DroneConfig:
     flight: FlightSettings = field(default_factory=FlightSettings)
     lidar: Lidar = field(default_factory=Lidar)
     map: MapSettings = field(default_factory=MapSettings)
+    volume: VolumeSettings = field(default_factory=VolumeSettings)  # the calibrated estimator (ddtp.drone.volume)
     budget: DroneBudgetConfig = field(default_factory=DroneBudgetConfig)
     start_xy: list[float] = _f()
     planners: DronePlannersConfig = field(default_factory=DronePlannersConfig)

@@ -28,7 +28,7 @@ its state estimated from the IMU and the camera-feature localisation (4.5)-(4.6)
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numba
 import numpy as np
@@ -99,22 +99,34 @@ def reference(
 @dataclass
 class Track:
     """What one segment logged, one row per control step: time, the true and the estimated pose
-    chi = (p, psi, theta, phi), the mapping pose covariance Sigma^x (6 x 6), and the reference."""
+    chi = (p, psi, theta, phi), the mapping pose covariance Sigma^x (6 x 6), the reference, and the
+    filters' vision fix in that step (gain and fix covariance; zero where there was none): with
+    :func:`filter_model` they give the estimation error's correlation over time
+    (:func:`ddtp.drone.volume.pose_error_variance`)."""
 
     t_s: FloatArray
     chi_true: FloatArray
     chi_est: FloatArray
     sigma_x: FloatArray
     p_ref: FloatArray
+    filter_p: FloatArray  # (n, 6, 6) the position filter's covariance of (p, v) after the step
+    fix_gain: FloatArray  # (n, 6, 3) the position filter's Kalman gain K of the step's fix
+    att_gain: FloatArray  # (n, 3) the attitude filters' gains
+    fix_sigma: FloatArray  # (n, 6, 6) the fix's covariance Sigma^chi (4.6)
 
     @staticmethod
     def concat(tracks: list[Track]) -> Track:
-        return Track(
-            *(
-                np.concatenate([getattr(tr, f) for tr in tracks])
-                for f in ("t_s", "chi_true", "chi_est", "sigma_x", "p_ref")
-            )
-        )
+        return Track(*(np.concatenate([getattr(tr, f.name) for tr in tracks]) for f in fields(Track)))
+
+
+def filter_model(settings: FlightSettings) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+    """The position filter's prediction over one control step, x' = F x + B a, its process noise
+    Q = sigma_a^2 B B' and the attitude error's random-walk variance per step: (F, B, Q, q_att)."""
+    dt = 1.0 / settings.rate_hz
+    F = np.eye(6)
+    F[:3, 3:] = dt * np.eye(3)
+    B = np.vstack([dt**2 * np.eye(3), dt * np.eye(3)])  # the semi-implicit Euler step of the truth
+    return F, B, settings.accel_sigma_m_s2**2 * B @ B.T, settings.gyro_walk_rad**2 * dt
 
 
 @dataclass
@@ -149,7 +161,7 @@ class FlightTwin:
         """A vision fix: the position and attitude filters' update (the module docstring)."""
         _vision_update(
             self.p, self.ang, self.x_hat, self.P, self.att_err, self.p_att, self._features, self._intrinsics,
-            self.settings.min_features, self.rng,
+            self.settings.min_features, self.rng, np.zeros((6, 3)), np.zeros(3), np.zeros((6, 6)),
         )  # fmt: skip
 
     def fly_segment(self, p_to: FloatArray) -> Track:
@@ -163,33 +175,33 @@ class FlightTwin:
         tt = np.arange(1, n + 1) * dt
         pr, vr, ar = reference(p_from, p_to, dur, tt)
         vision_every = max(int(round(st.rate_hz / st.vision_hz)), 1)
-        F = np.eye(6)
-        F[:3, 3:] = dt * np.eye(3)
-        B = np.vstack([dt**2 * np.eye(3), dt * np.eye(3)])  # the semi-implicit Euler step of the truth
-        Qk = st.accel_sigma_m_s2**2 * B @ B.T
+        F, B, Qk, q_att = filter_model(st)
         gains = np.array(
             [dt, q.mass_kg, q.drag_n_s_m, q.max_thrust_n, q.max_tilt_rad, st.kp_pos, st.kd_pos, st.kp_att, st.kd_att]
         )
-        noise = np.array([st.accel_sigma_m_s2, st.gyro_walk_rad**2 * dt, st.gyro_walk_rad * np.sqrt(dt)])
+        noise = np.array([st.accel_sigma_m_s2, q_att, st.gyro_walk_rad * np.sqrt(dt)])
         inertia = np.array(q.inertia_kg_m2, dtype=float)
         out_t, out_true, out_est, out_sig = np.empty(n), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6, 6))
+        fix = (np.zeros((n, 6, 6)), np.zeros((n, 6, 3)), np.zeros((n, 3)), np.zeros((n, 6, 6)))
         clock = np.array([self.t, float(self._step_count)])
         _control_steps(
             n, vision_every, clock, self.p, self.v, self.ang, self.w, self.x_hat, self.P, self.att_err, self.p_att,
             pr, vr, ar, self.yaw, gains, noise, inertia, F, B, Qk, self._features, self._intrinsics,
-            st.min_features, self.rng, out_t, out_true, out_est, out_sig,
+            st.min_features, self.rng, out_t, out_true, out_est, out_sig, *fix,
         )  # fmt: skip
         self.t, self._step_count = float(clock[0]), int(clock[1])
         self._wp = p_to
-        return Track(out_t, out_true, out_est, out_sig, pr)
+        return Track(out_t, out_true, out_est, out_sig, pr, *fix)
 
 
 @numba.njit(cache=True)
-def _vision_update(p, ang, x_hat, P, att_err, p_att, features_g, intrinsics, min_features, rng):  # pragma: no cover
+def _vision_update(
+    p, ang, x_hat, P, att_err, p_att, features_g, intrinsics, min_features, rng, k_out, ga_out, sigma_out
+):  # pragma: no cover - compiled
     """A vision fix at the true pose (p, ang): its error drawn from Sigma^chi (4.6) as
     ``rng.multivariate_normal`` draws it (z @ (U sqrt(S))' from the SVD), the position filter's update
     in Joseph form and the per-axis attitude filters' update, all in place; no fix (and no draw)
-    where the pose is not observable."""
+    where the pose is not observable.  The gains and the fix's covariances go to the ``*_out``."""
     chi = np.empty(6)
     chi[:3], chi[3:] = p, ang
     sigma, _, ok = _pose_covariance(chi, features_g, intrinsics, min_features, 1e-6)
@@ -202,12 +214,14 @@ def _vision_update(p, ang, x_hat, P, att_err, p_att, features_g, intrinsics, min
     h[0, 0] = h[1, 1] = h[2, 2] = 1.0
     r = sigma[:3, :3].copy()
     gain = np.linalg.solve(h @ P @ h.T + r, h @ P).T
+    k_out[:], sigma_out[:] = gain, sigma
     x_hat[:] = x_hat + gain @ (p + err[:3] - x_hat[:3])
     ikh = np.eye(6) - gain @ h
     p_new = ikh @ P @ ikh.T + gain @ r @ gain.T  # Joseph form: stays symmetric positive definite
     P[:] = 0.5 * (p_new + p_new.T)
     for i in range(3):  # attitude: the gyro-propagated estimate's error, corrected by the fix's
         g_att = p_att[i] / (p_att[i] + sigma[3 + i, 3 + i])
+        ga_out[i] = g_att
         att_err[i] = att_err[i] + g_att * (err[3 + i] - att_err[i])
         p_att[i] = (1.0 - g_att) * p_att[i]
 
@@ -228,6 +242,7 @@ def _log_step(k, t, p, ang, x_hat, att_err, P, p_att, out_t, out_true, out_est, 
 def _control_steps(
     n, vision_every, clock, p, v, ang, w, x_hat, P, att_err, p_att, pr, vr, ar, yaw, gains, noise, inertia,
     F, B, Qk, features_g, intrinsics, min_features, rng, out_t, out_true, out_est, out_sig,
+    filter_p, fix_gain, att_gain, fix_sigma,
 ):  # fmt: skip  # pragma: no cover - compiled
     """The n control steps of a segment (the module docstring's controller, dynamics, IMU prediction
     and a vision fix every ``vision_every`` steps), state updated in place, one row of the
@@ -285,5 +300,9 @@ def _control_steps(
         att_err[:] = att_err + rng.normal(0.0, att_step_sigma, 3)
         clock[1] += 1.0
         if int(clock[1]) % vision_every == 0:
-            _vision_update(p, ang, x_hat, P, att_err, p_att, features_g, intrinsics, min_features, rng)
+            _vision_update(
+                p, ang, x_hat, P, att_err, p_att, features_g, intrinsics, min_features, rng,
+                fix_gain[k], att_gain[k], fix_sigma[k],
+            )  # fmt: skip
         _log_step(k, clock[0], p, ang, x_hat, att_err, P, p_att, out_t, out_true, out_est, out_sig)
+        filter_p[k] = P

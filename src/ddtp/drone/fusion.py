@@ -71,7 +71,7 @@ class HeightGrid:
         pts = np.ascontiguousarray(points_m, dtype=float)
         info = np.zeros(len(self.mu))
         if len(pts):
-            self._accumulate(pts, height_var_m2, info, np.zeros(0))
+            self._accumulate(pts, height_var_m2, _INFO, info, np.zeros(0))
         return info
 
     def update(self, points_m: FloatArray, height_var_m2: FloatArray) -> int:
@@ -81,7 +81,7 @@ class HeightGrid:
             return 0
         n = len(self.mu)
         info, info_z = np.zeros(n), np.zeros(n)
-        pairs = self._accumulate(pts, height_var_m2, info, info_z)
+        pairs = self._accumulate(pts, height_var_m2, _INFO_Z, info, info_z)
         if pairs == 0:
             return 0
         prec = 1.0 / self.var + info
@@ -90,9 +90,9 @@ class HeightGrid:
         self.fused += len(pts)
         return pairs
 
-    def _accumulate(self, pts: FloatArray, height_var_m2: FloatArray, info: FloatArray, info_z: FloatArray) -> int:
+    def _accumulate(self, pts: FloatArray, height_var_m2: FloatArray, mode: int, a: FloatArray, b: FloatArray) -> int:
         hv = np.ascontiguousarray(height_var_m2, dtype=float)
-        return int(_accumulate(pts, hv, self.x_m, self.y_m, self.radius, self.l, self.sigma_t**2, info, info_z))
+        return int(_accumulate(pts, hv, self.x_m, self.y_m, self.radius, self.l, self.sigma_t**2, mode, a, b))
 
     @property
     def area_m2(self) -> float:
@@ -146,16 +146,17 @@ class MapSettings:
         )
 
 
+_INFO, _INFO_Z = 0, 1  # what _accumulate sums
+
+
 @numba.njit(cache=True)
-def _accumulate(pts, height_var, x_m, y_m, radius, l, sigma_t2, info, info_z):  # pragma: no cover - compiled
-    """For every measurement k and grid point c = (x_j, y_i) within ``radius`` of it (distance s):
-    R = Sigma_(z),k + sigma_t^2 (e^(s/l) - 1); info[c] += 1/R and, if ``info_z`` is not empty,
-    info_z[c] += z_k/R.  The even spacing bounds the window searched (one point wider each way).
-    Returns the number of pairs."""
+def _accumulate(pts, height_var, x_m, y_m, radius, l, sigma_t2, mode, a, b):  # pragma: no cover - compiled
+    """For every measurement k and grid point c = (x_j, y_i) within ``radius`` of it (distance s),
+    R = Sigma_(z),k + sigma_t^2 (e^(s/l) - 1): a[c] += 1/R and, with ``mode`` _INFO_Z, b[c] += z_k/R.
+    The even spacing bounds the window searched (one point wider each way).  Returns the number of pairs."""
     nx, ny = x_m.shape[0], y_m.shape[0]
     x0, y0 = x_m[0], y_m[0]
     dx, dy = (x_m[-1] - x0) / (nx - 1), (y_m[-1] - y0) / (ny - 1)
-    with_z = info_z.shape[0] > 0
     r2_outer = radius * radius * (1.0 + 1e-9)
     pairs = 0
     for k in range(pts.shape[0]):
@@ -176,8 +177,8 @@ def _accumulate(pts, height_var, x_m, y_m, radius, l, sigma_t2, info, info_z):  
                     r = height_var[k] + sigma_t2 * (np.exp(s / l) - 1.0)  # exp, not expm1: about 2x faster in numba; at
                     # s/l near 0, where expm1 is exact and exp - 1 is not, adds < 1e-16 sigma_t^2 to R
                     c = i * nx + j
-                    info[c] += 1.0 / r
-                    if with_z:
-                        info_z[c] += pts[k, 2] / r
+                    a[c] += 1.0 / r
+                    if mode == _INFO_Z:
+                        b[c] += pts[k, 2] / r
                     pairs += 1
     return pairs

@@ -172,15 +172,17 @@ def hit_covariance(
     sig = np.ascontiguousarray(np.broadcast_to(sig, (n, 6, 6)) if sig.ndim == 2 else sig)
     out = np.empty((n, 3, 3))
     _hit_covariance(
-        _poses(chi, n), a, np.ascontiguousarray(ranges, dtype=float), sig, angle_sigma, range_sigma, eps, out
-    )
+        _poses(chi, n), a, np.ascontiguousarray(ranges, dtype=float), sig, angle_sigma, range_sigma, eps, out,
+        np.empty((n, 3)),
+    )  # fmt: skip
     return out
 
 
 @numba.njit(cache=True)
-def _hit_covariance(chi, alpha, ranges, sigma_chi, angle_sigma, range_sigma, eps, out):  # pragma: no cover
+def _hit_covariance(chi, alpha, ranges, sigma_chi, angle_sigma, range_sigma, eps, out, dz_datt):  # pragma: no cover
     """(4.9) beam by beam: J_x = [I | dz/d(psi, theta, phi)], J_alpha = R d_l (0, cos a, sin a),
-    J_d = R (0, sin a, -cos a); Sigma^m = J_x Sigma^x J_x' + sigma_a^2 J_a J_a' + sigma_d^2 J_d J_d'."""
+    J_d = R (0, sin a, -cos a); Sigma^m = J_x Sigma^x J_x' + sigma_a^2 J_a J_a' + sigma_d^2 J_d J_d'.
+    ``dz_datt`` (n, 3) gets J_x's attitude columns of the height row."""
     j_x, js = np.zeros((3, 6)), np.empty((3, 6))
     up, dn, c, j_a, j_d = np.empty(3), np.empty(3), np.empty(6), np.empty(3), np.empty(3)
     r = np.empty((3, 3))
@@ -196,6 +198,7 @@ def _hit_covariance(chi, alpha, ranges, sigma_chi, angle_sigma, range_sigma, eps
             _hit_point(c, a, d, r, dn)
             for i in range(3):
                 j_x[i, 3 + k] = (up[i] - dn[i]) / (2 * eps)
+            dz_datt[n, k] = j_x[2, 3 + k]
         rotation_into(chi[n, 3], chi[n, 4], chi[n, 5], r)
         ca, sa = np.cos(a), np.sin(a)
         for i in range(3):
@@ -230,6 +233,8 @@ class Scan:
     points_m: FloatArray  # (n, 3)
     height_var_m2: FloatArray  # (n,)
     true_points_m: FloatArray  # (n, 3)
+    beams: NDArray[np.intp]  # (n,) which of the chunk's beams each return is
+    dz_datt: FloatArray  # (n, 3) dz^m / d(psi, theta, phi) at the estimated pose
 
 
 def scan(
@@ -260,5 +265,9 @@ def scan(
     sig = np.asarray(sigma_chi, dtype=float)
     sig = sig if sig.ndim == 2 else sig[ok]
     pts = hit_points(est, a_meas, d_meas)
-    cov = hit_covariance(est, a_meas, d_meas, sig, lidar.angle_sigma_rad, lidar.range_sigma_m)
-    return Scan(pts, height_variance(cov, sigma_t), true_pts)
+    sig = np.ascontiguousarray(np.broadcast_to(sig, (len(ok), 6, 6)) if sig.ndim == 2 else sig)
+    cov, dz_datt = np.empty((len(ok), 3, 3)), np.empty((len(ok), 3))
+    _hit_covariance(
+        np.ascontiguousarray(est), a_meas, d_meas, sig, lidar.angle_sigma_rad, lidar.range_sigma_m, 1e-6, cov, dz_datt
+    )
+    return Scan(pts, height_variance(cov, sigma_t), true_pts, ok, dz_datt)

@@ -20,6 +20,7 @@ from ddtp.drone.gp import SparseGP
 from ddtp.drone.lidar import Lidar, scan
 from ddtp.drone.planning import FreeSpace
 from ddtp.drone.terrain import Terrain
+from ddtp.drone.volume import ReturnBins, VolumeEstimate, VolumeSettings, calibrated_volume
 from ddtp.errors import ArgumentError
 
 FloatArray = NDArray[np.float64]
@@ -42,6 +43,7 @@ class MissionResult:
     path_length_m: float = 0.0
     timings_s: dict[str, float] = field(default_factory=dict)
     checks: dict[str, float] = field(default_factory=dict)  # filled by the caller (e.g. errors against the truth)
+    calibrated: VolumeEstimate | None = None  # ddtp.drone.volume's estimate at the end (if asked for)
 
 
 def fly(
@@ -58,8 +60,10 @@ def fly(
     rng: np.random.Generator,
     snapshot_steps: tuple[int, ...] = (),
     chunk: int = 60_000,
+    volume: VolumeSettings | None = None,
 ) -> MissionResult:
-    """Fly ``steps`` segments chosen by ``planner`` (``next(k, here, precision)``) from ``start_xy``."""
+    """Fly ``steps`` segments chosen by ``planner`` (``next(k, here, precision)``) from ``start_xy``;
+    with ``volume``, also the calibrated estimate of :mod:`ddtp.drone.volume` from the same returns."""
     if steps < 1:
         raise ArgumentError("steps", f"the planner budget must be at least one step, got {steps}")
     start = np.asarray(start_xy, dtype=float)
@@ -93,6 +97,7 @@ def fly(
     )
     record(0)
     t_lidar = 0.0
+    bins, tracks, rows = ReturnBins(grid.x_m, grid.y_m), [], 0
     for k in range(steps):
         here = wps[-1]
         t0 = time.perf_counter()
@@ -113,12 +118,16 @@ def fly(
             sc = scan(terrain, lidar, track.chi_true[i], track.chi_est[i], track.sigma_x[i], alpha[sl], sigma_t, rng)
             tb = time.perf_counter()
             grid.update(sc.points_m, sc.height_var_m2)
+            if volume is not None:
+                bins.add(sc.points_m, sc.height_var_m2, rows + i[sc.beams], sc.dz_datt)
             t_fuse += time.perf_counter() - tb
             t_scan += tb - ta
         tic["plan"] += t1 - t0
         tic["fly"] += t2 - t1
         tic["scan"] += t_scan
         tic["fuse"] += t_fuse
+        tracks.append(track)
+        rows += len(track.t_s)
         wps.append(nxt)
         counts.append(float(grid.fused))
         paths.append(track.chi_true[:: max(int(round(0.1 / dt)), 1), :2])
@@ -129,6 +138,12 @@ def fly(
     t0 = time.perf_counter()
     result.volume_sd_full_m3 = gp.volume_sd_full(grid.var)
     tic["gp"] += time.perf_counter() - t0
+    if volume is not None:
+        t0 = time.perf_counter()
+        result.calibrated = calibrated_volume(
+            bins, Track.concat(tracks), twin.settings, float(gp.kernel.nu), sigma_t, volume
+        )
+        tic["calibrated"] = time.perf_counter() - t0
     result.flight_s = float(twin.t)
     result.path_length_m = float(np.sum(np.linalg.norm(np.diff(result.waypoints, axis=0), axis=1)))
     result.timings_s = tic
@@ -156,35 +171,61 @@ def check_against_truth(result: MissionResult, terrain: Terrain, grid: HeightGri
 
 def score(result: MissionResult, true_volume_m3: float) -> dict[str, float | int | bool]:
     """One flight against the true volume V: the relative error of the final estimate, its sigma
-    (diagonal (4.14c) and with the GP's covariances) over mu, and whether V lies within 2 sigma."""
+    (diagonal (4.14c) and with the GP's covariances) over mu, |error| / sigma and whether V lies within
+    2 sigma; the same for the calibrated estimate (``cal_``) where the flight made one."""
     v, sd, sd_full = float(result.volume_m3[-1]), float(result.volume_sd_m3[-1]), result.volume_sd_full_m3
-    return {
+    out: dict[str, float | int | bool] = {
         "volume_m3": v,
         "sigma_v_m3": sd,
         "sigma_v_full_m3": sd_full,
         "rel_error_pct": 100 * (v - true_volume_m3) / true_volume_m3,
         "sigma_over_mu_pct": 100 * sd / v,
         "sigma_full_over_mu_pct": 100 * sd_full / v,
+        "error_over_sigma": abs(v - true_volume_m3) / sd,
         "within_2sigma": bool(abs(v - true_volume_m3) <= 2 * sd),
         "within_2sigma_full": bool(abs(v - true_volume_m3) <= 2 * sd_full),
         "samples": int(result.samples[-1]),
         "path_length_m": result.path_length_m,
         "flight_s": result.flight_s,
     }
+    cal = result.calibrated
+    if cal is not None:
+        err = cal.volume_m3 - true_volume_m3
+        out |= {
+            "cal_volume_m3": cal.volume_m3,
+            "cal_sigma_v_m3": cal.volume_sd_m3,
+            "cal_gp_sigma_m3": cal.gp_sd_m3,
+            "cal_pose_sigma_m3": cal.pose_sd_m3,
+            "cal_rel_error_pct": 100 * err / true_volume_m3,
+            "cal_sigma_over_mu_pct": 100 * cal.volume_sd_m3 / cal.volume_m3,
+            "cal_error_over_sigma": abs(err) / cal.volume_sd_m3,
+            "cal_within_2sigma": bool(abs(err) <= 2 * cal.volume_sd_m3),
+            "cal_lengthscale_m": cal.lengthscale_m,
+            "cal_sigma_f_m": cal.sigma_f_m,
+            "cal_nugget_m": cal.nugget_m,
+        }
+    return out
 
 
 def summarise(scores: list[dict]) -> dict[str, float]:
     """Over several flights' :func:`score` records: the mean and spread of the error and of sigma
-    over mu, and the share of flights whose 2-sigma band holds V (its coverage)."""
-    err = np.array([s["rel_error_pct"] for s in scores])
-    som = np.array([s["sigma_over_mu_pct"] for s in scores])
-    return {
-        "rel_error_pct_mean": float(err.mean()),
-        "rel_error_pct_sd": float(err.std()),
-        "abs_rel_error_pct_mean": float(np.abs(err).mean()),
-        "abs_rel_error_pct_max": float(np.abs(err).max()),
-        "sigma_over_mu_pct_mean": float(som.mean()),
-        "sigma_over_mu_pct_sd": float(som.std()),
-        "coverage_2sigma": float(np.mean([s["within_2sigma"] for s in scores])),
-        "coverage_2sigma_full": float(np.mean([s["within_2sigma_full"] for s in scores])),
-    }
+    over mu, the mean |error| / sigma, and the share of flights whose 2-sigma band holds V (its
+    coverage); for the calibrated estimate too (``cal_``) where the flights made one."""
+    out: dict[str, float] = {}
+    for pre in ("", "cal_"):
+        if f"{pre}rel_error_pct" not in scores[0]:
+            continue
+        err = np.array([s[f"{pre}rel_error_pct"] for s in scores])
+        som = np.array([s[f"{pre}sigma_over_mu_pct"] for s in scores])
+        out |= {
+            f"{pre}rel_error_pct_mean": float(err.mean()),
+            f"{pre}rel_error_pct_sd": float(err.std()),
+            f"{pre}abs_rel_error_pct_mean": float(np.abs(err).mean()),
+            f"{pre}abs_rel_error_pct_max": float(np.abs(err).max()),
+            f"{pre}sigma_over_mu_pct_mean": float(som.mean()),
+            f"{pre}sigma_over_mu_pct_sd": float(som.std()),
+            f"{pre}error_over_sigma_mean": float(np.mean([s[f"{pre}error_over_sigma"] for s in scores])),
+            f"{pre}coverage_2sigma": float(np.mean([s[f"{pre}within_2sigma"] for s in scores])),
+        }
+    out["coverage_2sigma_full"] = float(np.mean([s["within_2sigma_full"] for s in scores]))
+    return out

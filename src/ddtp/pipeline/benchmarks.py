@@ -363,7 +363,8 @@ def _drone_section(cfg: Config, mdir: Any) -> list[str]:
         m = read_json(path)
         ps = m["per_seed"]
         med = {
-            k: float(np.median([q["timings_s"][k] for q in ps])) for k in ("wall", "plan", "fly", "scan", "fuse", "gp")
+            k: float(np.median([q["timings_s"].get(k, 0.0) for q in ps]))
+            for k in ("wall", "plan", "fly", "scan", "fuse", "gp", "calibrated")
         }
         rows.append(
             {
@@ -372,12 +373,13 @@ def _drone_section(cfg: Config, mdir: Any) -> list[str]:
                 "steps": m["steps"],
                 "flown s": float(np.median([q["flight_s"] for q in ps])),
                 "LiDAR returns": float(np.median([q["samples"] for q in ps])),
-                "whole flight s": med["wall"],
+                "whole flight s": med["wall"] - med["calibrated"],
                 "plan s": med["plan"],
                 "twin s": med["fly"],
                 "ray cast s": med["scan"],
                 "fusion s": med["fuse"],
                 "GP + volume s": med["gp"],
+                "calibrated estimate s": med["calibrated"],
                 "fusion returns per s": m["fusion_measurements_per_s"],
             }
         )
@@ -395,7 +397,8 @@ def _drone_section(cfg: Config, mdir: Any) -> list[str]:
             "",
             "As timed inside the `drone_flight` stages (median over the seeds; two flights run at once, one per core): "
             "*whole flight*: plan, fly the twin at "
-            f"{cfg.drone.flight.rate_hz:g} Hz, cast and fuse every LiDAR return, GP prediction and volume after every step.",
+            f"{cfg.drone.flight.rate_hz:g} Hz, cast and fuse every LiDAR return, GP prediction and volume after every step "
+            "(the thesis's loop); *calibrated estimate*: `ddtp.drone.volume`'s, once at the end, beside it.",
             "",
             markdown_table(rows, list(rows[0].keys()), digits=1),
         ]

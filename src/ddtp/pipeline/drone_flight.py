@@ -3,8 +3,9 @@
 
 Every planner flies the same budget: ``drone.budget.steps`` steps of length R = (square wave's
 length) / steps from ``drone.start_xy``, at the altitude and yaw of ``drone.localisation``.  A seed
-draws the vision, IMU and LiDAR noise.  Each flight is an MLflow child run with the volume estimate
-and its sigma logged per step.  Writes ``<drone_dir>/flight_<planner>.npz`` (per seed: waypoints, path,
+draws the vision, IMU and LiDAR noise.  Each flight's returns give two estimates: the thesis's
+(4.13)-(4.15) and the calibrated one of :mod:`ddtp.drone.volume`.  Each flight is an MLflow child run
+with the volume estimate and its sigma logged per step.  Writes ``<drone_dir>/flight_<planner>.npz`` (per seed: waypoints, path,
 volume and sigma per step; the first seed's GP maps at the snapshot steps) and
 ``<metrics_dir>/drone_flight_<planner>.json``.
 """
@@ -36,6 +37,8 @@ from ddtp.pipeline.drone_common import (
     terrain_from,
 )
 from ddtp.tracking import stage_run
+
+CHILD_METRICS = ("rel_error_pct", "sigma_over_mu_pct", "cal_rel_error_pct", "cal_sigma_over_mu_pct")
 
 
 def square_wave(dc: DroneConfig) -> SquareWave:
@@ -104,6 +107,7 @@ def one_flight(
         sigma_t,
         np.random.default_rng([seed, 1]),
         snapshot_steps=snapshots,
+        volume=dc.volume,
     )
     res.timings_s["wall"] = time.perf_counter() - t0
     res.timings_s["fused"] = float(grid.fused)
@@ -159,10 +163,11 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             with log.child(f"{name}/seed{seed}", {"planner": name, "seed": seed}) as child:
                 for k, (vk, sk) in enumerate(zip(r.volume_m3, r.volume_sd_m3)):
                     child.metrics({"volume_m3": float(vk), "sigma_v_m3": float(sk)}, step=k)
-                child.metrics({"rel_error_pct": rec["rel_error_pct"], "sigma_over_mu_pct": rec["sigma_over_mu_pct"]})
+                child.metrics({k: float(rec[k]) for k in CHILD_METRICS})
             print(
                 f"{name} seed {seed}: V = {rec['volume_m3']:.2f} m^3 (true {v_true:.2f}), error {rec['rel_error_pct']:+.2f} %, "
-                f"sigma/mu {rec['sigma_over_mu_pct']:.3f} % (with covariances {rec['sigma_full_over_mu_pct']:.3f} %), "
+                f"sigma/mu {rec['sigma_over_mu_pct']:.3f} % (with covariances {rec['sigma_full_over_mu_pct']:.3f} %); "
+                f"calibrated: error {rec['cal_rel_error_pct']:+.2f} %, sigma/mu {rec['cal_sigma_over_mu_pct']:.3f} %, "
                 f"{rec['samples']} returns, {r.flight_s:.0f} s flown, {r.timings_s['wall']:.1f} s wall"
             )
         fuse_s = sum(p["timings_s"]["fuse"] for p in per_seed)
@@ -184,12 +189,6 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         write_npz(ctx.out(cfg.paths.drone_dir) / flight_file(name), **arrays)
         mpath = ctx.out(cfg.paths.metrics_dir) / f"drone_flight_{name}.json"
         write_json(mpath, {k: v for k, v in metrics.items()})
-        log.metrics(
-            {
-                "rel_error_pct_mean": metrics["rel_error_pct_mean"],
-                "sigma_over_mu_pct_mean": metrics["sigma_over_mu_pct_mean"],
-                "coverage_2sigma": metrics["coverage_2sigma"],
-            }
-        )
+        log.metrics({k: v for k, v in metrics.items() if k.endswith(("_mean", "coverage_2sigma"))})
         log.artifact(mpath)
     return metrics

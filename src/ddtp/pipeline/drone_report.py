@@ -26,6 +26,7 @@ from ddtp.plotting.chapter4 import fig_maps, fig_scene, fig_truth_qpos, fig_volu
 from ddtp.reports import fmt, load_thesis_results, markdown_table, table_metrics
 from ddtp.tracking import stage_run
 
+ESTIMATORS = {"thesis (4.14c)": "", "calibrated": "cal_"}  # the table's name -> the metrics' prefix
 FIGS = {
     "square_wave": "fig_4_6_maps_square_wave.png",
     "greedy": "fig_4_7_maps_greedy.png",
@@ -48,6 +49,18 @@ def calibration_note(num: dict[str, dict[str, float]], th_sig: str, th_err: str,
             "every return near a spot, so the grid's smoothing error does not average away as the variances do.",
             "Where a strip of cells stays unseen, their prior variance dominates σ^V instead (cells_seen_pct).",
         ]
+    ok = [
+        p.replace("_", " ")
+        for p, v in num.items()
+        if 0.5 <= v["cal_error_over_sigma"] <= 1.3 and v["cal_coverage"] >= 0.9 and v["cal_abs_err"] <= v["abs_err"]
+    ]
+    lines += [
+        f"**The calibrated σ^V.** Its error is {span('cal_error_over_sigma', '.2f')} σ^V (mean over the seeds), with "
+        f"±2σ^V coverage {span('cal_coverage', '.0%')} and a mean |error| of {span('cal_abs_err', '.2f')} % (thesis "
+        f"estimator: {span('abs_err', '.2f')} %). Calibrated as asked (mean |error| / σ^V in 0.5–1.3, coverage ≥ 90 %, "
+        f"|error| no worse than the thesis's) for: {', '.join(ok) if ok else 'none'} of the planners.",
+        "",
+    ]
     lines += [
         "On a flat floor with white range noise, where (4.15)'s assumptions hold, σ^V matches the error's scatter",
         f"(`tests/test_drone.py`). The thesis reports σ^V/μ^V of {th_sig} % beside errors of {th_err} % (greedy, square",
@@ -119,7 +132,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         v_true,
         figs / "fig_4_8_volume.png",
     )
-    rows, num = [], {}
+    rows, flight_rows, num = [], [], {}
     for p in PLANNERS:
         s = sums[p]
         ps = s["per_seed"]
@@ -127,24 +140,38 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             "returns": float(np.mean([q["samples"] for q in ps])),
             "cell_sigma_cm": 100 * float(np.mean([q["sigma_v_m3"] for q in ps])) / (cell_area * np.sqrt(nx * ny)),
             "cell_rms_error_cm": 100 * float(np.mean([q["cell_rms_error_m"] for q in ps])),
-            "error_over_sigma": float(np.mean([abs(q["volume_m3"] - v_true) / q["sigma_v_m3"] for q in ps])),
+            "error_over_sigma": s["error_over_sigma_mean"],
+            "cal_error_over_sigma": s["cal_error_over_sigma_mean"],
+            "cal_coverage": s["cal_coverage_2sigma"],
+            "abs_err": s["abs_rel_error_pct_mean"],
+            "cal_abs_err": s["cal_abs_rel_error_pct_mean"],
         }
         th = thesis.get(p, {})
-        rows.append(
+        for est, pre in ESTIMATORS.items():
+            thesis_row = pre == "" and bool(th)
+            rows.append(
+                {
+                    "planner": p.replace("_", " "),
+                    "estimator": est,
+                    "seeds": len(ps),
+                    "rel_error_pct": f"{s[pre + 'rel_error_pct_mean']:+.2f} ± {s[pre + 'rel_error_pct_sd']:.2f}",
+                    "abs_rel_error_pct": fmt(s[pre + "abs_rel_error_pct_mean"], 2),
+                    "thesis_rel_error_pct": fmt(th.get("relative_error_pct"), 2) if thesis_row else "–",
+                    "sigma_over_mu_pct": f"{s[pre + 'sigma_over_mu_pct_mean']:.3f} ± {s[pre + 'sigma_over_mu_pct_sd']:.3f}",
+                    "thesis_sigma_over_mu_pct": fmt(th.get("sigma_over_mu_pct"), 2) if thesis_row else "–",
+                    "error_over_sigma": fmt(s[pre + "error_over_sigma_mean"], 2),
+                    "coverage_2sigma": f"{sum(q[pre + 'within_2sigma'] for q in ps)}/{len(ps)}",
+                }
+            )
+        flight_rows.append(
             {
                 "planner": p.replace("_", " "),
-                "seeds": len(ps),
-                "rel_error_pct": f"{s['rel_error_pct_mean']:+.2f} ± {s['rel_error_pct_sd']:.2f}",
-                "abs_rel_error_pct_max": fmt(s["abs_rel_error_pct_max"], 2),
-                "thesis_rel_error_pct": fmt(th.get("relative_error_pct"), 2) if th else "–",
-                "sigma_over_mu_pct": f"{s['sigma_over_mu_pct_mean']:.3f} ± {s['sigma_over_mu_pct_sd']:.3f}",
-                "thesis_sigma_over_mu_pct": fmt(th.get("sigma_over_mu_pct"), 2) if th else "–",
                 "sigma_full_over_mu_pct": fmt(float(np.mean([q["sigma_full_over_mu_pct"] for q in ps])), 3),
-                "error_over_sigma": fmt(num[p]["error_over_sigma"], 1),
-                "coverage_2sigma": f"{sum(q['within_2sigma'] for q in ps)}/{len(ps)}",
                 "coverage_2sigma_full": f"{sum(q['within_2sigma_full'] for q in ps)}/{len(ps)}",
+                "cal_pose_sigma_m3": fmt(float(np.mean([q["cal_pose_sigma_m3"] for q in ps])), 3),
+                "cal_gp_sigma_m3": fmt(float(np.mean([q["cal_gp_sigma_m3"] for q in ps])), 3),
                 "cells_seen_pct": fmt(100 * float(np.mean([q["cells_seen"] for q in ps])), 1),
-                "cell_rms_error_cm": fmt(100 * float(np.mean([q["cell_rms_error_m"] for q in ps])), 1),
+                "cell_rms_error_cm": fmt(num[p]["cell_rms_error_cm"], 1),
                 "cell_sigma_cm": fmt(num[p]["cell_sigma_cm"], 2),
                 "path_m": fmt(float(np.mean([q["path_length_m"] for q in ps])), 1),
                 "returns": f"{np.mean([q['samples'] for q in ps]):.0f}",
@@ -152,7 +179,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                 "plan_s": fmt(float(np.mean([q["timings_s"]["plan"] for q in ps])), 2),
             }
         )
-    cols = list(rows[0])
+    cols, flight_cols = list(rows[0]), list(flight_rows[0])
 
     th_sig = " and ".join(f"{thesis[p]['sigma_over_mu_pct']:g}" for p in ("greedy", "square_wave"))
     th_err = " and ".join(f"{thesis[p]['relative_error_pct']:g}" for p in ("greedy", "square_wave"))
@@ -164,6 +191,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     tables = ctx.out(cfg.paths.tables_dir)
     with atomic_path(tables / "volume.csv") as tmp:
         pd.DataFrame(rows).to_csv(tmp, index=False)
+    with atomic_path(tables / "volume_flights.csv") as tmp:
+        pd.DataFrame(flight_rows).to_csv(tmp, index=False)
     sq = sums["square_wave"]
     lines = [
         "# Chapter 4: volume estimation, per planner (Sec. 4.6)",
@@ -175,18 +204,31 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         f"({dc.start_xy[0]:g}, {dc.start_xy[1]:g}) m; the LiDAR samples {dc.lidar.samples_per_s:g}/s. Seeds: "
         f"{', '.join(map(str, sq['seeds']))} (vision, IMU and LiDAR noise).",
         "",
-        "- **rel_error_pct**: (μ^V − V) / V over the seeds, mean ± standard deviation; thesis: one run.",
-        "- **sigma_over_mu_pct**: σ^V / μ^V with σ^V from (4.14c), the thesis's sum of the cells' variances;",
-        "  **sigma_full_over_mu_pct**: the global GP's A·sqrt(1ᵀ Σ^f* 1), with the covariances between cells.",
+        "Two estimators from the same returns of every flight: **thesis (4.14c)**, the height grid (4.15) and",
+        "the sparse GP (4.13) with σ^V from the sum of the cells' variances; **calibrated** (`ddtp.drone.volume`):",
+        "a plane through each cell's own returns, a two-scale GP with hyperparameters fitted to them for the",
+        "unseen cells, and the error the pose shares across returns, propagated through the drone's filters.",
+        "",
+        "- **rel_error_pct**: (μ^V − V) / V over the seeds, mean ± standard deviation (thesis: one run);",
+        "  **abs_rel_error_pct**: its mean magnitude.",
+        "- **sigma_over_mu_pct**: σ^V / μ^V, mean ± standard deviation over the seeds.",
         "- **error_over_sigma**: |μ^V − V| / σ^V, mean over the seeds (about 0.8 if σ^V were right).",
-        "- **coverage_2sigma**: seeds whose true V lies within μ^V ± 2σ^V (with (4.14c); `_full`: with covariances).",
-        "- **cells_seen_pct**: cells whose variance fell below 1 % of the prior's; **cell_rms_error_cm**: rms of the",
-        "  final GP mean minus each cell's true mean height (a check against the truth, never used by the estimator);",
-        "  **cell_sigma_cm**: the rms σ per cell that σ^V implies, σ^V / (A sqrt(cells)).",
+        "- **coverage_2sigma**: seeds whose true V lies within μ^V ± 2σ^V.",
+        "",
+        markdown_table(rows, cols, digits=2),
+        "",
+        "The flights:",
+        "",
+        "- **sigma_full_over_mu_pct**, **coverage_2sigma_full**: the thesis estimator with the global GP's",
+        "  A·sqrt(1ᵀ Σ^f* 1), the covariances between cells included; **cal_pose_sigma_m3**, **cal_gp_sigma_m3**:",
+        "  the calibrated σ^V's two parts (the shared pose error; the cells' own and the unseen cells').",
+        "- **cells_seen_pct**: cells whose grid variance fell below 1 % of the prior's; **cell_rms_error_cm**: rms of",
+        "  the thesis's final GP mean minus each cell's true mean height (a check against the truth, never used by",
+        "  the estimators); **cell_sigma_cm**: the rms σ per cell that the thesis's σ^V implies, σ^V / (A sqrt(cells)).",
         "- **path_m**, **returns**, **flight_s**: the budget actually flown (the square wave cuts its corners, so",
         "  its path is a little shorter); **plan_s**: planning time per flight.",
         "",
-        markdown_table(rows, cols, digits=2),
+        markdown_table(flight_rows, flight_cols, digits=2),
         "",
         "The receding-horizon planner is beyond the thesis (its future work); it has no thesis value.",
         "",
@@ -202,8 +244,15 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                 "rel_error_pct_sd",
                 "abs_rel_error_pct_max",
                 "sigma_over_mu_pct_mean",
+                "error_over_sigma_mean",
                 "coverage_2sigma",
                 "coverage_2sigma_full",
+                "cal_rel_error_pct_mean",
+                "cal_rel_error_pct_sd",
+                "cal_abs_rel_error_pct_mean",
+                "cal_sigma_over_mu_pct_mean",
+                "cal_error_over_sigma_mean",
+                "cal_coverage_2sigma",
                 "fusion_measurements_per_s",
                 "flight_wall_s_median",
             )
@@ -220,11 +269,14 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     f"{p}_sigma_over_mu_pct": sums[p]["sigma_over_mu_pct_mean"],
                 }
             )
-        log.metrics(table_metrics("volume", rows, ["planner"]))  # every cell
+        log.metrics(table_metrics("volume", rows, ["planner", "estimator"]))  # every cell
+        log.metrics(table_metrics("volume_flights", flight_rows, ["planner"]))
         log.artifact(tables / "volume.md")
         log.artifact(tables / "volume.csv")
+        log.artifact(tables / "volume_flights.csv")
         for f in sorted(figs.glob("fig_4_*.png")):
             if f.name != "fig_4_4_slopes.png":  # drone_terrain's
                 log.artifact(f, "figures")
     print(markdown_table(rows, cols, digits=2))
+    print(markdown_table(flight_rows, flight_cols, digits=2))
     return metrics

@@ -1,0 +1,66 @@
+"""The calibrated volume estimate (ddtp.drone.volume): its per-cell planes and its pose-error variance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ddtp.drone.flight import FlightSettings, FlightTwin, Track
+from ddtp.drone.localisation import Camera
+from ddtp.drone.volume import ReturnBins, pose_error_variance
+
+
+def test_cell_planes_recover_a_plane_where_the_bin_mean_is_biased():
+    x = np.arange(0.25, 5.0, 0.5)
+    bins = ReturnBins(x, x)
+    rng = np.random.default_rng(0)
+    # returns crowded on one side of every cell: the plain mean of their heights leans that way
+    pts = np.column_stack([rng.uniform(0, 5, 4000) ** 0.5 * 5**0.5, rng.uniform(0, 5, 4000), np.zeros(4000)])
+    pts[:, 2] = 0.4 + 0.2 * pts[:, 0] - 0.1 * pts[:, 1]
+    bins.add(pts, np.full(len(pts), 1e-6), np.zeros(len(pts), np.intp), np.zeros((len(pts), 3)))
+    seen, y, r = bins.cell_heights(slope_sigma=0.3)
+    xx, yy = np.meshgrid(x, x)
+    truth = (0.4 + 0.2 * xx - 0.1 * yy).ravel()[seen]  # a plane's cell mean: its value at the centre
+    n = bins.count[seen]
+    crowded = (bins.sums[seen, 6] / n - truth)[n >= 5]
+    assert np.abs(crowded).max() > 1e-3  # the plain mean errs ...
+    np.testing.assert_allclose(y[n >= 5], truth[n >= 5], atol=1e-4)  # ... the plane does not
+    assert np.all(r > 0) and np.all(r[n >= 5] < 1e-5)  # noise 1e-6 per return, over >= 5 returns and 3 unknowns
+
+
+@pytest.fixture(scope="module")
+def errors():
+    """Estimation errors of 160 short flights of the twin (3 s at 100 Hz) and their logged filters."""
+    feats = np.column_stack([np.full(40, 12.0), np.tile(np.linspace(-4, 4, 8), 5), np.repeat(np.linspace(1, 6, 5), 8)])
+    settings = FlightSettings()
+    out = []
+    for seed in range(160):
+        twin = FlightTwin(Camera(), feats, np.random.default_rng(seed), settings=settings)
+        twin.reset(np.array([0.0, 0.0, 4.0]))
+        tr = Track.concat([twin.fly_segment(np.array([1.5, 0.5, 4.0])), twin.fly_segment(np.array([0.5, -0.5, 4.0]))])
+        out.append(tr)
+    return settings, out
+
+
+def test_pose_error_variance_matches_the_twins_errors(errors):
+    settings, tracks = errors
+    steps = len(tracks[0].t_s)
+    rng = np.random.default_rng(1)
+    beta = np.zeros((steps, 9))
+    beta[:, 2] = rng.uniform(0, 1, steps)  # weights on the height error over the flight ...
+    beta[:, 6:] = rng.normal(0, 3, (steps, 3))  # ... and on the attitude errors (m of height per rad)
+    u = []
+    for tr in tracks:
+        e = tr.chi_est - tr.chi_true
+        u.append(np.sum(beta[:, 2] * e[:, 2]) + np.sum(beta[:, 6:] * e[:, 3:]))
+    predicted = np.mean([pose_error_variance(tr, beta, settings) for tr in tracks])
+    assert np.var(u) == pytest.approx(predicted, rel=0.3)  # 160 samples: the variance's own scatter is 11 %
+    # the errors are correlated in time: the sum's variance is far above the white-noise one
+    white = np.mean([np.sum(beta[:, 2] ** 2 * tr.sigma_x[:, 2, 2]) for tr in tracks])
+    assert predicted > 5 * white
+
+
+def test_pose_error_variance_refuses_a_beta_of_the_wrong_length(errors):
+    settings, tracks = errors
+    with pytest.raises(Exception, match="one row per control step"):
+        pose_error_variance(tracks[0], np.zeros((3, 9)), settings)
