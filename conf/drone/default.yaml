@@ -1,11 +1,16 @@
 # Chapter 4: the hall and its pile, the camera and the wall features, the flight twin, the LiDAR, the
 # height grid + GP, the planners and their common budget.  Sizes for CI in conf/profile/smoke.yaml.
 terrain:
-  source: dem              # dem (matplotlib's Jacksboro fault DEM) | file (a height grid) | cone
+  source: dem              # dem (matplotlib's Jacksboro fault DEM) | file (a height grid) | cone | sand
   scale: 1.0e-3            # the thesis scaled its DEM by 1e-3 in all three directions
   file: null               # source: file -> .npy / .npz (array "heights") / .csv, metres above the floor
   file_spacing_m: 0.1
   cone: {radius_m: 10.0, repose_deg: 30.0, spacing_m: 0.1, margin_m: 4.0}   # spans 2 (radius + margin): the box below must fit
+  sand:                    # source: sand -> a warehouse's piles at the angle of repose (Sec. 4.6's experiment)
+    piles:
+      - {start: [5.0, 9.0], end: [19.0, 11.0], height_m: 4.0}              # a ridge from a moving conveyor
+      - {start: [22.0, 21.0], end: [22.0, 21.0], height_m: 3.2, cap_m: 2.6}   # a cone a loader has taken from
+      - {start: [9.0, 22.0], end: [11.0, 23.0], height_m: 2.5}
 features:                  # two panels on the east wall, facing the drone at yaw 0 (Fig 4.1)
   wall_x_m: 31.5
   panels:

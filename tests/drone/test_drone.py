@@ -432,3 +432,41 @@ def test_c_free_between_lattice_nodes_takes_the_worst_node():
     free.q[5, 5] = 1.0  # one node below tau = 10
     assert not free.free(np.array([5.5, 5.5]))[0] and not free.free(np.array([4.5, 4.5]))[0]
     assert free.free(np.array([6.5, 6.5]))[0] and free.free(np.array([3.5, 5.0]))[0]
+
+
+def test_sand_piles_are_cones_and_ridges_at_the_angle_of_repose():
+    from ddtp.drone.terrain import Pile, sand_piles
+    from ddtp.errors import DataError
+
+    phi, h = 34.0, 3.0
+    r = h / np.tan(np.radians(phi))
+    cone = sand_piles([Pile((10.0, 10.0), (10.0, 10.0), h)], (0.0, 20.0, 0.0, 20.0), 0.05, phi)
+    assert cone.volume_m3() == pytest.approx(np.pi * r**2 * h / 3, rel=2e-3)
+    ridge = sand_piles([Pile((5.0, 10.0), (15.0, 10.0), h)], (0.0, 20.0, 0.0, 20.0), 0.05, phi)
+    assert ridge.volume_m3() == pytest.approx(h * r * 10.0 + np.pi * r**2 * h / 3, rel=2e-3)  # prism + two half cones
+    assert np.percentile(np.abs(ridge.slopes()), 99.9) <= np.tan(np.radians(phi)) * 1.01  # no slope above repose
+    # two piles that meet merge on their envelope: less than both apart; a cap flattens the top
+    both = sand_piles(
+        [Pile((8.0, 10.0), (8.0, 10.0), h), Pile((12.0, 10.0), (12.0, 10.0), 4.0, cap_m=3.5)],
+        (0.0, 20.0, 0.0, 20.0),
+        0.05,
+        phi,
+    )
+    alone = np.pi * r**2 * h / 3 + np.pi * (4.0 / np.tan(np.radians(phi))) ** 2 * 4.0 / 3
+    assert both.volume_m3() < alone and both.heights_m.max() == pytest.approx(3.5)
+    rough = sand_piles(
+        [Pile((10.0, 10.0), (10.0, 10.0), h)],
+        (0.0, 20.0, 0.0, 20.0),
+        0.05,
+        phi,
+        roughness_m=0.03,
+        roughness_scale_m=0.1,
+    )
+    on = cone.heights_m > 0.5  # the pile above its toe, where the roughness is in full
+    assert rough.heights_m[0, 0] == 0.0 and np.std((rough.heights_m - cone.heights_m)[on]) == pytest.approx(
+        0.03, rel=0.1
+    )
+    with pytest.raises(DataError, match="angle of repose"):
+        sand_piles([Pile((1.0, 1.0), (1.0, 1.0), 1.0)], (0.0, 5.0, 0.0, 5.0), 0.1, 90.0)
+    with pytest.raises(DataError, match="cap"):
+        sand_piles([Pile((1.0, 1.0), (1.0, 1.0), 1.0, cap_m=2.0)], (0.0, 5.0, 0.0, 5.0), 0.1, 30.0)

@@ -25,6 +25,7 @@ from ddtp.drone.flight import FlightSettings
 from ddtp.drone.fusion import MapSettings
 from ddtp.drone.lidar import Lidar
 from ddtp.drone.localisation import Camera, FlightBox
+from ddtp.drone.terrain import SandHall
 from ddtp.drone.volume import VolumeSettings
 from ddtp.ilc.settings import ILCSettings
 from ddtp.optim.settings import Stage1Settings, Stage2Settings
@@ -392,11 +393,12 @@ class DroneConeConfig:
 
 @dataclass
 class DroneTerrainConfig:
-    source: str = _f(choices=("dem", "file", "cone"))
+    source: str = _f(choices=("dem", "file", "cone", "sand"))
     scale: float = _f(**POS)
     file: str | None = None
     file_spacing_m: float = _f(**POS)
     cone: DroneConeConfig = field(default_factory=DroneConeConfig)
+    sand: SandHall = field(default_factory=SandHall)  # source: sand (ddtp.drone.terrain.sand_piles)
 
 
 @dataclass

@@ -7,7 +7,10 @@ Three sources, one type:
   the Swiss Alps by 1e-3; matplotlib ships a real DEM, ``jacksboro_fault_dem.npz``, 344 x 403
   cells of 3 arc-seconds, read through ``matplotlib.cbook.get_sample_data``);
 - :func:`from_file`: any user heightmap (``.npy``/``.npz``/``.csv`` grid with its spacing);
-- :func:`cone`: a cone at the angle of repose, whose volume pi r^2 h / 3 is known in closed form.
+- :func:`cone`: a cone at the angle of repose, whose volume pi r^2 h / 3 is known in closed form;
+- :func:`sand_piles`: loose material in a hall as it lies after pouring (Sec. 4.6's warehouse): piles
+  poured at points or along lines (cones and ridges at the angle of repose), merged where they meet,
+  their tops cut flat where a loader took from them, with a small surface roughness.
 
 The volume (4.1) is the integral of the bilinear interpolant of the grid (trapezoidal rule in
 both directions, :func:`scipy.integrate.trapezoid`); heights are above the hall floor, z = 0.
@@ -15,7 +18,7 @@ both directions, :func:`scipy.integrate.trapezoid`); heights are above the hall 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numba
@@ -23,6 +26,7 @@ import numpy as np
 import scipy.integrate
 from numpy.typing import NDArray
 
+from ddtp.bounds import bounded
 from ddtp.errors import DataError
 
 FloatArray = NDArray[np.float64]
@@ -178,3 +182,87 @@ def cone(radius_m: float, repose_deg: float, spacing_m: float, margin_m: float =
     h = np.clip(height * (1.0 - r / radius_m), 0.0, None)
     step = c[1] - c[0]
     return Terrain(h, step, step, -half, -half), float(np.pi * radius_m**2 * height / 3.0)
+
+
+@dataclass
+class Pile:
+    """One pile: poured along the segment ``start`` -> ``end`` (a point if they are equal) to a crest
+    ``height_m`` above the floor, flattened at ``cap_m`` (``None``: not flattened)."""
+
+    start: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    end: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    height_m: float = bounded(1.0, gt=0.0)
+    cap_m: float | None = None
+
+
+@dataclass
+class SandHall:
+    """Loose material in a hall (:func:`sand_piles`); the schema of ``drone.terrain.sand``."""
+
+    extent_m: list[float] = field(default_factory=lambda: [0.0, 30.0, 0.0, 32.0])  # [x0, x1, y0, y1]
+    spacing_m: float = bounded(0.1, gt=0.0)
+    repose_deg: float = bounded(34.0, gt=0.0, lt=90.0)  # dry sand: 30-35 degrees
+    roughness_m: float = bounded(0.03, ge=0.0)
+    roughness_scale_m: float = bounded(0.5, gt=0.0)
+    seed: int = 0
+    piles: list[Pile] = field(default_factory=list)
+
+    def terrain(self) -> Terrain:
+        x0, x1, y0, y1 = self.extent_m
+        return sand_piles(
+            self.piles,
+            (x0, x1, y0, y1),
+            self.spacing_m,
+            self.repose_deg,
+            self.roughness_m,
+            self.roughness_scale_m,
+            self.seed,
+        )
+
+
+def sand_piles(
+    piles: list[Pile],
+    extent_m: tuple[float, float, float, float],
+    spacing_m: float,
+    repose_deg: float,
+    roughness_m: float = 0.0,
+    roughness_scale_m: float = 0.5,
+    seed: int = 0,
+) -> Terrain:
+    """Heights h(x) = max(max_i min(tan(phi) (r_i - d_i(x)), cap_i), 0) + roughness: pile i is a cone
+    (a point source) or a ridge (a line source) of crest height H_i and base half-width r_i = H_i / tan(phi)
+    at the angle of repose phi, d_i the distance to its crest line; piles that meet merge along their
+    envelope (material at repose fills up to the highest of them, no higher).  The roughness is white
+    noise smoothed over ``roughness_scale_m`` (Gaussian filter) and scaled to ``roughness_m`` rms, on the
+    piles only, faded in from their toes (the floor stays flat)."""
+    from scipy.ndimage import gaussian_filter
+
+    if not 0 < repose_deg < 90:
+        raise DataError("repose_deg", f"the angle of repose must lie in (0, 90) degrees, got {repose_deg}")
+    if not piles:
+        raise DataError("piles", "no pile: give at least one")
+    x0, x1, y0, y1 = extent_m
+    nx, ny = int(round((x1 - x0) / spacing_m)) + 1, int(round((y1 - y0) / spacing_m)) + 1
+    if nx < 2 or ny < 2:
+        raise DataError("extent_m", f"{extent_m} at {spacing_m} m spacing is not a 2-D grid")
+    xs, ys = np.linspace(x0, x1, nx), np.linspace(y0, y1, ny)
+    xx, yy = np.meshgrid(xs, ys)
+    slope = np.tan(np.radians(repose_deg))
+    h = np.zeros_like(xx)
+    for k, p in enumerate(piles):
+        if p.height_m <= 0 or (p.cap_m is not None and not 0 < p.cap_m <= p.height_m):
+            raise DataError(f"piles[{k}]", f"height {p.height_m} m and cap {p.cap_m} m: need 0 < cap <= height")
+        a, b = np.asarray(p.start, dtype=float), np.asarray(p.end, dtype=float)
+        ab = b - a
+        t = np.clip(((xx - a[0]) * ab[0] + (yy - a[1]) * ab[1]) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+        d = np.hypot(xx - (a[0] + t * ab[0]), yy - (a[1] + t * ab[1]))
+        hk = slope * (p.height_m / slope - d)
+        if p.cap_m is not None:
+            hk = np.minimum(hk, p.cap_m)
+        h = np.maximum(h, hk)
+    if roughness_m > 0:
+        step = xs[1] - xs[0]
+        noise = gaussian_filter(np.random.default_rng(seed).normal(size=h.shape), roughness_scale_m / step)
+        toe = np.clip(h / (5 * roughness_m), 0.0, 1.0)  # faded in over the piles' lowest 5 roughness heights
+        h = np.clip(h + toe * roughness_m * noise / noise.std(), 0.0, None)
+    return Terrain(h, xs[1] - xs[0], ys[1] - ys[0], x0, y0)

@@ -33,6 +33,8 @@ def build_terrain(dc: DroneConfig, root: Path) -> tuple[Terrain, float | None]:
     tc = dc.terrain
     if tc.source == "dem":
         return from_dem(scale=tc.scale), None
+    if tc.source == "sand":
+        return tc.sand.terrain(), None
     if tc.source == "file":
         if not tc.file:
             raise ConfigError("drone.terrain.file", "source 'file' needs a height grid file")

@@ -2,8 +2,9 @@
 distribution with its fitted sigma_t (Fig. 4.4).
 
 ``drone.terrain.source``: ``dem`` (matplotlib's Jacksboro fault DEM scaled by ``scale``, as the
-thesis scaled its Alps segment by 1e-3), ``file`` (any height grid with its spacing) or ``cone`` (a
-cone at the angle of repose, whose volume is known in closed form).  Writes ``<drone_dir>/terrain.npz``,
+thesis scaled its Alps segment by 1e-3), ``file`` (any height grid with its spacing), ``cone`` (a
+cone at the angle of repose, whose volume is known in closed form) or ``sand`` (a warehouse's piles,
+cones and ridges at the angle of repose, ``drone.terrain.sand``).  Writes ``<drone_dir>/terrain.npz``,
 Fig. 4.4 and ``<metrics_dir>/drone_terrain.json``.
 """
 
