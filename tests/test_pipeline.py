@@ -342,10 +342,12 @@ def test_mlflow_holds_every_table_cell_the_inputs_and_the_models(project, monkey
         "table_3_1/NL2/sigma_um",
     }
     (vol,) = by_stage["drone_report"]
-    assert (
-        "volume/greedy/rel_error_pct" in vol.data.metrics
-        and "volume/square_wave/thesis_rel_error_pct" in vol.data.metrics
-    )
+    assert {
+        "volume/greedy/thesis/rel_error_pct",
+        "volume/greedy/calibrated/error_over_sigma",
+        "volume/square_wave/thesis/thesis_rel_error_pct",
+        "volume_flights/greedy/cal_pose_sigma_m3",
+    } <= set(vol.data.metrics)
     # a stage's data inputs are MLflow datasets with DVC's digest (as in dvc.lock)
     lock = yaml.safe_load((root / "dvc.lock").read_text())["stages"]
     digest = {d["path"]: d["md5"] for d in lock["sysid"]["deps"] if "md5" in d}
@@ -516,10 +518,10 @@ def test_chapter_4_reports(project):
     root, _ = project
     table = (root / "reports/tables/volume.md").read_text()
     cells = [[c.strip() for c in ln.strip().strip("|").split("|")] for ln in table.splitlines()]
-    rows = {(c[0], c[1]): c for c in cells if len(c) > 2 and c[1] in ("thesis (4.14c)", "calibrated")}
+    rows = {(c[0], c[1]): c for c in cells if len(c) > 2 and c[1] in ("thesis", "calibrated")}
     planners = ["greedy", "receding horizon", "square wave"]
-    assert sorted(rows) == sorted((p, e) for p in planners for e in ("thesis (4.14c)", "calibrated"))
-    th = "thesis (4.14c)"
+    assert sorted(rows) == sorted((p, e) for p in planners for e in ("thesis", "calibrated"))
+    th = "thesis"
     assert rows[("greedy", th)][5] == "2.53" and rows[("square wave", th)][7] == "2.42"  # the thesis's beside ours
     assert rows[("receding horizon", th)][5] == "–" and rows[("greedy", "calibrated")][5] == "–"
     for name in ("square_wave", "greedy", "receding_horizon"):

@@ -26,7 +26,7 @@ from ddtp.plotting.chapter4 import fig_maps, fig_scene, fig_truth_qpos, fig_volu
 from ddtp.reports import fmt, load_thesis_results, markdown_table, table_metrics
 from ddtp.tracking import stage_run
 
-ESTIMATORS = {"thesis (4.14c)": "", "calibrated": "cal_"}  # the table's name -> the metrics' prefix
+ESTIMATORS = {"thesis": "", "calibrated": "cal_"}  # the table's name -> the metrics' prefix
 FIGS = {
     "square_wave": "fig_4_6_maps_square_wave.png",
     "greedy": "fig_4_7_maps_greedy.png",
@@ -204,7 +204,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         f"({dc.start_xy[0]:g}, {dc.start_xy[1]:g}) m; the LiDAR samples {dc.lidar.samples_per_s:g}/s. Seeds: "
         f"{', '.join(map(str, sq['seeds']))} (vision, IMU and LiDAR noise).",
         "",
-        "Two estimators from the same returns of every flight: **thesis (4.14c)**, the height grid (4.15) and",
+        "Two estimators from the same returns of every flight: **thesis**, the height grid (4.15) and",
         "the sparse GP (4.13) with σ^V from the sum of the cells' variances; **calibrated** (`ddtp.drone.volume`):",
         "a plane through each cell's own returns, a two-scale GP with hyperparameters fitted to them for the",
         "unseen cells, and the error the pose shares across returns, propagated through the drone's filters.",
