@@ -64,3 +64,27 @@ def test_pose_error_variance_refuses_a_beta_of_the_wrong_length(errors):
     settings, tracks = errors
     with pytest.raises(Exception, match="one row per control step"):
         pose_error_variance(tracks[0], np.zeros((3, 9)), settings)
+
+
+def test_calibrated_volume_of_a_plane_with_an_unseen_strip(errors, monkeypatch):
+    import ddtp.drone.volume as volume
+
+    settings, tracks = errors
+    track = tracks[0]
+    x = np.arange(0.25, 6.0, 0.5)
+    bins = ReturnBins(x, x)
+    rng = np.random.default_rng(2)
+    pts = np.column_stack([rng.uniform(0, 6, 6000), rng.uniform(0, 6, 6000), np.zeros(6000)])
+    pts = pts[pts[:, 0] < 4.5]  # the cells beyond x = 4.5 m stay unseen
+    pts[:, 2] = 0.4 + 0.05 * pts[:, 0] + 0.03 * pts[:, 1] + rng.normal(0, 0.01, len(pts))
+    steps = rng.integers(0, len(track.t_s), len(pts))
+    bins.add(pts, np.full(len(pts), 1e-4), steps, np.zeros((len(pts), 3)))
+    args = (bins, track, settings, 1.5, 0.3, volume.VolumeSettings(fit_cells=100))
+    est = volume.calibrated_volume(*args)
+    true_v = 36.0 * (0.4 + 0.05 * 3.0 + 0.03 * 3.0)  # the plane's mean height over [0, 6]^2 times the area
+    assert est.cells_observed == 9 * 12 and abs(est.volume_m3 - true_v) < 3 * est.volume_sd_m3
+    assert est.gp_sd_m3 > 0 and est.pose_sd_m3 > 0
+    monkeypatch.setattr(volume, "_BLOCK", 7)  # the unseen cells' kernels in blocks of 7: the same estimate
+    small = volume.calibrated_volume(*args)
+    assert small.volume_m3 == pytest.approx(est.volume_m3, rel=1e-12)
+    assert small.volume_sd_m3 == pytest.approx(est.volume_sd_m3, rel=1e-9)

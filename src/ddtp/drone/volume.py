@@ -38,11 +38,13 @@ pose error, which its filter correlates over seconds.  This estimator treats eac
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import numba
 import numpy as np
+import scipy.linalg
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
@@ -161,6 +163,7 @@ def fit_hyperparameters(
     """([(sigma_1, l_1), (sigma_2, l_2)], tau) maximising the marginal likelihood of a subsample of
     the observed cells' heights y about their mean: a short and a long Matern component (the
     terrain's detail and its relief), observation variances r plus the nugget tau^2."""
+    from sklearn.exceptions import ConvergenceWarning
     from sklearn.gaussian_process import GaussianProcessRegressor
     from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 
@@ -178,7 +181,9 @@ def fit_hyperparameters(
         + WhiteKernel(1e-4, (1e-10, 1e1))
     )
     gpr = GaussianProcessRegressor(kernel, alpha=r[take], normalize_y=False, random_state=settings.fit_seed)
-    gpr.fit(xy[take], y[take] - y.mean())
+    with warnings.catch_warnings():  # a component the data do not need ends at a bound: a result, not a fault
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        gpr.fit(xy[take], y[take] - y.mean())
     k = gpr.kernel_
     parts = [(float(np.sqrt(c.k1.constant_value)), float(c.k2.length_scale)) for c in (k.k1.k1, k.k1.k2)]
     return parts, float(np.sqrt(k.k2.noise_level))
@@ -222,13 +227,15 @@ def calibrated_volume(
             wide = wide[:: int(np.ceil(len(wide) / room))] if room else wide[:0]
         near = np.concatenate([local, wide])
         k_nn = _covariance(pts[seen[near]], pts[seen[near]], parts, nu) + np.diag(r[near] + tau**2)
-        k_nu1 = _covariance(pts[seen[near]], pts[unseen], parts, nu).sum(axis=1)
-        chol = np.linalg.cholesky(k_nn)
-        solve = lambda b: np.linalg.solve(chol.T, np.linalg.solve(chol, b))  # noqa: E731
-        w = solve(k_nu1)
-        alpha = solve(y[near] - m)
-        mean[unseen] = m + _covariance(pts[unseen], pts[seen[near]], parts, nu) @ alpha
-        unseen_var = float(_covariance(pts[unseen], pts[unseen], parts, nu).sum() - w @ k_nu1)
+        blocks = [unseen[i : i + _BLOCK] for i in range(0, len(unseen), _BLOCK)]  # U's kernels in bounded memory
+        k_nu1 = sum(_covariance(pts[seen[near]], pts[b], parts, nu).sum(axis=1) for b in blocks)
+        chol = scipy.linalg.cho_factor(k_nn, lower=True)
+        w = scipy.linalg.cho_solve(chol, k_nu1)
+        alpha = scipy.linalg.cho_solve(chol, y[near] - m)
+        for b in blocks:
+            mean[b] = m + _covariance(pts[b], pts[seen[near]], parts, nu) @ alpha
+        k_uu = sum(float(_covariance(pts[b], pts[c], parts, nu).sum()) for b in blocks for c in blocks)
+        unseen_var = k_uu - float(w @ k_nu1)
         if unseen_var < 0:
             raise ArithmeticError(
                 f"1' Sigma_UU 1 = {unseen_var:.3g} < 0: the GP's covariance is not positive semidefinite"
@@ -259,6 +266,9 @@ def calibrated_volume(
         cells_observed=int(len(seen)),
         mean_m=mean,
     )
+
+
+_BLOCK = 2000  # a dense kernel block is at most 2000 x 2000 doubles (32 MB)
 
 
 def _covariance(a: FloatArray, b: FloatArray, parts: list[tuple[float, float]], nu: float) -> FloatArray:
