@@ -136,6 +136,8 @@ CASES = [
     ("heightmap with Inf", stage("drone_terrain", "drone.terrain.source=file", "drone.terrain.file=inputs/pile_inf.npy"), "pile_inf.npy"),
     ("heightmap in 3-D", stage("drone_terrain", "drone.terrain.source=file", "drone.terrain.file=inputs/pile_3d.npy"), "pile_3d.npy"),
     ("heightmap junk", stage("drone_terrain", "drone.terrain.source=file", "drone.terrain.file=inputs/pile_junk.npy"), "pile_junk.npy"),
+    ("sand pile capped above its crest", stage("drone_terrain", "drone.terrain.source=sand", "drone.terrain.sand.piles=[{start:[5,5],end:[5,5],height_m:1.0,cap_m:2.0}]"), "drone.terrain.sand.piles[0]"),
+    ("sand without piles", stage("drone_terrain", "drone.terrain.source=sand", "drone.terrain.sand.piles=[]"), "drone.terrain.sand.piles"),
 ]  # fmt: skip
 
 

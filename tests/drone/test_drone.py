@@ -436,7 +436,7 @@ def test_c_free_between_lattice_nodes_takes_the_worst_node():
 
 def test_sand_piles_are_cones_and_ridges_at_the_angle_of_repose():
     from ddtp.drone.terrain import Pile, sand_piles
-    from ddtp.errors import DataError
+    from ddtp.errors import ArgumentError
 
     phi, h = 34.0, 3.0
     r = h / np.tan(np.radians(phi))
@@ -466,7 +466,7 @@ def test_sand_piles_are_cones_and_ridges_at_the_angle_of_repose():
     assert rough.heights_m[0, 0] == 0.0 and np.std((rough.heights_m - cone.heights_m)[on]) == pytest.approx(
         0.03, rel=0.1
     )
-    with pytest.raises(DataError, match="angle of repose"):
+    with pytest.raises(ArgumentError, match="angle of repose"):
         sand_piles([Pile((1.0, 1.0), (1.0, 1.0), 1.0)], (0.0, 5.0, 0.0, 5.0), 0.1, 90.0)
-    with pytest.raises(DataError, match="cap"):
+    with pytest.raises(ArgumentError, match="cap"):
         sand_piles([Pile((1.0, 1.0), (1.0, 1.0), 1.0, cap_m=2.0)], (0.0, 5.0, 0.0, 5.0), 0.1, 30.0)

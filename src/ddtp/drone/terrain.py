@@ -27,7 +27,7 @@ import scipy.integrate
 from numpy.typing import NDArray
 
 from ddtp.bounds import bounded
-from ddtp.errors import DataError
+from ddtp.errors import ArgumentError, DataError
 
 FloatArray = NDArray[np.float64]
 EARTH_M_PER_DEG = 111_320.0  # metres per degree of latitude (and of longitude at the equator)
@@ -238,20 +238,20 @@ def sand_piles(
     from scipy.ndimage import gaussian_filter
 
     if not 0 < repose_deg < 90:
-        raise DataError("repose_deg", f"the angle of repose must lie in (0, 90) degrees, got {repose_deg}")
+        raise ArgumentError("repose_deg", f"the angle of repose must lie in (0, 90) degrees, got {repose_deg}")
     if not piles:
-        raise DataError("piles", "no pile: give at least one")
+        raise ArgumentError("piles", "no pile: give at least one")
     x0, x1, y0, y1 = extent_m
     nx, ny = int(round((x1 - x0) / spacing_m)) + 1, int(round((y1 - y0) / spacing_m)) + 1
     if nx < 2 or ny < 2:
-        raise DataError("extent_m", f"{extent_m} at {spacing_m} m spacing is not a 2-D grid")
+        raise ArgumentError("extent_m", f"{extent_m} at {spacing_m} m spacing is not a 2-D grid")
     xs, ys = np.linspace(x0, x1, nx), np.linspace(y0, y1, ny)
     xx, yy = np.meshgrid(xs, ys)
     slope = np.tan(np.radians(repose_deg))
     h = np.zeros_like(xx)
     for k, p in enumerate(piles):
         if p.height_m <= 0 or (p.cap_m is not None and not 0 < p.cap_m <= p.height_m):
-            raise DataError(f"piles[{k}]", f"height {p.height_m} m and cap {p.cap_m} m: need 0 < cap <= height")
+            raise ArgumentError(f"piles[{k}]", f"height {p.height_m} m and cap {p.cap_m} m: need 0 < cap <= height")
         a, b = np.asarray(p.start, dtype=float), np.asarray(p.end, dtype=float)
         ab = b - a
         t = np.clip(((xx - a[0]) * ab[0] + (yy - a[1]) * ab[1]) / max(float(ab @ ab), 1e-12), 0.0, 1.0)

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from ddtp.cli import config_group
 from ddtp.config.schema import DroneConfig
 from ddtp.drone import Terrain, cone, from_dem, from_file
 from ddtp.drone.planning import FreeSpace
@@ -34,7 +35,8 @@ def build_terrain(dc: DroneConfig, root: Path) -> tuple[Terrain, float | None]:
     if tc.source == "dem":
         return from_dem(scale=tc.scale), None
     if tc.source == "sand":
-        return tc.sand.terrain(), None
+        with config_group("drone.terrain.sand"):
+            return tc.sand.terrain(), None
     if tc.source == "file":
         if not tc.file:
             raise ConfigError("drone.terrain.file", "source 'file' needs a height grid file")
