@@ -10,6 +10,7 @@ vars:
   - conf/paths.yaml
   - conf/optim/default.yaml:tradeoff   # tradeoff.a_max: the a_max sweep ch2_results fans out over
   - conf/ilc/default.yaml:campaigns    # campaigns: ilc_campaign fans out over their names
+  - conf/drone/default.yaml:scenes     # scenes: the drone stages fan out over them
 
 stages:
   # ------------------------------------------------------------------------------ Chapter 2 ----
@@ -151,7 +152,8 @@ stages:
   benchmarks:
     meta: {timed: true}
     cmd: python stages/benchmarks.py profile=${profile}
-    deps: [stages/benchmarks.py, src/ddtp/pipeline/benchmarks.py, src/ddtp/pipeline/train.py, src/ddtp/plant,
+    deps: [stages/benchmarks.py, src/ddtp/pipeline/benchmarks.py, src/ddtp/pipeline/train.py,
+      src/ddtp/pipeline/drone_common.py, src/ddtp/plant,
       src/ddtp/experiments, src/ddtp/optim, src/ddtp/geometry, src/ddtp/sysid, src/ddtp/model, src/ddtp/drone,
       src/ddtp/reports.py, src/ddtp/timing.py, "${paths.geometry}", "${paths.linear_model}",
       "${paths.inputs_dir}/gen1.parquet", "${paths.metrics_dir}/experiments_gen1.json",
@@ -159,8 +161,10 @@ stages:
       "${paths.metrics_dir}/ch2_results_a_max_1.json", "${paths.metrics_dir}/ch2_results_a_max_3.json",
       "${paths.metrics_dir}/benchmarks_stage2.json", "${paths.metrics_dir}/ilc_sim_models.json",
       "${paths.metrics_dir}/ilc_sim_inits.json", "${paths.metrics_dir}/ilc_sim_stepsize.json",
-      "${paths.metrics_dir}/ilc_twin_inits.json", "${paths.metrics_dir}/drone_flight_square_wave.json",
-      "${paths.metrics_dir}/drone_flight_greedy.json", "${paths.metrics_dir}/drone_flight_receding_horizon.json"]
+      "${paths.metrics_dir}/ilc_twin_inits.json", "${paths.metrics_dir}/drone_flight_dem_square_wave.json",
+      "${paths.metrics_dir}/drone_flight_dem_greedy.json", "${paths.metrics_dir}/drone_flight_dem_receding_horizon.json",
+      "${paths.metrics_dir}/drone_flight_sand_square_wave.json", "${paths.metrics_dir}/drone_flight_sand_greedy.json",
+      "${paths.metrics_dir}/drone_flight_sand_receding_horizon.json"]
     params:
       - conf/optim/default.yaml:
       - conf/optim/links.yaml:
@@ -168,6 +172,7 @@ stages:
       - conf/ilc/default.yaml: [settings]
       - conf/ilc/links.yaml: [settings]
       - conf/plant/stage_twin.yaml: *twin
+      - conf/drone/default.yaml: [map, scenes]
       - conf/profile/${profile}.yaml: [drone, optim, benchmarks]
     outs: [{"${paths.reports_dir}/benchmarks.md": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/benchmarks.json": {cache: false}}]
@@ -346,44 +351,53 @@ stages:
     metrics: [{"${paths.metrics_dir}/ilc_figures.json": {cache: false}}]
 
   # ------------------------------------------------------------------------------ Chapter 4 ----
-  # the pile in the hall: true volume (4.1), slope distribution and sigma_t (Fig 4.4)
+  # per scene (conf/drone/scene/, drone.scenes): the pile in the hall, its true volume (4.1), slope
+  # distribution and sigma_t (Fig 4.4), and its independent survey (the thesis's SfM, Fig 4.11)
   drone_terrain:
-    cmd: python stages/drone_terrain.py profile=${profile}
-    deps: [stages/drone_terrain.py, src/ddtp/pipeline/drone_terrain.py, src/ddtp/pipeline/drone_common.py,
-      src/ddtp/drone, src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py]
-    params:
-      - conf/drone/default.yaml: [terrain]
-      - conf/profile/${profile}.yaml: [drone]
-    outs: ["${paths.drone_dir}/terrain.npz"]
-    plots: [{"${paths.figures_dir}/fig_4_4_slopes.png": {cache: false}}]
-    metrics: [{"${paths.metrics_dir}/drone_terrain.json": {cache: false}}]
+    foreach: ${scenes}
+    do:
+      cmd: python stages/drone_terrain.py profile=${profile} drone/scene=${item}
+      deps: [stages/drone_terrain.py, src/ddtp/pipeline/drone_terrain.py, src/ddtp/pipeline/drone_common.py,
+        src/ddtp/drone, src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py]
+      params:
+        - conf/drone/default.yaml:     # terrain and survey (a survey setting may be left to its default)
+        - conf/drone/scene/${item}.yaml:
+        - conf/profile/${profile}.yaml: [drone]
+      outs: ["${paths.drone_dir}/${item}/terrain.npz", "${paths.drone_dir}/${item}/survey.npz"]
+      plots: [{"${paths.figures_dir}/fig_4_4_slopes_${item}.png": {cache: false}}]
+      metrics: [{"${paths.metrics_dir}/drone_terrain_${item}.json": {cache: false}}]
 
   # Sigma^chi (4.6), q_pos and C_free (4.7) over the hall at the flight altitude and yaw
   drone_localisation:
-    cmd: python stages/drone_localisation.py profile=${profile}
-    deps: [stages/drone_localisation.py, src/ddtp/pipeline/drone_localisation.py, src/ddtp/pipeline/drone_common.py,
-      src/ddtp/drone, "${paths.drone_dir}/terrain.npz"]
-    params:
-      - conf/drone/default.yaml:     # the whole group: camera and flight settings set here count too
-      - conf/profile/${profile}.yaml: [drone]
-    outs: ["${paths.drone_dir}/free_space.npz"]
-    metrics: [{"${paths.metrics_dir}/drone_localisation.json": {cache: false}}]
-
-  # the flights of one planner, once per seed: twin, LiDAR, fusion (4.15), GP (4.13), volume (4.14)
-  drone_flight:
-    foreach: [square_wave, greedy, receding_horizon]
+    foreach: ${scenes}
     do:
-      meta: {timed: true}
-      cmd: python stages/drone_flight.py profile=${profile} drone.planner=${item}
-      deps: [stages/drone_flight.py, src/ddtp/pipeline/drone_flight.py, src/ddtp/pipeline/drone_common.py,
-        src/ddtp/drone, "${paths.drone_dir}/terrain.npz", "${paths.drone_dir}/free_space.npz"]
+      cmd: python stages/drone_localisation.py profile=${profile} drone/scene=${item}
+      deps: [stages/drone_localisation.py, src/ddtp/pipeline/drone_localisation.py, src/ddtp/pipeline/drone_common.py,
+        src/ddtp/drone, "${paths.drone_dir}/${item}/terrain.npz"]
       params:
-        - conf/drone/default.yaml:
+        - conf/drone/default.yaml:     # the whole group: camera and flight settings set here count too
+        - conf/drone/scene/${item}.yaml:
         - conf/profile/${profile}.yaml: [drone]
-      outs: ["${paths.drone_dir}/flight_${item}.npz"]
-      metrics: [{"${paths.metrics_dir}/drone_flight_${item}.json": {cache: false}}]
+      outs: ["${paths.drone_dir}/${item}/free_space.npz"]
+      metrics: [{"${paths.metrics_dir}/drone_localisation_${item}.json": {cache: false}}]
 
-  # Figs 4.1, 4.5-4.8 and the volume table beside the thesis, from the terrain, C_free and every flight
+  # the flights of one planner over one scene, once per seed: twin, LiDAR, fusion (4.15), GP (4.13), volume (4.14)
+  drone_flight:
+    matrix:
+      scene: ${scenes}
+      planner: [square_wave, greedy, receding_horizon]
+    meta: {timed: true}
+    cmd: python stages/drone_flight.py profile=${profile} drone/scene=${item.scene} drone.planner=${item.planner}
+    deps: [stages/drone_flight.py, src/ddtp/pipeline/drone_flight.py, src/ddtp/pipeline/drone_common.py,
+      src/ddtp/drone, "${paths.drone_dir}/${item.scene}/terrain.npz", "${paths.drone_dir}/${item.scene}/free_space.npz"]
+    params:
+      - conf/drone/default.yaml:
+      - conf/drone/scene/${item.scene}.yaml:
+      - conf/profile/${profile}.yaml: [drone]
+    outs: ["${paths.drone_dir}/${item.scene}/flight_${item.planner}.npz"]
+    metrics: [{"${paths.metrics_dir}/drone_flight_${item.scene}_${item.planner}.json": {cache: false}}]
+
+  # Figs 4.1, 4.5-4.12 and the volume table beside the thesis, from every scene's terrain, survey, C_free and flights
   drone_report:
     cmd: python stages/drone_report.py profile=${profile}
     deps: [stages/drone_report.py, src/ddtp/pipeline/drone_report.py, src/ddtp/pipeline/drone_common.py,
@@ -403,6 +417,13 @@ stages:
       - ${paths.figures_dir}/fig_4_7_maps_greedy.png: {cache: false}
       - ${paths.figures_dir}/fig_4_7b_maps_receding_horizon.png: {cache: false}
       - ${paths.figures_dir}/fig_4_8_volume.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_9_maps_sand_square_wave.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_10_maps_sand_greedy.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_10b_maps_sand_receding_horizon.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_11_survey_dem.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_11_survey_sand.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_12_survey_heights_dem.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_12_survey_heights_sand.png: {cache: false}
     metrics: [{"${paths.metrics_dir}/drone_report.json": {cache: false}}]
 
   # the networks in MLflow's model registry (PyTorch flavour, alias gen<g>), the linear model with its poles

@@ -138,6 +138,11 @@ CASES = [
     ("heightmap junk", stage("drone_terrain", "drone.terrain.source=file", "drone.terrain.file=inputs/pile_junk.npy"), "pile_junk.npy"),
     ("sand pile capped above its crest", stage("drone_terrain", "drone.terrain.source=sand", "drone.terrain.sand.piles=[{start:[5,5],end:[5,5],height_m:1.0,cap_m:2.0}]"), "drone.terrain.sand.piles[0]"),
     ("sand without piles", stage("drone_terrain", "drone.terrain.source=sand", "drone.terrain.sand.piles=[]"), "drone.terrain.sand.piles"),
+    ("scene not in conf/drone/scene", stage("drone_terrain", "drone/scene=moon"), "drone/scene"),
+    ("scene name that is a path", stage("drone_terrain", "drone.scene=../x"), "drone.scene"),
+    ("survey spacing negative", stage("drone_terrain", "drone.survey.spacing_m=-0.2"), "drone.survey.spacing_m"),
+    ("survey band reversed", stage("drone_terrain", "drone.survey.compare_y_m=[30,10]"), "drone.survey.compare_y_m"),
+    ("survey spacing wider than the hall", stage("drone_terrain", "drone.survey.spacing_m=500"), "drone.survey.spacing_m"),
 ]  # fmt: skip
 
 

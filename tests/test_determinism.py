@@ -14,7 +14,7 @@ def test_timings_are_left_out_and_results_are_not():
         ("ilc_sim_models.json", "runs.lm/constant_speed/c0.3.jacobian_s_median"),
         ("train_nl2_gen1.json", "x.samples_per_s"),
         ("experiments_gen1.json", "twin_speed_traj_s_per_s"),
-        ("drone_flight_greedy.json", "per_seed.0.timings_s.gp"),
+        ("drone_flight_dem_greedy.json", "per_seed.0.timings_s.gp"),
         ("ilc_figures.json", "rows.2.qp_ms"),
         ("table_2_2.json", "rows.0.solve s"),
         ("horizon_study.json", "groups.letters.0.solve_rel"),

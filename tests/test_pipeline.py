@@ -54,11 +54,11 @@ STAGES = {
     "ilc_campaign@twin_inits",
     "ilc_campaign@twin_models",
     "ilc_figures",
-    "drone_terrain",
-    "drone_localisation",
-    "drone_flight@square_wave",
-    "drone_flight@greedy",
-    "drone_flight@receding_horizon",
+    "drone_terrain@dem",
+    "drone_terrain@sand",
+    "drone_localisation@dem",
+    "drone_localisation@sand",
+    *(f"drone_flight@{s}-{p}" for s in ("dem", "sand") for p in ("square_wave", "greedy", "receding_horizon")),
     "drone_report",
     "register_models",
     "report",
@@ -302,7 +302,9 @@ def test_every_stage_logged_an_mlflow_run(project):
     flights = {r.info.run_id: r for r in runs if r.data.tags["stage"] == "drone_flight"}
     drone_points = [p for p in points if p.data.tags["stage"] == "drone_flight"]
     model_points = [p for p in points if p.data.tags["stage"] == "register_models"]
-    assert len(flights) == 3 and len(drone_points) == 3 * 2 and len(model_points) == 4
+    assert (
+        len(flights) == 2 * 3 and len(drone_points) == 2 * 3 * 2 and len(model_points) == 4
+    )  # scenes x planners x seeds
     assert len(points) == len(ilc_points) + len(drone_points) + len(model_points)
     for p in drone_points:
         assert p.data.tags["mlflow.parentRunId"] in flights
@@ -343,10 +345,12 @@ def test_mlflow_holds_every_table_cell_the_inputs_and_the_models(project, monkey
     }
     (vol,) = by_stage["drone_report"]
     assert {
-        "volume/greedy/thesis/rel_error_pct",
-        "volume/greedy/calibrated/error_over_sigma",
-        "volume/square_wave/thesis/thesis_rel_error_pct",
-        "volume_flights/greedy/cal_pose_sigma_m3",
+        "volume/dem/greedy/thesis/rel_error_pct",
+        "volume/dem/greedy/calibrated/error_over_sigma",
+        "volume/dem/square_wave/thesis/thesis_rel_error_pct",
+        "volume/sand/greedy/calibrated/error_over_sigma",
+        "volume_flights/dem/greedy/cal_pose_sigma_m3",
+        "volume_flights/sand/square_wave/survey_rms_cm",
     } <= set(vol.data.metrics)
     # a stage's data inputs are MLflow datasets with DVC's digest (as in dvc.lock)
     lock = yaml.safe_load((root / "dvc.lock").read_text())["stages"]
@@ -518,32 +522,46 @@ def test_chapter_4_reports(project):
     root, _ = project
     table = (root / "reports/tables/volume.md").read_text()
     cells = [[c.strip() for c in ln.strip().strip("|").split("|")] for ln in table.splitlines()]
-    rows = {(c[0], c[1]): c for c in cells if len(c) > 2 and c[1] in ("thesis", "calibrated")}
+    rows = {(c[0], c[1], c[2]): c for c in cells if len(c) > 3 and c[2] in ("thesis", "calibrated")}
     planners = ["greedy", "receding horizon", "square wave"]
-    assert sorted(rows) == sorted((p, e) for p in planners for e in ("thesis", "calibrated"))
+    scenes = ("dem", "sand")
+    assert sorted(rows) == sorted((s, p, e) for s in scenes for p in planners for e in ("thesis", "calibrated"))
     th = "thesis"
-    assert rows[("greedy", th)][5] == "2.53" and rows[("square wave", th)][7] == "2.42"  # the thesis's beside ours
-    assert rows[("receding horizon", th)][5] == "–" and rows[("greedy", "calibrated")][5] == "–"
-    for name in ("square_wave", "greedy", "receding_horizon"):
-        m = json.loads((root / f"reports/metrics/drone_flight_{name}.json").read_text())
-        assert len(m["per_seed"]) == 2 and m["steps"] == 6
-        assert all(p["samples"] > 10_000 and p["volume_m3"] > 0 and p["cal_volume_m3"] > 0 for p in m["per_seed"])
-        v = m["true_volume_m3"]
-        inside = [abs(p["volume_m3"] - v) <= 2 * p["sigma_v_m3"] for p in m["per_seed"]]
-        inside_cal = [abs(p["cal_volume_m3"] - v) <= 2 * p["cal_sigma_v_m3"] for p in m["per_seed"]]
-        assert m["coverage_2sigma"] == pytest.approx(np.mean(inside)) and m["fusion_measurements_per_s"] > 0
-        assert m["cal_coverage_2sigma"] == pytest.approx(np.mean(inside_cal))
-        planner = name.replace("_", " ")
-        assert (
-            rows[(planner, th)][9] == f"{sum(inside)}/2" and rows[(planner, "calibrated")][9] == f"{sum(inside_cal)}/2"
-        )
+    # the thesis's values beside ours: its simulation beside the first scene's, none beside the warehouse's
+    assert rows[("dem", "greedy", th)][6] == "2.53" and rows[("dem", "square wave", th)][8] == "2.42"
+    assert rows[("dem", "receding horizon", th)][6] == "–" and rows[("dem", "greedy", "calibrated")][6] == "–"
+    assert rows[("sand", "greedy", th)][6] == "–"
+    for scene in scenes:
+        terrain = json.loads((root / f"reports/metrics/drone_terrain_{scene}.json").read_text())
+        assert terrain["scene"] == scene and terrain["survey_points"] > 1000
+        for name in ("square_wave", "greedy", "receding_horizon"):
+            m = json.loads((root / f"reports/metrics/drone_flight_{scene}_{name}.json").read_text())
+            assert len(m["per_seed"]) == 2 and m["steps"] == 6 and m["scene"] == scene
+            assert m["true_volume_m3"] == pytest.approx(terrain["volume_m3"])
+            assert all(p["samples"] > 10_000 and p["volume_m3"] > 0 and p["cal_volume_m3"] > 0 for p in m["per_seed"])
+            v = m["true_volume_m3"]
+            inside = [abs(p["volume_m3"] - v) <= 2 * p["sigma_v_m3"] for p in m["per_seed"]]
+            inside_cal = [abs(p["cal_volume_m3"] - v) <= 2 * p["cal_sigma_v_m3"] for p in m["per_seed"]]
+            assert m["coverage_2sigma"] == pytest.approx(np.mean(inside)) and m["fusion_measurements_per_s"] > 0
+            assert m["cal_coverage_2sigma"] == pytest.approx(np.mean(inside_cal))
+            planner = name.replace("_", " ")
+            assert rows[(scene, planner, th)][10] == f"{sum(inside)}/2"
+            assert rows[(scene, planner, "calibrated")][10] == f"{sum(inside_cal)}/2"
+    # the two scenes are different piles: the sand's volume is not the DEM's
+    vols = [json.loads((root / f"reports/metrics/drone_terrain_{s}.json").read_text())["volume_m3"] for s in scenes]
+    assert abs(vols[0] - vols[1]) > 10.0
     for f in (
         "fig_4_1_scene",
-        "fig_4_4_slopes",
+        "fig_4_4_slopes_dem",
+        "fig_4_4_slopes_sand",
         "fig_4_5_truth_qpos",
         "fig_4_6_maps_square_wave",
         "fig_4_7_maps_greedy",
         "fig_4_8_volume",
+        "fig_4_9_maps_sand_square_wave",
+        "fig_4_10_maps_sand_greedy",
+        "fig_4_11_survey_sand",
+        "fig_4_12_survey_heights_sand",
     ):
         assert (root / f"reports/figures/{f}.png").stat().st_size > 10_000, f
     assert "measurements per s" in (root / "reports/benchmarks.md").read_text()
@@ -558,7 +576,7 @@ def test_chapter_4_reports(project):
 )
 def test_drone_localisation_refuses_before_writing(project, override, key):
     root, _ = project
-    out = root / "data/processed/drone/free_space.npz"
+    out = root / "data/processed/drone/dem/free_space.npz"
     before = out.stat().st_mtime_ns
     res = sh([sys.executable, "stages/drone_localisation.py", override], root, check=False)
     line = one_line_error(res)
@@ -580,7 +598,7 @@ def test_drone_localisation_refuses_before_writing(project, override, key):
 )
 def test_drone_flight_refuses_a_bad_plan_before_writing(project, planner, override, expect):
     root, _ = project
-    out = root / f"data/processed/drone/flight_{planner}.npz"
+    out = root / f"data/processed/drone/dem/flight_{planner}.npz"
     before = out.stat().st_mtime_ns
     res = sh([sys.executable, "stages/drone_flight.py", f"drone.planner={planner}", override], root, check=False)
     line = one_line_error(res)
@@ -595,7 +613,7 @@ def test_drone_terrain_refuses_a_nan_heightmap(project):
     h = np.ones((20, 30))
     h[4, 7] = np.nan
     np.save(root / "data/raw/pile_nan.npy", h)
-    out = root / "data/processed/drone/terrain.npz"
+    out = root / "data/processed/drone/dem/terrain.npz"
     before = out.stat().st_mtime_ns
     res = sh(
         [

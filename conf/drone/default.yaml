@@ -1,16 +1,16 @@
 # Chapter 4: the hall and its pile, the camera and the wall features, the flight twin, the LiDAR, the
 # height grid + GP, the planners and their common budget.  Sizes for CI in conf/profile/smoke.yaml.
-terrain:
-  source: dem              # dem (matplotlib's Jacksboro fault DEM) | file (a height grid) | cone | sand
-  scale: 1.0e-3            # the thesis scaled its DEM by 1e-3 in all three directions
+defaults:
+  - _self_
+  - scene: dem             # conf/drone/scene/<name>.yaml: what lies in the hall (dvc.yaml flies each of `scenes`)
+scenes: [dem, sand]        # drone_report's scenes: the first is the thesis's simulation (Figs 4.1, 4.5-4.8), each
+                           # further one its warehouse experiment (Figs 4.9-4.12); dvc.yaml runs the stages per scene
+terrain:                   # source: the scene's (dem | file | cone | sand)
+  scale: 1.0e-3            # dem: the thesis scaled its DEM by 1e-3 in all three directions
+  vertical_scale: 1.0      # dem, file: heights times this besides (the DEM at 1e-3 is 0.84 m high; a stockpile, metres)
   file: null               # source: file -> .npy / .npz (array "heights") / .csv, metres above the floor
   file_spacing_m: 0.1
   cone: {radius_m: 10.0, repose_deg: 30.0, spacing_m: 0.1, margin_m: 4.0}   # spans 2 (radius + margin): the box below must fit
-  sand:                    # source: sand -> a warehouse's piles at the angle of repose (Sec. 4.6's experiment)
-    piles:
-      - {start: [5.0, 9.0], end: [19.0, 11.0], height_m: 4.0}              # a ridge from a moving conveyor
-      - {start: [22.0, 21.0], end: [22.0, 21.0], height_m: 3.2, cap_m: 2.6}   # a cone a loader has taken from
-      - {start: [9.0, 22.0], end: [11.0, 23.0], height_m: 2.5}
 features:                  # two panels on the east wall, facing the drone at yaw 0 (Fig 4.1)
   wall_x_m: 31.5
   panels:
@@ -23,8 +23,8 @@ localisation:
   tau: 12.0                # C_free: q_pos > tau (1/m), i.e. sqrt(tr Sigma_p) < 8.3 cm
   box: {x: [1.0, 28.0], y: [1.0, 31.0], z: [6.0, 8.0]}
   no_fly: [[0.0, 14.0, 27.0, 32.0]]   # [x0, x1, y0, y1]: a crane bay (the thesis's top region)
-# camera, flight (and the features a pose fix needs), lidar, map, volume: ddtp.drone's Camera, FlightSettings,
-# Lidar, MapSettings and VolumeSettings (the calibrated estimator), their defaults unless set here (`python stages/drone_flight.py --cfg job` prints all)
+# camera, flight (and the features a pose fix needs), lidar, map, volume, survey: ddtp.drone's Camera, FlightSettings,
+# Lidar, MapSettings, VolumeSettings (the calibrated estimator) and SurveySettings (the independent survey, Fig. 4.11), their defaults unless set here (`python stages/drone_flight.py --cfg job` prints all)
 budget:
   steps: 50                # the thesis's figures show 20 and 50 steps
   snapshot_steps: [20, 50]

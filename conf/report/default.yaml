@@ -132,23 +132,23 @@ claims:
   - chapter: 4
     text: "Volume error |μ^V − V| / V, square wave (Sec. 4.6; here the mean over the seeds, the thesis one flight)"
     thesis: chapter_4_headlines.square_wave.relative_error_pct
-    ours: "drone_report:abs(square_wave.rel_error_pct_mean)"
+    ours: "drone_report:abs(dem.square_wave.rel_error_pct_mean)"
     unit: "%"
     better: lower
   - chapter: 4
     text: "Volume error |μ^V − V| / V, greedy planner (Sec. 4.6; here the mean over the seeds, the thesis one flight)"
     thesis: chapter_4_headlines.greedy.relative_error_pct
-    ours: "drone_report:abs(greedy.rel_error_pct_mean)"
+    ours: "drone_report:abs(dem.greedy.rel_error_pct_mean)"
     unit: "%"
     better: lower
   - chapter: 4
     text: "The greedy planner ends with a lower σ^V than the square wave (Sec. 4.6)"
     thesis: "chapter_4_headlines.greedy.sigma_over_mu_pct < chapter_4_headlines.square_wave.sigma_over_mu_pct"
-    ours: "drone_report:greedy.sigma_over_mu_pct_mean < square_wave.sigma_over_mu_pct_mean"
+    ours: "drone_report:dem.greedy.sigma_over_mu_pct_mean < dem.square_wave.sigma_over_mu_pct_mean"
   - chapter: 4
     text: "σ^V / μ^V, square wave (Sec. 4.6)"
     thesis: chapter_4_headlines.square_wave.sigma_over_mu_pct
-    ours: "drone_report:square_wave.sigma_over_mu_pct_mean"
+    ours: "drone_report:dem.square_wave.sigma_over_mu_pct_mean"
     unit: "%"
     why: &sigma >-
       σ^V of (4.14c) is overconfident here (error / σ^V in the volume table): (4.15) fuses the returns
@@ -156,7 +156,7 @@ claims:
   - chapter: 4
     text: "σ^V / μ^V, greedy planner (Sec. 4.6)"
     thesis: chapter_4_headlines.greedy.sigma_over_mu_pct
-    ours: "drone_report:greedy.sigma_over_mu_pct_mean"
+    ours: "drone_report:dem.greedy.sigma_over_mu_pct_mean"
     unit: "%"
     why: *sigma
 
@@ -181,5 +181,5 @@ comparisons:
   - title: The volume table (Sec. 4.6)
     chapter: 4
     source: tables/volume.csv
-    keys: [planner, estimator]
+    keys: [scene, planner, estimator]
     pairs: [rel_error_pct=thesis_rel_error_pct, sigma_over_mu_pct=thesis_sigma_over_mu_pct]

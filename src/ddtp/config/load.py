@@ -15,6 +15,7 @@ import dataclasses
 import hashlib
 import os
 import pickle
+import re
 import sys
 import typing
 from collections.abc import Sequence
@@ -185,6 +186,8 @@ def _check_ranges(obj: Any, prefix: str) -> None:
                 raise ConfigError(key, f"must be <= {meta['le']}, got {item}")
             if "choices" in meta and item not in meta["choices"]:
                 raise ConfigError(key, f"must be one of {list(meta['choices'])}, got {item!r}")
+            if meta.get("name") and not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", str(item)):
+                raise ConfigError(key, f"must be a name of letters, digits and _ (it names files), got {item!r}")
         if meta.get("increasing"):
             if len(items) != 2 or items[0] > items[1]:
                 raise ConfigError(key, f"must be a range [lo, hi] with lo <= hi, got {items}")

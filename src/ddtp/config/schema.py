@@ -25,6 +25,7 @@ from ddtp.drone.flight import FlightSettings
 from ddtp.drone.fusion import MapSettings
 from ddtp.drone.lidar import Lidar
 from ddtp.drone.localisation import Camera, FlightBox
+from ddtp.drone.survey import SurveySettings
 from ddtp.drone.terrain import SandHall
 from ddtp.drone.volume import VolumeSettings
 from ddtp.ilc.settings import ILCSettings
@@ -395,6 +396,7 @@ class DroneConeConfig:
 class DroneTerrainConfig:
     source: str = _f(choices=("dem", "file", "cone", "sand"))
     scale: float = _f(**POS)
+    vertical_scale: float = _f(**POS)  # dem, file: heights times this besides
     file: str | None = None
     file_spacing_m: float = _f(**POS)
     cone: DroneConeConfig = field(default_factory=DroneConeConfig)
@@ -460,6 +462,8 @@ class DronePlannersConfig:
 
 @dataclass
 class DroneConfig:
+    scene: str = _f(name=True)  # conf/drone/scene/<scene>.yaml; its files go to <drone_dir>/<scene>/
+    scenes: list[str] = _f(name=True)  # the scenes drone_report tabulates (dvc.yaml runs each)
     terrain: DroneTerrainConfig = field(default_factory=DroneTerrainConfig)
     camera: Camera = field(default_factory=Camera)
     features: DroneFeaturesConfig = field(default_factory=DroneFeaturesConfig)
@@ -468,6 +472,7 @@ class DroneConfig:
     lidar: Lidar = field(default_factory=Lidar)
     map: MapSettings = field(default_factory=MapSettings)
     volume: VolumeSettings = field(default_factory=VolumeSettings)  # the calibrated estimator (ddtp.drone.volume)
+    survey: SurveySettings = field(default_factory=SurveySettings)  # the independent survey (ddtp.drone.survey)
     budget: DroneBudgetConfig = field(default_factory=DroneBudgetConfig)
     start_xy: list[float] = _f()
     planners: DronePlannersConfig = field(default_factory=DronePlannersConfig)

@@ -32,6 +32,7 @@ from ddtp.geometry.store import load_contours
 from ddtp.io import read_json, write_json, write_text
 from ddtp.optim.stage1 import solve_stage1
 from ddtp.optim.two_stage import stage1_problem
+from ddtp.pipeline.drone_common import PLANNERS, metrics_name
 from ddtp.pipeline.train import checkpoint_dir
 from ddtp.plant import StageTwin
 from ddtp.reports import markdown_table
@@ -317,9 +318,6 @@ def _ilc_section(cfg: Config, mdir: Any) -> list[str]:
     ]
 
 
-DRONE_PLANNERS = ("square_wave", "greedy", "receding_horizon")
-
-
 def time_fusion(cfg: Config, chunk: int = 100_000, repeats: int = 3) -> dict[str, float]:
     """The height-grid update (4.15) alone: ``chunk`` random measurements over the default hall's grid."""
     from ddtp.drone.fusion import HeightGrid
@@ -356,8 +354,8 @@ def _drone_section(cfg: Config, mdir: Any) -> list[str]:
     """Fusion throughput (timed here and inside the flights) and the time of one whole flight."""
     fus = time_fusion(cfg)
     rows = []
-    for p in DRONE_PLANNERS:
-        path = mdir / f"drone_flight_{p}.json"
+    for scene, p in ((sc, p) for sc in cfg.drone.scenes for p in PLANNERS):
+        path = mdir / metrics_name("drone_flight", scene, p)
         if not path.is_file():
             continue
         m = read_json(path)
@@ -368,6 +366,7 @@ def _drone_section(cfg: Config, mdir: Any) -> list[str]:
         }
         rows.append(
             {
+                "scene": scene,
                 "planner": p,
                 "flights": len(ps),
                 "steps": m["steps"],

@@ -1,9 +1,11 @@
 """Chapter 4's shared pieces: the objects of ``ddtp.drone`` built from ``cfg.drone``, and the files
-the drone stages pass on (``<drone_dir>/terrain.npz``, ``free_space.npz``, ``flight_<planner>.npz``)."""
+the drone stages pass on, one folder per scene (``<drone_dir>/<scene>/``: ``terrain.npz``, ``survey.npz``,
+``free_space.npz``, ``flight_<planner>.npz``)."""
 
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -17,12 +19,23 @@ from ddtp.errors import ConfigError
 from ddtp.io import read_npz
 
 TERRAIN_FILE = "terrain.npz"
+SURVEY_FILE = "survey.npz"
 FREE_FILE = "free_space.npz"
 PLANNERS = ("square_wave", "greedy", "receding_horizon")
 
 
 def flight_file(planner: str) -> str:
     return f"flight_{planner}.npz"
+
+
+def scene_dir(drone_dir: str, scene: str) -> str:
+    """The folder of one scene's files (``drone.scene``, conf/drone/scene/<scene>.yaml)."""
+    return f"{drone_dir}/{scene}"
+
+
+def metrics_name(stage: str, scene: str, planner: str | None = None) -> str:
+    """``<stage>_<scene>[_<planner>].json`` in the metrics folder."""
+    return f"{stage}_{scene}" + (f"_{planner}" if planner else "") + ".json"
 
 
 def load_npz(path: Path, stage: str) -> dict[str, np.ndarray]:
@@ -33,7 +46,8 @@ def build_terrain(dc: DroneConfig, root: Path) -> tuple[Terrain, float | None]:
     """The hall's terrain and, for the cone, its exact volume."""
     tc = dc.terrain
     if tc.source == "dem":
-        return from_dem(scale=tc.scale), None
+        t = from_dem(scale=tc.scale)
+        return replace(t, heights_m=t.heights_m * tc.vertical_scale), None
     if tc.source == "sand":
         with config_group("drone.terrain.sand"):
             return tc.sand.terrain(), None
@@ -41,7 +55,8 @@ def build_terrain(dc: DroneConfig, root: Path) -> tuple[Terrain, float | None]:
         if not tc.file:
             raise ConfigError("drone.terrain.file", "source 'file' needs a height grid file")
         p = Path(tc.file)
-        return from_file(p if p.is_absolute() else root / p, tc.file_spacing_m), None
+        t = from_file(p if p.is_absolute() else root / p, tc.file_spacing_m)
+        return replace(t, heights_m=t.heights_m * tc.vertical_scale), None
     t, exact = cone(tc.cone.radius_m, tc.cone.repose_deg, tc.cone.spacing_m, tc.cone.margin_m)
     return Terrain(t.heights_m, t.dx_m, t.dy_m, 0.0, 0.0), exact  # the hall's corner at the origin, like the DEM's
 

@@ -5,9 +5,9 @@ Every planner flies the same budget: ``drone.budget.steps`` steps of length R = 
 length) / steps from ``drone.start_xy``, at the altitude and yaw of ``drone.localisation``.  A seed
 draws the vision, IMU and LiDAR noise.  Each flight's returns give two estimates: the thesis's
 (4.13)-(4.15) and the calibrated one of :mod:`ddtp.drone.volume`.  Each flight is an MLflow child run
-with the volume estimate and its sigma logged per step.  Writes ``<drone_dir>/flight_<planner>.npz`` (per seed: waypoints, path,
-volume and sigma per step; the first seed's GP maps at the snapshot steps) and
-``<metrics_dir>/drone_flight_<planner>.json``.
+with the volume estimate and its sigma logged per step.  Writes ``<drone_dir>/<scene>/flight_<planner>.npz``
+(per seed: waypoints, path, volume and sigma per step; the first seed's GP maps at the snapshot steps) and
+``<metrics_dir>/drone_flight_<scene>_<planner>.json``.
 """
 
 from __future__ import annotations
@@ -34,6 +34,8 @@ from ddtp.pipeline.drone_common import (
     flight_file,
     free_from,
     load_npz,
+    metrics_name,
+    scene_dir,
     terrain_from,
 )
 from ddtp.tracking import stage_run
@@ -122,8 +124,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         raise ConfigError("drone.budget.steps", f"the planner budget must be at least one step, got {dc.budget.steps}")
     if not dc.seeds:
         raise ConfigError("drone.seeds", "no seed: at least one flight is needed")
-    tz = load_npz(ctx.inp(cfg.paths.drone_dir) / TERRAIN_FILE, "drone_terrain")
-    fz = load_npz(ctx.inp(cfg.paths.drone_dir) / FREE_FILE, "drone_localisation")
+    sdir = scene_dir(cfg.paths.drone_dir, dc.scene)
+    tz = load_npz(ctx.inp(sdir) / TERRAIN_FILE, "drone_terrain")
+    fz = load_npz(ctx.inp(sdir) / FREE_FILE, "drone_localisation")
     terrain, sigma_t, v_true = terrain_from(tz), float(tz["sigma_t"]), float(tz["volume_m3"])
     free = free_from(fz, dc)
     start = np.asarray(dc.start_xy, dtype=float)
@@ -146,7 +149,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     wall = time.perf_counter() - t0
     arrays: dict[str, np.ndarray] = {}
     per_seed = []
-    with stage_run(cfg, ctx, {"planner": name}) as log:
+    with stage_run(cfg, ctx, {"scene": dc.scene, "planner": name}) as log:
         for seed, r in zip(dc.seeds, results):
             rec = {"seed": seed, **score(r, v_true), **r.checks, "timings_s": r.timings_s}
             per_seed.append(rec)
@@ -160,18 +163,21 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                 arrays[f"seed{seed}/{key}"] = val
             for step, maps in r.snapshots.items():
                 arrays[f"snapshot{step}/mean"], arrays[f"snapshot{step}/sd"] = maps["mean"], maps["sd"]
-            with log.child(f"{name}/seed{seed}", {"planner": name, "seed": seed}) as child:
+            with log.child(
+                f"{dc.scene}/{name}/seed{seed}", {"scene": dc.scene, "planner": name, "seed": seed}
+            ) as child:
                 for k, (vk, sk) in enumerate(zip(r.volume_m3, r.volume_sd_m3)):
                     child.metrics({"volume_m3": float(vk), "sigma_v_m3": float(sk)}, step=k)
                 child.metrics({k: float(rec[k]) for k in CHILD_METRICS})
             print(
-                f"{name} seed {seed}: V = {rec['volume_m3']:.2f} m^3 (true {v_true:.2f}), error {rec['rel_error_pct']:+.2f} %, "
+                f"{dc.scene} {name} seed {seed}: V = {rec['volume_m3']:.2f} m^3 (true {v_true:.2f}), error {rec['rel_error_pct']:+.2f} %, "
                 f"sigma/mu {rec['sigma_over_mu_pct']:.3f} % (with covariances {rec['sigma_full_over_mu_pct']:.3f} %); "
                 f"calibrated: error {rec['cal_rel_error_pct']:+.2f} %, sigma/mu {rec['cal_sigma_over_mu_pct']:.3f} %, "
                 f"{rec['samples']} returns, {r.flight_s:.0f} s flown, {r.timings_s['wall']:.1f} s wall"
             )
         fuse_s = sum(p["timings_s"]["fuse"] for p in per_seed)
         metrics = {
+            "scene": dc.scene,
             "planner": name,
             "true_volume_m3": v_true,
             "seeds": list(dc.seeds),
@@ -186,8 +192,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             "per_seed": per_seed,
         }
         arrays["summary_json"] = np.array(json.dumps(metrics))
-        write_npz(ctx.out(cfg.paths.drone_dir) / flight_file(name), **arrays)
-        mpath = ctx.out(cfg.paths.metrics_dir) / f"drone_flight_{name}.json"
+        write_npz(ctx.out(sdir) / flight_file(name), **arrays)
+        mpath = ctx.out(cfg.paths.metrics_dir) / metrics_name("drone_flight", dc.scene, name)
         write_json(mpath, {k: v for k, v in metrics.items()})
         log.metrics({k: v for k, v in metrics.items() if k.endswith(("_mean", "coverage_2sigma"))})
         log.artifact(mpath)

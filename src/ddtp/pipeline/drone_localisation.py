@@ -1,8 +1,8 @@
 """Stage ``drone_localisation``: the pose covariance Sigma^chi (4.6) from the features in view, q_pos
 and the feasible set C_free (4.7) over the hall at the flight altitude and yaw (Fig. 4.5, right).
 
-Writes ``<drone_dir>/free_space.npz`` (lattice, q_pos, Sigma^chi, tau, box, no-fly rectangles) and
-``<metrics_dir>/drone_localisation.json``.  Refuses features that leave no feasible start, and a
+Writes ``<drone_dir>/<scene>/free_space.npz`` (lattice, q_pos, Sigma^chi, tau, box, no-fly rectangles) and
+``<metrics_dir>/drone_localisation_<scene>.json``.  Refuses features that leave no feasible start, and a
 start outside C_free, before anything is written.
 """
 
@@ -17,13 +17,22 @@ from ddtp.config.schema import Config
 from ddtp.drone.planning import free_space
 from ddtp.errors import ConfigError
 from ddtp.io import write_json, write_npz
-from ddtp.pipeline.drone_common import FREE_FILE, TERRAIN_FILE, features, load_npz, terrain_from
+from ddtp.pipeline.drone_common import (
+    FREE_FILE,
+    TERRAIN_FILE,
+    features,
+    load_npz,
+    metrics_name,
+    scene_dir,
+    terrain_from,
+)
 from ddtp.tracking import stage_run
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     dc, lc = cfg.drone, cfg.drone.localisation
-    terrain = terrain_from(load_npz(ctx.inp(cfg.paths.drone_dir) / TERRAIN_FILE, "drone_terrain"))
+    sdir = scene_dir(cfg.paths.drone_dir, dc.scene)
+    terrain = terrain_from(load_npz(ctx.inp(sdir) / TERRAIN_FILE, "drone_terrain"))
     x0, x1, y0, y1 = terrain.extent_m
     xs = np.arange(x0, x1 + 1e-9, lc.lattice_m)
     ys = np.arange(y0, y1 + 1e-9, lc.lattice_m)
@@ -53,9 +62,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         },
         "unobservable_fraction": float(np.mean(fs.q == 0)),
     }
-    with stage_run(cfg, ctx) as log:
+    with stage_run(cfg, ctx, {"scene": dc.scene}) as log:
         write_npz(
-            ctx.out(cfg.paths.drone_dir) / FREE_FILE,
+            ctx.out(sdir) / FREE_FILE,
             xs=fs.xs,
             ys=fs.ys,
             q=fs.q,
@@ -66,9 +75,11 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             yaw=fs.yaw,
             features=feats,
         )
-        mpath = ctx.out(cfg.paths.metrics_dir) / "drone_localisation.json"
+        mpath = ctx.out(cfg.paths.metrics_dir) / metrics_name("drone_localisation", dc.scene)
         write_json(mpath, metrics)
         log.metrics({"fraction_free": frac, "q_pos_median": metrics["q_pos_percentiles"]["p50"]})
         log.artifact(mpath)
-    print(f"C_free: {100 * frac:.1f} % of the hall at z = {lc.altitude_m} m; q_pos median {np.median(q):.1f} 1/m")
+    print(
+        f"scene {dc.scene}: C_free {100 * frac:.1f} % of the hall at z = {lc.altitude_m} m; q_pos median {np.median(q):.1f} 1/m"
+    )
     return metrics

@@ -4,19 +4,24 @@ distribution with its fitted sigma_t (Fig. 4.4).
 ``drone.terrain.source``: ``dem`` (matplotlib's Jacksboro fault DEM scaled by ``scale``, as the
 thesis scaled its Alps segment by 1e-3), ``file`` (any height grid with its spacing), ``cone`` (a
 cone at the angle of repose, whose volume is known in closed form) or ``sand`` (a warehouse's piles,
-cones and ridges at the angle of repose, ``drone.terrain.sand``).  Writes ``<drone_dir>/terrain.npz``,
-Fig. 4.4 and ``<metrics_dir>/drone_terrain.json``.
+cones and ridges at the angle of repose, ``drone.terrain.sand``); the scene (``drone.scene``) picks it.
+Draws the scene's independent survey (:mod:`ddtp.drone.survey`, ``drone.survey``), the stand-in for the
+thesis's SfM reconstruction.  Writes ``<drone_dir>/<scene>/terrain.npz`` and ``survey.npz``, Fig. 4.4
+(``fig_4_4_slopes_<scene>.png``) and ``<metrics_dir>/drone_terrain_<scene>.json``.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from ddtp.cli import StageContext
+import numpy as np
+
+from ddtp.cli import StageContext, config_group
 from ddtp.config.schema import Config
+from ddtp.drone.survey import survey
 from ddtp.errors import ConfigError
 from ddtp.io import write_json, write_npz
-from ddtp.pipeline.drone_common import TERRAIN_FILE, build_terrain
+from ddtp.pipeline.drone_common import SURVEY_FILE, TERRAIN_FILE, build_terrain, metrics_name, scene_dir
 from ddtp.plotting.chapter4 import fig_slopes
 from ddtp.tracking import stage_run
 
@@ -35,7 +40,11 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         )
     volume = terrain.volume_m3()
     sigma_t = terrain.slope_sigma()
+    with config_group("drone.survey"):
+        points, scale_error = survey(terrain, dc.survey)
+    survey_err = points[:, 2] - terrain.height_at(points[:, 0], points[:, 1])
     metrics = {
+        "scene": dc.scene,
         "source": dc.terrain.source,
         "shape": list(terrain.shape),
         "dx_m": terrain.dx_m,
@@ -47,10 +56,15 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "max_height_m": float(terrain.heights_m.max()),
         "mean_height_m": float(terrain.heights_m.mean()),
         "sigma_t": sigma_t,
+        "survey_points": len(points),
+        "survey_scale_error": scale_error,
+        "survey_rms_error_m": float(np.sqrt(np.mean(survey_err**2))),  # against the truth at the points' (x, y)
     }
-    with stage_run(cfg, ctx) as log:
+    out = ctx.out(scene_dir(cfg.paths.drone_dir, dc.scene))
+    with stage_run(cfg, ctx, {"scene": dc.scene}) as log:
+        write_npz(out / SURVEY_FILE, points=points, scale_error=scale_error)
         write_npz(
-            ctx.out(cfg.paths.drone_dir) / TERRAIN_FILE,
+            out / TERRAIN_FILE,
             heights_m=terrain.heights_m,
             dx_m=terrain.dx_m,
             dy_m=terrain.dy_m,
@@ -59,15 +73,17 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             volume_m3=volume,
             sigma_t=sigma_t,
         )
-        fig = ctx.out(cfg.paths.figures_dir) / "fig_4_4_slopes.png"
+        fig = ctx.out(cfg.paths.figures_dir) / f"fig_4_4_slopes_{dc.scene}.png"
         fig_slopes(terrain.slopes(), sigma_t, fig)
         log.artifact(fig, "figures")
-        mpath = ctx.out(cfg.paths.metrics_dir) / "drone_terrain.json"
+        mpath = ctx.out(cfg.paths.metrics_dir) / metrics_name("drone_terrain", dc.scene)
         write_json(mpath, metrics)
-        log.metrics({"volume_m3": volume, "sigma_t": sigma_t})
+        log.metrics({"volume_m3": volume, "sigma_t": sigma_t, "survey_rms_error_m": metrics["survey_rms_error_m"]})
         log.artifact(mpath)
     print(
-        f"terrain {dc.terrain.source}: {terrain.shape[1]} x {terrain.shape[0]} cells over {x1 - x0:.1f} x {y1 - y0:.1f} m, "
-        f"V = {volume:.2f} m^3, sigma_t = {sigma_t:.3f}" + (f" (exact cone {exact:.2f} m^3)" if exact else "")
+        f"scene {dc.scene}, terrain {dc.terrain.source}: {terrain.shape[1]} x {terrain.shape[0]} cells over {x1 - x0:.1f} x {y1 - y0:.1f} m, "
+        f"V = {volume:.2f} m^3, sigma_t = {sigma_t:.3f}"
+        + (f" (exact cone {exact:.2f} m^3)" if exact else "")
+        + f"; survey: {len(points)} points, scale error {scale_error:+.4f}, rms {metrics['survey_rms_error_m']:.3f} m"
     )
     return metrics

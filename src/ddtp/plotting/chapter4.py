@@ -1,4 +1,4 @@
-"""Figures of Chapter 4 (PNG, matplotlib, headless): the scene, slopes, q_pos, maps and volume."""
+"""Figures of Chapter 4 (PNG, matplotlib, headless): the scene, slopes, q_pos, maps, volume and the survey."""
 
 from __future__ import annotations
 
@@ -105,7 +105,8 @@ def fig_maps(
     title: str,
     path: str | Path,
 ) -> None:
-    """Figs 4.6 / 4.7: uncertainty map (top) and surface reconstruction (bottom) after each snapshot step."""
+    """Figs 4.6 / 4.7 (simulation), 4.9 / 4.10 (warehouse): uncertainty map (top) and surface reconstruction
+    (bottom) after each snapshot step."""
     steps = sorted(snapshots)
     fig, axs = plt.subplots(2, len(steps), figsize=(5.5 * len(steps), 9.0), squeeze=False)
     vmax_sd = max(float(np.percentile(snapshots[s]["sd"], 95)) for s in steps)
@@ -138,4 +139,59 @@ def fig_volume(
         ax.set_ylim(v_true * 0.85, v_true * 1.15)
         ax.legend(fontsize=8)
     fig.suptitle("Fig 4.8: volume estimate and its uncertainty along the flight")
+    save(fig, path)
+
+
+def fig_survey(
+    x_edges: FloatArray,
+    y_edges: FloatArray,
+    survey_heights: FloatArray,
+    truth_heights: FloatArray,
+    y_band: tuple[float, float],
+    title: str,
+    path: str | Path,
+) -> None:
+    """Fig. 4.11: the independent survey's surface (its points' mean height per cell), beside the true
+    terrain on the same cells (which the thesis, in its warehouse, did not have); Fig. 4.12's band dashed."""
+    fig, axs = plt.subplots(1, 2, figsize=(11.0, 4.8), sharey=True)
+    finite = survey_heights[np.isfinite(survey_heights)]
+    lo, hi = float(min(finite.min(), truth_heights.min())), float(max(finite.max(), truth_heights.max()))
+    for ax, h, name in ((axs[0], survey_heights, "independent survey"), (axs[1], truth_heights, "truth")):
+        im = ax.pcolormesh(x_edges, y_edges, h, cmap="terrain", vmin=lo, vmax=hi, shading="flat")
+        for yb in y_band:
+            ax.axhline(yb, color="k", lw=0.8, ls="--")
+        ax.set(title=name, aspect="equal", xlabel="x [m]")
+    axs[0].set_ylabel("y [m]")
+    fig.colorbar(im, ax=axs, label="height [m]")
+    fig.suptitle(title)
+    save(fig, path)
+
+
+def fig_survey_heights(
+    differences: Mapping[str, FloatArray], y_band: tuple[float, float], title: str, path: str | Path
+) -> None:
+    """Fig. 4.12: histograms of the height difference between each planner's surface and the independent
+    survey at the survey's points with y in ``y_band`` (overlapping, translucent: where they agree the
+    colours mix)."""
+    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+    allv = np.concatenate([np.asarray(d) for d in differences.values()])
+    lim = float(np.percentile(np.abs(allv), 99.5)) if allv.size else 1.0
+    bins = np.linspace(-lim, lim, 81)
+    for name, d in differences.items():
+        c, _ = PLANNER_STYLE.get(name, ("k", ":"))
+        d = np.asarray(d)
+        ax.hist(
+            d,
+            bins=bins,
+            color=c,
+            alpha=0.45,
+            label=f"{name.replace('_', ' ')}: median {np.median(d):+.3f} m, rms {np.sqrt(np.mean(d**2)):.3f} m",
+        )
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set(
+        xlabel="height of the LiDAR surface − survey [m]",
+        ylabel="survey points",
+        title=f"{title} ({y_band[0]:g} ≤ y ≤ {y_band[1]:g} m)",
+    )
+    ax.legend(fontsize=8)
     save(fig, path)
