@@ -162,11 +162,28 @@ def cell_means(terrain: Terrain, grid: HeightGrid, sub: int = 5) -> FloatArray:
 
 def check_against_truth(result: MissionResult, terrain: Terrain, grid: HeightGrid, prior_sigma_m: float) -> None:
     """``result.checks``: the rms error of the final map against the true cell means, and the share of
-    cells seen (variance below 1 % of the prior's)."""
+    cells seen (variance below 1 % of the prior's).  For the calibrated estimate, its error split into the
+    cells with returns and the unseen ones the GP predicts (``cal_seen_error_m3``, ``cal_unseen_error_m3``,
+    each A sum(mean - true cell mean)) beside their sigmas: which part of sigma^V the truth bears out."""
+    truth = cell_means(terrain, grid)
     if result.final_mean_m is not None:
-        err = result.final_mean_m.ravel() - cell_means(terrain, grid)
+        err = result.final_mean_m.ravel() - truth
         result.checks["cell_rms_error_m"] = float(np.sqrt(np.mean(err**2)))
     result.checks["cells_seen"] = float(np.mean(grid.var < 0.01 * prior_sigma_m**2))
+    cal = result.calibrated
+    if cal is not None:
+        area = grid.area_m2
+        e = cal.mean_m - truth
+        unseen = np.ones(len(e), bool)
+        unseen[cal.seen] = False
+        seen_sd = float(np.sqrt(max(cal.volume_sd_m3**2 - cal.unseen_sd_m3**2, 0.0)))
+        result.checks |= {
+            "cal_seen_error_m3": float(area * e[~unseen].sum()),
+            "cal_unseen_error_m3": float(area * e[unseen].sum()),
+            "cal_seen_sigma_m3": seen_sd,  # the cells' own errors and the pose's share
+            "cal_unseen_sigma_m3": cal.unseen_sd_m3,
+            "cal_unseen_cells": int(unseen.sum()),
+        }
 
 
 def score(result: MissionResult, true_volume_m3: float) -> dict[str, float | int | bool]:

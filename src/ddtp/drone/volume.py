@@ -155,6 +155,8 @@ class VolumeEstimate:
     nugget_m: float  # tau
     cells_observed: int
     mean_m: FloatArray  # the posterior mean per cell
+    seen: NDArray[np.intp]  # the cells with returns (the others: the GP's prediction)
+    unseen_sd_m3: float  # A sqrt(Var(sum_U f)): sigma_GP^V's share from the unseen cells
 
 
 def fit_hyperparameters(
@@ -265,6 +267,8 @@ def calibrated_volume(
         nugget_m=tau,
         cells_observed=int(len(seen)),
         mean_m=mean,
+        seen=seen,
+        unseen_sd_m3=float(area * np.sqrt(unseen_var)),
     )
 
 
