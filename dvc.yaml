@@ -172,7 +172,7 @@ stages:
       - conf/ilc/default.yaml: [settings]
       - conf/ilc/links.yaml: [settings]
       - conf/plant/stage_twin.yaml: *twin
-      - conf/drone/default.yaml: [map, scenes]
+      - conf/drone/default.yaml:     # the scenes whose flights it tabulates and the map it times
       - conf/profile/${profile}.yaml: [drone, optim, benchmarks]
     outs: [{"${paths.reports_dir}/benchmarks.md": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/benchmarks.json": {cache: false}}]
