@@ -88,3 +88,35 @@ def test_calibrated_volume_of_a_plane_with_an_unseen_strip(errors, monkeypatch):
     small = volume.calibrated_volume(*args)
     assert small.volume_m3 == pytest.approx(est.volume_m3, rel=1e-12)
     assert small.volume_sd_m3 == pytest.approx(est.volume_sd_m3, rel=1e-9)
+
+
+def test_a_ray_sets_the_ceiling_of_the_cells_it_passes_over_but_not_of_its_own():
+    x = np.arange(0.25, 10.0, 0.5)  # cells 0.5 m wide
+    bins = ReturnBins(x, x)
+    origin, hit = np.array([[0.25, 5.25, 10.0]]), np.array([[9.75, 5.25, 0.5]])
+    bins.add(hit, np.full(1, 1e-4), np.zeros(1, np.intp), np.zeros((1, 3)), origin)
+    ceiling = bins.ceiling.reshape(len(x), len(x))
+    row = ceiling[10]  # y = 5.25
+    assert np.isinf(row[-1]) and np.isinf(ceiling[0]).all()  # the hit's own cell, and the rows it never crossed
+    # over the cell centred at x = 5.25 the ray is at 10 - 9.5 (5.0 / 9.5) = 5.0 m, within a half-cell sample
+    assert row[10] == pytest.approx(10.0 - 9.5 * (5.0 / 9.5), abs=9.5 * 0.5 / 9.5)
+    assert np.all(np.diff(row[np.isfinite(row)]) < 0)  # the ray descends towards its hit
+
+
+def test_a_shadow_pulls_a_cell_above_its_ceiling_down_and_leaves_one_far_below_alone():
+    from ddtp.drone.volume import _shadow_bounds
+
+    mean = np.array([0.0, 1.0, 1.0, 1.0])
+    unseen = np.array([1, 2, 3])
+    post_var = np.full(3, 0.04)  # s = 0.2 m
+    ceiling = np.array([0.5, 3.0, np.inf])  # 2.5 s below the mean, 10 s above it, no ray
+    d = _shadow_bounds(mean, unseen, post_var, ceiling, 0.01**2)
+    assert mean[1] < 0.5 and d[0] < 0.5  # pulled under its ceiling, and far surer of it
+    assert mean[2] == pytest.approx(1.0, abs=1e-9) and d[1] == pytest.approx(1.0, abs=1e-6)
+    assert mean[3] == 1.0 and d[2] == 1.0 and mean[0] == 0.0
+    # the moments against a Monte Carlo of the truncated normal (sigma_r -> 0: a hard bound)
+    f = np.random.default_rng(0).normal(1.0, 0.2, 2_000_000)
+    f = f[f < 0.9]
+    m2 = np.array([0.0, 1.0])
+    dd = _shadow_bounds(m2, np.array([1]), np.array([0.04]), np.array([0.9]), 1e-12)
+    assert m2[1] == pytest.approx(f.mean(), abs=1e-3) and dd[0] == pytest.approx(f.std() / 0.2, abs=1e-3)

@@ -119,7 +119,7 @@ def fly(
             tb = time.perf_counter()
             grid.update(sc.points_m, sc.height_var_m2)
             if volume is not None:
-                bins.add(sc.points_m, sc.height_var_m2, rows + i[sc.beams], sc.dz_datt)
+                bins.add(sc.points_m, sc.height_var_m2, rows + i[sc.beams], sc.dz_datt, track.chi_est[i[sc.beams], :3])
             t_fuse += time.perf_counter() - tb
             t_scan += tb - ta
         tic["plan"] += t1 - t0

@@ -22,6 +22,14 @@ pose error, which its filter correlates over seconds.  This estimator treats eac
    ``reach`` l_1 + l_2): f_U = m + K_UN alpha, alpha = (K_NN + D)^-1 (y_N - m), and
    Var(sum_U f) = 1'K_UU 1 - w'K_NU 1, w = (K_NN + D)^-1 K_NU 1.
    mu^V = A (sum_seen y_c + sum_U f_c); (sigma_cells^V)^2 = A^2 (sum_seen r_c + Var(sum_U f)).
+2b. **Shadows.**  A cell without returns that a ray passed over (on its way to a return elsewhere) lies
+   below it: its ceiling u_c is the lowest such ray height over it (:meth:`ReturnBins.add`, from the
+   estimated sensor positions).  Each such cell's GP marginal N(mu_c, s_c^2) is multiplied by the soft
+   bound Phi((u_c - f_c) / sigma_r) and replaced by that product's moments (:func:`_shadow_bounds`;
+   sigma_r from :func:`ceiling_variance`); the covariances keep their correlations, scaled by
+   d_c = s_c' / s_c: Var(sum_U f) = d'K_UU d - (K_NU d)'(K_NN + D)^-1 (K_NU d).  An approximation
+   (each bound on its own marginal, one pass), exact for a single cell.  Cells no ray passed over (the
+   domain's edges beyond the swaths) keep the GP's prediction.
 3. **The pose's share.**  A return's height moves with the estimation error x_s of the pose of its
    control step s as dz_k = dp_z + (dz/d(psi, theta, phi)) da (4.9); mu^V moves with it as
    a_k = A (1 + w_c + (|U| - 1'w) / |seen|) / n_c (its cell's own term, the unseen cells' through
@@ -67,6 +75,7 @@ class VolumeSettings:
         2.0, gt=0.0
     )  # unseen cells are conditioned on the seen ones within reach l_1 (+ l_2, thinned)
     max_conditioning: int = bounded(1200, ge=10)  # at most this many of them (the wide ones thinned evenly)
+    shadows: bool = True  # bound the unseen cells under the rays that passed over them (step 2b)
 
 
 class ReturnBins:
@@ -85,6 +94,7 @@ class ReturnBins:
         self._var: list[FloatArray] = []
         self._steps: list[NDArray[np.intp]] = []
         self._dz_datt: list[FloatArray] = []
+        self.ceiling = np.full(len(self.sums), np.inf)  # the lowest ray above each cell (its shadow's bound)
 
     @property
     def count(self) -> FloatArray:
@@ -97,9 +107,28 @@ class ReturnBins:
         return i, j
 
     def add(
-        self, points_m: FloatArray, height_var_m2: FloatArray, steps: NDArray[np.intp], dz_datt: FloatArray
+        self,
+        points_m: FloatArray,
+        height_var_m2: FloatArray,
+        steps: NDArray[np.intp],
+        dz_datt: FloatArray,
+        origins_m: FloatArray | None = None,
     ) -> None:
+        """Bin returns; with ``origins_m`` (the estimated sensor position of each, (n, 3)) also lower each
+        cell's ceiling to the lowest height at which a ray passed over it on its way to a return elsewhere."""
         p = np.asarray(points_m, dtype=float)
+        if origins_m is not None and len(p):
+            _carve(
+                np.ascontiguousarray(origins_m, dtype=float),
+                np.ascontiguousarray(p),
+                float(self.x_m[0]),
+                float(self.y_m[0]),
+                self.dx,
+                self.dy,
+                len(self.x_m),
+                len(self.y_m),
+                self.ceiling,
+            )
         i, j = self.cell_of(p)
         c = i * len(self.x_m) + j
         u, v, z = p[:, 0] - self.x_m[j], p[:, 1] - self.y_m[i], p[:, 2]
@@ -140,6 +169,29 @@ class ReturnBins:
         if not self._points:
             return np.zeros((0, 3)), np.zeros(0), np.zeros(0, np.intp), np.zeros((0, 3))
         return tuple(np.concatenate(v) for v in (self._points, self._var, self._steps, self._dz_datt))  # type: ignore[return-value]
+
+
+@numba.njit(cache=True, nogil=True)
+def _carve(origins, points, x0, y0, dx, dy, nx, ny, ceiling):  # pragma: no cover - compiled
+    """ceiling[c] = min(ceiling[c], z of each ray o -> p sampled every half cell over cell c), the ray's
+    own end cell left out (its return bins there)."""
+    h = 0.5 * min(dx, dy)
+    for k in range(len(points)):
+        ox, oy, oz = origins[k, 0], origins[k, 1], origins[k, 2]
+        ex, ey, ez = points[k, 0] - ox, points[k, 1] - oy, points[k, 2] - oz
+        n = int(np.sqrt(ex * ex + ey * ey) / h)
+        je = int(np.floor((points[k, 0] - x0) / dx + 0.5))
+        ie = int(np.floor((points[k, 1] - y0) / dy + 0.5))
+        for s in range(n):
+            t = s / n
+            j = int(np.floor((ox + t * ex - x0) / dx + 0.5))
+            i = int(np.floor((oy + t * ey - y0) / dy + 0.5))
+            if i < 0 or j < 0 or i >= ny or j >= nx or (i == ie and j == je):
+                continue
+            z = oz + t * ez
+            c = i * nx + j
+            if z < ceiling[c]:
+                ceiling[c] = z
 
 
 @dataclass
@@ -214,6 +266,7 @@ def calibrated_volume(
     unseen = np.setdiff1d(np.arange(n), seen)
     w_near = np.zeros(len(seen))  # d (sum of the unseen cells' means) / d y over the seen cells
     unseen_var = 0.0
+    global_share = len(unseen) / len(seen)  # each seen cell's share of m in the unseen cells: (|U| - 1'w) / |X|
     if len(unseen):
         # the unseen cells from the seen ones near them: all within reach l_1 (the detail), and a thinned
         # set within l_1 reach + l_2 (the relief), at most max_conditioning in all
@@ -229,18 +282,38 @@ def calibrated_volume(
             wide = wide[:: int(np.ceil(len(wide) / room))] if room else wide[:0]
         near = np.concatenate([local, wide])
         k_nn = _covariance(pts[seen[near]], pts[seen[near]], parts, nu) + np.diag(r[near] + tau**2)
-        blocks = [unseen[i : i + _BLOCK] for i in range(0, len(unseen), _BLOCK)]  # U's kernels in bounded memory
-        k_nu1 = sum(_covariance(pts[seen[near]], pts[b], parts, nu).sum(axis=1) for b in blocks)
+        starts = range(0, len(unseen), _BLOCK)  # U's kernels in blocks of bounded memory
         chol = scipy.linalg.cho_factor(k_nn, lower=True)
-        w = scipy.linalg.cho_solve(chol, k_nu1)
         alpha = scipy.linalg.cho_solve(chol, y[near] - m)
-        for b in blocks:
-            mean[b] = m + _covariance(pts[b], pts[seen[near]], parts, nu) @ alpha
-        k_uu = sum(float(_covariance(pts[b], pts[c], parts, nu).sum()) for b in blocks for c in blocks)
-        unseen_var = k_uu - float(w @ k_nu1)
+        k0 = sum(sf**2 for sf, _ in parts)
+        post_var = np.empty(len(unseen))
+        k_nu1 = np.zeros(len(near))
+        for a in starts:
+            k_nb = _covariance(pts[seen[near]], pts[unseen[a : a + _BLOCK]], parts, nu)
+            mean[unseen[a : a + _BLOCK]] = m + k_nb.T @ alpha
+            post_var[a : a + _BLOCK] = k0 - np.einsum("nb,nb->b", k_nb, scipy.linalg.cho_solve(chol, k_nb))
+            k_nu1 += k_nb.sum(axis=1)
+        w = scipy.linalg.cho_solve(chol, k_nu1)
+        global_share = (len(unseen) - float(w.sum())) / len(seen)
+        d = np.ones(len(unseen))  # each unseen cell's sd after its shadow's bound over before
+        if settings.shadows:
+            _, ret_var, _, _ = bins.returns()
+            d = _shadow_bounds(
+                mean, unseen, post_var, bins.ceiling[unseen], ceiling_variance(bins, slope_sigma, ret_var)
+            )
+        k_nud = np.zeros(len(near))
+        k_uu = 0.0
+        for a in starts:
+            b, db = unseen[a : a + _BLOCK], d[a : a + _BLOCK]
+            k_nud += _covariance(pts[seen[near]], pts[b], parts, nu) @ db
+            k_uu += sum(
+                float(db @ _covariance(pts[b], pts[unseen[c : c + _BLOCK]], parts, nu) @ d[c : c + _BLOCK])
+                for c in starts
+            )
+        unseen_var = k_uu - float(k_nud @ scipy.linalg.cho_solve(chol, k_nud))
         if unseen_var < 0:
             raise ArithmeticError(
-                f"1' Sigma_UU 1 = {unseen_var:.3g} < 0: the GP's covariance is not positive semidefinite"
+                f"d' Sigma_UU d = {unseen_var:.3g} < 0: the GP's covariance is not positive semidefinite"
             )
         w_near[near] = w
     gp_var = area**2 * (float(np.sum(r)) + unseen_var)
@@ -248,7 +321,7 @@ def calibrated_volume(
     pts_k, _, steps, dz_datt = bins.returns()
     i, j = bins.cell_of(pts_k)
     weight = np.zeros(n)
-    weight[seen] = area * (1.0 + w_near + (len(unseen) - w_near.sum()) / len(seen)) / bins.count[seen]
+    weight[seen] = area * (1.0 + w_near + global_share) / bins.count[seen]
     a_k = weight[i * len(bins.x_m) + j]
     beta = np.zeros((len(track.t_s), 9))
     np.add.at(beta[:, 2], steps, a_k)
@@ -273,6 +346,38 @@ def calibrated_volume(
 
 
 _BLOCK = 2000  # a dense kernel block is at most 2000 x 2000 doubles (32 MB)
+
+
+def ceiling_variance(bins: ReturnBins, slope_sigma: float, return_var: FloatArray) -> float:
+    """The softness sigma_r^2 of a shadow's bound on a cell's mean height: the ray passes over one spot of
+    the cell, whose mean differs from the terrain there by the slope times the offset (sigma_t^2 (dx^2 +
+    dy^2) / 12 for an offset uniform over the cell), and the ray's own height errs as a return's does
+    (the median Sigma_(z) (4.10))."""
+    spot = slope_sigma**2 * (bins.dx**2 + bins.dy**2) / 12.0
+    return float(spot + (np.median(return_var) if len(return_var) else 0.0))
+
+
+def _shadow_bounds(
+    mean: FloatArray, unseen: NDArray[np.intp], post_var: FloatArray, ceiling: FloatArray, ceiling_var: float
+) -> FloatArray:
+    """The module docstring's step 2b, in place on ``mean``: each unseen cell under a ray (finite ceiling u)
+    gets the moments of its GP marginal N(mu, s^2) times the soft bound Phi((u - f) / sigma_r):
+    z = (u - mu) / sqrt(v), v = s^2 + sigma_r^2, lambda = phi(z) / Phi(z),
+    mu' = mu - s^2 lambda / sqrt(v), s'^2 = s^2 - s^4 lambda (lambda + z) / v.  Returns s' / s per cell."""
+    from scipy.special import log_ndtr
+    from scipy.stats import norm
+
+    d = np.ones(len(unseen))
+    under = np.isfinite(ceiling)
+    if not under.any():
+        return d
+    s2 = np.maximum(post_var[under], 1e-12)
+    v = s2 + ceiling_var
+    z = (ceiling[under] - mean[unseen[under]]) / np.sqrt(v)
+    lam = np.exp(norm.logpdf(z) - log_ndtr(z))
+    mean[unseen[under]] -= s2 * lam / np.sqrt(v)
+    d[under] = np.sqrt(np.clip(1.0 - s2 * lam * (lam + z) / v, 0.0, 1.0))
+    return d
 
 
 def _covariance(a: FloatArray, b: FloatArray, parts: list[tuple[float, float]], nu: float) -> FloatArray:
