@@ -426,6 +426,22 @@ stages:
       - ${paths.figures_dir}/fig_4_12_survey_heights_sand.png: {cache: false}
     metrics: [{"${paths.metrics_dir}/drone_report.json": {cache: false}}]
 
+  # sigma^V over random halls in the sand scene's hall (a scene's seeds share one terrain): both estimators' z
+  drone_calibration:
+    cmd: python stages/drone_calibration.py profile=${profile} drone/scene=sand
+    deps: [stages/drone_calibration.py, src/ddtp/pipeline/drone_calibration.py, src/ddtp/pipeline/drone_flight.py,
+      src/ddtp/pipeline/drone_common.py, src/ddtp/drone, src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py,
+      src/ddtp/reports.py, "${paths.drone_dir}/sand/free_space.npz"]
+    params:
+      - conf/drone/default.yaml:
+      - conf/drone/scene/sand.yaml:
+      - conf/profile/${profile}.yaml: [drone]
+    outs:
+      - ${paths.tables_dir}/volume_calibration.md: {cache: false}
+      - ${paths.tables_dir}/volume_calibration.csv: {cache: false}
+    plots: [{"${paths.figures_dir}/fig_volume_calibration.png": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/drone_calibration.json": {cache: false}}]
+
   # the networks in MLflow's model registry (PyTorch flavour, alias gen<g>), the linear model with its poles
   register_models:
     cmd: python stages/register_models.py profile=${profile}

@@ -142,6 +142,10 @@ CASES = [
     ("scene name that is a path", stage("drone_terrain", "drone.scene=../x"), "drone.scene"),
     ("survey spacing negative", stage("drone_terrain", "drone.survey.spacing_m=-0.2"), "drone.survey.spacing_m"),
     ("survey band reversed", stage("drone_terrain", "drone.survey.compare_y_m=[30,10]"), "drone.survey.compare_y_m"),
+    ("calibration without halls", stage("drone_calibration", "drone/scene=sand", "drone.calibration.halls=0"), "drone.calibration.halls"),
+    ("calibration planner unknown", stage("drone_calibration", "drone/scene=sand", "drone.calibration.planners=[zigzag]"), "drone.calibration.planners"),
+    ("random piles count reversed", stage("drone_calibration", "drone/scene=sand", "drone.calibration.piles.count=[5,2]"), "drone.calibration.piles.count"),
+    ("random piles margin fills the hall", stage("drone_calibration", "drone/scene=sand", "drone.calibration.piles.margin_m=20"), "drone.calibration.piles"),
     ("survey spacing wider than the hall", stage("drone_terrain", "drone.survey.spacing_m=500"), "drone.survey.spacing_m"),
 ]  # fmt: skip
 

@@ -60,6 +60,7 @@ STAGES = {
     "drone_localisation@sand",
     *(f"drone_flight@{s}-{p}" for s in ("dem", "sand") for p in ("square_wave", "greedy", "receding_horizon")),
     "drone_report",
+    "drone_calibration",
     "register_models",
     "report",
 }
@@ -271,6 +272,7 @@ def test_every_stage_logged_an_mlflow_run(project):
         "drone_localisation",
         "drone_flight",
         "drone_report",
+        "drone_calibration",
         "register_models",
         "report",
     }
@@ -550,6 +552,19 @@ def test_chapter_4_reports(project):
     # the two scenes are different piles: the sand's volume is not the DEM's
     vols = [json.loads((root / f"reports/metrics/drone_terrain_{s}.json").read_text())["volume_m3"] for s in scenes]
     assert abs(vols[0] - vols[1]) > 10.0
+    # sigma^V over random halls: one flight per hall and planner, the table's counts from them
+    cal = json.loads((root / "reports/metrics/drone_calibration.json").read_text())
+    assert cal["halls"] == 2 and len(cal["flights"]) == 2 * 3
+    assert len({f["true_volume_m3"] for f in cal["flights"]}) == 2  # two different halls, flown by each planner
+    ctable = (root / "reports/tables/volume_calibration.md").read_text()
+    for f_planner in ("square_wave", "greedy", "receding_horizon"):
+        fs = [f for f in cal["flights"] if f["planner"] == f_planner]
+        inside = sum(abs(f["cal_volume_m3"] - f["true_volume_m3"]) <= 2 * f["cal_sigma_v_m3"] for f in fs)
+        row = next(
+            r for r in cal["rows"] if r["planner"] == f_planner.replace("_", " ") and r["estimator"] == "calibrated"
+        )
+        assert row["coverage_2sigma"] == f"{inside}/2" and f"| {row['planner']} | calibrated | 2 |" in ctable
+    assert "Calibrated as asked" in ctable
     for f in (
         "fig_4_1_scene",
         "fig_4_4_slopes_dem",
@@ -562,6 +577,7 @@ def test_chapter_4_reports(project):
         "fig_4_10_maps_sand_greedy",
         "fig_4_11_survey_sand",
         "fig_4_12_survey_heights_sand",
+        "fig_volume_calibration",
     ):
         assert (root / f"reports/figures/{f}.png").stat().st_size > 10_000, f
     assert "measurements per s" in (root / "reports/benchmarks.md").read_text()

@@ -36,3 +36,7 @@ planners:
   predictor: {positions: 8, beams: 48}
 planner: square_wave       # the drone_flight stage's planner (dvc.yaml runs each)
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]   # each planner flies once per seed; both estimators see the same flights
+calibration:               # drone_calibration: sigma^V over random halls (a scene's seeds share one terrain)
+  halls: 12                # random layouts in the sand scene's hall (piles: ddtp.drone.terrain.RandomPiles)
+  seed: 0
+  planners: [square_wave, greedy, receding_horizon]

@@ -41,3 +41,4 @@ drone:                      # a few long steps, a coarse map, two seeds
     greedy: {headings: 8}
     receding_horizon: {headings: 8, horizon: 2, beam: 2}
   seeds: [0, 1]
+  calibration: {halls: 2}

@@ -16,6 +16,7 @@ tables:
   - 3:tables/table_3_1.md
   - 3:tables/ilc_campaigns.md
   - 4:tables/volume.md
+  - 4:tables/volume_calibration.md
 
 claims:
   # ---------------------------------------------------------------------------------- Chapter 2 --

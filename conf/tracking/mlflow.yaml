@@ -9,7 +9,7 @@ experiments:                   # one experiment per chapter: name -> its stages 
     retrain_inputs, ch2_results, table_2_2, ch2_figures, ch2_tradeoff, horizon_study, bench_stage2,
     optimise_contour]
   ddtp-chapter-3: [ilc_models, ilc_inits, ilc_campaign, ilc_figures]
-  ddtp-chapter-4: [drone_terrain, drone_localisation, drone_flight, drone_report]
+  ddtp-chapter-4: [drone_terrain, drone_localisation, drone_flight, drone_report, drone_calibration]
 datasets: true                 # a stage's data inputs (its deps in dvc.yaml) logged as MLflow datasets
 db_file: mlflow.db
 artifact_dir: mlartifacts

@@ -470,3 +470,24 @@ def test_sand_piles_are_cones_and_ridges_at_the_angle_of_repose():
         sand_piles([Pile((1.0, 1.0), (1.0, 1.0), 1.0)], (0.0, 5.0, 0.0, 5.0), 0.1, 90.0)
     with pytest.raises(ArgumentError, match="cap"):
         sand_piles([Pile((1.0, 1.0), (1.0, 1.0), 1.0, cap_m=2.0)], (0.0, 5.0, 0.0, 5.0), 0.1, 30.0)
+
+
+def test_random_piles_keep_their_ranges_and_differ_from_hall_to_hall():
+    from ddtp.drone.terrain import RandomPiles, SandHall, random_piles
+
+    s = RandomPiles(count=(2, 4), height_m=(1.0, 3.0), ridge_fraction=0.5, cap_fraction=0.5, margin_m=3.0)
+    rng = np.random.default_rng(0)
+    layouts = [random_piles(s, (0.0, 30.0, 0.0, 32.0), rng) for _ in range(40)]
+    piles = [p for ps in layouts for p in ps]
+    assert all(2 <= len(ps) <= 4 for ps in layouts) and {len(ps) for ps in layouts} == {2, 3, 4}
+    assert all(1.0 <= p.height_m <= 3.0 for p in piles)
+    ends = np.array([p.start + p.end for p in piles])
+    assert ends[:, [0, 2]].min() >= 3.0 and ends[:, [0, 2]].max() <= 27.0 and ends[:, [1, 3]].max() <= 29.0
+    ridges = [p for p in piles if p.start != p.end]
+    capped = [p for p in piles if p.cap_m is not None]
+    assert 0.3 < len(ridges) / len(piles) < 0.7 and 0.3 < len(capped) / len(piles) < 0.7
+    assert all(0.6 * p.height_m <= p.cap_m <= 0.95 * p.height_m for p in capped)
+    vols = {round(SandHall(spacing_m=0.25, piles=ps, roughness_m=0.0).terrain().volume_m3(), 3) for ps in layouts[:5]}
+    assert len(vols) == 5  # five halls, five volumes
+    again = random_piles(s, (0.0, 30.0, 0.0, 32.0), np.random.default_rng(0))
+    assert again == layouts[0]  # the generator fixes the layout

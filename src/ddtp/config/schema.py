@@ -26,7 +26,7 @@ from ddtp.drone.fusion import MapSettings
 from ddtp.drone.lidar import Lidar
 from ddtp.drone.localisation import Camera, FlightBox
 from ddtp.drone.survey import SurveySettings
-from ddtp.drone.terrain import SandHall
+from ddtp.drone.terrain import RandomPiles, SandHall
 from ddtp.drone.volume import VolumeSettings
 from ddtp.ilc.settings import ILCSettings
 from ddtp.optim.settings import Stage1Settings, Stage2Settings
@@ -461,6 +461,16 @@ class DronePlannersConfig:
 
 
 @dataclass
+class DroneCalibrationConfig:
+    """The drone_calibration stage: sigma^V's calibration over random halls (ddtp.pipeline.drone_calibration)."""
+
+    halls: int = _f(ge=1)
+    seed: int = _f()
+    planners: list[str] = _f(choices=("square_wave", "greedy", "receding_horizon"))
+    piles: RandomPiles = field(default_factory=RandomPiles)
+
+
+@dataclass
 class DroneConfig:
     scene: str = _f(name=True)  # conf/drone/scene/<scene>.yaml; its files go to <drone_dir>/<scene>/
     scenes: list[str] = _f(name=True)  # the scenes drone_report tabulates (dvc.yaml runs each)
@@ -473,6 +483,7 @@ class DroneConfig:
     map: MapSettings = field(default_factory=MapSettings)
     volume: VolumeSettings = field(default_factory=VolumeSettings)  # the calibrated estimator (ddtp.drone.volume)
     survey: SurveySettings = field(default_factory=SurveySettings)  # the independent survey (ddtp.drone.survey)
+    calibration: DroneCalibrationConfig = field(default_factory=DroneCalibrationConfig)
     budget: DroneBudgetConfig = field(default_factory=DroneBudgetConfig)
     start_xy: list[float] = _f()
     planners: DronePlannersConfig = field(default_factory=DronePlannersConfig)

@@ -266,3 +266,41 @@ def sand_piles(
         toe = np.clip(h / (5 * roughness_m), 0.0, 1.0)  # faded in over the piles' lowest 5 roughness heights
         h = np.clip(h + toe * roughness_m * noise / noise.std(), 0.0, None)
     return Terrain(h, xs[1] - xs[0], ys[1] - ys[0], x0, y0)
+
+
+@dataclass
+class RandomPiles:
+    """Random warehouse layouts (:func:`random_piles`): the terrains a calibration study flies over, none of
+    them a scene of the repo; the schema of ``drone.calibration.piles``."""
+
+    count: tuple[int, int] = bounded((2, 5), increasing=True)  # piles per hall, uniform in this range
+    height_m: tuple[float, float] = bounded((1.5, 4.5), increasing=True)  # crest heights
+    ridge_fraction: float = bounded(0.5, ge=0.0, le=1.0)  # the share of ridges (the rest: cones)
+    ridge_length_m: tuple[float, float] = bounded((3.0, 14.0), increasing=True)
+    cap_fraction: float = bounded(0.3, ge=0.0, le=1.0)  # the share a loader has taken from (capped)
+    margin_m: float = bounded(3.0, ge=0.0)  # crest lines this far inside the hall's walls
+
+
+def random_piles(
+    settings: RandomPiles, extent_m: tuple[float, float, float, float], rng: np.random.Generator
+) -> list[Pile]:
+    """One random layout: ``count`` piles, each a cone or a ridge of random crest line (uniform position
+    and heading inside the hall less ``margin_m``), crest height and, for a share, a cap at 60-95 % of it.
+    Piles may overlap (:func:`sand_piles` merges them) and their flanks may reach the walls."""
+    s = settings
+    x0, x1, y0, y1 = extent_m
+    lo = np.array([x0 + s.margin_m, y0 + s.margin_m])
+    hi = np.array([x1 - s.margin_m, y1 - s.margin_m])
+    if np.any(hi <= lo):
+        raise ArgumentError("margin_m", f"{s.margin_m} m from each wall leaves no room in {list(extent_m)}")
+    piles = []
+    for _ in range(int(rng.integers(s.count[0], s.count[1] + 1))):
+        a = rng.uniform(lo, hi)
+        b = a.copy()
+        if rng.random() < s.ridge_fraction:
+            heading = rng.uniform(0.0, np.pi)
+            b = np.clip(a + rng.uniform(*s.ridge_length_m) * np.array([np.cos(heading), np.sin(heading)]), lo, hi)
+        h = float(rng.uniform(*s.height_m))
+        cap = float(rng.uniform(0.6, 0.95) * h) if rng.random() < s.cap_fraction else None
+        piles.append(Pile(start=a.tolist(), end=b.tolist(), height_m=h, cap_m=cap))
+    return piles

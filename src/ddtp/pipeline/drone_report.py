@@ -347,6 +347,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "The receding-horizon planner is beyond the thesis (its future work); it has no thesis value, nor has",
         "any scene but the first (the thesis's simulation: its warehouse had no ground truth).",
         "",
+        "A scene's seeds share its terrain, so the unseen cells' error is one draw per scene (cal_unseen_error_m3);",
+        "σ^V over many terrains: `volume_calibration.md` (the `drone_calibration` stage).",
+        "",
         *calibration_note(num, th_sig, th_err, span),
         "",
     ]

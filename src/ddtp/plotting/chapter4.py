@@ -195,3 +195,22 @@ def fig_survey_heights(
     )
     ax.legend(fontsize=8)
     save(fig, path)
+
+
+def fig_volume_calibration(z: Mapping[str, Mapping[str, FloatArray]], path: str | Path) -> None:
+    """z = (mu^V - V) / sigma^V of every flight over the random halls, one panel per estimator, one row of
+    points per planner, on a symmetric-log axis (the thesis estimator's z reach the hundreds); the band
+    |z| <= 2 shaded, where 95 % of the flights fall if sigma^V is right."""
+    fig, axs = plt.subplots(1, len(z), figsize=(6.0 * len(z), 3.6), squeeze=False, sharey=True)
+    for ax, (est, per) in zip(axs[0], z.items()):
+        ax.axvspan(-2, 2, color="0.9", zorder=0)
+        for k, (name, v) in enumerate(per.items()):
+            c, _ = PLANNER_STYLE.get(name, ("k", ":"))
+            jitter = np.linspace(-0.15, 0.15, len(v)) if len(v) > 1 else np.zeros(len(v))
+            ax.scatter(v, k + jitter, color=c, s=18, label=name.replace("_", " "))
+        ax.set_xscale("symlog", linthresh=2.0)
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.set(title=f"{est} estimator", xlabel="z = (μ^V − V) / σ^V")
+        ax.set_yticks(range(len(per)), [n.replace("_", " ") for n in per])
+    fig.suptitle("σ^V over random halls: each flight's error in its own σ^V")
+    save(fig, path)
