@@ -29,3 +29,20 @@ def test_a_scene_picks_its_terrain_and_names_its_files():
     assert sand.heights_m.max() > 2.0 > dem.heights_m.max()  # the piles are metres high, the DEM at 1e-3 under one
     assert scene_dir("data/processed/drone", "sand") == "data/processed/drone/sand"
     assert metrics_name("drone_flight", "sand", "greedy") == "drone_flight_sand_greedy.json"
+
+
+def test_the_planner_verdict_names_a_planner_only_where_it_beats_both_by_more_than_the_scatter():
+    from ddtp.pipeline.drone_common import planner_verdict
+
+    def flights(err, sig, n=10):
+        rng = np.random.default_rng(int(100 * err))
+        return [
+            {"cal_rel_error_pct": err + 0.01 * rng.normal(), "cal_sigma_over_mu_pct": sig + 0.01 * rng.normal()}
+            for _ in range(n)
+        ]
+
+    base = {"square_wave": flights(0.5, 0.8), "greedy": flights(0.4, 0.6)}
+    good = planner_verdict({**base, "receding_horizon": flights(0.2, 0.3)})
+    assert "beaten by receding horizon" in good and good.count("— lower") == 2
+    half = planner_verdict({**base, "receding_horizon": flights(0.45, 0.3)})  # lower sigma, error between them
+    assert "beaten by no planner" in half and "mean |error| 0.45 %" in half and half.count("— lower") == 1

@@ -153,7 +153,8 @@ claims:
     unit: "%"
     why: &sigma >-
       σ^V of (4.14c) is overconfident here (error / σ^V in the volume table): (4.15) fuses the returns
-      near a spot as independent measurements, though they share its terrain; a calibrated σ^V is an open issue.
+      near a spot as independent measurements, though they share its terrain.  The calibrated estimator
+      (ddtp.drone.volume) gives the wider σ^V that its errors bear out over random halls (volume_calibration.md).
   - chapter: 4
     text: "σ^V / μ^V, greedy planner (Sec. 4.6)"
     thesis: chapter_4_headlines.greedy.sigma_over_mu_pct

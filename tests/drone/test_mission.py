@@ -49,3 +49,22 @@ def test_score_and_summary_against_the_true_volume():
     s = summarise([a, b])
     assert s["rel_error_pct_mean"] == pytest.approx(0.0) and s["abs_rel_error_pct_max"] == pytest.approx(1.0)
     assert s["coverage_2sigma"] == 0.5 and s["coverage_2sigma_full"] == 1.0
+
+
+def test_compare_gives_the_standard_error_of_the_difference_paired_or_not():
+    from ddtp.drone.mission import compare
+    from ddtp.errors import ArgumentError
+
+    rng = np.random.default_rng(0)
+    terrain = rng.normal(0.0, 1.0, 400)  # what each terrain adds to both planners' score
+    a = [{"e": t + 0.1 + rng.normal(0.0, 0.05)} for t in terrain]
+    b = [{"e": t + rng.normal(0.0, 0.05)} for t in terrain]
+    ma, mb, se = compare(a, b, "e")
+    _, _, se_p = compare(a, b, "e", paired=True)
+    assert ma - mb == pytest.approx(0.1, abs=0.02)
+    assert se == pytest.approx(np.sqrt(2 / 400), rel=0.15)  # the terrains' scatter, in quadrature
+    assert se_p == pytest.approx(np.sqrt(2 * 0.05**2 / 400), rel=0.15)  # only the flights' own noise
+    assert ma - mb > 3 * se_p and ma - mb < 3 * se  # the paired test sees the 0.1, the unpaired does not
+    with pytest.raises(ArgumentError, match="paired"):
+        compare(a, b[:-1], "e", paired=True)
+    assert compare(a[:1], b, "e")[2] == float("inf")

@@ -26,6 +26,7 @@ def test_points_are_dense_noisy_by_their_sigma_and_repeatable():
     assert np.std(pts[:, 2]) == pytest.approx(0.04, rel=0.05)
     np.testing.assert_array_equal(survey(t, s)[0], pts)  # the seed fixes the draw
     assert not np.array_equal(survey(t, SurveySettings(spacing_m=0.25, height_sigma_m=0.04, seed=4))[0], pts)
+    assert not np.array_equal(survey(t, s, stream=1)[0], pts)  # another scene's survey: another draw
 
 
 def test_the_scale_error_scales_the_whole_cloud_about_the_floor_centre():

@@ -246,3 +246,20 @@ def summarise(scores: list[dict]) -> dict[str, float]:
         }
     out["coverage_2sigma_full"] = float(np.mean([s["within_2sigma_full"] for s in scores]))
     return out
+
+
+def compare(candidate: list[dict], baseline: list[dict], key: str, paired: bool = False) -> tuple[float, float, float]:
+    """Mean of ``key`` over the candidate's flights, over the baseline's, and the standard error of their
+    difference: the two sets' standard errors of the mean in quadrature, or, ``paired`` (flight i of each
+    over the same terrain), that of the mean of the differences.  Whether a planner beats another by more
+    than the flights' scatter."""
+    a, b = np.array([s[key] for s in candidate], float), np.array([s[key] for s in baseline], float)
+    if min(len(a), len(b)) < 2:
+        return float(a.mean()), float(b.mean()), float("inf")
+    if paired:
+        if len(a) != len(b):
+            raise ArgumentError("baseline", f"paired flights need as many of each, got {len(a)} and {len(b)}")
+        se = float(np.std(a - b, ddof=1) / np.sqrt(len(a)))
+    else:
+        se = float(np.sqrt(a.var(ddof=1) / len(a) + b.var(ddof=1) / len(b)))
+    return float(a.mean()), float(b.mean()), se

@@ -44,14 +44,15 @@ class SurveySettings:
     compare_y_m: tuple[float, float] = bounded((10.0, 30.0), increasing=True)  # Fig. 4.12: 10 <= y <= 30 m
 
 
-def survey(terrain: Terrain, settings: SurveySettings) -> tuple[FloatArray, float]:
-    """The survey's points (M, 3) over the terrain's domain and the scale error eps_s it drew."""
+def survey(terrain: Terrain, settings: SurveySettings, stream: int = 0) -> tuple[FloatArray, float]:
+    """The survey's points (M, 3) over the terrain's domain and the scale error eps_s it drew; ``stream``
+    (with ``settings.seed``) picks the draw, so that two scenes' surveys are independent."""
     s = settings
     x0, x1, y0, y1 = terrain.extent_m
     nx, ny = int((x1 - x0) // s.spacing_m), int((y1 - y0) // s.spacing_m)
     if nx < 1 or ny < 1:
         raise ArgumentError("spacing_m", f"{s.spacing_m} m leaves no point on a {x1 - x0:g} x {y1 - y0:g} m domain")
-    rng = np.random.default_rng(s.seed)
+    rng = np.random.default_rng([s.seed, stream])
     eps = float(rng.normal(0.0, s.scale_sigma))
     jj, ii = np.meshgrid(np.arange(nx), np.arange(ny))
     u = x0 + (jj.ravel() + rng.random(jj.size)) * (x1 - x0) / nx

@@ -27,7 +27,7 @@ from ddtp.drone.planning import FreeSpace
 from ddtp.drone.terrain import SandHall, random_piles
 from ddtp.io import atomic_path, write_json, write_text
 from ddtp.parallel import call, process_map
-from ddtp.pipeline.drone_common import FREE_FILE, free_from, load_npz, scene_dir
+from ddtp.pipeline.drone_common import FREE_FILE, free_from, load_npz, planner_verdict, scene_dir
 from ddtp.pipeline.drone_flight import one_flight
 from ddtp.plotting.chapter4 import fig_volume_calibration
 from ddtp.reports import fmt, markdown_table, table_metrics
@@ -136,6 +136,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         markdown_table(rows, cols, digits=2),
         "",
         verdict(rows),
+        "",
+        planner_verdict({p: [f for f in flights if f["planner"] == p] for p in cc.planners}, paired=True),  # hall order
         "",
     ]
     write_text(tables / "volume_calibration.md", "\n".join(lines))

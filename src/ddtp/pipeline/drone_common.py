@@ -14,6 +14,7 @@ import numpy as np
 from ddtp.cli import config_group
 from ddtp.config.schema import DroneConfig
 from ddtp.drone import Terrain, cone, from_dem, from_file
+from ddtp.drone.mission import compare
 from ddtp.drone.planning import FreeSpace
 from ddtp.errors import ConfigError
 from ddtp.io import read_npz
@@ -94,3 +95,34 @@ def free_from(arrays: dict[str, np.ndarray], dc: DroneConfig) -> FreeSpace:
 
 def summary(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     return json.loads(str(arrays["summary_json"]))
+
+
+def planner_verdict(flights: dict[str, list[dict[str, Any]]], pre: str = "cal_", paired: bool = False) -> str:
+    """One line: does a planner beyond the thesis's two beat both the square wave and greedy on the
+    estimator ``pre`` (mean |error| and mean sigma^V / mu^V both lower, by more than the standard error of
+    the difference, :func:`ddtp.drone.mission.compare`; ``paired``: flight i of every planner over the same
+    terrain)?  Worded from the numbers, whichever way they fall."""
+    base = [p for p in ("square_wave", "greedy") if p in flights]
+    parts, winners = [], []
+    for cand in (p for p in flights if p not in base):
+        wins = True
+        said = []
+        for key, label in ((f"{pre}abs_rel_error_pct", "mean |error|"), (f"{pre}sigma_over_mu_pct", "σ^V/μ^V")):
+            rows = {
+                p: [{key: abs(q[f"{pre}rel_error_pct"]) if "abs" in key else q[key]} for q in fs]
+                for p, fs in flights.items()
+            }
+            cmp = [compare(rows[cand], rows[b], key, paired) for b in base]
+            beat = all(c < b - se for c, b, se in cmp)
+            wins &= beat
+            said.append(
+                f"{label} {cmp[0][0]:.2f} % against "
+                + ", ".join(f"{b.replace('_', ' ')}'s {m:.2f} % (± {se:.2f})" for b, (_, m, se) in zip(base, cmp))
+                + (" — lower" if beat else " — not lower by more than the standard error")
+            )
+        parts.append(f"{cand.replace('_', ' ')}: " + "; ".join(said))
+        if wins:
+            winners.append(cand.replace("_", " "))
+    verdict = f"beaten by {', '.join(winners)}" if winners else "beaten by no planner here"
+    se = "the standard error of the paired differences" if paired else "the seeds' standard error"
+    return f"**Square wave and greedy {verdict}** (both lower, by more than {se}): " + "; ".join(parts) + "."

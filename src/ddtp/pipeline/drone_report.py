@@ -24,6 +24,7 @@ from ddtp.pipeline.drone_common import (
     flight_file,
     free_from,
     load_npz,
+    planner_verdict,
     scene_dir,
     summary,
     terrain_from,
@@ -203,7 +204,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     dc = cfg.drone
     thesis = load_thesis_results(ctx.inp(cfg.paths.thesis_results))["chapter_4_headlines"]
     figs = ctx.out(cfg.paths.figures_dir)
-    rows, flight_rows, num, sums_all, scene_lines = [], [], {}, {}, []
+    rows, flight_rows, num, sums_all, scene_lines, verdicts = [], [], {}, {}, [], []
     for index, scene in enumerate(dc.scenes):
         sdir = ctx.inp(scene_dir(cfg.paths.drone_dir, scene))
         tz = load_npz(sdir / TERRAIN_FILE, f"drone_terrain@{scene}")
@@ -222,6 +223,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             f"{', '.join(map(str, sq['seeds']))}; its survey: {len(survey_npz['points'])} points, scale error "
             f"{float(survey_npz['scale_error']):+.4f}."
         )
+        verdicts.append(f"- {scene}: " + planner_verdict({p: sums[p]["per_seed"] for p in PLANNERS}))
         snaps0 = _snapshots(flights["square_wave"])
         ny, nx = snaps0[max(snaps0)]["mean"].shape if snaps0 else (1, 1)
         cell_area = (x1 - x0) * (y1 - y0) / (nx * ny)
@@ -349,6 +351,10 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "",
         "A scene's seeds share its terrain, so the unseen cells' error is one draw per scene (cal_unseen_error_m3);",
         "σ^V over many terrains: `volume_calibration.md` (the `drone_calibration` stage).",
+        "",
+        "A planner beyond both of the thesis's, on the calibrated estimate over the seeds:",
+        "",
+        *verdicts,
         "",
         *calibration_note(num, th_sig, th_err, span),
         "",

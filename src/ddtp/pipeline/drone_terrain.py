@@ -12,6 +12,7 @@ thesis's SfM reconstruction.  Writes ``<drone_dir>/<scene>/terrain.npz`` and ``s
 
 from __future__ import annotations
 
+import zlib
 from typing import Any
 
 import numpy as np
@@ -41,7 +42,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     volume = terrain.volume_m3()
     sigma_t = terrain.slope_sigma()
     with config_group("drone.survey"):
-        points, scale_error = survey(terrain, dc.survey)
+        points, scale_error = survey(terrain, dc.survey, zlib.crc32(dc.scene.encode()))  # one draw per scene
     survey_err = points[:, 2] - terrain.height_at(points[:, 0], points[:, 1])
     metrics = {
         "scene": dc.scene,
