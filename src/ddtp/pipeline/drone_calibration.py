@@ -100,8 +100,6 @@ def verdict(rows: list[dict[str, Any]]) -> str:
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     dc, cc = cfg.drone, cfg.drone.calibration
-    fz = load_npz(ctx.inp(scene_dir(cfg.paths.drone_dir, dc.scene)) / FREE_FILE, f"drone_localisation@{dc.scene}")
-    free = free_from(fz, dc)
     rng = np.random.default_rng(cc.seed)
     hall = dc.terrain.sand
     with config_group("drone.calibration.piles"):
@@ -109,6 +107,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             replace(hall, piles=random_piles(cc.piles, tuple(hall.extent_m), rng), seed=cc.seed + k)  # type: ignore[arg-type]
             for k in range(cc.halls)
         ]
+    fz = load_npz(ctx.inp(scene_dir(cfg.paths.drone_dir, dc.scene)) / FREE_FILE, f"drone_localisation@{dc.scene}")
+    free = free_from(fz, dc)
     tasks = [(hall_flight, (dc, p, h, free, fz["features"], k)) for k, h in enumerate(halls) for p in cc.planners]
     flights: list[dict[str, Any]] = process_map(call, tasks, cfg.workers)
     for f, (_, (_, _, h, _, _, k)) in zip(flights, tasks):
