@@ -170,7 +170,8 @@ def _scene_figures(
         )
         diffs[p] = height_differences(gx, gy, snaps[max(snaps)]["mean"], points, band)  # type: ignore[arg-type]
     if gx is not None:
-        truth = np.asarray(terrain_cells(terrain, ex, ey))
+        tx, ty = np.meshgrid(terrain.x_m, terrain.y_m)
+        truth = gridded(np.column_stack([tx.ravel(), ty.ravel(), terrain.heights_m.ravel()]), ex, ey)  # nodes' mean
         fig_survey(
             ex,
             ey,
@@ -187,17 +188,6 @@ def _scene_figures(
             figs / f"fig_4_12_survey_heights_{scene}.png",
         )
     return diffs
-
-
-def terrain_cells(terrain: Any, x_edges: np.ndarray, y_edges: np.ndarray) -> np.ndarray:
-    """The true mean height of each cell between these edges (its nodes' mean, the terrain's own grid)."""
-    h = terrain.heights_m
-    jx = np.clip(((terrain.x_m - x_edges[0]) // (x_edges[1] - x_edges[0])).astype(int), 0, len(x_edges) - 2)
-    iy = np.clip(((terrain.y_m - y_edges[0]) // (y_edges[1] - y_edges[0])).astype(int), 0, len(y_edges) - 2)
-    n, s = np.zeros((len(y_edges) - 1, len(x_edges) - 1)), np.zeros((len(y_edges) - 1, len(x_edges) - 1))
-    np.add.at(s, (iy[:, None], jx[None, :]), h)
-    np.add.at(n, (iy[:, None], jx[None, :]), 1.0)
-    return s / np.maximum(n, 1)
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
