@@ -82,10 +82,11 @@ class Chromium:
         return out
 
 
-def mlflow_answers(base: str) -> bool:
-    """Whether an MLflow server (``mlflow ui`` or ``mlflow server``) at ``base`` answers its health check."""
+def mlflow_answers(base: str, timeout_s: float = 2.0) -> bool:
+    """Whether an MLflow server (``mlflow ui`` or ``mlflow server``) at ``base`` answers its health check
+    within ``timeout_s``."""
     try:
-        return urllib.request.urlopen(f"{base}/health", timeout=2).status == 200
+        return urllib.request.urlopen(f"{base}/health", timeout=timeout_s).status == 200
     except OSError:
         return False
 

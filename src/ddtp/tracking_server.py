@@ -270,7 +270,9 @@ class TrackingServer:
                 raise RuntimeError(f"PostgreSQL did not stop: {res.stderr.strip()}")
 
     def running(self) -> bool:
-        return self._mlflow_pid() is not None and self._healthy() and self._pg_running()
+        """Whether both processes are up and the server answers; on two busy cores a worker may take more
+        than the start loop's 2 s to answer, so the status check waits up to 15 s."""
+        return self._mlflow_pid() is not None and mlflow_answers(self.uri, timeout_s=15.0) and self._pg_running()
 
     def __enter__(self) -> TrackingServer:
         self.start()
