@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import sys
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
@@ -58,24 +59,32 @@ def set_threads(threads: int) -> None:
     _threads = threads
     if threads <= 0:
         return
+    os.environ.update({name: str(threads) for name in BLAS_VARIABLES})
+    _limit_loaded(threads)
+
+
+def _limit_loaded(threads: int, numba_threads: int = 0) -> None:
+    """Resize the pools of the libraries already imported.  One imported later sizes its pool from the
+    environment (torch its intra-op pool from ``MKL_NUM_THREADS``, numba from ``NUMBA_NUM_THREADS``), so
+    a stage that never needs torch does not import it (1.5 s of every stage's start); torch caps that
+    default at the cores, so a count above them is set now, on torch imported for it."""
+    import numpy  # noqa: F401 - loads numpy's BLAS (every stage's), so that the limit reaches it
     from threadpoolctl import threadpool_limits
 
-    os.environ.update({name: str(threads) for name in BLAS_VARIABLES})
     threadpool_limits(threads, user_api="blas")
-    import torch
+    if "torch" in sys.modules or threads > cores():
+        import torch
 
-    torch.set_num_threads(threads)
+        torch.set_num_threads(threads)
+    if numba_threads > 0 and "numba" in sys.modules:
+        numba = sys.modules["numba"]
+        numba.set_num_threads(min(numba_threads, numba.config.NUMBA_NUM_THREADS))
 
 
 def limit_threads(threads: int, numba_threads: int) -> None:
-    """A worker's thread pools: torch and BLAS on ``threads``, numba on ``numba_threads``."""
-    import numba
-    import torch
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(threads, user_api="blas")
-    torch.set_num_threads(threads)
-    numba.set_num_threads(min(numba_threads, numba.config.NUMBA_NUM_THREADS))
+    """A worker's thread pools: torch and BLAS on ``threads``, numba on ``numba_threads`` (the
+    environment :func:`process_map` starts it with says the same to the libraries it imports later)."""
+    _limit_loaded(threads, numba_threads)
 
 
 def process_map(fn: Callable[[T], R], items: Iterable[T], workers: int = 0) -> list[R]:
