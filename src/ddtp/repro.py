@@ -1,14 +1,15 @@
 """``dvc repro`` with independent stages side by side: ``python -m ddtp.repro [-j N] [-f] [targets ...]``.
 
 DVC runs one stage at a time; most of this DAG's stages use one core for their imports, figures
-and serial steps, so on a 2-core laptop half the machine waits.  DVC's documented way to run
-stages in parallel is several ``dvc repro`` processes on different stages: each takes read locks
-on its dependencies and write locks on its outputs (``.dvc/tmp/rwlock``) and the repository lock
-only to read the DAG and to write ``dvc.lock``.  This module is the scheduler for that:
+and serial steps, so on a 2-core laptop half the machine waits.  This module is a scheduler that
+runs independent stages side by side and does, around each stage's command, what ``dvc repro``
+does (:func:`dvc_runner`: the outputs removed before, ``dvc commit`` after), in this process: a
+``dvc repro`` process per stage (DVC's documented way to run stages in parallel) spent about 3 s
+of each stage starting and reading the DAG, and waited for the repository lock.
 
 - the DAG is DVC's own (``Repo.index.graph``); the stages to run are the changed ones
   (``dvc status``) and everything downstream of them, or every stage with ``--force``;
-- a stage starts, as ``dvc --wait-for-lock repro --single-item <stage>``, once every stage it
+- a stage starts once every stage it
   depends on has finished; at most ``jobs`` run at once (one per core by default), longest
   remaining path first (the path lengths from the last ``make timing`` of the same profile, else
   one per stage); each runs on its own share of the cores, or on all of them when no stage of a
@@ -327,15 +328,17 @@ def last_timing(profile: str, metrics_file: Path) -> tuple[dict[str, float], set
     return wall, {s for s, c in cpu.items() if wall.get(s) and c / wall[s] > 1.5}
 
 
-def run_pinned(cmd: list[str], cpus: Iterable[int], cwd: Path) -> tuple[int, str, float]:
+def run_pinned(
+    cmd: list[str], cpus: Iterable[int], cwd: Path, env: Mapping[str, str] | None = None
+) -> tuple[int, str, float]:
     """Run ``cmd`` in ``cwd`` on the cores ``cpus`` (its affinity mask, which :func:`ddtp.parallel.cores`
     and its worker processes inherit) with the BLAS/OpenMP pools sized to them (an idle pool thread
-    spins on a core another stage needs).  Returns its exit code, merged stdout/stderr, and the CPU
-    seconds (user + system) of it and of the processes it waited for."""
+    spins on a core another stage needs) and ``env`` added to the environment.  Returns its exit code,
+    merged stdout/stderr, and the CPU seconds (user + system) of it and of the processes it waited for."""
     cpus = sorted(set(cpus))
     pin = f"import os; os.sched_setaffinity(0, {set(cpus)!r}); os.execvp({cmd[0]!r}, {cmd!r})"
     argv = [sys.executable, "-c", pin] if hasattr(os, "sched_setaffinity") else cmd
-    env = {**os.environ, **{v: str(len(cpus)) for v in THREAD_VARIABLES}}
+    env = {**os.environ, **{v: str(len(cpus)) for v in THREAD_VARIABLES}, **(env or {})}
     proc = subprocess.Popen(argv, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     assert proc.stdout is not None
     output = proc.stdout.read()
@@ -358,25 +361,65 @@ def timing_hints(root: Path) -> tuple[dict[str, float], set[str]]:
         return {}, set()
 
 
+class DvcProject:
+    """The DVC side of a run, in this process, one stage at a time (a lock): before a stage, what
+    ``dvc repro`` does before its command (the stage as ``dvc.yaml`` resolves it, its outputs removed);
+    after it, what ``dvc repro`` does after (``dvc commit --force <stage>``: the hashes of its deps,
+    params and outs into ``dvc.lock``, its outs into the cache and the run-cache).  A ``dvc repro``
+    process per stage spent about 3 s starting and reading the DAG, a fifth of a smoke stage."""
+
+    def __init__(self, root: Path) -> None:
+        import threading
+
+        self.root = Path(root)
+        self._lock = threading.Lock()
+
+    def prepare(self, name: str) -> tuple[list[str], Path]:
+        """Remove ``name``'s outputs (persistent ones are kept, as DVC keeps them); its command lines and folder."""
+        from dvc.repo import Repo
+
+        with self._lock, Repo(str(self.root)) as repo, repo.lock:
+            (stage,) = [st for st in repo.index.stages if st.addressing == name]
+            stage.remove_outs(ignore_remove=False, force=False)
+            cmd = stage.cmd if isinstance(stage.cmd, list) else [stage.cmd]
+            return [str(c) for c in cmd], Path(stage.wdir)
+
+    def commit(self, name: str) -> None:
+        from dvc.repo import Repo
+
+        with self._lock, Repo(str(self.root)) as repo:
+            repo.commit(name, force=True)
+
+
 def dvc_runner(root: Path, force: bool) -> Callable[[str, tuple[int, ...]], tuple[int, str, float]]:
-    """``run(name, cpus)``: ``dvc --wait-for-lock repro --single-item [--force] <name>`` in ``root``
-    on the cores ``cpus`` (:func:`run_pinned`)."""
+    """``run(name, cpus)``: stage ``name`` as ``dvc repro --single-item [--force] <name>`` runs it, on
+    the cores ``cpus`` (:func:`run_pinned`): its outputs removed, each line of its command in its
+    folder under ``$SHELL`` (``/bin/sh`` without) with ``DVC_ROOT`` and ``DVC_STAGE`` set, and on
+    success committed (:class:`DvcProject`).  The scheduler decides what runs, so ``force`` changes
+    nothing here; it is kept for the signature."""
+    del force
+    project = DvcProject(root)
+    shell = os.environ.get("SHELL") or "/bin/sh"
 
     def run(name: str, cpus: tuple[int, ...]) -> tuple[int, str, float]:
-        return run_pinned(
-            [
-                sys.executable,
-                "-m",
-                "dvc",
-                "--wait-for-lock",
-                "repro",
-                "--single-item",
-                *(["--force"] if force else []),
-                name,
-            ],
-            cpus,
-            root,
-        )
+        cmds, wdir = project.prepare(name)
+        env = {"DVC_ROOT": str(Path(root).resolve()), "DVC_STAGE": name}
+        output, cpu_s = [f"Running stage '{name}':\n"], 0.0
+        for cmd in cmds:
+            output.append(f"> {cmd}\n")
+            rc, out, cpu = run_pinned([shell, "-c", cmd], cpus, wdir, env)
+            output.append(out)
+            cpu_s += cpu
+            if rc != 0:
+                output.append(f"ERROR: failed to reproduce '{name}': failed to run: {cmd}, exited with {rc}\n")
+                return rc, "".join(output), cpu_s
+        try:
+            project.commit(name)
+        except Exception as exc:  # noqa: BLE001 - a missing output, as dvc repro reports it: the stage failed
+            output.append(f"ERROR: failed to commit '{name}': {exc}\n")
+            return 1, "".join(output), cpu_s
+        output.append("Updating lock file 'dvc.lock'\n")
+        return 0, "".join(output), cpu_s
 
     return run
 
