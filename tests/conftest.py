@@ -42,7 +42,26 @@ def copy_checkout(dst: Path) -> Path:
         if src.is_file() and not rel.startswith(GENERATED):
             (dst / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dst / rel)
+    copy_numba_cache(ROOT, dst)
     return dst
+
+
+def copy_numba_cache(src_root: Path, dst_root: Path) -> int:
+    """Copy the compiled numba functions of ``src_root/src`` (``cache=True``: ``__pycache__/*.nbi``, ``*.nbc``)
+    into the same places under ``dst_root``, so that a copied project does not compile them again (a
+    minute of the smoke DAG).  numba takes a cache entry only while its source file's mtime and size are
+    the ones it was compiled from, which :func:`copy_checkout` keeps (``copy2``); an edited file compiles
+    afresh.  Returns the number of files copied."""
+    import shutil
+
+    n = 0
+    for f in (src_root / "src").rglob("__pycache__/*.nb[ci]"):
+        target = dst_root / f.relative_to(src_root)
+        if target.parent.parent.is_dir() and not target.exists():
+            target.parent.mkdir(exist_ok=True)
+            shutil.copy2(f, target)
+            n += 1
+    return n
 
 
 def smoke_config(*overrides: str):

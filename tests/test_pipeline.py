@@ -19,7 +19,7 @@ from typing import Any
 
 import pytest
 
-from conftest import copy_checkout
+from conftest import copy_checkout, copy_numba_cache
 
 pytestmark = pytest.mark.slow
 
@@ -130,6 +130,7 @@ def project(tmp_path_factory):
     from ddtp.tracking import flush
 
     flush(dst)  # the stages' runs, spooled for the detached writer: all in MLflow from here on
+    copy_numba_cache(dst, again)  # what the first run compiled: the second need not compile it again
     first_metrics = tmp_path_factory.mktemp("first_metrics")  # as the first run left them (tests rerun stages)
     shutil.copytree(dst / "reports/metrics", first_metrics, dirs_exist_ok=True)
     # the same DAG again from clean, with plain `dvc repro` (one stage at a time), while this module's
