@@ -94,6 +94,12 @@ def test_smoothed_gradient_tends_to_the_exact_one_for_a_small_perturbation():
     wide = SmoothedANNGradient(models, sigma_m=5e-3, samples=16).jacobian(u).toarray()
     assert np.allclose(tiny, exact, atol=1e-9)
     assert not np.allclose(wide, exact, atol=1e-6)  # a wide perturbation averages over other linear regions
+    # the batched pass is the mean of the exact Jacobians at the seeded perturbations, one at a time
+    rng = np.random.default_rng(0)
+    by_hand = np.mean(
+        [ANNGradient(models).jacobian(u + rng.normal(0.0, 5e-3, u.shape)).toarray() for _ in range(16)], 0
+    )
+    np.testing.assert_allclose(wide, by_hand, rtol=0, atol=1e-12)
     with pytest.raises(ArgumentError, match="'sigma_m'.*sigma_m > 0"):
         SmoothedANNGradient(models, sigma_m=0.0, samples=4)
 

@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from ddtp.errors import ArgumentError
 from ddtp.model.ann import AxisANN, load_pair
-from ddtp.model.sensitivity import output_and_jacobian, window_index
+from ddtp.model.sensitivity import mean_jacobian, output_and_jacobian, window_index
 from ddtp.sysid import LTIModel
 
 FloatArray = NDArray[np.float64]
@@ -211,12 +211,9 @@ class SmoothedANNGradient(ANNGradient):
     def jacobian(self, u: FloatArray) -> sp.csc_matrix:
         u = np.asarray(u, dtype=float)
         rng = np.random.default_rng(self.seed)
-        acc = [np.zeros((len(u), len(u))), np.zeros((len(u), len(u)))]
-        for _ in range(self.samples):
-            pert = u + rng.normal(0.0, self.sigma_m, size=u.shape)
-            for k, j in enumerate(self.axis_jacobians(pert)):
-                acc[k] += j
-        return self._assemble([a / self.samples for a in acc], len(u))
+        pts = np.stack([u + rng.normal(0.0, self.sigma_m, size=u.shape) for _ in range(self.samples)])  # (S, N, 2)
+        # all samples of an axis in one batched pass (ddtp.model.sensitivity.mean_jacobian)
+        return self._assemble([mean_jacobian(m, pts[:, :, k]) for k, m in enumerate(self.models)], len(u))
 
 
 def check_rate(model: GradientModel, rate_hz: float) -> None:

@@ -84,18 +84,15 @@ def output_and_jacobian(
     return gamma, jac
 
 
-def smoothed_jacobian(
-    model: AxisANN, r: FloatArray, tail: int, sigma_m: float, samples: int, rng: np.random.Generator
-) -> FloatArray:
-    """The mean of dgamma/dr at r and at ``samples - 1`` perturbations r + e, e ~ N(0, sigma^2 I):
-    the slope of the network over a neighbourhood of r rather than inside the one linear region
-    of the LeakyReLU network that r falls in (a Monte-Carlo estimate of the Jacobian of the
-    network smoothed by a Gaussian).  All points go through the network in one batched pass.
-    """
-    r = np.asarray(r, dtype=float)
-    n, h = len(r), model.spec.history
+def mean_jacobian(model: AxisANN, points: FloatArray, tail: int = 0) -> FloatArray:
+    """The mean of dgamma/dr over the input trajectories in the rows of ``points`` (S, n), metres:
+    (n + tail, n).  All S n_out windows go through the network in one batched pass, and since every
+    trajectory has the same window pattern, their window gradients are averaged before they are
+    scattered into J (one scatter instead of S)."""
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    s_count, n = pts.shape
+    h = model.spec.history
     n_out = n + tail
-    pts = np.vstack([r, r + rng.normal(0.0, sigma_m, size=(samples - 1, n))]) if samples > 1 else r[None, :]
     idx = window_index(n, n_out, h)
     device = model.device
     inv = inverse_input_scale(model.scaling, device)
@@ -106,11 +103,24 @@ def smoothed_jacobian(
         (g,) = torch.autograd.grad(model.net(feats).sum(), feats)
     gw = g.double() * inv[None, :] * model.scaling.output_scale_m
     gw[:, -1] += 1.0 - gw.sum(dim=1)
-    gw = gw.reshape(len(pts), n_out, h).mean(dim=0).cpu().numpy()
+    gw = gw.reshape(s_count, n_out, h).mean(dim=0).cpu().numpy()
     jac = np.zeros((n_out, n))
     rows = np.broadcast_to(np.arange(n_out)[:, None], idx.shape)
     np.add.at(jac, (rows, idx), gw)
     return jac
+
+
+def smoothed_jacobian(
+    model: AxisANN, r: FloatArray, tail: int, sigma_m: float, samples: int, rng: np.random.Generator
+) -> FloatArray:
+    """The mean of dgamma/dr at r and at ``samples - 1`` perturbations r + e, e ~ N(0, sigma^2 I):
+    the slope of the network over a neighbourhood of r rather than inside the one linear region
+    of the LeakyReLU network that r falls in (a Monte-Carlo estimate of the Jacobian of the
+    network smoothed by a Gaussian), by :func:`mean_jacobian`.
+    """
+    r = np.asarray(r, dtype=float)
+    pts = np.vstack([r, r + rng.normal(0.0, sigma_m, size=(samples - 1, len(r)))]) if samples > 1 else r[None, :]
+    return mean_jacobian(model, pts, tail)
 
 
 def staircase(
