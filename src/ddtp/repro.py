@@ -37,6 +37,7 @@ from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from ddtp.parallel import THREAD_VARIABLES, cores
 
@@ -362,48 +363,93 @@ def timing_hints(root: Path) -> tuple[dict[str, float], set[str]]:
 
 
 class DvcProject:
-    """The DVC side of a run, in this process, one stage at a time (a lock): before a stage, what
-    ``dvc repro`` does before its command (the stage as ``dvc.yaml`` resolves it, its outputs removed);
-    after it, what ``dvc repro`` does after (``dvc commit --force <stage>``: the hashes of its deps,
-    params and outs into ``dvc.lock``, its outs into the cache and the run-cache).  A ``dvc repro``
-    process per stage spent about 3 s starting and reading the DAG, a fifth of a smoke stage."""
+    """The DVC side of a run, done in this process on one open repository: before a stage, what
+    ``dvc repro`` does before its command (the stage as ``dvc.yaml`` resolves it, its outputs
+    removed); after it, what ``dvc repro`` does after (as ``dvc commit --force``: the hashes of its
+    deps, params and outs, its outs into the cache and the run-cache, its entry in ``dvc.lock``).
 
-    def __init__(self, root: Path) -> None:
+    Why not a ``dvc repro`` process per stage (DVC's documented way to run stages side by side): it
+    spent about 3 s of every stage starting, reading the DAG and rewriting ``dvc.lock`` (7,700 lines,
+    rewritten in ruamel's pure-Python round trip: 2 s a write), and waited for the repository lock.
+    Here the DAG is read once, and the entries of the stages committed meanwhile go into ``dvc.lock``
+    together, at most every ``write_every_s`` and at the end of the run (:meth:`write_lock`); a run
+    killed in between loses the entries of up to that many seconds of stages, which the next run
+    then reruns."""
+
+    def __init__(self, root: Path, write_every_s: float = 20.0) -> None:
         import threading
 
+        from dvc.repo import Repo
+
         self.root = Path(root)
-        self._lock = threading.Lock()
+        self.write_every_s = write_every_s
+        self._repo = Repo(str(self.root))
+        self._lock = threading.Lock()  # the open repository, one user at a time
+        self._unwritten: list[Any] = []  # committed stages whose dvc.lock entries are not written yet
+        self._written_at = time.monotonic()
+
+    def _stage(self, name: str) -> Any:
+        found = [st for st in self._repo.index.stages if st.addressing == name]
+        if len(found) != 1:
+            raise KeyError(f"no stage '{name}' in the DAG")
+        return found[0]
 
     def prepare(self, name: str) -> tuple[list[str], Path]:
         """Remove ``name``'s outputs (persistent ones are kept, as DVC keeps them); its command lines and folder."""
-        from dvc.repo import Repo
-
-        with self._lock, Repo(str(self.root)) as repo, repo.lock:
-            (stage,) = [st for st in repo.index.stages if st.addressing == name]
+        with self._lock, self._repo.lock:
+            stage = self._stage(name)
             stage.remove_outs(ignore_remove=False, force=False)
             cmd = stage.cmd if isinstance(stage.cmd, list) else [stage.cmd]
             return [str(c) for c in cmd], Path(stage.wdir)
 
-    def commit(self, name: str) -> None:
-        from dvc.repo import Repo
+    def commit(self, name: str) -> bool:
+        """Record ``name``: its hashes, its outputs into the cache, and its ``dvc.lock`` entry now or with
+        the next write (returned: whether ``dvc.lock`` was written).  A DVC error (an output missing) is raised."""
+        with self._lock:
+            with self._repo.lock:
+                stage = self._stage(name)
+                stage.save()
+                stage.commit()
+            self._unwritten = [st for st in self._unwritten if st.addressing != name] + [stage]
+            if time.monotonic() - self._written_at < self.write_every_s:
+                return False
+            self._write()
+            return True
 
-        with self._lock, Repo(str(self.root)) as repo:
-            repo.commit(name, force=True)
+    def write_lock(self) -> None:
+        """Write the ``dvc.lock`` entries of the stages committed since the last write."""
+        with self._lock:
+            self._write()
+
+    def _write(self) -> None:
+        import logging
+
+        log = logging.getLogger("dvc")  # its "Updating lock file" line: ddtp.repro says it in the stage's output
+        level = log.level
+        log.setLevel(logging.WARNING)
+        try:
+            by_file: dict[Any, list[Any]] = {}
+            for stage in self._unwritten:
+                by_file.setdefault(stage.dvcfile, []).append(stage)
+            with self._repo.lock:
+                for dvcfile, stages in by_file.items():
+                    dvcfile.dump_stages(stages, update_pipeline=False)
+        finally:
+            log.setLevel(level)
+        self._unwritten = []
+        self._written_at = time.monotonic()
 
 
-def dvc_runner(root: Path, force: bool) -> Callable[[str, tuple[int, ...]], tuple[int, str, float]]:
-    """``run(name, cpus)``: stage ``name`` as ``dvc repro --single-item [--force] <name>`` runs it, on
-    the cores ``cpus`` (:func:`run_pinned`): its outputs removed, each line of its command in its
-    folder under ``$SHELL`` (``/bin/sh`` without) with ``DVC_ROOT`` and ``DVC_STAGE`` set, and on
-    success committed (:class:`DvcProject`).  The scheduler decides what runs, so ``force`` changes
-    nothing here; it is kept for the signature."""
-    del force
-    project = DvcProject(root)
+def dvc_runner(project: DvcProject) -> Callable[[str, tuple[int, ...]], tuple[int, str, float]]:
+    """``run(name, cpus)``: stage ``name`` as ``dvc repro --single-item <name>`` runs it, on the cores
+    ``cpus`` (:func:`run_pinned`): its outputs removed, each line of its command in its folder under
+    ``$SHELL`` (``/bin/sh`` without) with ``DVC_ROOT`` and ``DVC_STAGE`` set, and on success committed
+    (:class:`DvcProject`)."""
     shell = os.environ.get("SHELL") or "/bin/sh"
 
     def run(name: str, cpus: tuple[int, ...]) -> tuple[int, str, float]:
         cmds, wdir = project.prepare(name)
-        env = {"DVC_ROOT": str(Path(root).resolve()), "DVC_STAGE": name}
+        env = {"DVC_ROOT": str(project.root.resolve()), "DVC_STAGE": name}
         output, cpu_s = [f"Running stage '{name}':\n"], 0.0
         for cmd in cmds:
             output.append(f"> {cmd}\n")
@@ -413,12 +459,14 @@ def dvc_runner(root: Path, force: bool) -> Callable[[str, tuple[int, ...]], tupl
             if rc != 0:
                 output.append(f"ERROR: failed to reproduce '{name}': failed to run: {cmd}, exited with {rc}\n")
                 return rc, "".join(output), cpu_s
+        from dvc.exceptions import DvcException
+
         try:
-            project.commit(name)
-        except Exception as exc:  # noqa: BLE001 - a missing output, as dvc repro reports it: the stage failed
-            output.append(f"ERROR: failed to commit '{name}': {exc}\n")
+            written = project.commit(name)
+        except DvcException as exc:  # a missing output, as dvc repro reports it: the stage failed
+            output.append(f"ERROR: failed to reproduce '{name}': {exc}\n")
             return 1, "".join(output), cpu_s
-        output.append("Updating lock file 'dvc.lock'\n")
+        output.append("Updating lock file 'dvc.lock'\n" if written else "Committed (its dvc.lock entry: next write)\n")
         return 0, "".join(output), cpu_s
 
     return run
@@ -462,7 +510,11 @@ def repro(
             f"in {o.wall_s:.1f} s\n"
         )
 
-    report = run_dag(stages, dvc_runner(root, force), cpus, jobs, weights, timed_alone, wide, started, ended)
+    project = DvcProject(root)
+    try:
+        report = run_dag(stages, dvc_runner(project), cpus, jobs, weights, timed_alone, wide, started, ended)
+    finally:
+        project.write_lock()  # also after a failure or Ctrl-C: what ran stays recorded
     m, s = divmod(report.total_s, 60.0)
     echo(
         f"ddtp.repro: {len(report.outcomes)} stage(s) in {int(m)} min {s:.0f} s, up to {report.max_parallel} at once"
