@@ -205,14 +205,22 @@ def test_a_toy_dvc_project_runs_side_by_side_and_then_is_up_to_date(tmp_path):
         "  a: {cmd: python mk.py a.txt, deps: [mk.py], outs: [a.txt]}\n"
         "  b: {cmd: python mk.py b.txt, deps: [mk.py], outs: [b.txt]}\n"
         "  c: {cmd: python mk.py c.txt a.txt b.txt, deps: [mk.py, a.txt, b.txt], outs: [c.txt]}\n"
+        "  d: {cmd: cp a.txt d.txt, deps: [a.txt], outs: [d.txt]}\n"
     )
     first = sh("-m", "ddtp.repro")
     assert first.returncode == 0, first.stdout + first.stderr
-    assert (tmp_path / "c.txt").read_text() == "ab"
-    assert set(re.findall(r"Running stage '([^']+)'", first.stdout)) == {"a", "b", "c"}
+    assert (tmp_path / "c.txt").read_text() == "ab" and (tmp_path / "d.txt").read_text() == "a"
+    assert set(re.findall(r"Running stage '([^']+)'", first.stdout)) == {"a", "b", "c", "d"}
     again = sh("-m", "dvc", "repro")  # the lock it wrote is the one dvc repro expects
     assert "Running stage" not in again.stdout and again.returncode == 0
     assert "up to date" in sh("-m", "ddtp.repro").stdout
+    # a change that writes the same bytes: the stages that read mk.py rerun, d (reading only a.txt) does not
+    with open(tmp_path / "mk.py", "a") as f:
+        f.write("# a comment\n")
+    refactor = sh("-m", "ddtp.repro")
+    assert set(re.findall(r"Running stage '([^']+)'", refactor.stdout)) == {"a", "b", "c"}, refactor.stdout
+    assert "Stage 'd' didn't change, skipping" in refactor.stdout
+    assert "up to date" in sh("-m", "dvc", "status").stdout
     bad = sh("-m", "ddtp.repro", "nope")
     assert bad.returncode == 2 and bad.stderr.strip().splitlines() == ["error: no stage 'nope' in the DAG"]
     (tmp_path / "dvc.yaml").write_text("stages:\n  a: {cmd: [\n")

@@ -8,7 +8,9 @@ does (:func:`dvc_runner`: the outputs removed before, ``dvc commit`` after), in 
 of each stage starting and reading the DAG, and waited for the repository lock.
 
 - the DAG is DVC's own (``Repo.index.graph``); the stages to run are the changed ones
-  (``dvc status``) and everything downstream of them, or every stage with ``--force``;
+  (``dvc status``) and everything downstream of them, or every stage with ``--force``; as with
+  ``dvc repro``, a downstream stage whose inputs came out byte for byte the same is skipped when its
+  turn comes (a refactor reruns the stages whose code it touched, not the DAG below them);
 - a stage starts once every stage it
   depends on has finished; at most ``jobs`` run at once (one per core by default), longest
   remaining path first (the path lengths from the last ``make timing`` of the same profile, else
@@ -394,6 +396,12 @@ class DvcProject:
             raise KeyError(f"no stage '{name}' in the DAG")
         return found[0]
 
+    def changed(self, name: str) -> bool:
+        """Whether ``name``'s deps, params, outs or definition differ from its ``dvc.lock`` entry now (what
+        ``dvc repro`` asks of each stage when it comes to it)."""
+        with self._lock, self._repo.lock:
+            return bool(self._stage(name).changed())
+
     def prepare(self, name: str) -> tuple[list[str], Path]:
         """Remove ``name``'s outputs (persistent ones are kept, as DVC keeps them); its command lines and folder."""
         with self._lock, self._repo.lock:
@@ -440,14 +448,17 @@ class DvcProject:
         self._written_at = time.monotonic()
 
 
-def dvc_runner(project: DvcProject) -> Callable[[str, tuple[int, ...]], tuple[int, str, float]]:
-    """``run(name, cpus)``: stage ``name`` as ``dvc repro --single-item <name>`` runs it, on the cores
-    ``cpus`` (:func:`run_pinned`): its outputs removed, each line of its command in its folder under
-    ``$SHELL`` (``/bin/sh`` without) with ``DVC_ROOT`` and ``DVC_STAGE`` set, and on success committed
-    (:class:`DvcProject`)."""
+def dvc_runner(project: DvcProject, force: bool = False) -> Callable[[str, tuple[int, ...]], tuple[int, str, float]]:
+    """``run(name, cpus)``: stage ``name`` as ``dvc repro --single-item [--force] <name>`` runs it, on the
+    cores ``cpus`` (:func:`run_pinned`): without ``force`` not at all if nothing it reads changed (a stage
+    after one that ran but wrote the same bytes, as after a refactor), else its outputs removed, each line
+    of its command in its folder under ``$SHELL`` (``/bin/sh`` without) with ``DVC_ROOT`` and
+    ``DVC_STAGE`` set, and on success committed (:class:`DvcProject`)."""
     shell = os.environ.get("SHELL") or "/bin/sh"
 
     def run(name: str, cpus: tuple[int, ...]) -> tuple[int, str, float]:
+        if not force and not project.changed(name):
+            return 0, f"Stage '{name}' didn't change, skipping\n", 0.0
         cmds, wdir = project.prepare(name)
         env = {"DVC_ROOT": str(project.root.resolve()), "DVC_STAGE": name}
         output, cpu_s = [f"Running stage '{name}':\n"], 0.0
@@ -512,7 +523,7 @@ def repro(
 
     project = DvcProject(root)
     try:
-        report = run_dag(stages, dvc_runner(project), cpus, jobs, weights, timed_alone, wide, started, ended)
+        report = run_dag(stages, dvc_runner(project, force), cpus, jobs, weights, timed_alone, wide, started, ended)
     finally:
         project.write_lock()  # also after a failure or Ctrl-C: what ran stays recorded
     m, s = divmod(report.total_s, 60.0)
