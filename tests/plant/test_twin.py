@@ -184,6 +184,28 @@ def test_compiled_loop_equals_the_numpy_reference_bit_for_bit(cfg, batch_size):
         np.testing.assert_array_equal(fast[k], ref[pos])
 
 
+def test_ended_trajectories_leave_the_loop_and_the_batch_order_does_not_matter(cfg, monkeypatch):
+    """A batch of unequal lengths in chunks of 7 input samples: each chunk simulates only the trajectories
+    still running (ddtp.plant.twin sorts them by length), given in any order; the logs are the numpy
+    reference's for the batch as given, bit for bit."""
+    import ddtp.plant.twin as twin_module
+
+    rng = np.random.default_rng(3)
+    batch = [
+        settle_padding(line(rng.uniform(0.05, 0.2, 2), rng.uniform(0.05, 0.2, 2), d), 0.02, 400)
+        for d in (0.3, 0.05, 0.2, 0.1, 0.05, 0.25, 0.15, 0.08, 0.12)
+    ]
+    twin = StageTwin(cfg.plant)
+    monkeypatch.setattr(twin_module, "_NOISE_CHUNK", 7 * twin.substeps * 2 * len(batch))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fast = twin._simulate_batch(batch, np.random.default_rng(8))
+    ref = _reference_loop(twin, batch, np.random.default_rng(8))
+    assert [len(f) for f in fast] == [len(g) for g in ref]
+    for f, g in zip(fast, ref):
+        np.testing.assert_array_equal(f, g)
+
+
 @pytest.mark.parametrize(
     "name, lo, hi",
     [

@@ -168,8 +168,16 @@ class StageTwin:
         lengths = np.array([len(r) for r in batch])
         n_max = int(lengths.max())
         b = len(batch)
+        # the kernel's columns in order of length, so that the trajectories that have ended are the
+        # first columns and each chunk of input samples simulates only the ones still running (a batch
+        # of the random excitation padded to its longest spent a third of its loop on held inputs);
+        # every random draw is made in the batch's order and permuted, so the logs do not depend on it
+        perm = np.argsort(lengths, kind="stable")
+        permuted = not np.array_equal(perm, np.arange(b))
+        ends = lengths[perm]
         r = np.empty((n_max, b, 2))
-        for k, traj in enumerate(batch):
+        for k, j in enumerate(perm):
+            traj = batch[j]
             r[: len(traj), k] = traj
             r[len(traj) :, k] = traj[-1]
 
@@ -195,23 +203,33 @@ class StageTwin:
         state = np.zeros((_N_STATE, b, 2))
         state[_X] = r[0]
         state[_MEAS] = state[_MEAS_PREV] = np.round(r[0] / q) * q
-        state[_DIST] = sigma_d * rng.standard_normal((b, 2))
+        state[_DIST] = (sigma_d * rng.standard_normal((b, 2)))[perm]
         state[_R_PREV] = r[0]
         state = state.reshape(_N_STATE, 2 * b)
 
         every = self.log_every
         log = np.empty((-(-n_max * nsub // every), 2 * b))
         flat_r = r.reshape(n_max, 2 * b)
-        blocks = 1 if b < _PARALLEL_MIN_BATCH else max(1, numba.get_num_threads())
+        threads = max(1, numba.get_num_threads())
         # the noise is drawn in chunks of input samples, in the order of one draw per sample
         chunk = max(1, _NOISE_CHUNK // (nsub * 2 * b))
         for lo in range(0, n_max, chunk):
             hi = min(lo + chunk, n_max)
-            noise = (rng.standard_normal((hi - lo, nsub, b, 2)) * drive_d).reshape(hi - lo, nsub, 2 * b)
-            _control_loop(flat_r[lo:hi], noise, state, params, dt, q, alpha_v, alpha_d, every, lo * nsub, log, blocks)
+            noise = rng.standard_normal((hi - lo, nsub, b, 2)) * drive_d
+            if permuted:
+                noise = noise[:, :, perm]
+            noise = noise.reshape(hi - lo, nsub, 2 * b)
+            first = int(np.searchsorted(ends, lo, side="right"))  # the trajectories that have not ended
+            blocks = 1 if b - first < _PARALLEL_MIN_BATCH else threads
+            _control_loop(
+                flat_r[lo:hi], noise, state, params, dt, q, alpha_v, alpha_d, every, lo * nsub, log, blocks, 2 * first
+            )
         log = log.reshape(-1, b, 2)
         per_input = nsub // every
-        return [log[: n * per_input, k].copy() for k, n in enumerate(lengths)]
+        out: list[FloatArray] = [np.empty(0)] * b
+        for k, j in enumerate(perm):
+            out[j] = log[: lengths[j] * per_input, k].copy()
+        return out
 
 
 # Row order of the kernel's per-pair parameter array (AxisParameters fields; three are
@@ -239,13 +257,15 @@ _NOISE_CHUNK = 1 << 20  # noise samples drawn per call (8 MiB)
 
 
 @numba.njit(parallel=True, cache=True, error_model="numpy")
-def _control_loop(r, noise, state, params, dt, q, alpha_v, alpha_d, log_every, step0, log, blocks):  # pragma: no cover
-    """The 10 kHz loop of every (trajectory, axis) pair over ``len(r)`` input samples, in place.
+def _control_loop(
+    r, noise, state, params, dt, q, alpha_v, alpha_d, log_every, step0, log, blocks, first
+):  # pragma: no cover
+    """The 10 kHz loop of the (trajectory, axis) pairs ``first`` .. P-1 over ``len(r)`` input samples, in place.
 
     r: (n, P) input samples; noise: (n, substeps, P) disturbance drive; state: (8, P) (rows
     ``_X`` .. ``_R_PREV``), updated; params: (14, P) (``_KERNEL_PARAMETERS``); log: (n_log, P),
     written at every ``log_every``-th control step, counting from ``step0``.  The pairs are split
-    into ``blocks`` contiguous blocks run in parallel.
+    into ``blocks`` contiguous blocks run in parallel; the columns before ``first`` are left as they are.
 
     Operation for operation the equations of the module docstring, in numpy's order
     (``tests/test_twin.py`` checks the logs against the former numpy loop).  Each control step is
@@ -257,9 +277,9 @@ def _control_loop(r, noise, state, params, dt, q, alpha_v, alpha_d, log_every, s
     """
     n, npairs = r.shape
     nsub = noise.shape[1]
-    size = (npairs + blocks - 1) // blocks
+    size = (npairs - first + blocks - 1) // blocks
     for blk in numba.prange(blocks):
-        lo, hi = blk * size, min(npairs, (blk + 1) * size)
+        lo, hi = min(npairs, first + blk * size), min(npairs, first + (blk + 1) * size)  # a last block may be empty
         m = hi - lo
         x, v, meas, meas_prev = (
             state[0, lo:hi].copy(),
