@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-import scipy.optimize
 from numpy.typing import NDArray
 
 from ddtp.bounds import MISSING, bounded
@@ -175,6 +174,8 @@ def estimate_pose(
     def residual(chi: FloatArray) -> FloatArray:
         uv, _ = camera.project(chi, features_g)
         return (uv - measured_uv).ravel()
+
+    import scipy.optimize  # here: ddtp.config imports this module for its settings, every stage at start
 
     sol = scipy.optimize.least_squares(residual, np.asarray(chi0, dtype=float), method="lm", x_scale="jac")
     j = sol.jac

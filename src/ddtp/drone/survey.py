@@ -24,7 +24,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import RegularGridInterpolator
 
 from ddtp.bounds import bounded
 from ddtp.drone.terrain import Terrain
@@ -88,5 +87,7 @@ def height_differences(
         & (points[:, 0] <= gx[-1])
     )
     p = points[inside]
+    from scipy.interpolate import RegularGridInterpolator  # here: ddtp.config imports this module, every stage
+
     f = RegularGridInterpolator((gy, gx), surface, method="linear")
     return f(np.column_stack([p[:, 1], p[:, 0]])) - p[:, 2]

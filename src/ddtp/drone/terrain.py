@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numba
 import numpy as np
-import scipy.integrate
 from numpy.typing import NDArray
 
 from ddtp.bounds import bounded
@@ -82,6 +81,8 @@ class Terrain:
 
     def volume_m3(self) -> float:
         """V = iint_D h(x) dx (4.1), trapezoidal in both directions."""
+        import scipy.integrate  # here: ddtp.config imports this module for its settings, every stage at start
+
         inner = scipy.integrate.trapezoid(self.heights_m, dx=self.dx_m, axis=1)
         return float(scipy.integrate.trapezoid(inner, dx=self.dy_m))
 

@@ -52,9 +52,7 @@ from typing import Any
 
 import numba
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from ddtp.bounds import bounded
 from ddtp.drone.flight import FlightSettings, Track, filter_model
@@ -252,6 +250,9 @@ def calibrated_volume(
     settings: VolumeSettings,
 ) -> VolumeEstimate:
     """The module docstring's estimate from a flight's binned returns and its logged filters."""
+    import scipy.linalg  # here: ddtp.config imports this module for its settings, every stage at start
+    from scipy.spatial import cKDTree
+
     seen, y, r = bins.cell_heights(slope_sigma)
     if len(seen) < 3:
         raise ArgumentError("bins", f"{len(seen)} cells hold returns: too few to fit the surface's GP")
