@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 CODE   := src stages tests scripts
 export MLFLOW_DISABLE_TELEMETRY := true
 
-.PHONY: install system-deps quickstart lint repro test timing bench-stage2 ui server server-stop screenshots clean-multirun
+.PHONY: install system-deps quickstart lint repro test timing timing-smoke bench-stage2 ui server server-stop screenshots clean-multirun
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -43,6 +43,9 @@ test: install lint system-deps
 timing: install   # the whole DAG from clean, stage by stage -> reports/metrics/pipeline_timing.json, benchmarks.md
 	PATH="$(CURDIR)/$(BIN):$$PATH" python scripts/time_pipeline.py
 	$(BIN)/python -m ddtp.tracking flush
+
+timing-smoke: install   # the smoke DAG (what the tests run) from cold in a fresh clone of the last commit -> pipeline_timing_smoke.json, benchmarks.md
+	PATH="$(CURDIR)/$(BIN):$$PATH" python scripts/time_pipeline.py --profile smoke
 
 bench-stage2: install   # stage 2 against IPOPT, long: three shapes, both axes, 10 min of CPU per IPOPT solve (~1 h on 2 cores)
 	$(BIN)/python stages/bench_stage2.py benchmarks.ipopt_max_cpu_s=600 benchmarks.stage2.shapes=[letter_r,letter_h,airfoil] \

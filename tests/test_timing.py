@@ -11,7 +11,7 @@ def test_the_section_is_replaced_not_appended_twice():
         "total_s": 125.0,
         "forced": True,
         "command": "dvc repro --force",
-        "profile": "smoke",
+        "profile": "default",
         "git_commit": "abc",
         "machine": "x86_64, 2 logical CPUs",
         "date": "2026-12-15 10:00",
@@ -42,3 +42,17 @@ def test_stages_side_by_side_show_their_sum_beside_the_total():
     text = "\n".join(timing_section(data))
     assert "**1 min 10 s** for 2 stages" in text and "up to 2 stages at once, the stage times add up to 2.0 min" in text
     assert "| a | 60.0 | 50.0 |" in text  # share of the summed stage time, not of the shorter total
+
+
+def test_each_profile_has_its_own_section_and_file():
+    from ddtp.timing import markers, timing_file
+
+    base = {"stages": {"a": 3.0}, "forced": True, "command": "c", "git_commit": "abc", "machine": "m", "date": "d"}
+    default = {**base, "profile": "default", "total_s": 600.0}
+    smoke = {**base, "profile": "smoke", "total_s": 240.0}
+    text = replace_section(replace_section("# Benchmarks\n", timing_section(default)), timing_section(smoke))
+    assert "**10 min 0 s**" in text and "**4 min 0 s**" in text and "`make timing-smoke`" in text
+    again = replace_section(text, timing_section({**smoke, "total_s": 200.0}))
+    assert "**10 min 0 s**" in again and "**3 min 20 s**" in again and "4 min 0 s" not in again
+    assert again.count(markers("smoke")[0]) == 1 and again.count(SECTION_START) == 1
+    assert timing_file("default") == "pipeline_timing.json" and timing_file("smoke") == "pipeline_timing_smoke.json"

@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-TIMING_FILES = ("pipeline_timing.json", "benchmarks*.json", "bench_stage2.json")
+TIMING_FILES = ("pipeline_timing*.json", "benchmarks*.json", "bench_stage2.json")
 TIMING_KEY = re.compile(
     r"(^|[_ ])(wall|solve|search|epoch|build|n4sid|jacobian|qp|step)[_ ]s(_median)?$"  # seconds on the clock
     r"|^solve_rel$"  # a solve time relative to another

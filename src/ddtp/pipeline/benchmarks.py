@@ -37,7 +37,7 @@ from ddtp.pipeline.train import checkpoint_dir
 from ddtp.plant import StageTwin
 from ddtp.reports import markdown_table
 from ddtp.sysid import LTIModel
-from ddtp.timing import timing_section
+from ddtp.timing import timing_file, timing_section
 from ddtp.tracking import stage_run
 
 
@@ -405,7 +405,12 @@ def _drone_section(cfg: Config, mdir: Any) -> list[str]:
 
 
 def _timing_section(mdir: Any) -> list[str]:
-    """The whole DAG's stage times as ``make timing`` last wrote them (it rewrites this section
-    after its run; the file is not a dependency, so that timing the DAG does not rerun it)."""
-    path = mdir / "pipeline_timing.json"
-    return ["", *timing_section(read_json(path))] if path.is_file() else []
+    """The whole DAG's stage times as ``make timing`` (and ``make timing-smoke``) last wrote them (they
+    rewrite their section after the run; the files are not dependencies, so that timing the DAG does
+    not rerun this stage)."""
+    lines: list[str] = []
+    for profile in ("default", "smoke"):
+        path = mdir / timing_file(profile)
+        if path.is_file():
+            lines += ["", *timing_section(read_json(path))]
+    return lines
