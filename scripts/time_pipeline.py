@@ -118,12 +118,15 @@ def _in_a_clone(profile: str, out_file: Path, jobs: int):
             params["profile"] = profile
         os.environ["PYTHONPATH"] = os.pathsep.join([str(clone / "src"), *filter(None, [os.environ.get("PYTHONPATH")])])
         weights, _ = last_timing(profile, out_file)
+        here = Path.cwd()
+        os.chdir(clone)  # DVC names a stage relative to the working folder: "geometry", not ".../dvc.yaml:geometry"
         try:
             return repro(clone, force=True, jobs=jobs, timed_alone=False, weights=weights)
         finally:
             from ddtp.tracking import flush
 
             flush(clone)  # the stages' MLflow runs, before the clone goes
+            os.chdir(here)
 
 
 if __name__ == "__main__":
