@@ -55,7 +55,7 @@ def timing_section(data: dict[str, Any]) -> list[str]:
         "",
         f"`{data['command']}` {how}, profile `{data['profile']}`, commit `{data['git_commit']}`, on {data['machine']}, "
         f"{data['date']}: **{int(minutes)} min {seconds:.0f} s** for {len(stages)} stages "
-        f"(`reports/metrics/pipeline_timing.json`; a stage's time includes DVC hashing its outputs"
+        f"(`reports/metrics/{timing_file(data['profile'])}`; a stage's time includes DVC hashing its outputs"
         + (
             f"; up to {data['max_parallel']} stages at once, the stage times add up to {busy / 60.0:.1f} min"
             if data.get("max_parallel", 1) > 1
