@@ -374,7 +374,7 @@ class DvcProject:
     spent about 3 s of every stage starting, reading the DAG and rewriting ``dvc.lock`` (7,700 lines,
     rewritten in ruamel's pure-Python round trip: 2 s a write), and waited for the repository lock.
     Here the DAG is read once, and the entries of the stages committed meanwhile go into ``dvc.lock``
-    together, at most every ``write_every_s`` and at the end of the run (:meth:`write_lock`); a run
+    together, at most every ``write_every_s`` and at the end of the run (:meth:`close`); a run
     killed in between loses the entries of up to that many seconds of stages, which the next run
     then reruns."""
 
@@ -424,10 +424,11 @@ class DvcProject:
             self._write()
             return True
 
-    def write_lock(self) -> None:
-        """Write the ``dvc.lock`` entries of the stages committed since the last write."""
+    def close(self) -> None:
+        """Write what is left and close the repository (its state database)."""
         with self._lock:
             self._write()
+            self._repo.close()
 
     def _write(self) -> None:
         import logging
@@ -525,7 +526,7 @@ def repro(
     try:
         report = run_dag(stages, dvc_runner(project, force), cpus, jobs, weights, timed_alone, wide, started, ended)
     finally:
-        project.write_lock()  # also after a failure or Ctrl-C: what ran stays recorded
+        project.close()  # the lock entries written also after a failure or Ctrl-C: what ran stays recorded
     m, s = divmod(report.total_s, 60.0)
     echo(
         f"ddtp.repro: {len(report.outcomes)} stage(s) in {int(m)} min {s:.0f} s, up to {report.max_parallel} at once"
