@@ -36,16 +36,16 @@ stages:
     outs: ["${paths.inputs_dir}/gen1.parquet"]
     metrics: [{"${paths.metrics_dir}/excitation.json": {cache: false}}]
 
-  # the input sets on the twin: gen1 (the excitation, Sec. 2.3), then each generation's optimised inputs
+  # the input sets logged, on the twin or your machine: gen1 (the excitation, Sec. 2.3), then each generation's optimised inputs
   experiments:
     foreach: [gen1, gen2, gen3]
     do:
       meta: {timed: true}
       cmd: python stages/experiments.py profile=${profile} experiments.set=${item}
       deps: [stages/experiments.py, src/ddtp/pipeline/experiments.py, src/ddtp/plant, src/ddtp/experiments,
-        src/ddtp/geometry, src/ddtp/plotting/chapter2.py, "${paths.inputs_dir}/${item}.parquet"]
-      params:
-        - conf/experiments/default.yaml: [seed, batch_size, validation_fraction, sample_figure_count]
+        src/ddtp/geometry, src/ddtp/plotting/chapter2.py, "${paths.inputs_dir}/${item}.parquet", "${paths.machine_dir}"]
+      params:   # source machine: the set's log comes from your machine (${paths.machine_dir}), not the twin
+        - conf/experiments/default.yaml: [source, machine, seed, batch_size, validation_fraction, sample_figure_count]
         # &twin: the plant keys the twin reads (all but its calibration targets)
         - conf/plant/stage_twin.yaml: &twin [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
             velocity_filter_hz, workspace, limits, noise, x, y]

@@ -7,6 +7,8 @@ paths:
   geometry: data/processed/geometry/contours.parquet
   inputs_dir: data/processed/inputs
   logs_dir: data/raw/experiments
+  machine_dir: data/raw/machine    # your machine's logs <set>.csv or .parquet (experiments.source: machine)
+  exports_dir: data/processed/machine   # input sets as CSV for your machine (stages/export_inputs.py)
   linear_model: models/linear/lti.json
   results_dir: data/processed/results
   ilc_dir: data/processed/ilc

@@ -28,6 +28,7 @@ from ddtp.drone.localisation import Camera, FlightBox
 from ddtp.drone.survey import SurveySettings
 from ddtp.drone.terrain import RandomPiles, SandHall
 from ddtp.drone.volume import VolumeSettings
+from ddtp.experiments.machine import MachineLogs
 from ddtp.ilc.settings import ILCSettings
 from ddtp.optim.settings import Stage1Settings, Stage2Settings
 from ddtp.report.settings import ReportSettings
@@ -192,6 +193,10 @@ class ExcitationConfig:
 @dataclass
 class ExperimentsConfig:
     set: str = _f()
+    source: str = _f(
+        choices=("twin", "machine")
+    )  # twin: run the inputs; machine: read <paths.machine_dir>/<set>.csv|parquet
+    machine: MachineLogs = field(default_factory=MachineLogs)
     seed: int = _f(ge=0)
     batch_size: int = _f(ge=1)
     validation_fraction: float = _f(gt=0.0, lt=1.0)
@@ -511,6 +516,8 @@ class PathsConfig:
     geometry: str = _f()
     inputs_dir: str = _f()
     logs_dir: str = _f()
+    machine_dir: str = _f()  # your machine's logs, read when experiments.source is machine
+    exports_dir: str = _f()  # input sets as CSV for your machine (stages/export_inputs.py)
     linear_model: str = _f()
     results_dir: str = _f()
     ilc_dir: str = _f()
