@@ -222,13 +222,14 @@ stages:
     outs: [{"${paths.tables_dir}/table_2_2.md": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/table_2_2.json": {cache: false}}]
 
-  # Figs 2.6, 2.8 and 2.10 from the ch2_results sweep
+  # Figs 2.6, 2.8, 2.9 and 2.10 from the ch2_results sweep (2.9 and 2.10b, of the airfoil, not declared: a
+  # profile without the airfoil in optim.results.shapes, such as smoke, does not draw them)
   ch2_figures:
     cmd: python stages/ch2_figures.py profile=${profile}
     deps: [stages/ch2_figures.py, src/ddtp/pipeline/ch2_figures.py, src/ddtp/plotting/chapter2.py, src/ddtp/model,
       src/ddtp/geometry, src/ddtp/experiments, "${paths.geometry}", "${paths.results_dir}", "${paths.ann_dir}/nl2_gen3"]
     params:
-      - conf/optim/default.yaml: [tolerance_m, results.shapes, results.table_a_max, tradeoff.a_max]
+      - conf/optim/default.yaml: [tolerance_m, results.shapes, results.table_a_max, results.figure_a_max, tradeoff.a_max]
       - conf/optim/links.yaml: [results.ann]
       - conf/plant/stage_twin.yaml: [input_rate_hz]
       - conf/model/nl2.yaml: [history]
@@ -236,7 +237,7 @@ stages:
     plots:
       - ${paths.figures_dir}/fig_2_6_ann_sigma.png: {cache: false}
       - ${paths.figures_dir}/fig_2_8_letter_r.png: {cache: false}
-      - ${paths.figures_dir}/fig_2_10_letter_r.png: {cache: false}
+      - ${paths.figures_dir}/fig_2_10a_letter_r.png: {cache: false}
 
   # Fig. 2.11 and the headline numbers, from the whole ch2_results sweep
   ch2_tradeoff:
@@ -397,7 +398,7 @@ stages:
     outs: ["${paths.drone_dir}/${item.scene}/flight_${item.planner}.npz"]
     metrics: [{"${paths.metrics_dir}/drone_flight_${item.scene}_${item.planner}.json": {cache: false}}]
 
-  # Figs 4.1, 4.5-4.12 and the volume table beside the thesis, from every scene's terrain, survey, C_free and flights
+  # Figs 4.1, 4.2, 4.5-4.12 and the volume table beside the thesis, from every scene's terrain, survey, C_free and flights
   drone_report:
     cmd: python stages/drone_report.py profile=${profile}
     deps: [stages/drone_report.py, src/ddtp/pipeline/drone_report.py, src/ddtp/pipeline/drone_common.py,
@@ -412,6 +413,7 @@ stages:
       - ${paths.tables_dir}/volume_flights.csv: {cache: false}
     plots:
       - ${paths.figures_dir}/fig_4_1_scene.png: {cache: false}
+      - ${paths.figures_dir}/fig_4_2_camera_view.png: {cache: false}
       - ${paths.figures_dir}/fig_4_5_truth_qpos.png: {cache: false}
       - ${paths.figures_dir}/fig_4_6_maps_square_wave.png: {cache: false}
       - ${paths.figures_dir}/fig_4_7_maps_greedy.png: {cache: false}

@@ -167,7 +167,7 @@ def test_repro_runs_every_stage_and_writes_the_reports(project):
         "models/ann/nl2_gen3/x.pt",
         "data/raw/experiments/gen3.parquet",
         "reports/figures/fig_2_8_letter_r.png",
-        "reports/figures/fig_2_10_letter_r.png",
+        "reports/figures/fig_2_10a_letter_r.png",
         "reports/figures/fig_2_6_ann_sigma.png",
     ):
         assert (root / f).is_file(), f
@@ -568,6 +568,7 @@ def test_chapter_4_reports(project):
     assert "Calibrated as asked" in ctable
     for f in (
         "fig_4_1_scene",
+        "fig_4_2_camera_view",
         "fig_4_4_slopes_dem",
         "fig_4_4_slopes_sand",
         "fig_4_5_truth_qpos",

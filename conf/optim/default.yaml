@@ -17,6 +17,7 @@ results:                      # the ch2_results stage (Table 2.2, Sec. 2.5)
   shapes: [letter_u, letter_r, letter_c, letter_h, airfoil]
   seed: 5
   table_a_max: [1.0, 3.0]     # the columns of Table 2.2 (and of Table 2.1's a_max columns): must be in tradeoff.a_max
+  figure_a_max: 2.0           # Figs 2.9 and 2.10b: the airfoil at the thesis's a_max 2 (T = 1.081 s there); in tradeoff.a_max
 tradeoff:                     # the a_max sweep: dvc.yaml fans ch2_results out over tradeoff.a_max (Fig. 2.11)
   a_max: [0.1, 0.3, 1, 2, 3, 10]    # integral values written as integers: DVC names the outputs a_max_<value>
   baseline_duration_range_s: [0.4, 60.0]   # the non-optimised curve's T grid (per group, geometric)

@@ -267,6 +267,7 @@ class ResultsConfig:
     ann: str = _f()
     seed: int = _f(ge=0)
     table_a_max: list[float] = _f(**POS)
+    figure_a_max: float = _f(**POS)  # Figs 2.9 and 2.10b: the airfoil at this a_max (a value of tradeoff.a_max)
 
 
 @dataclass

@@ -2,9 +2,10 @@
 
 - Fig. 2.8: letter r at a_max 1, the outputs on the twin in the plane, with a detail at the corner
   where the non-optimised input strays most and the +-mu band;
-- Fig. 2.9: the airfoil's trailing edge, the same drawing, at the largest a_max run (the thesis
-  shows a_max 2; our sweep runs Table 2.2's 1 and 3);
-- Fig. 2.10: letter r at a_max 1, deviation and projected speed against progress;
+- Fig. 2.9: the airfoil's trailing edge, the same drawing, at ``optim.results.figure_a_max`` (the
+  thesis's a_max 2, where it takes 1.081 s);
+- Fig. 2.10: deviation and projected speed against progress, (a) letter r at a_max 1, (b) the airfoil
+  at ``optim.results.figure_a_max``;
 - Fig. 2.6: the ANN's prediction sigma on the optimised inputs against a_max, over the sweep
   (``optim.tradeoff.a_max``), for the letters and the airfoil.
 """
@@ -36,46 +37,40 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     oc = cfg.optim
     contours = load_contours(ctx.inp(cfg.paths.geometry))
     res_dir, figs = ctx.inp(cfg.paths.results_dir), ctx.out(cfg.paths.figures_dir)
-    a_values = list(oc.results.table_a_max)
+    a1, a_fig = float(oc.results.table_a_max[0]), float(oc.results.figure_a_max)
     data = {}
-    for a in a_values:
+    for a in (a1, a_fig):
         path = res_dir / f"{tag(a)}.npz"
         if not path.is_file():
-            raise DataError(path, f"missing: run ch2_results at optim.a_max_m_s2={a:g} first")
+            raise DataError(path, f"missing: run ch2_results at optim.a_max_m_s2={a:g} first (optim.tradeoff.a_max)")
         data[a] = np.load(path)
     written = []
-    a1, a_hi = a_values[0], a_values[-1]
     mu = oc.tolerance_m
+    rate = float(cfg.plant.input_rate_hz)
     if "letter_r/optimised/gamma" in data[a1]:
         c = contours["letter_r"]
-        fig_xy_detail(
-            c,
-            _outputs(data[a1], "letter_r"),
-            mu,
-            f"Fig. 2.8: letter r, a_max {a1:g} m/s², on the twin",
-            figs / "fig_2_8_letter_r.png",
-        )
+        title = f"letter r, a_max {a1:g} m/s², on the twin"
+        fig_xy_detail(c, _outputs(data[a1], "letter_r"), mu, f"Fig. 2.8: {title}", figs / "fig_2_8_letter_r.png")
         fig_deviation_speed(
-            c,
-            _outputs(data[a1], "letter_r"),
-            float(cfg.plant.input_rate_hz),
-            f"Fig. 2.10: letter r, a_max {a1:g} m/s², on the twin",
-            figs / "fig_2_10_letter_r.png",
+            c, _outputs(data[a1], "letter_r"), rate, f"Fig. 2.10a: {title}", figs / "fig_2_10a_letter_r.png"
         )
-        written += ["fig_2_8_letter_r.png", "fig_2_10_letter_r.png"]
-    if "airfoil/optimised/gamma" in data[a_hi]:
+        written += ["fig_2_8_letter_r.png", "fig_2_10a_letter_r.png"]
+    if "airfoil/optimised/gamma" in data[a_fig]:
         c = contours["airfoil"]
         te = c.vertices[np.argmax(c.vertices[:, 0])]  # the trailing edge: the largest x
+        title = f"airfoil, a_max {a_fig:g} m/s², on the twin"
         fig_xy_detail(
             c,
-            _outputs(data[a_hi], "airfoil"),
+            _outputs(data[a_fig], "airfoil"),
             mu,
-            f"Fig. 2.9: airfoil, a_max {a_hi:g} m/s² (thesis: 2), on the twin; "
-            f"detail at the trailing edge ({te[0] * 1e3:.1f}, {te[1] * 1e3:.1f}) mm",
+            f"Fig. 2.9: {title}; detail at the trailing edge ({te[0] * 1e3:.1f}, {te[1] * 1e3:.1f}) mm",
             figs / "fig_2_9_airfoil.png",
             centre_m=te,
         )
-        written.append("fig_2_9_airfoil.png")
+        fig_deviation_speed(
+            c, _outputs(data[a_fig], "airfoil"), rate, f"Fig. 2.10b: {title}", figs / "fig_2_10b_airfoil.png"
+        )
+        written += ["fig_2_9_airfoil.png", "fig_2_10b_airfoil.png"]
     # Fig. 2.6 over the a_max sweep: the ANN's prediction sigma on the optimised inputs, on the twin
     folder = ctx.inp(oc.results.ann)
     models = load_pair(folder, history=cfg.model.history, rate_hz=float(cfg.plant.input_rate_hz))

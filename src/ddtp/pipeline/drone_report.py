@@ -1,4 +1,4 @@
-"""Stage ``drone_report``: Figs 4.1, 4.5-4.8 (the first of ``drone.scenes``, the thesis's simulation),
+"""Stage ``drone_report``: Figs 4.1, 4.2, 4.5-4.8 (the first of ``drone.scenes``, the thesis's simulation),
 4.9-4.10 (each further scene, its warehouse experiment), 4.11-4.12 (every scene: its independent survey
 and the LiDAR surfaces against it) and ``reports/tables/volume.md`` (per scene and planner: relative
 volume error and sigma^V / mu^V over the seeds, the +-2 sigma coverage, the budget flown) beside the
@@ -14,6 +14,7 @@ import pandas as pd
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
+from ddtp.drone.localisation import pose_covariance, q_pos
 from ddtp.drone.survey import gridded, height_differences
 from ddtp.io import atomic_path, write_json, write_text
 from ddtp.pipeline.drone_common import (
@@ -30,6 +31,7 @@ from ddtp.pipeline.drone_common import (
     terrain_from,
 )
 from ddtp.plotting.chapter4 import (
+    fig_camera_view,
     fig_maps,
     fig_scene,
     fig_survey,
@@ -122,6 +124,18 @@ def _scene_figures(
         free = free_from(fz, dc)
         start = np.array([*dc.start_xy, dc.localisation.altitude_m])
         fig_scene(terrain.x_m, terrain.y_m, terrain.heights_m, fz["features"], start, figs / "fig_4_1_scene.png")
+        chi = np.array([*start, float(free.yaw), 0.0, 0.0])  # (x, y, z, yaw, pitch, roll): hovering at the start
+        uv, vis = dc.camera.project(chi, fz["features"])
+        sigma, _ = pose_covariance(dc.camera, chi, fz["features"], dc.flight.min_features)
+        fig_camera_view(
+            uv,
+            vis,
+            dc.camera.width_px,
+            dc.camera.height_px,
+            f"Fig. 4.2: the camera's image at the start ({start[0]:g}, {start[1]:g}, {start[2]:g}) m, yaw "
+            f"{np.degrees(float(free.yaw)):g}°: q_pos (4.7) = {q_pos(sigma):.1f} 1/m",
+            figs / "fig_4_2_camera_view.png",
+        )
         xx, yy = np.meshgrid(free.xs, free.ys)
         free_map = free.free(np.column_stack([xx.ravel(), yy.ravel()])).reshape(xx.shape)
         fig_truth_qpos(

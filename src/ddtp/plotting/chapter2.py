@@ -172,7 +172,11 @@ def fig_xy_detail(
 ) -> None:
     """Fig. 2.8 / 2.9: the outputs on the twin in the plane, and a detail at ``centre_m`` (default:
     where the baseline strays most)."""
-    fig, (ax, det) = plt.subplots(1, 2, figsize=(10, 4.6))
+    span = np.ptp(c.vertices, axis=0)
+    if span[0] > 2.5 * span[1]:  # a long flat part (the airfoil): the whole of it above, the detail below
+        fig, (ax, det) = plt.subplots(2, 1, figsize=(9, 8.2), gridspec_kw={"height_ratios": [1, 2.2]})
+    else:
+        fig, (ax, det) = plt.subplots(1, 2, figsize=(10, 5.0))
     if centre_m is None:
         worst = (
             outputs["baseline"][np.argmax(c.distance(outputs["baseline"]))] if "baseline" in outputs else c.vertices[0]
@@ -200,8 +204,10 @@ def fig_xy_detail(
     det.set_xlim((centre[0] - half_width_m) * 1e3, (centre[0] + half_width_m) * 1e3)
     det.set_ylim((centre[1] - half_width_m) * 1e3, (centre[1] + half_width_m) * 1e3)
     det.set_title(f"detail: ±{tolerance_m * 1e6:.0f} µm band (dotted)", fontsize=9)
-    ax.legend(fontsize=7, loc="best")
-    ax.set_title(title, fontsize=9)
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=len(labels), frameon=False)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0.05, 1, 0.96))
     _save(fig, path)
 
 

@@ -214,3 +214,21 @@ def fig_volume_calibration(z: Mapping[str, Mapping[str, FloatArray]], path: str 
         ax.set_yticks(range(len(per)), [n.replace("_", " ") for n in per])
     fig.suptitle("σ^V over random halls: each flight's error in its own σ^V")
     save(fig, path)
+
+
+def fig_camera_view(
+    uv: FloatArray, visible: NDArray[np.bool_], width_px: int, height_px: int, title: str, path: str | Path
+) -> None:
+    """Fig. 4.2: the image plane of the camera at one pose and the features it detects, P_im of (4.4):
+    those in front of it whose projection falls inside the frame."""
+    fig, ax = plt.subplots(figsize=(6.4, 0.75 * 6.4 * height_px / width_px + 1.0))
+    ax.add_patch(Rectangle((0, 0), width_px, height_px, fill=False, color="k", lw=1.0))
+    ax.scatter(uv[visible, 0], uv[visible, 1], s=14, color="tab:red", label=f"detected P_im ({int(visible.sum())})")
+    ax.set_xlim(-0.05 * width_px, 1.05 * width_px)
+    ax.set_ylim(1.05 * height_px, -0.05 * height_px)  # image rows grow downwards
+    ax.set_aspect("equal")
+    ax.set_xlabel("u [px]")
+    ax.set_ylabel("v [px]")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title(title, fontsize=9)
+    save(fig, path)
