@@ -44,7 +44,9 @@ stages:
       cmd: python stages/experiments.py profile=${profile} experiments.set=${item}
       deps: [stages/experiments.py, src/ddtp/pipeline/experiments.py, src/ddtp/plant, src/ddtp/experiments,
         src/ddtp/geometry, src/ddtp/plotting/chapter2.py, "${paths.inputs_dir}/${item}.parquet", "${paths.machine_dir}"]
-      params:   # source machine: the set's log comes from your machine (${paths.machine_dir}), not the twin
+      # source machine: the set's log comes from your machine (${paths.machine_dir}), not the twin; a new log there
+      # reruns each set's import (seconds), whose output is then the same, so nothing below it reruns
+      params:
         - conf/experiments/default.yaml: [source, machine, seed, batch_size, validation_fraction, sample_figure_count]
         # &twin: the plant keys the twin reads (all but its calibration targets)
         - conf/plant/stage_twin.yaml: &twin [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,

@@ -130,6 +130,8 @@ def spoil(name, frame):
         for k in range(3):
             rows = f.index[f.traj_id == k]
             f.loc[rows, ["r_x_mm", "r_y_mm"]] = np.roll(f.loc[rows, ["r_x_mm", "r_y_mm"]].to_numpy(), 1, axis=0)
+    elif name == "no traj_id":
+        f = f.drop(columns="traj_id")
     elif name == "short":
         f = f[~((f.traj_id == 0) & (f.index > f.index[f.traj_id == 0][10]))]
     return f
@@ -147,6 +149,7 @@ BAD = {
     "unknown trajectory": r"lacks \[2\] and has unknown \[5\]",
     "shifted log": r"trajectory 0: the logged reference differs",
     "short": r"trajectory 0: 11 samples logged, at least 40 needed",
+    "no traj_id": r"has no traj_id column, and the exported set has 3 trajectories",
 }
 
 

@@ -55,13 +55,35 @@ def test_agrees_with_nfoursid():
     ref = nfoursid.NFourSID(frame, output_columns=["y0", "y1"], input_columns=["u0", "u1"], num_block_rows=10)
     ref.subspace_identification()
     ss, _ = ref.system_identification(rank=4)
-    ours = N4SID(order=4, block_rows=10, focus="prediction", dt=DT).fit([(u, y)]).model_
+    ours = N4SID(order=4, block_rows=10, focus="prediction", dt=DT, feedthrough=True).fit([(u, y)]).model_
     theirs = DiscreteLTI(ss.a, ss.b, ss.c, ss.d, DT)
     freqs = np.array([1.0, 5.0, 10.0, 30.0])
     np.testing.assert_allclose(
         np.abs(ours.frequency_response(freqs)), np.abs(theirs.frequency_response(freqs)), atol=0.02
     )
     np.testing.assert_allclose(np.sort(np.abs(ours.poles())), np.sort(np.abs(theirs.poles())), atol=2e-3)
+
+
+@pytest.mark.parametrize("focus", ["simulation", "prediction"])
+def test_d_is_zero_unless_estimated_and_recovered_when_it_is(focus):
+    """MATLAB n4sid's Feedthrough option: D = 0 by default (strictly causal); estimated on request,
+    it recovers a direct term the data has, and on strictly causal data both fit the same."""
+    true = known_system()
+    causal = experiments(true, count=6, n=3000, noise=1e-4, seed=3)
+    d_true = np.array([[0.3, 0.0], [0.05, -0.2]])
+    direct = [(u, y + u @ d_true.T) for u, y in causal]
+    strict = N4SID(order=4, block_rows=15, focus=focus, dt=DT).fit(direct).model_
+    assert np.array_equal(strict.D, np.zeros((2, 2)))
+    free = N4SID(order=4, block_rows=15, focus=focus, dt=DT, feedthrough=True).fit(direct).model_
+    np.testing.assert_allclose(free.D, d_true, atol=0.02)
+    # a strict model cannot fit the direct term: its output error is far larger than the free one's
+    err = lambda m: np.sqrt(np.mean([np.mean((m.simulate(u) - y) ** 2) for u, y in direct]))  # noqa: E731
+    assert err(strict) > 5 * err(free)
+    a = N4SID(order=4, block_rows=15, focus=focus, dt=DT).fit(causal).model_
+    b = N4SID(order=4, block_rows=15, focus=focus, dt=DT, feedthrough=True).fit(causal).model_
+    assert np.abs(b.D).max() < 0.01
+    freqs = np.array([0.5, 5.0, 20.0])
+    np.testing.assert_allclose(np.abs(a.frequency_response(freqs)), np.abs(b.frequency_response(freqs)), atol=0.02)
 
 
 def test_rejects_too_short_data():

@@ -210,6 +210,7 @@ class SysidConfig:
     order: int = _f(ge=1)
     block_rows: int = _f(ge=2)
     focus: str = _f(choices=("simulation", "prediction"))
+    feedthrough: bool = _f()  # estimate D of (2.3); false: D = 0 (strictly causal, MATLAB n4sid's default)
     max_points: int = _f(ge=100)
     max_order_shown: int = _f(ge=1)
 

@@ -231,6 +231,8 @@ def read_logs(
     if np.any(ids != np.round(ids)) or np.any(ids < 0):
         raise DataError(path, "traj_id must hold non-negative whole numbers")
     ids = ids.astype(np.int64)
+    if "traj_id" not in frame.columns and inputs is not None and len(inputs) > 1:
+        raise DataError(path, f"has no traj_id column, and the exported set has {len(inputs)} trajectories")
     expected = list(range(len(inputs))) if inputs is not None else None
     present = sorted(set(ids.tolist()))
     if expected is not None and present != expected:

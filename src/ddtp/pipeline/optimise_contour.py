@@ -145,7 +145,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     print(f"{line}; wrote {out_dir}/reference.csv")
     if not res.success:
         print(
-            f"warning: the solve did not converge: {res.stage1.status}{'; ' + res.stage2.status if res.stage2 else ''}",
+            f"warning: the solve did not converge: stage 1 {res.stage1.status}"
+            f"{'; stage 2 ' + res.stage2.status + ' (' + res.stage2.message + ')' if res.stage2 else ''}",
             file=sys.stderr,
         )
     if not (out_dir / "reference.csv").is_file():

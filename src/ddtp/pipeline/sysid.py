@@ -2,6 +2,9 @@
 
     z' = A z + B r,   gamma = C z + D r          (2.3), r, gamma in R^2, z in R^4
 
+D estimated or fixed to zero (``sysid.feedthrough``); the other choice is fitted too and its
+validation sigma reported beside, for comparison only.
+
 Identified in discrete time at the logging rate from the random trajectories of the training
 split (offset-free: each trajectory relative to its first input, the stage at rest there) and
 returned in continuous time by the exact inverse of the zero-order hold.
@@ -64,6 +67,25 @@ def report(metrics: dict[str, Any], singular_values: np.ndarray, cfg: Config) ->
                 "Validation: the random trajectories of the validation split. Fit = 100 (1 − ‖e‖ / ‖γ − mean γ‖).",
                 "",
                 markdown_table(fit_rows, list(fit_rows[0].keys()), digits=2),
+                "## The direct term D",
+                "",
+                "`sysid.feedthrough`: D estimated, or D = 0 (strictly causal, MATLAB `n4sid`'s default); the other "
+                "choice is fitted on the same data for comparison only.",
+                "",
+                markdown_table(
+                    [
+                        {
+                            "D": "estimated" if v["feedthrough"] else "0",
+                            "used": "yes" if v["feedthrough"] == cfg.sysid.feedthrough else "no",
+                            "largest D_ij (abs)": v["max_abs_d"],
+                            "validation σ x [µm]": v["val_sigma_um"][0],
+                            "validation σ y [µm]": v["val_sigma_um"][1],
+                        }
+                        for v in metrics["direct_term"]
+                    ],
+                    ["D", "used", "largest D_ij (abs)", "validation σ x [µm]", "validation σ y [µm]"],
+                    digits=3,
+                ),
             ]
         )
         + "\n"
@@ -79,12 +101,28 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     train = train.first_samples(cfg.sysid.max_points)
     dt = 1.0 / cfg.plant.log_rate_hz
     t0 = time.perf_counter()
-    est = N4SID(cfg.sysid.order, cfg.sysid.block_rows, cfg.sysid.focus, dt).fit(train.offset_free())
+    est = N4SID(cfg.sysid.order, cfg.sysid.block_rows, cfg.sysid.focus, dt, cfg.sysid.feedthrough).fit(
+        train.offset_free()
+    )
     fit_s = time.perf_counter() - t0
     err_tr = linear_errors(LTIModel.from_discrete(est.model_), train, dt)
     err_va = linear_errors(LTIModel.from_discrete(est.model_), val, dt)
+    other = N4SID(cfg.sysid.order, cfg.sysid.block_rows, cfg.sysid.focus, dt, not cfg.sysid.feedthrough).fit(
+        train.offset_free()
+    )
+    direct_term = [
+        {
+            "feedthrough": e.feedthrough,
+            "max_abs_d": float(np.abs(e.model_.D).max()),
+            "val_sigma_um": [
+                float(v * 1e6) for v in linear_errors(LTIModel.from_discrete(e.model_), val, dt).std(axis=0)
+            ],
+        }
+        for e in sorted((est, other), key=lambda e: not e.feedthrough)
+    ]
     info = {
-        "method": f"N4SID (MOESP weighting, focus={cfg.sysid.focus}), block rows {cfg.sysid.block_rows}",
+        "method": f"N4SID (MOESP weighting, focus={cfg.sysid.focus}, "
+        f"{'D estimated' if cfg.sysid.feedthrough else 'D = 0'}), block rows {cfg.sysid.block_rows}",
         "sample_rate_hz": cfg.plant.log_rate_hz,
         "training_points": est.n_samples_,
         "training_trajectories": len(train),
@@ -102,6 +140,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "val_sigma_um": [float(s * 1e6) for s in err_va.std(axis=0)],
         "val_mu_um": [float(s * 1e6) for s in err_va.mean(axis=0)],
         "val_fit_percent": fit_percent(err_va, val),
+        "direct_term": direct_term,
     }
     model.save(ctx.out(cfg.paths.linear_model))
     fig = ctx.out(cfg.paths.figures_dir) / FIGURE

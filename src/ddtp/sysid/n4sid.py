@@ -16,7 +16,9 @@ projection of row spaces is computed on rows of L.  Steps:
 3. C from the first block row of Gamma_i, A from its shift invariance;
 4. B and D: with ``focus='simulation'`` (MATLAB's ``Focus`` option) by linear least squares on
    the simulation error of all experiments, each starting from rest (zero state, offset-free
-   data); with ``focus='prediction'`` from the state sequences X_i, X_{i+1}.
+   data); with ``focus='prediction'`` from the state sequences X_i, X_{i+1}.  D is fixed to zero
+   unless ``feedthrough=True`` (MATLAB's ``Feedthrough`` option, false by default for a dynamic
+   model): the output y_k then depends on u_0 .. u_{k-1} only, as the stage's does (2.4).
 
 The test suite checks it against ``nfoursid`` and against a known system's frequency response.
 """
@@ -49,6 +51,8 @@ class N4SID:
         ``'simulation'`` (B, D by simulation-error least squares) or ``'prediction'``.
     dt
         Sample time in seconds, stored with the model.
+    feedthrough
+        Estimate D; ``False`` (the default): D = 0, a strictly causal model.
 
     Attributes
     ----------
@@ -60,11 +64,19 @@ class N4SID:
         Number of samples used.
     """
 
-    def __init__(self, order: int = 4, block_rows: int = 20, focus: str = "simulation", dt: float = 1.0) -> None:
+    def __init__(
+        self,
+        order: int = 4,
+        block_rows: int = 20,
+        focus: str = "simulation",
+        dt: float = 1.0,
+        feedthrough: bool = False,
+    ) -> None:
         self.order = order
         self.block_rows = block_rows
         self.focus = focus
         self.dt = dt
+        self.feedthrough = feedthrough
 
     # ----------------------------------------------------------------------------------------
     def fit(self, experiments: Sequence[tuple[FloatArray, FloatArray]]) -> N4SID:
@@ -108,12 +120,16 @@ class N4SID:
             o_next = _oblique(lower[2 * i * m + (i + 1) * l :], lower[(i + 1) * m : 2 * i * m], wp_plus)
             x_i = np.linalg.pinv(gamma) @ o_i
             x_next = np.linalg.pinv(gamma[:-l]) @ o_next
-            lhs = np.vstack([x_next, y_ii])
             rhs = np.vstack([x_i, u_ii])
-            theta = np.linalg.lstsq(rhs.T, lhs.T, rcond=None)[0].T
-            a, b, c, d = theta[:n, :n], theta[:n, n:], theta[n:, :n], theta[n:, n:]
+            ab = np.linalg.lstsq(rhs.T, x_next.T, rcond=None)[0].T
+            a, b = ab[:, :n], ab[:, n:]
+            if self.feedthrough:
+                cd = np.linalg.lstsq(rhs.T, y_ii.T, rcond=None)[0].T
+                c, d = cd[:, :n], cd[:, n:]
+            else:
+                c, d = np.linalg.lstsq(x_i.T, y_ii.T, rcond=None)[0].T, np.zeros((l, m))
         else:
-            b, d = _fit_b_d(a, c, exps)
+            b, d = _fit_b_d(a, c, exps, self.feedthrough)
         self.model_ = DiscreteLTI(a, b, c, d, self.dt)
         return self
 
@@ -151,12 +167,13 @@ def _oblique(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
 
 
 def _fit_b_d(
-    a: FloatArray, c: FloatArray, exps: Sequence[tuple[FloatArray, FloatArray]]
+    a: FloatArray, c: FloatArray, exps: Sequence[tuple[FloatArray, FloatArray]], feedthrough: bool = False
 ) -> tuple[FloatArray, FloatArray]:
-    """Least-squares B, D minimising the simulation error from rest, over all experiments."""
+    """Least-squares B (and D if ``feedthrough``, else D = 0) minimising the simulation error from
+    rest, over all experiments."""
     n, l = a.shape[0], c.shape[0]
     m = exps[0][0].shape[1]
-    p = n * m + l * m
+    p = n * m + (l * m if feedthrough else 0)
     import scipy.signal  # here, not at the top: it takes ~0.8 s to import, and every stage that loads a model paid it
 
     ata = np.zeros((p, p))
@@ -175,7 +192,7 @@ def _fit_b_d(
             for j in range(m):
                 resp = np.stack([scipy.signal.lfilter(num[o], den, u[:, j]) for o in range(l)], axis=1)
                 cols.append(resp.ravel())
-        for o in range(l):
+        for o in range(l if feedthrough else 0):
             for j in range(m):
                 col = np.zeros_like(y)
                 col[:, o] = u[:, j]
@@ -185,5 +202,5 @@ def _fit_b_d(
         atb += phi.T @ y.ravel()
     theta = scipy.linalg.solve(ata + 1e-14 * np.trace(ata) / p * np.eye(p), atb, assume_a="pos")
     b = theta[: n * m].reshape(n, m)
-    d = theta[n * m :].reshape(l, m)
+    d = theta[n * m :].reshape(l, m) if feedthrough else np.zeros((l, m))
     return b, d
