@@ -43,9 +43,11 @@ stages:
       meta: {timed: true}
       cmd: python stages/experiments.py profile=${profile} experiments.set=${item}
       deps: [stages/experiments.py, src/ddtp/pipeline/experiments.py, src/ddtp/plant, src/ddtp/experiments,
-        src/ddtp/geometry, src/ddtp/plotting/chapter2.py, "${paths.inputs_dir}/${item}.parquet", "${paths.machine_dir}"]
-      # source machine: the set's log comes from your machine (${paths.machine_dir}), not the twin; a new log there
-      # reruns each set's import (seconds), whose output is then the same, so nothing below it reruns
+        src/ddtp/machine.py, src/ddtp/geometry, src/ddtp/plotting/chapter2.py, "${paths.inputs_dir}/${item}.parquet",
+        "${paths.machine_dir}"]
+      # source machine: the set's log comes from your machine (${paths.machine_dir}), not the twin.  A new file
+      # there reruns every set (twin: its simulation, ~15 s; machine: its import); the logs come out the same,
+      # so nothing below them reruns
       params:
         - conf/experiments/default.yaml: [source, machine, seed, batch_size, validation_fraction, sample_figure_count]
         # &twin: the plant keys the twin reads (all but its calibration targets)

@@ -33,8 +33,7 @@ from ddtp.plant import StageTwin  # noqa: E402
 from ddtp.reports import markdown_table  # noqa: E402
 from ddtp.sysid import N4SID, LTIModel  # noqa: E402
 
-SHAPES = ("letter_r", "airfoil")
-A_MAX = (1.0, 3.0)
+SHAPES = ("letter_r", "airfoil")  # a letter and the airfoil, at Table 2.2's a_max (optim.results.table_a_max)
 
 
 def main() -> None:
@@ -54,7 +53,7 @@ def main() -> None:
         sigma = linear_errors(lti, val, dt).std(axis=0) * 1e6
         for name in SHAPES:
             c = contours[name]
-            for a in A_MAX:
+            for a in list(cfg.optim.results.table_a_max):
                 cfg.optim.a_max_m_s2 = a
                 t0 = time.perf_counter()
                 res = optimise(c, lti, None, cfg.optim, cfg.plant)

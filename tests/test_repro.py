@@ -8,10 +8,20 @@ import re
 import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
-from ddtp.repro import Stage, downstream_closure, last_timing, path_lengths, run_dag, run_pinned, upstream_closure
+from ddtp.repro import (
+    Stage,
+    downstream_closure,
+    last_timing,
+    path_lengths,
+    run_dag,
+    run_pinned,
+    stop_running,
+    upstream_closure,
+)
 
 
 def dag(**edges: str) -> dict[str, Stage]:
@@ -187,6 +197,30 @@ def test_a_pinned_command_runs_on_its_cores_and_its_cpu_time_is_measured(tmp_pat
     assert 0.3 <= cpu < 1.5  # the loop's 0.3 s plus the interpreter's start
     rc, _, _ = run_pinned([sys.executable, "-c", "raise SystemExit(3)"], [core], tmp_path)
     assert rc == 3
+
+
+def test_an_interrupted_run_ends_the_stage_and_the_processes_it_started(tmp_path):
+    """A stage whose command leaves a worker behind (as training's worker processes do): stop_running
+    (what Ctrl-C or SIGTERM of python -m ddtp.repro calls) ends both, and the run returns at once."""
+    script = "sleep 60 & echo $! > worker.pid; wait"
+    result = {}
+    t = threading.Thread(target=lambda: result.update(out=run_pinned(["/bin/sh", "-c", script], [0], tmp_path)))
+    t.start()
+    for _ in range(100):
+        if (tmp_path / "worker.pid").is_file() and (tmp_path / "worker.pid").read_text().strip():
+            break
+        time.sleep(0.05)
+    worker = int((tmp_path / "worker.pid").read_text())
+    t0 = time.perf_counter()
+    assert stop_running() == 1
+    t.join(10)
+    assert not t.is_alive() and time.perf_counter() - t0 < 5
+    assert result["out"][0] != 0  # the stage failed: it was stopped
+    time.sleep(0.2)
+    status = Path(f"/proc/{worker}/status")
+    state = status.read_text().split("State:")[1].split()[0] if status.is_file() else "gone"
+    assert state in ("gone", "Z"), state  # the worker ended too (a zombie until its new parent reaps it)
+    assert stop_running() == 0
 
 
 def test_a_toy_dvc_project_runs_side_by_side_and_then_is_up_to_date(tmp_path):

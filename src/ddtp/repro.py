@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -331,22 +332,46 @@ def last_timing(profile: str, metrics_file: Path) -> tuple[dict[str, float], set
     return wall, {s for s, c in cpu.items() if wall.get(s) and c / wall[s] > 1.5}
 
 
+_RUNNING: set[int] = set()  # the process groups of the stage commands running now (stop_running ends them)
+
+
+def stop_running(sig: int = signal.SIGTERM) -> int:
+    """Send ``sig`` to every running stage command's process group: the command and whatever it
+    started (a training stage's worker processes, which would otherwise run on after Ctrl-C and hold
+    its output pipe open).  Returns how many groups were signalled."""
+    n = 0
+    for pgid in list(_RUNNING):
+        try:
+            os.killpg(pgid, sig)
+            n += 1
+        except ProcessLookupError:
+            pass
+    return n
+
+
 def run_pinned(
     cmd: list[str], cpus: Iterable[int], cwd: Path, env: Mapping[str, str] | None = None
 ) -> tuple[int, str, float]:
     """Run ``cmd`` in ``cwd`` on the cores ``cpus`` (its affinity mask, which :func:`ddtp.parallel.cores`
     and its worker processes inherit) with the BLAS/OpenMP pools sized to them (an idle pool thread
     spins on a core another stage needs) and ``env`` added to the environment.  Returns its exit code,
-    merged stdout/stderr, and the CPU seconds (user + system) of it and of the processes it waited for."""
+    merged stdout/stderr, and the CPU seconds (user + system) of it and of the processes it waited for.
+    It runs in a process group of its own, which :func:`stop_running` ends."""
     cpus = sorted(set(cpus))
     pin = f"import os; os.sched_setaffinity(0, {set(cpus)!r}); os.execvp({cmd[0]!r}, {cmd!r})"
     argv = [sys.executable, "-c", pin] if hasattr(os, "sched_setaffinity") else cmd
     env = {**os.environ, **{v: str(len(cpus)) for v in THREAD_VARIABLES}, **(env or {})}
-    proc = subprocess.Popen(argv, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    assert proc.stdout is not None
-    output = proc.stdout.read()
-    proc.stdout.close()
-    _, status, usage = os.wait4(proc.pid, 0)
+    proc = subprocess.Popen(
+        argv, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
+    )
+    _RUNNING.add(proc.pid)
+    try:
+        assert proc.stdout is not None
+        output = proc.stdout.read()
+        proc.stdout.close()
+        _, status, usage = os.wait4(proc.pid, 0)
+    finally:
+        _RUNNING.discard(proc.pid)
     proc.returncode = os.waitstatus_to_exitcode(status)
     return proc.returncode, output, usage.ru_utime + usage.ru_stime
 
@@ -525,6 +550,9 @@ def repro(
     project = DvcProject(root)
     try:
         report = run_dag(stages, dvc_runner(project, force), cpus, jobs, weights, timed_alone, wide, started, ended)
+    except BaseException:  # Ctrl-C or SIGTERM: the running stages' commands and their workers end too
+        stop_running()
+        raise
     finally:
         project.close()  # the lock entries written also after a failure or Ctrl-C: what ran stays recorded
     m, s = divmod(report.total_s, 60.0)
@@ -558,6 +586,11 @@ def main(argv: list[str] | None = None) -> int:
     return 1 if report.failed else 0
 
 
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 if __name__ == "__main__":
     os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+    signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it as Ctrl-C does: stages ended, lock written
     sys.exit(main())

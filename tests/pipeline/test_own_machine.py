@@ -14,11 +14,11 @@ import pytest
 from conftest import ROOT, smoke_config
 from ddtp.cli import StageContext
 from ddtp.experiments.dataset import Trajectory, TrajectorySet
-from ddtp.experiments.machine import export_inputs, log_frame, read_logs
 from ddtp.geometry.contour import deviation_norms
 from ddtp.geometry.references import constant_speed
 from ddtp.geometry.shapes import circle
 from ddtp.ilc import ILCSettings, LiftedLinearGradient, init
+from ddtp.machine import export_inputs, log_frame, read_logs
 from ddtp.optim.two_stage import hold
 from ddtp.pipeline import excitation, experiments, geometry, optimise_contour, sysid, train
 from ddtp.pipeline import export_inputs as export_inputs_stage

@@ -66,20 +66,20 @@ def test_agrees_with_nfoursid():
 
 @pytest.mark.parametrize("focus", ["simulation", "prediction"])
 def test_d_is_zero_unless_estimated_and_recovered_when_it_is(focus):
-    """MATLAB n4sid's Feedthrough option: D = 0 by default (strictly causal); estimated on request,
+    """MATLAB n4sid's Feedthrough option: D = 0 when false (strictly causal); estimated when true,
     it recovers a direct term the data has, and on strictly causal data both fit the same."""
     true = known_system()
     causal = experiments(true, count=6, n=3000, noise=1e-4, seed=3)
     d_true = np.array([[0.3, 0.0], [0.05, -0.2]])
     direct = [(u, y + u @ d_true.T) for u, y in causal]
-    strict = N4SID(order=4, block_rows=15, focus=focus, dt=DT).fit(direct).model_
+    strict = N4SID(order=4, block_rows=15, focus=focus, dt=DT, feedthrough=False).fit(direct).model_
     assert np.array_equal(strict.D, np.zeros((2, 2)))
     free = N4SID(order=4, block_rows=15, focus=focus, dt=DT, feedthrough=True).fit(direct).model_
     np.testing.assert_allclose(free.D, d_true, atol=0.02)
     # a strict model cannot fit the direct term: its output error is far larger than the free one's
     err = lambda m: np.sqrt(np.mean([np.mean((m.simulate(u) - y) ** 2) for u, y in direct]))  # noqa: E731
     assert err(strict) > 5 * err(free)
-    a = N4SID(order=4, block_rows=15, focus=focus, dt=DT).fit(causal).model_
+    a = N4SID(order=4, block_rows=15, focus=focus, dt=DT, feedthrough=False).fit(causal).model_
     b = N4SID(order=4, block_rows=15, focus=focus, dt=DT, feedthrough=True).fit(causal).model_
     assert np.abs(b.D).max() < 0.01
     freqs = np.array([0.5, 5.0, 20.0])

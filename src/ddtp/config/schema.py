@@ -28,8 +28,8 @@ from ddtp.drone.localisation import Camera, FlightBox
 from ddtp.drone.survey import SurveySettings
 from ddtp.drone.terrain import RandomPiles, SandHall
 from ddtp.drone.volume import VolumeSettings
-from ddtp.experiments.machine import MachineLogs
 from ddtp.ilc.settings import ILCSettings
+from ddtp.machine import MachineLogs
 from ddtp.optim.settings import Stage1Settings, Stage2Settings
 from ddtp.report.settings import ReportSettings
 

@@ -2,12 +2,13 @@
 
 ``experiments.source: twin`` runs the set on the twin; ``machine`` reads the log your machine wrote
 of it (``<paths.machine_dir>/<set>.csv`` or ``.parquet``, checked by
-:func:`ddtp.experiments.machine.read_logs`; ``stages/export_inputs.py`` writes the set for it).
+:func:`ddtp.machine.read_logs`; ``stages/export_inputs.py`` writes the set for it).
 Either way the logs are written in the same format, so every later stage is the same.
 """
 
 from __future__ import annotations
 
+import os
 import time
 import warnings
 from typing import Any
@@ -18,8 +19,8 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import ConfigError, DataError, PlantLimitError
 from ddtp.experiments.dataset import TrajectorySet
-from ddtp.experiments.machine import read_logs
 from ddtp.io import write_json
+from ddtp.machine import read_logs
 from ddtp.plant import StageTwin
 from ddtp.plotting.chapter2 import fig_training_sample
 from ddtp.tracking import stage_run
@@ -75,8 +76,6 @@ def machine_log_file(cfg: Config, ctx: StageContext) -> Any:
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     name = cfg.experiments.set
     path = ctx.inp(cfg.paths.inputs_dir) / f"{name}.parquet"
-    if cfg.experiments.source == "machine":
-        return from_machine(cfg, ctx, machine_log_file(cfg, ctx), TrajectorySet.read(path))
     if cfg.plant.log_rate_hz != cfg.plant.input_rate_hz:
         raise ConfigError(
             "plant.log_rate_hz",
@@ -84,6 +83,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             f"plant.input_rate_hz ({cfg.plant.input_rate_hz}) here, got {cfg.plant.log_rate_hz} "
             "(higher rates are for StageTwin used directly)",
         )
+    if cfg.experiments.source == "machine":
+        return from_machine(cfg, ctx, machine_log_file(cfg, ctx), TrajectorySet.read(path))
     inputs = TrajectorySet.read(path)
     try:
         logs, wall = run_on_twin(inputs, cfg, progress=True)
@@ -108,11 +109,10 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
 def from_machine(cfg: Config, ctx: StageContext, src: Any, inputs: TrajectorySet) -> dict[str, Any]:
     """The set's log ``src`` from your machine, checked against the inputs it played."""
     name = cfg.experiments.set
-    generation = int(inputs.trajectories[0].meta["generation"]) if len(inputs) else 1
-    logs = read_logs(src, cfg.plant.input_rate_hz, cfg.experiments.machine, inputs, generation)
+    logs = read_logs(src, cfg.plant.input_rate_hz, cfg.experiments.machine, inputs)
     logs = logs.assign_split(cfg.experiments.validation_fraction, cfg.experiments.seed)
     metrics = {"trajectories": len(logs), "logged_s": logs.total_samples / cfg.plant.input_rate_hz}
-    out = write_logs(cfg, ctx, logs, metrics, "machine", {"machine_log": str(src.relative_to(ctx.root))})
+    out = write_logs(cfg, ctx, logs, metrics, "machine", {"machine_log": os.path.relpath(src, ctx.root)})
     print(
         f"experiments[{name}]: {len(logs)} trajectories, {metrics['logged_s']:.0f} s from {src} -> {out.relative_to(ctx.out_root)}"
     )

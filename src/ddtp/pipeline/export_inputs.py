@@ -2,7 +2,7 @@
 
 Writes ``<paths.exports_dir>/<set>.csv`` (traj_id, sample, t_s, r_x_m, r_y_m at the input rate) and
 ``<set>.json`` beside it (the rate, the workspace and limits each trajectory was checked against,
-their peaks): :func:`ddtp.experiments.machine.export_inputs`.  Play the file on your machine, log
+their peaks): :func:`ddtp.machine.export_inputs`.  Play the file on your machine, log
 it, and ``experiments.source=machine`` reads the log back (README "Your own machine").
 """
 
@@ -14,7 +14,7 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import DataError, PlantLimitError
 from ddtp.experiments.dataset import TrajectorySet
-from ddtp.experiments.machine import export_inputs
+from ddtp.machine import export_inputs
 from ddtp.plant.limits import InputGuard
 
 

@@ -17,8 +17,9 @@ projection of row spaces is computed on rows of L.  Steps:
 4. B and D: with ``focus='simulation'`` (MATLAB's ``Focus`` option) by linear least squares on
    the simulation error of all experiments, each starting from rest (zero state, offset-free
    data); with ``focus='prediction'`` from the state sequences X_i, X_{i+1}.  D is fixed to zero
-   unless ``feedthrough=True`` (MATLAB's ``Feedthrough`` option, false by default for a dynamic
-   model): the output y_k then depends on u_0 .. u_{k-1} only, as the stage's does (2.4).
+   with ``feedthrough=False`` (MATLAB's ``Feedthrough`` option, whose default there is false; here
+   the default is the pipeline's, ``conf/sysid/n4sid.yaml``): the output y_k then depends on
+   u_0 .. u_{k-1} only, as the stage's does (2.4).
 
 The test suite checks it against ``nfoursid`` and against a known system's frequency response.
 """
@@ -52,7 +53,8 @@ class N4SID:
     dt
         Sample time in seconds, stored with the model.
     feedthrough
-        Estimate D; ``False`` (the default): D = 0, a strictly causal model.
+        Estimate D (the default, as the pipeline does on the twin); ``False``: D = 0, a strictly causal
+        model (MATLAB ``n4sid``'s default).
 
     Attributes
     ----------
@@ -70,7 +72,7 @@ class N4SID:
         block_rows: int = 20,
         focus: str = "simulation",
         dt: float = 1.0,
-        feedthrough: bool = False,
+        feedthrough: bool = True,
     ) -> None:
         self.order = order
         self.block_rows = block_rows
@@ -113,7 +115,7 @@ class N4SID:
         c = gamma[:l]
         a = np.linalg.lstsq(gamma[:-l], gamma[l:], rcond=None)[0]
         if self.focus == "prediction":
-            # state sequences X_i and X_{i+1} (Van Overschee & De Moor, Algorithm 2)
+            # state sequences X_i and X_{i+1} from the oblique projections (Van Overschee & De Moor, Algorithm 1)
             u_ii = lower[i * m : (i + 1) * m]
             y_ii = lower[2 * i * m + i * l : 2 * i * m + (i + 1) * l]
             wp_plus = np.vstack([lower[: (i + 1) * m], lower[2 * i * m : 2 * i * m + (i + 1) * l]])
@@ -167,7 +169,7 @@ def _oblique(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
 
 
 def _fit_b_d(
-    a: FloatArray, c: FloatArray, exps: Sequence[tuple[FloatArray, FloatArray]], feedthrough: bool = False
+    a: FloatArray, c: FloatArray, exps: Sequence[tuple[FloatArray, FloatArray]], feedthrough: bool
 ) -> tuple[FloatArray, FloatArray]:
     """Least-squares B (and D if ``feedthrough``, else D = 0) minimising the simulation error from
     rest, over all experiments."""

@@ -147,7 +147,7 @@ def export_inputs(
 
 def _read_frame(path: Path) -> pd.DataFrame:
     if not path.is_file():
-        raise DataError(path, "missing (the machine's log: CSV or Parquet, columns in ddtp.experiments.machine)")
+        raise DataError(path, "missing (the machine's log: CSV or Parquet, columns in ddtp.machine)")
     if path.stat().st_size == 0:
         raise DataError(path, "empty (0 bytes)")
     try:
@@ -164,6 +164,21 @@ def _read_frame(path: Path) -> pd.DataFrame:
     if len(frame) == 0:
         raise DataError(path, "holds no rows")
     return frame
+
+
+def _row_label(path: Path, index: int) -> str:
+    """Where data row ``index`` is in the file: a CSV's line (the header's line counted, comment and
+    blank lines skipped as pandas skips them), a Parquet file's row index."""
+    if path.suffix != ".csv":
+        return f"row index {index} (0-based)"
+    seen = -1  # the header is the first line that is neither blank nor a comment
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        for number, line in enumerate(fh, start=1):
+            if line.split("#", 1)[0].strip():
+                if seen == index:
+                    return f"line {number}"
+                seen += 1
+    return f"data row {index}"
 
 
 def _signal_columns(path: Path, frame: pd.DataFrame) -> tuple[list[str], float]:
@@ -218,16 +233,18 @@ def read_logs(
     if "t_s" not in frame.columns:
         raise DataError(path, f"lacks column 't_s' (the log's clock, s); has {list(frame.columns)}")
     signals, to_m = _signal_columns(path, frame)
-    header = 2 if path.suffix == ".csv" else 0  # a CSV's row numbers as an editor shows them (header line 1)
     for col in ["t_s", *signals, *(["traj_id"] if "traj_id" in frame.columns else [])]:
         values = pd.to_numeric(frame[col], errors="coerce").to_numpy(dtype=float)
         bad = ~np.isfinite(values)
         if bad.any():
             raise DataError(
                 path,
-                f"column '{col}' holds {int(bad.sum())} NaN/inf/non-numeric value(s), first at row {int(np.flatnonzero(bad)[0]) + header}",
+                f"column '{col}' holds {int(bad.sum())} NaN/inf/non-numeric value(s), first at {_row_label(path, int(np.flatnonzero(bad)[0]))}",
             )
-    ids = frame["traj_id"].to_numpy() if "traj_id" in frame.columns else np.zeros(len(frame), dtype=np.int64)
+    if "traj_id" in frame.columns:
+        ids = pd.to_numeric(frame["traj_id"], errors="coerce").to_numpy(dtype=float)
+    else:
+        ids = np.zeros(len(frame))
     if np.any(ids != np.round(ids)) or np.any(ids < 0):
         raise DataError(path, "traj_id must hold non-negative whole numbers")
     ids = ids.astype(np.int64)
@@ -255,13 +272,21 @@ def read_logs(
         rows = order[lo:hi]
         t, sig = t_all[rows], sig_all[rows]
         where = f"trajectory {k}"
+        if rows[-1] - rows[0] + 1 != len(rows):  # its rows are not one block: logged twice, or interleaved
+            cut = int(np.flatnonzero(np.diff(rows) > 1)[0])
+            raise DataError(
+                path,
+                f"{where}: its rows are not one block ({_row_label(path, int(rows[cut]))} is followed by "
+                f"{_row_label(path, int(rows[cut + 1]))}): logged twice? keep one run of each trajectory",
+            )
         if len(rows) < settings.min_samples:
             raise DataError(path, f"{where}: {len(rows)} samples logged, at least {settings.min_samples} needed")
         step = np.diff(t)
         if np.any(step <= 0):
             i = int(np.flatnonzero(step <= 0)[0])
             raise DataError(
-                path, f"{where}: t_s does not increase at row {rows[i + 1] + header} ({t[i]:.6f} -> {t[i + 1]:.6f} s)"
+                path,
+                f"{where}: t_s does not increase at {_row_label(path, int(rows[i + 1]))} ({t[i]:.6f} -> {t[i + 1]:.6f} s)",
             )
         median = float(np.median(step))
         if abs(median * rate_hz - 1.0) > settings.rate_tolerance:
@@ -275,7 +300,7 @@ def read_logs(
             kind = f"a gap of {step[i] / dt - 1:.3g} samples" if step[i] > dt else "a step shorter than one sample"
             raise DataError(
                 path,
-                f"{where}: {kind} after t = {t[i] - t[0]:.6g} s (row {rows[i + 1] + header}); {int(off.sum())} step(s) off 1/{rate_hz:g} s",
+                f"{where}: {kind} after t = {t[i] - t[0]:.6g} s ({_row_label(path, int(rows[i + 1]))}); {int(off.sum())} step(s) off 1/{rate_hz:g} s",
             )
         r, gamma = sig[:, :2], sig[:, 2:]
         if inputs is not None:
@@ -288,7 +313,7 @@ def read_logs(
                 raise DataError(
                     path,
                     f"{where}: the logged reference differs from the exported input by {dev * 1e6:.3g} um "
-                    f"(first worst at row {rows[i] + header}; tolerance {settings.reference_tolerance_m * 1e6:g} um): "
+                    f"(worst at {_row_label(path, int(rows[i]))}; tolerance {settings.reference_tolerance_m * 1e6:g} um): "
                     "another file, another order or a shifted log?",
                 )
             meta = {**t_in.meta, "rate_hz": rate_hz}

@@ -12,7 +12,7 @@ import pytest
 from conftest import smoke_config
 from ddtp.errors import DataError, PlantLimitError
 from ddtp.experiments.dataset import Trajectory, TrajectorySet
-from ddtp.experiments.machine import MachineLogs, export_inputs, log_frame, read_logs
+from ddtp.machine import MachineLogs, export_inputs, log_frame, read_logs
 from ddtp.plant.limits import InputGuard
 
 RATE = 400.0
@@ -84,7 +84,7 @@ def test_a_log_reads_back_in_any_unit_with_its_inputs_metadata(tmp_path, unit, s
     frame = log_frame(s, gammas, RATE, unit)
     frame["t_s"] += 1234.5  # the controller's clock
     frame["following_error"] = 0.0  # other columns are ignored
-    frame = frame.sample(frac=1.0, random_state=1).sort_values(["traj_id", "t_s"])  # any row order of trajectories
+    frame = pd.concat([frame[frame.traj_id == k] for k in (2, 0, 1)])  # the trajectories in any order
     path = tmp_path / f"log{suffix}"
     frame.to_csv(path, index=False) if suffix == ".csv" else frame.to_parquet(path, index=False)
     logs = read_logs(path, RATE, inputs=s)
@@ -130,6 +130,8 @@ def spoil(name, frame):
         for k in range(3):
             rows = f.index[f.traj_id == k]
             f.loc[rows, ["r_x_mm", "r_y_mm"]] = np.roll(f.loc[rows, ["r_x_mm", "r_y_mm"]].to_numpy(), 1, axis=0)
+    elif name == "logged twice":  # an aborted run of trajectory 1, then the whole set again after it
+        f = pd.concat([f, f[f.traj_id == 1].iloc[:60]], ignore_index=True)
     elif name == "no traj_id":
         f = f.drop(columns="traj_id")
     elif name == "short":
@@ -140,9 +142,9 @@ def spoil(name, frame):
 BAD = {
     "no gamma": r"lacks \['gamma_y_<unit>'\]",
     "mixed units": r"mixes units \['m', 'mm'\]",
-    "nan": r"'gamma_x_mm' holds 1 NaN.*row 202",
-    "text": r"'gamma_x_mm' holds 1 NaN/inf/non-numeric.*row 9",
-    "backwards clock": r"trajectory 0: t_s does not increase at row 12",
+    "nan": r"'gamma_x_mm' holds 1 NaN.*line 202",
+    "text": r"'gamma_x_mm' holds 1 NaN/inf/non-numeric.*line 9",
+    "backwards clock": r"trajectory 0: t_s does not increase at line 12",
     "wrong rate": r"logged at 200 Hz; the inputs are at 400 Hz",
     "dropped sample": r"trajectory 0: a gap of 1 samples after t = 0.1475 s",
     "missing trajectory": r"lacks \[1\]",
@@ -150,6 +152,7 @@ BAD = {
     "shifted log": r"trajectory 0: the logged reference differs",
     "short": r"trajectory 0: 11 samples logged, at least 40 needed",
     "no traj_id": r"has no traj_id column, and the exported set has 3 trajectories",
+    "logged twice": r"trajectory 1: its rows are not one block \(line 278 is followed by line 473\): logged twice",
 }
 
 
@@ -177,6 +180,22 @@ def test_a_log_of_other_length_or_file_type_is_refused(tmp_path):
         read_logs(tmp_path / "empty.csv", RATE)
     with pytest.raises(DataError, match="missing"):
         read_logs(tmp_path / "none.csv", RATE)
+
+
+def test_a_row_is_named_as_the_file_numbers_it(tmp_path):
+    """Comment and blank lines in a CSV count as an editor counts them; Parquet gives the row index."""
+    s = inputs()
+    frame = log_frame(s, [machine(t.r) for t in s], RATE, "mm")
+    frame.loc[frame.index[200], "gamma_x_mm"] = np.nan
+    body = frame.to_csv(index=False).splitlines()
+    (tmp_path / "log.csv").write_text(
+        "\n".join(["# logged by our controller", "", *body[:50], "# pause", *body[50:]]) + "\n"
+    )
+    with pytest.raises(DataError, match="first at line 205"):  # 2 lines before the header, 1 comment before the row
+        read_logs(tmp_path / "log.csv", RATE, inputs=s)
+    frame.to_parquet(tmp_path / "log.parquet", index=False)
+    with pytest.raises(DataError, match=r"first at row index 200 \(0-based\)"):
+        read_logs(tmp_path / "log.parquet", RATE, inputs=s)
 
 
 def test_the_tolerances_are_settings(tmp_path):
