@@ -257,6 +257,21 @@ stages:
     plots: [{"${paths.figures_dir}/fig_2_11_tradeoff.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/ch2_tradeoff.json": {cache: false}}]
 
+  # each departure from (2.8) and (2.10) switched back alone (conf/optim/default.yaml ablation)
+  ablation:
+    cmd: python stages/ablation.py profile=${profile}
+    deps: [stages/ablation.py, src/ddtp/pipeline/ablation.py, src/ddtp/optim, src/ddtp/model, src/ddtp/sysid,
+      src/ddtp/geometry, src/ddtp/plant, src/ddtp/reports.py, "${paths.geometry}", "${paths.linear_model}",
+      "${paths.ann_dir}/nl2_gen3"]
+    params:
+      - conf/optim/default.yaml: [ablation, results, tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
+      - conf/optim/links.yaml: [results]
+      - conf/plant/stage_twin.yaml: *twin
+      - conf/model/nl2.yaml: [history]
+      - conf/profile/${profile}.yaml: [optim]
+    outs: [{"${paths.tables_dir}/ablation.md": {cache: false}}, {"${paths.tables_dir}/ablation.csv": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/ablation.json": {cache: false}}]
+
   # Fig. 2.12: stage 1 with a receding horizon against the one-shot solve
   horizon_study:
     cmd: python stages/horizon_study.py profile=${profile}

@@ -26,3 +26,11 @@ horizon_study:                # Fig. 2.12: stage 1 with a receding horizon (ddtp
   n_points: 128               # N of the thesis's study
   tolerance_m: 2.0e-4         # its 200 um band
   horizons: [8, 16, 32, 64, 128]   # H = N is the one-shot solve; each window keeps H // 2 steps
+ablation:                     # the ablation stage: each departure from (2.8) and (2.10) switched back alone
+  shapes: ${..results.shapes}
+  a_max: ${..results.table_a_max}
+  variants:                   # name: the settings that put one part of the problem back as the thesis wrote it
+    smoothness_weight_1: {stage1: {smoothness_weight: 1.0}}        # the thesis's w of (2.8a)
+    no_input_smoothness: {stage2: {input_smoothness: 0.0}}         # (2.10) without the w ||D2 r||^2 term
+    tolerance_as_constraint: {stage1: {tolerance_penalty: null, max_iterations: 200}}   # (2.8h) hard; IPOPT's budget
+    no_held_tail: {stage1: {end_condition: free}}                  # (2.8) ends at the last point

@@ -22,6 +22,7 @@ retrain:                    # one small shape per generation
 optim:
   stage1: {point_spacing_tolerances: 8.0}
   results: {shapes: [letter_r]}
+  ablation: {a_max: [3.0]}  # its variants on letter r at one a_max
 ilc:                        # a couple of iterations per run, one bisection step
   inits: {search_iterations: 1}
   gradients: {nl1_smooth: {samples: 2}}

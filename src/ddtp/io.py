@@ -10,7 +10,7 @@ import contextlib
 import json
 import os
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -84,6 +84,12 @@ def read_npz(path: str | os.PathLike[str], missing: str = "missing") -> dict[str
         raise DataError(p, missing)
     with np.load(p, allow_pickle=False) as z:
         return {k: z[k] for k in z.files}
+
+
+def write_csv(path: str | os.PathLike[str], rows: Sequence[Mapping[str, Any]], float_format: str | None = None) -> None:
+    """Write rows (one mapping each, the keys as the header) as CSV atomically."""
+    with atomic_path(path) as tmp:
+        pd.DataFrame(list(rows)).to_csv(tmp, index=False, float_format=float_format)
 
 
 def write_parquet(path: str | os.PathLike[str], frame: pd.DataFrame) -> None:

@@ -286,6 +286,13 @@ class HorizonStudyConfig:
 
 
 @dataclass
+class AblationConfig:
+    shapes: list[str] = _f()
+    a_max: list[float] = _f(**POS)
+    variants: dict[str, Any] = field(default_factory=dict)  # name -> the optim settings it changes
+
+
+@dataclass
 class OptimConfig:
     tolerance_m: float = _f(**POS)
     a_max_m_s2: float = _f()  # > 0 and <= plant.limits.a_abs_max_m_s2, checked with a clear message
@@ -297,6 +304,7 @@ class OptimConfig:
     results: ResultsConfig = field(default_factory=ResultsConfig)
     tradeoff: TradeoffConfig = field(default_factory=TradeoffConfig)
     horizon_study: HorizonStudyConfig = field(default_factory=HorizonStudyConfig)
+    ablation: AblationConfig = field(default_factory=AblationConfig)
 
 
 @dataclass

@@ -39,7 +39,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     res_dir, figs = ctx.inp(cfg.paths.results_dir), ctx.out(cfg.paths.figures_dir)
     a1, a_fig = float(oc.results.table_a_max[0]), float(oc.results.figure_a_max)
     data = {}
-    for a in (a1, a_fig):
+    for a in dict.fromkeys([a1, *([a_fig] if "airfoil" in oc.results.shapes else [])]):  # a_fig: the airfoil's
         path = res_dir / f"{tag(a)}.npz"
         if not path.is_file():
             raise DataError(path, f"missing: run ch2_results at optim.a_max_m_s2={a:g} first (optim.tradeoff.a_max)")
@@ -55,7 +55,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             c, _outputs(data[a1], "letter_r"), rate, f"Fig. 2.10a: {title}", figs / "fig_2_10a_letter_r.png"
         )
         written += ["fig_2_8_letter_r.png", "fig_2_10a_letter_r.png"]
-    if "airfoil/optimised/gamma" in data[a_fig]:
+    if a_fig in data and "airfoil/optimised/gamma" in data[a_fig]:
         c = contours["airfoil"]
         te = c.vertices[np.argmax(c.vertices[:, 0])]  # the trailing edge: the largest x
         title = f"airfoil, a_max {a_fig:g} m/s², on the twin"
