@@ -256,7 +256,7 @@ def test_every_stage_logged_an_mlflow_run(project):
         assert e.tags["mlflow.experimentKind"] == "custom_model_development"
     runs = client.search_runs([e.experiment_id for e in exps.values()], max_results=5000)
     where = {r.data.tags["stage"]: r.info.experiment_id for r in runs}
-    assert where["sysid"] == exps["ddtp-chapter-2"].experiment_id
+    assert where["sysid"] == where["ablation"] == exps["ddtp-chapter-2"].experiment_id
     assert where["ilc_campaign"] == exps["ddtp-chapter-3"].experiment_id
     assert (
         where["drone_report"] == exps["ddtp-chapter-4"].experiment_id and where["report"] == exps["ddtp"].experiment_id
@@ -278,6 +278,7 @@ def test_every_stage_logged_an_mlflow_run(project):
         "ch2_figures",
         "ch2_tradeoff",
         "horizon_study",
+        "ablation",
         "ilc_models",
         "ilc_inits",
         "ilc_campaign",

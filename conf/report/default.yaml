@@ -13,6 +13,7 @@ tables:
   - 2:tables/table_2_1.md
   - 2:tables/table_2_2.md
   - 2:tables/ch2_tradeoff.md
+  - 2:tables/ablation.md
   - 3:tables/table_3_1.md
   - 3:tables/ilc_campaigns.md
   - 4:tables/volume.md
