@@ -194,8 +194,8 @@ def test_retraining_cycle_and_table_2_2(project):
     ab = (root / "reports/tables/ablation.md").read_text()  # ours and every variant, each with its verdict line
     variants = ("smoothness_weight_1", "no_input_smoothness", "tolerance_as_constraint", "no_held_tail")
     assert (
-        all(f"| {v} | 3.000 |" in ab and f"- `{v}`: mean twin L2" in ab for v in variants)
-        and "| ours | 3.000 | 1.000 |" in ab
+        all(f"| {v} | 3.000 |" in ab and f"- `{v}`: " in ab and "stage 1 converged" in ab for v in variants)
+        and "| ours | 3.000 | 1/1 | 1.000 |" in ab
     )
     hs = json.loads((root / "reports/metrics/horizon_study.json").read_text())
     rows = hs["groups"]["letters"]
@@ -213,12 +213,6 @@ def test_figures_redraw_from_what_the_stages_wrote(project, tmp_path):
     root, _ = project
     trade = json.loads((root / "reports/metrics/ch2_tradeoff.json").read_text())
     fig_tradeoff(trade["points"], trade["baseline_curves"], tmp_path / "fig_2_11.png")
-    ab = (root / "reports/tables/ablation.md").read_text()  # ours and every variant, each with its verdict line
-    variants = ("smoothness_weight_1", "no_input_smoothness", "tolerance_as_constraint", "no_held_tail")
-    assert (
-        all(f"| {v} | 3.000 |" in ab and f"- `{v}`: mean twin L2" in ab for v in variants)
-        and "| ours | 3.000 | 1.000 |" in ab
-    )
     hs = json.loads((root / "reports/metrics/horizon_study.json").read_text())
     fig_horizon(hs["groups"], hs["n_points"], hs["tolerance_m"], hs["a_max_m_s2"], tmp_path / "fig_2_12.png")
     for new, old in (("fig_2_11.png", "fig_2_11_tradeoff.png"), ("fig_2_12.png", "fig_2_12_horizon.png")):

@@ -104,6 +104,16 @@ def test_training_learns_the_nonlinearity_and_resumes(cfg, tmp_path):
     assert resumed.epochs[0]["val_sigma_um"] == pytest.approx(min(e["val_sigma_um"] for e in trained.epochs), rel=1e-3)
 
 
+def test_the_same_model_saved_twice_gives_the_same_bytes(tmp_path):
+    """So that a rerun of training leaves the stages below it nothing to redo (DVC compares hashes)."""
+    torch.manual_seed(0)
+    m = AxisANN(spec(), Scaling([1e-3] * 200, 0.0, 1e-4))
+    m.save(tmp_path / "a.pt", extra={"training": {"best_val_sigma_um": 3.7}})
+    m.save(tmp_path / "b.pt", extra={"training": {"best_val_sigma_um": 3.7}})
+    assert (tmp_path / "a.pt").read_bytes() == (tmp_path / "b.pt").read_bytes()
+    assert AxisANN.load(tmp_path / "b.pt").info == {"training": {"best_val_sigma_um": 3.7}}
+
+
 def test_missing_or_mismatched_checkpoint_is_refused(tmp_path):
     with pytest.raises(ModelFileError, match="missing"):
         AxisANN.load(tmp_path / "nope.pt")

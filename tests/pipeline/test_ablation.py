@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from math import nan
+
 import pytest
 
 from conftest import smoke_config
@@ -33,16 +35,28 @@ def test_a_bad_variant_names_its_key(override, key):
         variant_settings(smoke_config(override))
 
 
-def row(variant, a, t_rel, l2):
-    return {"variant": variant, "a_max": a, "T / ours": t_rel, "twin L2 µm": l2}
+def row(variant, a, t_rel, l2, ours_l2, converged="5/5"):
+    return {
+        "variant": variant,
+        "a_max": a,
+        "T / ours": t_rel,
+        "twin L2 µm": l2,
+        "ours on those shapes µm": ours_l2,
+        "stage 1 converged": converged,
+    }
 
 
 def test_the_verdict_asks_for_the_thesis_form_only_when_it_wins_at_every_a_max():
-    ours = [row(OURS, 1.0, 1.0, 20.0), row(OURS, 3.0, 1.0, 25.0)]
-    better = [row("a", 1.0, 0.99, 18.0), row("a", 3.0, 1.0, 24.0)]
-    slower = [row("b", 1.0, 1.05, 10.0), row("b", 3.0, 0.9, 20.0)]  # more accurate but slower at a_max 1
-    worse_once = [row("c", 1.0, 0.9, 19.0), row("c", 3.0, 0.9, 26.0)]
-    lines = _verdict(ours + better + slower + worse_once)
+    ours = [row(OURS, 1.0, 1.0, 20.0, 20.0), row(OURS, 3.0, 1.0, 25.0, 25.0)]
+    better = [row("a", 1.0, 0.99, 18.0, 20.0), row("a", 3.0, 1.0, 24.0, 25.0)]
+    slower = [row("b", 1.0, 1.05, 10.0, 20.0), row("b", 3.0, 0.9, 20.0, 25.0)]  # more accurate but slower at a_max 1
+    worse_once = [row("c", 1.0, 0.9, 19.0, 20.0), row("c", 3.0, 0.9, 26.0, 25.0)]
+    # better where it converged, but one stage 1 failed: compared with ours on the other shapes only
+    failed = [row("d", 1.0, 1.0, 10.0, 30.0, "4/5"), row("d", 3.0, 1.0, 12.0, 25.0)]
+    never = [row("e", 1.0, nan, nan, nan, "0/5"), row("e", 3.0, 0.5, 5.0, 25.0, "1/5")]
+    lines = _verdict(ours + better + slower + worse_once + failed + never)
     assert "`a`: mean twin L2 20.0 → 18.0 µm, 25.0 → 24.0 µm" in lines[1] and "default should follow" in lines[1]
     assert lines[2].endswith("ours stays.") and "+5.0 %" in lines[2]
     assert lines[3].endswith("ours stays.")
+    assert "30.0 → 10.0 µm" in lines[4] and "4/5 at a_max 1" in lines[4] and lines[4].endswith("ours stays.")
+    assert "0/5 at a_max 1, 1/5 at a_max 3" in lines[5] and "(a_max 3)" in lines[5] and lines[5].endswith("ours stays.")

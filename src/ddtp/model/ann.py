@@ -13,6 +13,7 @@ workspace a shape lies.  Before the first sample the stage rests at r_0 (r_{k<0}
 
 from __future__ import annotations
 
+import io
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -135,8 +136,13 @@ class AxisANN:
             "state_dict": {k: v.detach().cpu() for k, v in self.net.state_dict().items()},
             "info": {**self.info, **(extra or {})},
         }
+        # through a buffer: torch.save names the archive's folder after the file, and the atomic
+        # temporary file has a random name; so the same model always gives the same bytes (a rerun
+        # of training leaves the stages below it nothing to redo)
+        buf = io.BytesIO()
+        torch.save(payload, buf)
         with atomic_path(path) as tmp:
-            torch.save(payload, tmp)
+            Path(tmp).write_bytes(buf.getvalue())
 
     @classmethod
     def load(cls, path: str | Path, expect: dict[str, Any] | None = None, device: str = "cpu") -> AxisANN:

@@ -93,31 +93,6 @@ def fir_warm_start(
     return float(np.sqrt(np.mean((fit - y) ** 2)))
 
 
-def shorter_history(source: AxisANN, spec: ModelSpec) -> AxisANN:
-    """A network of history h' < h started from a trained one of history h (transfer).
-
-    The window of the new model is the latest h' inputs of the source's (r_{i-h'} .. r_{i-1}),
-    scaled as the source scales those positions, so the source's first-layer columns for them
-    carry over unchanged and every later layer is copied; what the older inputs contributed is
-    dropped and left to training to make up.  The architecture of Fig. 2.4 is kept.
-    """
-    h_src, h = source.spec.history, spec.history
-    if h >= h_src or list(spec.hidden) != list(source.spec.hidden):
-        raise ValueError(f"shorter_history needs a shorter history and the same hidden layers, got {h} vs {h_src}")
-    scaling = Scaling(
-        input_scale_m=list(source.scaling.input_scale_m[h_src - h :]),
-        output_mean_m=source.scaling.output_mean_m,
-        output_scale_m=source.scaling.output_scale_m,
-    )
-    model = AxisANN(spec, scaling)
-    src = source.net.state_dict()
-    state = {k: v.clone() for k, v in src.items()}
-    first = next(k for k in state if k.endswith(".weight"))
-    state[first] = src[first][:, h_src - h :].clone()
-    model.net.load_state_dict(state)
-    return model
-
-
 def train_axis(
     spec: ModelSpec,
     train_inputs: Sequence[NDArray[np.float64]],
@@ -357,8 +332,11 @@ def _errors(
     return np.asarray(targets - pred)
 
 
+CLOCK_KEYS = ("samples_per_s", "roofline_samples_per_s", "epoch_s")  # the entries of describe() a rerun changes
+
+
 def describe(result: TrainResult) -> dict[str, Any]:
-    """Summary numbers of a training run."""
+    """Summary numbers of a training run (those in :data:`CLOCK_KEYS` are timings, the rest repeat)."""
     last = result.epochs[-1] if result.epochs else {}
     return {
         "epochs": len(result.epochs),

@@ -160,8 +160,11 @@ def optimise(
     models: tuple[AxisANN, AxisANN] | None,
     cfg: OptimConfig,
     plant: PlantConfig,
+    refine_failed: bool = True,
 ) -> TwoStageResult:
-    """Stage 1, the surrogate target at the input rate, and stage 2 (skipped if ``models`` is None)."""
+    """Stage 1, the surrogate target at the input rate, and stage 2 (skipped if ``models`` is None, or
+    if stage 1 did not converge and ``refine_failed`` is False: a study that scores only solved problems
+    need not refine a failed one, which on a trajectory many times too long costs minutes)."""
     t0 = time.perf_counter()
     check_limits(cfg, plant)
     rate = float(plant.input_rate_hz)
@@ -178,7 +181,7 @@ def optimise(
     r1 = stage1_input(res1, len(xi_bar), cfg, plant)  # resampled, it must obey the limits at the input rate too
     settle = int(round(cfg.settle_s * rate))
     res2 = None
-    if models is not None:
+    if models is not None and (refine_failed or res1.success):
         res2 = solve_stage2(stage2_problem(xi_bar, r1, models, cfg, plant), cfg.stage2)
     return TwoStageResult(
         contour=contour,
@@ -198,12 +201,15 @@ def optimise_many(
     models: tuple[AxisANN, AxisANN] | None,
     plant: PlantConfig,
     workers: int = 0,
+    refine_failed: bool = True,
 ) -> list[TwoStageResult]:
     """:func:`optimise` for each (contour, settings) case, the cases spread over processes
     (:func:`ddtp.parallel.process_map`; ``workers`` 0: one per core), results in order.  The
     longest contours go first, so that no worker is left with a long one at the end."""
     order = sorted(range(len(cases)), key=lambda k: -cases[k][0].length)
-    done = process_map(_optimise_case, [(cases[k][0], lti, models, cases[k][1], plant) for k in order], workers)
+    done = process_map(
+        _optimise_case, [(cases[k][0], lti, models, cases[k][1], plant, refine_failed) for k in order], workers
+    )
     out: list[TwoStageResult] = [None] * len(cases)  # type: ignore[list-item]
     for k, res in zip(order, done):
         out[k] = res
@@ -211,7 +217,7 @@ def optimise_many(
 
 
 def _optimise_case(
-    args: tuple[Contour, LTIModel, tuple[AxisANN, AxisANN] | None, OptimConfig, PlantConfig],
+    args: tuple[Contour, LTIModel, tuple[AxisANN, AxisANN] | None, OptimConfig, PlantConfig, bool],
 ) -> TwoStageResult:
     return optimise(*args)
 

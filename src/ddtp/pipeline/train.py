@@ -26,7 +26,7 @@ from ddtp.errors import ConfigError, DataError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.io import write_json
 from ddtp.model.ann import AxisANN, ModelSpec, count_weights, load_pair, select_device
-from ddtp.model.train import AxisJob, describe, prediction_errors, train_axes
+from ddtp.model.train import CLOCK_KEYS, AxisJob, describe, prediction_errors, train_axes
 from ddtp.tracking import stage_run
 
 AXES = ("x", "y")
@@ -118,7 +118,10 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     results[ax].model, new.select(split="validation"), k
                 )
         for ax, res in results.items():
-            res.model.to(torch.device("cpu")).save(out_dir / f"{ax}.pt", extra={"training": summary[ax]})
+            # the checkpoint keeps how training went, not how fast: a rerun writes the same bytes, so
+            # the stages below it are skipped (ddtp.repro, dvc repro)
+            training = {k: v for k, v in summary[ax].items() if k not in CLOCK_KEYS}
+            res.model.to(torch.device("cpu")).save(out_dir / f"{ax}.pt", extra={"training": training})
         metrics_file = ctx.out(cfg.paths.metrics_dir) / f"train_{cfg.model.name}_gen{cfg.train.generation}.json"
         write_json(metrics_file, summary)
         log.metrics({f"{ax}_{key}": v for ax in AXES for key, v in summary[ax].items() if isinstance(v, int | float)})
