@@ -192,7 +192,13 @@ def test_retraining_cycle_and_table_2_2(project):
     trade = (root / "reports/tables/ch2_tradeoff.md").read_text()
     assert "## letters" in trade and "Accuracy gain at equal time" in trade
     ab = (root / "reports/tables/ablation.md").read_text()  # ours and every variant, each with its verdict line
-    variants = ("smoothness_weight_1", "no_input_smoothness", "tolerance_as_constraint", "no_held_tail")
+    variants = (
+        "smoothness_weight_1",
+        "no_input_smoothness",
+        "tolerance_as_constraint",
+        "no_held_tail",
+        "constant_speed_start",
+    )
     assert (
         all(f"| {v} | 3.000 |" in ab and f"- `{v}`: " in ab and "stage 1 converged" in ab for v in variants)
         and "| ours | 3.000 | 1/1 | 1.000 |" in ab

@@ -194,3 +194,24 @@ def test_stretched_scales_the_time_law_only(solved):
     v = np.diff(res.r_m, axis=0) / np.diff(res.t_s)[:, None]
     v_long = np.diff(longer.r_m, axis=0) / np.diff(longer.t_s)[:, None]
     np.testing.assert_allclose(v_long, v / 1.1)
+
+
+def test_the_constant_speed_start_is_the_thesis_s_and_reaches_the_same_optimum():
+    """Sec. 2.5: (2.8) started from the target geometry traversed at a constant speed (the duration of
+    the slowed kinematic time law); IPOPT ends at the same T from it as from ours (the penalised band)."""
+    import dataclasses
+
+    from ddtp.optim.stage1 import initial_guess, max_step
+
+    base = stage1_problem(penalty=10.0)
+    const = dataclasses.replace(base, settings=dataclasses.replace(base.settings, initial_guess="constant_speed"))
+    s, xi = const.contour.sample(const.n_points)
+    dt_c, r_c, z_c = initial_guess(const, s, xi, max_step(const))
+    dt_m, r_m, _ = initial_guess(base, s, xi, max_step(base))
+    np.testing.assert_array_equal(r_c, xi)  # r is the geometry itself
+    np.testing.assert_allclose(dt_c / np.diff(s), dt_c[0] / (s[1] - s[0]), rtol=1e-9)  # one speed
+    assert np.abs(r_m - xi).max() > 1e-6  # the model-inverted start leads the geometry
+    assert z_c.shape == (const.n_points, base.model.A.shape[0])
+    a, b = solve_stage1(base), solve_stage1(const)
+    assert a.success and b.success
+    assert b.duration_s == pytest.approx(a.duration_s, rel=1e-3)

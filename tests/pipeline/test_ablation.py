@@ -20,6 +20,7 @@ def test_each_variant_changes_only_its_settings():
     assert v["no_held_tail"].stage1.end_condition == "free" and cfg.optim.stage1.end_condition == "hold"
     assert v["no_input_smoothness"].stage2.input_smoothness == 0.0 != cfg.optim.stage2.input_smoothness
     assert v["smoothness_weight_1"].stage1.smoothness_weight == 1.0
+    assert v["constant_speed_start"].stage1.initial_guess == "constant_speed" != cfg.optim.stage1.initial_guess
     assert v[OURS] is cfg.optim
 
 

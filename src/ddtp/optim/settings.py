@@ -43,9 +43,14 @@ class Stage1Settings:
         Also constrain the output inside each interval (at 1/4, 1/2, 3/4 of it) to the chord's
         tolerance band.  Exact but slow for IPOPT; by default the step bound of
         :func:`ddtp.optim.stage1.max_step` keeps the output near the contour between the points.
+    initial_guess
+        The start of IPOPT (:func:`ddtp.optim.stage1.initial_guess`): ``"model_inverse"``, the
+        linear model's inverse along the kinematic time law, so that its output starts on the
+        contour; ``"constant_speed"``, the thesis's (Sec. 2.5): r the target geometry traversed at
+        a constant speed, in the same time.
     initial_slowdown, initial_settle_s, initial_smoothing
-        The initial guess (:func:`ddtp.optim.stage1.initial_guess`): the kinematic time law slowed
-        by this factor, the hold appended for the model inversion, and its input-smoothing weight.
+        The initial guess: the kinematic time law slowed by this factor (both starts take its
+        duration), the hold appended for the model inversion, and its input-smoothing weight.
     max_iterations
         IPOPT's iteration limit.
     """
@@ -57,6 +62,7 @@ class Stage1Settings:
     end_condition: str = bounded("hold", choices=("hold", "rest", "free"))
     end_checks: int = bounded(10, ge=1)
     interval_checks: bool = False
+    initial_guess: str = bounded("model_inverse", choices=("model_inverse", "constant_speed"))
     initial_slowdown: float = bounded(1.2, ge=1.0)
     initial_settle_s: float = bounded(0.2, ge=0.0)
     initial_smoothing: float = bounded(1e-2, ge=0.0)

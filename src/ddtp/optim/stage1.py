@@ -342,9 +342,15 @@ def initial_guess(
     non-minimum phase and lags the target by up to hundreds of um at the start, and a start
     that violates the equality (2.8g) by that much sends IPOPT's restoration phase to a
     millimetres-off local optimum (measured: letter u at a_max 3, objective 1371 s).
+    ``settings.initial_guess = "constant_speed"`` gives the thesis's start instead (the ablation
+    stage compares the two).
     """
     prof = time_optimal_profile(p.contour, p.a_max_m_s2, p.v_max_m_s, ds=min(2e-5, p.contour.length / (4 * len(s))))
     t_k = p.settings.initial_slowdown * np.interp(s, prof.s, prof.t)
+    if p.settings.initial_guess == "constant_speed":  # the thesis's start: r on the contour, uniform in s
+        return _model_along(
+            p, xi, np.clip(np.diff(t_k[-1] * (s - s[0]) / (s[-1] - s[0])), p.settings.tau_min_s, tau_max)
+        )
     dt_f = 1e-3
     t_f = np.arange(0.0, t_k[-1] + p.settings.initial_settle_s, dt_f)
     s_f = np.interp(t_f, t_k, s)
@@ -353,6 +359,11 @@ def initial_guess(
     dt0 = np.clip(np.diff(t_k), p.settings.tau_min_s, tau_max)
     t_k = np.concatenate([[0.0], np.cumsum(dt0)])
     r_k = np.column_stack([np.interp(t_k, t_f, r_f[:, j]) for j in range(2)])
+    return _model_along(p, r_k, dt0)
+
+
+def _model_along(p: Stage1Problem, r_k: FloatArray, dt0: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(Delta tau, r, z) of a start: the model's states under r_k from rest at r_0 (2.8b, c)."""
     z0 = -np.linalg.solve(p.model.A, p.model.B @ r_k[0])
     z_k, _ = rk4_simulate(p.model, r_k, dt0, z0, p.settings.rk4_substeps)
     return dt0, r_k, z_k
