@@ -26,6 +26,7 @@ loop, compiled with numba and split over the cores.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
@@ -211,19 +212,43 @@ class StageTwin:
         log = np.empty((-(-n_max * nsub // every), 2 * b))
         flat_r = r.reshape(n_max, 2 * b)
         threads = max(1, numba.get_num_threads())
-        # the noise is drawn in chunks of input samples, in the order of one draw per sample
+        # the noise is drawn in chunks of input samples, in the order of one draw per sample; the next
+        # chunk is drawn in a second thread while the compiled loop runs this one (numpy's generator and
+        # the loop both release the GIL; one thread draws, in order, so the stream is the same)
         chunk = max(1, _NOISE_CHUNK // (nsub * 2 * b))
-        for lo in range(0, n_max, chunk):
+
+        def draw(lo: int) -> FloatArray:
             hi = min(lo + chunk, n_max)
             noise = rng.standard_normal((hi - lo, nsub, b, 2)) * drive_d
             if permuted:
                 noise = noise[:, :, perm]
-            noise = noise.reshape(hi - lo, nsub, 2 * b)
-            first = int(np.searchsorted(ends, lo, side="right"))  # the trajectories that have not ended
-            blocks = 1 if b - first < _PARALLEL_MIN_BATCH else threads
-            _control_loop(
-                flat_r[lo:hi], noise, state, params, dt, q, alpha_v, alpha_d, every, lo * nsub, log, blocks, 2 * first
-            )
+            return noise.reshape(hi - lo, nsub, 2 * b)
+
+        starts = range(0, n_max, chunk)
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            ahead = pool.submit(draw, 0)
+            for lo in starts:
+                noise = ahead.result()
+                if lo + chunk < n_max:
+                    ahead = pool.submit(draw, lo + chunk)
+                hi = lo + len(noise)
+                first = int(np.searchsorted(ends, lo, side="right"))  # the trajectories that have not ended
+                blocks = 1 if b - first < _PARALLEL_MIN_BATCH else threads
+                _control_loop(
+                    flat_r[lo:hi],
+                    noise,
+                    state,
+                    params,
+                    dt,
+                    q,
+                    alpha_v,
+                    alpha_d,
+                    every,
+                    lo * nsub,
+                    log,
+                    blocks,
+                    2 * first,
+                )
         log = log.reshape(-1, b, 2)
         per_input = nsub // every
         out: list[FloatArray] = [np.empty(0)] * b
@@ -256,7 +281,7 @@ _PARALLEL_MIN_BATCH = 8  # below this many trajectories one thread beats two
 _NOISE_CHUNK = 1 << 20  # noise samples drawn per call (8 MiB)
 
 
-@numba.njit(parallel=True, cache=True, error_model="numpy")
+@numba.njit(parallel=True, cache=True, error_model="numpy", nogil=True)
 def _control_loop(
     r, noise, state, params, dt, q, alpha_v, alpha_d, log_every, step0, log, blocks, first
 ):  # pragma: no cover
