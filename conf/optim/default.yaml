@@ -35,3 +35,4 @@ ablation:                     # the ablation stage: each departure from (2.8) an
     tolerance_as_constraint: {stage1: {tolerance_penalty: null, max_iterations: 200}}   # (2.8h) hard; IPOPT's budget
     no_held_tail: {stage1: {end_condition: free}}                  # (2.8) ends at the last point
     constant_speed_start: {stage1: {initial_guess: constant_speed}}  # IPOPT started as the thesis does (Sec. 2.5)
+    thesis_acceleration: {stage1: {acceleration: thesis}}         # (2.8j) with the thesis's operator as written

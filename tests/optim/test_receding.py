@@ -7,7 +7,7 @@ import pytest
 
 from conftest import stage1_problem
 from ddtp.optim.receding import solve_stage1_receding
-from ddtp.optim.stage1 import solve_stage1
+from ddtp.optim.stage1 import discrete_acceleration, solve_stage1
 
 
 @pytest.fixture(scope="module")
@@ -32,8 +32,8 @@ def test_windows_stitch_into_a_trajectory_that_keeps_the_limits(solved):
         tau = np.diff(res.t_s)
         assert np.all(tau > 0)
         # (2.8j) across every junction too, on the stitched output
-        d2g = res.gamma_m[2:] - 2 * res.gamma_m[1:-1] + res.gamma_m[:-2]
-        assert np.all(np.abs(d2g) <= p.a_max_m_s2 * (tau[:-1] * tau[1:])[:, None] * (1 + 1e-6) + 1e-12)
+        a = discrete_acceleration(res.gamma_m, res.t_s, p.settings.acceleration)
+        assert np.all(np.abs(a) <= p.a_max_m_s2 * (1 + 1e-6) + 1e-9)
         assert np.all(np.abs(np.diff(res.gamma_m, axis=0)) <= p.v_max_m_s * tau[:, None] * (1 + 1e-6) + 1e-12)
         assert np.abs(res.deviation_m).max() <= 200e-6 * (1 + 1e-4)
         # a shorter look-ahead cannot plan the whole path: never faster than the one-shot solve here

@@ -8,7 +8,7 @@ import scipy.linalg
 
 from conftest import known_system, stage1_problem
 from ddtp.optim import solve_stage1, surrogate_target
-from ddtp.optim.stage1 import DurationUnreachable, Stage1Result, a_max_for_duration
+from ddtp.optim.stage1 import DurationUnreachable, Stage1Result, a_max_for_duration, discrete_acceleration
 from ddtp.status import SolverStatus
 
 
@@ -52,9 +52,31 @@ def test_velocity_and_acceleration_limits_hold(solved):
     p, res = solved
     tau = np.diff(res.t_s)
     v = np.diff(res.gamma_m, axis=0) / tau[:, None]
-    a = (res.gamma_m[2:] - 2 * res.gamma_m[1:-1] + res.gamma_m[:-2]) / (tau[:-1] * tau[1:])[:, None]
+    a = discrete_acceleration(res.gamma_m, res.t_s, p.settings.acceleration)
     assert np.abs(v).max() <= p.v_max_m_s * (1 + 1e-6)
     assert np.abs(a).max() <= p.a_max_m_s2 * (1 + 1e-6)
+
+
+def test_the_thesis_operator_bounds_only_the_turning():
+    """(2.8j) as the thesis writes it is zero on a straight line at any time law, so a_max does not slow a
+    straight stroke; the second derivative on the uneven grid does (and both hold what they bound)."""
+    x = np.column_stack([np.linspace(0.0, 0.01, 11), np.zeros(11)])  # equal steps in space
+    t = np.cumsum(np.r_[0.0, np.geomspace(0.02, 0.002, 10)])  # ever faster
+    assert np.abs(discrete_acceleration(x, t, "thesis")).max() < 1e-9  # rounding of linspace
+    assert np.abs(discrete_acceleration(x, t, "nonuniform")).max() > 10.0
+    t_even = np.linspace(0.0, 0.1, 11)
+    parabola = np.column_stack([t_even**2, -3 * t_even**2])  # a = (2, -6) exactly, equal steps in time
+    for form in ("thesis", "nonuniform"):
+        np.testing.assert_allclose(discrete_acceleration(parabola, t_even, form), [[2.0, -6.0]] * 9, rtol=1e-9)
+    timed = {}
+    for form in ("thesis", "nonuniform"):
+        p = stage1_problem(tol=200e-6, a_max=0.2)
+        p.settings.acceleration = form
+        res = solve_stage1(p)
+        assert res.success, res.status
+        assert np.abs(discrete_acceleration(res.gamma_m, res.t_s, form)).max() <= 0.2 * (1 + 1e-6)
+        timed[form] = res.duration_s
+    assert timed["nonuniform"] > 1.05 * timed["thesis"]  # the tangential bound costs time at a low a_max
 
 
 def test_time_falls_with_a_looser_band_and_a_higher_acceleration_limit(solved):
@@ -82,12 +104,10 @@ def test_input_limit_and_rest_at_the_end_hold():
     p.settings.end_condition = "rest"
     res = solve_stage1(p)
     assert res.success, res.status
-    tau = np.diff(res.t_s)
-    d2r = (res.r_m[2:] - 2 * res.r_m[1:-1] + res.r_m[:-2]) / (tau[:-1] * tau[1:])[:, None]
+    d2r = discrete_acceleration(res.r_m, res.t_s, p.settings.acceleration)
     assert np.abs(d2r).max() <= 4.0 * (1 + 1e-6)
     free = solve_stage1(stage1_problem(penalty=10.0))
-    tau_f = np.diff(free.t_s)
-    d2r_free = (free.r_m[2:] - 2 * free.r_m[1:-1] + free.r_m[:-2]) / (tau_f[:-1] * tau_f[1:])[:, None]
+    d2r_free = discrete_acceleration(free.r_m, free.t_s, p.settings.acceleration)
     assert np.abs(d2r_free).max() > 4.0  # the limit binds: without it the input accelerates harder
     # the stage ends at rest at its last input: the output there is the model's static response
     m = p.model

@@ -51,6 +51,16 @@ class Stage1Settings:
     initial_slowdown, initial_settle_s, initial_smoothing
         The initial guess: the kinematic time law slowed by this factor (both starts take its
         duration), the hold appended for the model inversion, and its input-smoothing weight.
+    acceleration
+        The discrete acceleration of (2.8j) (and of the input's limit): ``"thesis"``, its operator
+        (gamma_{k+1} - 2 gamma_k + gamma_{k-1}) / (Delta tau_k Delta tau_{k+1}), which on the fixed spatial
+        grid of (2.8) measures the path's turning, not the stage's acceleration (on a straight line it is
+        0 whatever the time law, so a_max bounds only the centripetal part); ``"nonuniform"``, the second
+        derivative on the uneven time grid, 2 (dgamma_{k+1} / Delta tau_{k+1} - dgamma_k / Delta tau_k) /
+        (Delta tau_k + Delta tau_{k+1}), which bounds the tangential part too (the default: the thesis's
+        letter r takes 0.807 / 0.473 s at a_max 1 / 3, 1.08-1.10 times the kinematic time law at those
+        limits, which only a bound on the tangential acceleration gives; with its operator as written, a
+        tenth of a_max changed T by a few per cent here).
     max_iterations
         IPOPT's iteration limit.
     """
@@ -66,6 +76,7 @@ class Stage1Settings:
     initial_slowdown: float = bounded(1.2, ge=1.0)
     initial_settle_s: float = bounded(0.2, ge=0.0)
     initial_smoothing: float = bounded(1e-2, ge=0.0)
+    acceleration: str = bounded("nonuniform", choices=("thesis", "nonuniform"))
     max_iterations: int = bounded(3000, ge=1)
 
 

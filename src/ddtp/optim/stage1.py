@@ -13,10 +13,12 @@ initial jump of r would be an input the machine refuses):
           gamma_k in W                                                              (2.8e)
           nu_k = R(alpha_k) (gamma_k - Xi_k),  nu_k1 = 0,  |nu_k2| <= mu_k          (2.8f-h)
           |gamma_{k+1} - gamma_k| <= v_max Delta tau_k                              (2.8i)
-          |gamma_{k+1} - 2 gamma_k + gamma_{k-1}| <= a_max Delta tau_k Delta tau_{k+1} (2.8j)
+          |d2 gamma_k| <= a_max                                                      (2.8j)
 
-with w = 1/(N-2) as in (2.8a) and the discrete derivatives of the thesis (2.8i, j) multiplied
-out so that no constraint divides by a decision variable.  alpha_k is the direction of the
+with w = 1/(N-2) as in (2.8a) and the discrete derivatives (2.8i, j) multiplied out so that no
+constraint divides by a decision variable; d2 is the second derivative on the uneven time grid, or the
+thesis's operator as written (``Stage1Settings.acceleration``; on the fixed spatial grid the latter
+bounds only the path's turning).  alpha_k is the direction of the
 local frame's x^l axis (Fig. 2.7), taken from the central difference Xi_{k+1} - Xi_{k-1}, which
 stays defined at corners.  The stage waits at rest at its first input r_0 (z_0 = -A^{-1} B r_0), as on the machine.
 
@@ -522,29 +524,33 @@ def solve_stage1(
     vmax = p.v_max_m_s * MM
     for j in range(2):
         opti.subject_to(opti.bounded(-vmax * tau, dg[:, j], vmax * tau))
-    d2g = gamma[2:, :] - 2 * gamma[1:-1, :] + gamma[:-2, :]
-    tt = tau[:-1] * tau[1:]
     amax = p.a_max_m_s2 * MM
+    tt = tau[:-1] * tau[1:]
+    second, bound = _acceleration_form(p.settings.acceleration)
+    d2g = second(gamma[:-2, :], gamma[1:-1, :], gamma[2:, :], tau[:-1], tau[1:])
     for j in range(2):
-        opti.subject_to(opti.bounded(-amax * tt, d2g[:, j], amax * tt))
+        opti.subject_to(opti.bounded(-amax * bound(tau[:-1], tau[1:]), d2g[:, j], amax * bound(tau[:-1], tau[1:])))
     if not first and window is not None and window.prev is not None:  # (2.8j) across the junction
         r_p, g_p, tau_p = window.prev
+        jg = second(ca.DM(g_p).T * MM, gamma[0, :], gamma[1, :], tau_p, tau[0])
         for j in range(2):
-            tp = tau_p * tau[0]
-            opti.subject_to(opti.bounded(-amax * tp, gamma[1, j] - 2 * gamma[0, j] + g_p[j] * MM, amax * tp))
+            opti.subject_to(opti.bounded(-amax * bound(tau_p, tau[0]), jg[j], amax * bound(tau_p, tau[0])))
     d2r = (r[2:, :] - 2 * r[1:-1, :] + r[:-2, :]) / ca.repmat(tt, 1, 2) / MM  # m/s^2, as in (2.8a)
     if p.input_a_max_m_s2 is not None:
         ain = p.input_a_max_m_s2 * MM
-        d2r_raw = r[2:, :] - 2 * r[1:-1, :] + r[:-2, :]
+        d2r_raw = second(r[:-2, :], r[1:-1, :], r[2:, :], tau[:-1], tau[1:])
         for j in range(2):
-            opti.subject_to(opti.bounded(-ain * tt, d2r_raw[:, j], ain * tt))
-            # from rest before the start, and into rest after the end (r_{-1} = r_0, r_N = r_{N-1})
+            opti.subject_to(
+                opti.bounded(-ain * bound(tau[:-1], tau[1:]), d2r_raw[:, j], ain * bound(tau[:-1], tau[1:]))
+            )
+            # from rest before the start, and into rest after the end (r_{-1} = r_0, r_N = r_{N-1}; both
+            # forms agree there: a step of zero motion beside one of tau)
             if first:
                 opti.subject_to(opti.bounded(-ain * tau[0] ** 2, r[1, j] - r[0, j], ain * tau[0] ** 2))
             elif window is not None and window.prev is not None:
                 r_p, _, tau_p = window.prev
-                tp = tau_p * tau[0]
-                opti.subject_to(opti.bounded(-ain * tp, r[1, j] - 2 * r[0, j] + r_p[j] * MM, ain * tp))
+                jr = second(ca.DM(r_p).T * MM, r[0, :], r[1, :], tau_p, tau[0])
+                opti.subject_to(opti.bounded(-ain * bound(tau_p, tau[0]), jr[j], ain * bound(tau_p, tau[0])))
             if final:
                 opti.subject_to(opti.bounded(-ain * tau[-1] ** 2, r[n - 1, j] - r[n - 2, j], ain * tau[-1] ** 2))
     if p.settings.end_condition == "hold" and final:
@@ -608,6 +614,36 @@ def solve_stage1(
             "n_points": n,
         },
     )
+
+
+def discrete_acceleration(x_m: FloatArray, t_s: FloatArray, form: str = "nonuniform") -> FloatArray:
+    """The acceleration (2.8j) bounds at the inner points of a sampled path x (n, 2) at times t (n,):
+    the second derivative on the uneven grid (``"nonuniform"``) or the thesis's operator (``"thesis"``),
+    m/s^2, (n - 2, 2) (``Stage1Settings.acceleration``)."""
+    x, tau = np.asarray(x_m, dtype=float), np.diff(np.asarray(t_s, dtype=float))[:, None]
+    if form == "nonuniform":
+        v = np.diff(x, axis=0) / tau
+        return 2.0 * np.diff(v, axis=0) / (tau[:-1] + tau[1:])
+    return (x[2:] - 2 * x[1:-1] + x[:-2]) / (tau[:-1] * tau[1:])
+
+
+def _acceleration_form(form: str) -> tuple[Callable[..., Any], Callable[..., Any]]:
+    """(second, bound) such that |second(g_0, g_1, g_2, h_1, h_2)| <= a bound(h_1, h_2) is the acceleration
+    limit at g_1 between steps h_1 (g_0 -> g_1) and h_2 (g_1 -> g_2), multiplied out so that nothing is
+    divided by a step (``Stage1Settings.acceleration``): ``"thesis"``, (g_2 - 2 g_1 + g_0) <= a h_1 h_2;
+    ``"nonuniform"``, (g_2 - g_1) h_1 - (g_1 - g_0) h_2 <= a h_1 h_2 (h_1 + h_2) / 2."""
+    if form == "nonuniform":
+
+        def second(g0: Any, g1: Any, g2: Any, h1: Any, h2: Any) -> Any:
+            return (g2 - g1) * _cols(h1, g0) - (g1 - g0) * _cols(h2, g0)
+
+        return second, lambda h1, h2: 0.5 * h1 * h2 * (h1 + h2)
+    return (lambda g0, g1, g2, h1, h2: g2 - 2 * g1 + g0), (lambda h1, h2: h1 * h2)
+
+
+def _cols(h: Any, like: Any) -> Any:
+    """h (a column of steps, or one step) beside each column of ``like``."""
+    return ca.repmat(h, 1, like.shape[1]) if getattr(h, "shape", (1,))[0] > 1 else h
 
 
 def _hold_constraints(
