@@ -57,13 +57,16 @@ stages:
       plots: [{"${paths.figures_dir}/fig_2_5_training_data_${item}.png": {cache: false}}]
       metrics: [{"${paths.metrics_dir}/experiments_${item}.json": {cache: false}}]
 
+  # the twin against the thesis's machine: fails when it misses a target (plant.calibration)
   twin_calibration:
     cmd: python stages/twin_calibration.py profile=${profile}
     deps: [stages/twin_calibration.py, src/ddtp/pipeline/twin_calibration.py, src/ddtp/plant, src/ddtp/geometry,
-      src/ddtp/experiments, src/ddtp/plotting/chapter2.py, src/ddtp/reports.py, "${paths.thesis_results}",
-      "${paths.geometry}"]
+      src/ddtp/experiments, src/ddtp/optim, src/ddtp/sysid, src/ddtp/model, src/ddtp/ilc, src/ddtp/plotting/chapter2.py,
+      src/ddtp/reports.py, "${paths.thesis_results}", "${paths.geometry}", "${paths.linear_model}"]
     params:
       - conf/plant/stage_twin.yaml:
+      - conf/optim/default.yaml: [tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, tradeoff]
+      - conf/profile/${profile}.yaml: [plant, optim]
     outs: [{"${paths.reports_dir}/twin_calibration.md": {cache: false}}]
     plots: [{"${paths.figures_dir}/twin_calibration.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/twin_calibration.json": {cache: false}}]
@@ -134,16 +137,18 @@ stages:
   # Table 2.1 and Fig. 2.6's training curve
   model_accuracy:
     cmd: python stages/model_accuracy.py profile=${profile}
-    deps: [stages/model_accuracy.py, src/ddtp/pipeline/model_accuracy.py, src/ddtp/pipeline/train.py, src/ddtp/model, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry,
+    deps: [stages/model_accuracy.py, src/ddtp/pipeline/model_accuracy.py, src/ddtp/pipeline/train.py, src/ddtp/model,
+      src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry, src/ddtp/plant,
       src/ddtp/reports.py, src/ddtp/plotting/chapter2.py, "${paths.thesis_results}", "${paths.logs_dir}/gen1.parquet",
       "${paths.linear_model}", "${paths.ann_dir}/nl2_gen1", "${paths.metrics_dir}/train_nl2_gen1.json",
       "${paths.ann_dir}/nl2_gen3", "${paths.results_dir}/a_max_1.npz", "${paths.results_dir}/a_max_3.npz"]
     params:
       - conf/optim/default.yaml: [results.table_a_max]
       - conf/optim/links.yaml: [results.ann]
-      - conf/plant/stage_twin.yaml: [log_rate_hz, input_rate_hz, calibration.lti_over_ann_min]
+      - conf/plant/stage_twin.yaml: [log_rate_hz, input_rate_hz, calibration.lti_over_ann_min,
+          calibration.ann_sigma_max_um, calibration.models_fail_on_miss]
       - conf/sysid/n4sid.yaml: [dataset]
-      - conf/profile/${profile}.yaml: [sysid]
+      - conf/profile/${profile}.yaml: [sysid, plant]
       - conf/model/nl2.yaml: [name, history, rate_hz]
       - conf/train/default.yaml: [generation]
     outs:

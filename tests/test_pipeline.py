@@ -470,7 +470,7 @@ def test_changed_value_reruns_only_its_readers(project):
         "report",  # it reads every table, figure and metrics file
     }
 
-    set_param(root / "conf/plant/stage_twin.yaml", "calibration.slow_factor", 7.0)
+    set_param(root / "conf/plant/stage_twin.yaml", "calibration.coupling_max_um", 2.0)
     res = sh([sys.executable, "-m", "dvc", "repro"], root)
     assert ran(res.stdout) == {"twin_calibration", "report"}
 

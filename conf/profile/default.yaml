@@ -15,6 +15,7 @@ train:
 benchmarks:
   ipopt_max_cpu_s: 10.0      # bench_stage2 (the short version in the DAG): IPOPT's CPU budget per solve
 retrain: {}                 # conf/retrain/default.yaml as it is
+plant: {}                   # conf/plant/stage_twin.yaml as it is
 optim: {}                   # conf/optim/default.yaml as it is
 ilc: {}                     # conf/ilc/default.yaml as it is
 drone: {}                   # conf/drone/default.yaml as it is

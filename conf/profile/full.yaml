@@ -16,6 +16,7 @@ benchmarks:
   ipopt_max_cpu_s: 600.0      # bench_stage2: IPOPT's CPU budget per solve
 retrain:
   a_max_m_s2: [0.5, 1.0, 2.0, 3.0]
+plant: {}
 optim: {}
 ilc: {}                     # conf/ilc/default.yaml as it is
 drone: {}

@@ -51,5 +51,17 @@ class PlantLimitError(DdtpError):
     """An input trajectory was refused by the stage twin's guard (workspace, absolute limits)."""
 
 
+class CalibrationMiss(DdtpError):
+    """The stage twin misses a calibration target (:mod:`ddtp.plant.calibration`): no later table should
+    be built on it."""
+
+    def __init__(self, stage: str, missed: list) -> None:
+        self.missed = list(missed)
+        super().__init__(
+            f"{stage}: the twin misses {len(self.missed)} calibration target(s): "
+            + "; ".join(f"{c.name}: {c.measured} (target {c.target})" for c in self.missed)
+        )
+
+
 class GeometryError(DdtpError):
     """A contour is degenerate, not finite, or does not fit where it is placed."""

@@ -84,14 +84,21 @@ class AxisConfig:
 
 @dataclass
 class CalibrationConfig:
+    """The twin's calibration targets (:mod:`ddtp.plant.calibration`, the thesis's values from its results file)."""
+
     letter: str = _f()
     duration_s: float = _f(**POS)
-    slow_factor: float = _f(gt=1.0)
-    rms_range_um: list[float] = _f(increasing=True, **POS)
-    slow_rms_max_um: float = _f(**POS)
+    time_rms_tolerance: float = _f(gt=0.0)
+    letters_time_tolerance: float = _f(gt=0.0)
+    repeatability_um: list[float] = _f(increasing=True, **POS)
+    coupling_max_um: float = _f(**POS)
+    a_max_pair: list[float] = _f(increasing=True, **POS)
+    time_ratio_max: float = _f(**POS)
     lti_over_ann_min: float = _f(gt=1.0)
+    ann_sigma_max_um: float = _f(**POS)
     repeat_runs: int = _f(ge=2)
-    settle_s: float = _f(**NONNEG)
+    fail_on_miss: bool = _f()
+    models_fail_on_miss: bool = _f()
 
 
 @dataclass
@@ -101,6 +108,7 @@ class PlantConfig:
     log_rate_hz: int = _f(**POS)
     encoder_resolution_m: float = _f(**POS)
     velocity_filter_hz: float = _f(**POS)
+    setpoint_delay_s: float = _f(**NONNEG)
     workspace: WorkspaceConfig = field(default_factory=WorkspaceConfig)
     limits: LimitsConfig = field(default_factory=LimitsConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)

@@ -28,6 +28,7 @@ from ddtp.io import atomic_path, read_json, write_json, write_text
 from ddtp.model.accuracy import ann_errors, error_stats, linear_errors
 from ddtp.model.ann import load_pair
 from ddtp.pipeline.train import AXES, checkpoint_dir
+from ddtp.plant.calibration import Check, enforce, model_checks
 from ddtp.plotting.chapter2 import fig_training_curves
 from ddtp.reports import load_thesis_results, markdown_table, table_metrics
 from ddtp.sysid import LTIModel
@@ -102,7 +103,12 @@ for _a in (1, 3):
 
 
 def markdown(
-    rows: list[dict[str, Any]], ratio: list[float], cfg: Config, counts: dict[str, int], ref_ratio: list[float]
+    rows: list[dict[str, Any]],
+    ratio: list[float],
+    cfg: Config,
+    counts: dict[str, int],
+    ref_ratio: list[float],
+    checks: list[Check],
 ) -> str:
     lines = [
         "# Table 2.1: prediction error of the linear and non-linear models [µm]",
@@ -121,8 +127,11 @@ def markdown(
         f"{counts['train_trajectories']} trajectories; linear model: {counts['linear_train_trajectories']} random trajectories.",
         "",
         f"Linear σ / ANN σ on the same validation data: x {ratio[0]:.1f}×, y {ratio[1]:.1f}× "
-        f"(thesis, linear train vs ANN validation: x {ref_ratio[0]:.1f}×, y {ref_ratio[1]:.1f}×; calibration target "
-        f"≥ {cfg.plant.calibration.lti_over_ann_min:g}×).",
+        f"(thesis, linear train vs ANN validation: x {ref_ratio[0]:.1f}×, y {ref_ratio[1]:.1f}×).",
+        "",
+        "The twin's calibration targets on the models (`plant.calibration`; the twin's own: `reports/twin_calibration.md`):",
+        "",
+        markdown_table([c.row() for c in checks], ["check", "target", "measured", "holds"]).rstrip("\n"),
         "",
     ]
     return "\n".join(lines)
@@ -166,13 +175,14 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     tables = ctx.out(cfg.paths.tables_dir)
     with atomic_path(tables / f"{TABLE}.csv") as tmp:
         pd.DataFrame(rows).to_csv(tmp, index=False, float_format="%.3f")
-    write_text(tables / f"{TABLE}.md", markdown(rows, ratio, cfg, counts, thesis_ratio(thesis)))
-    target = cfg.plant.calibration.lti_over_ann_min
+    checks = model_checks(
+        ours["linear"]["validation"]["sigma_um"], ours["nonlinear"]["validation"]["sigma_um"], cfg.plant.calibration
+    )
+    write_text(tables / f"{TABLE}.md", markdown(rows, ratio, cfg, counts, thesis_ratio(thesis), checks))
     metrics = {
         **ours,
         "sigma_ratio_linear_over_ann": ratio,
-        "ratio_target": target,
-        "ratio_target_holds": bool(min(ratio) >= target),
+        "calibration_checks": {c.name: c.holds for c in checks},
         **counts,
     }
     metrics_file = ctx.out(cfg.paths.metrics_dir) / "model_accuracy.json"
@@ -198,4 +208,5 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         f"{ours['linear']['validation']['sigma_um'][1]:.1f} um, ANN x {ours['nonlinear']['validation']['sigma_um'][0]:.2f} "
         f"y {ours['nonlinear']['validation']['sigma_um'][1]:.2f} um (ratio {ratio[0]:.1f}x / {ratio[1]:.1f}x)"
     )
+    enforce("model_accuracy", checks, cfg.plant.calibration.models_fail_on_miss)
     return metrics

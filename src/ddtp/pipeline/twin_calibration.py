@@ -1,16 +1,15 @@
-"""Stage ``twin_calibration``: measure the twin against the thesis's machine (Sec. 1.2, 3.6).
+"""Stage ``twin_calibration``: the twin against the thesis's machine (:mod:`ddtp.plant.calibration`).
 
-Checks, with the measured values written to ``reports/twin_calibration.md``:
-
-- the calibration letter (letter r) traced at constant speed in 0.783 s has an RMS deviation
-  L2 (2.11b) inside the target range (thesis, experimental: 305.6 um);
-- traced ``slow_factor`` times slower it stays below ``slow_rms_max_um``;
-- the Y axis errs more than the X axis (it is heavier);
-- repeated runs of one input differ by about 2 um (Table 1.1 repeatability).
+Measures the calibration letter at constant speed (time-indexed rms, Fig. 3.11), the letters'
+non-optimised curve (the T at which their pooled L2 reaches the thesis's 26 µm, Sec. 2.5), the axes'
+tracking errors, repeatability and coupling, and stage 1 (2.8) on the letter at two a_max with the
+identified linear model; writes ``reports/twin_calibration.md`` beside the thesis and fails when a
+target is missed (``plant.calibration.fail_on_miss``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -21,122 +20,156 @@ from ddtp.errors import DataError
 from ddtp.geometry.contour import Contour, deviation_norms
 from ddtp.geometry.references import constant_speed
 from ddtp.geometry.store import load_contours
+from ddtp.ilc.obilc import rms_error_um
 from ddtp.io import write_json, write_text
+from ddtp.names import CH2_GROUPS
+from ddtp.optim.stage1 import solve_stage1
+from ddtp.optim.tradeoff import constant_speed_curve, time_at_accuracy
+from ddtp.optim.two_stage import hold, project_input, stage1_problem
 from ddtp.plant import StageTwin
-from ddtp.plant.twin import settle_padding
+from ddtp.plant.calibration import Check, enforce, twin_checks
 from ddtp.plotting.chapter2 import fig_calibration
 from ddtp.reports import load_thesis_results, markdown_table
+from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
 FIGURE = "twin_calibration.png"
 
 
 def measure(
-    cfg: Config, letter: Contour, seed: int = 0
+    cfg: Config, contours: dict[str, Contour], thesis: dict[str, Any], seed: int = 0
 ) -> tuple[dict[str, Any], dict[str, tuple[np.ndarray, np.ndarray]]]:
-    """Run the calibration experiments; returns the measured values and the traces."""
-    cal = cfg.plant.calibration
+    """The twin's values :func:`ddtp.plant.calibration.twin_checks` checks (all but ``stage1``:
+    :func:`stage1_times`), and the traces of Fig. ``FIGURE``."""
+    cal, oc = cfg.plant.calibration, cfg.optim
+    letter = contours[cal.letter]
     twin = StageTwin(cfg.plant)
-    rate = cfg.plant.input_rate_hz
+    rate = float(cfg.plant.input_rate_hz)
     rng = np.random.default_rng(seed)
-    runs: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     values: dict[str, Any] = {}
-    for label, duration in (("nominal", cal.duration_s), ("slow", cal.duration_s * cal.slow_factor)):
-        r = settle_padding(constant_speed(letter, duration, rate), cal.settle_s, rate)
-        g = twin.run([r], rng)[0]
-        norms = deviation_norms(letter, g)
-        err = g - r
-        values[label] = {
-            "duration_s": duration,
-            "L1_um": norms.L1 * 1e6,
-            "L2_um": norms.L2 * 1e6,
-            "Linf_um": norms.Linf * 1e6,
-            "tracking_sigma_x_um": float(err[:, 0].std() * 1e6),
-            "tracking_sigma_y_um": float(err[:, 1].std() * 1e6),
-        }
-        runs[f"{label}: T = {duration:.3f} s, L2 = {norms.L2 * 1e6:.1f} µm"] = (r, g)
-    r = constant_speed(letter, cal.duration_s, rate)
-    reps = np.array(twin.run([r] * cal.repeat_runs, rng))
+    # the letter at constant speed, as the ILC's constant-speed start plays it (its input projected on the limits)
+    xi = constant_speed(letter, cal.duration_s, rate)
+    g = twin.run([project_input(xi, rate, oc, cfg.plant)], rng)[0]
+    err = g - xi
+    values["nominal"] = {
+        "duration_s": cal.duration_s,
+        "time_rms_um": rms_error_um(g, xi),
+        "L2_um": deviation_norms(letter, g).L2 * 1e6,
+        "tracking_sigma_x_um": float(err[:, 0].std() * 1e6),
+        "tracking_sigma_y_um": float(err[:, 1].std() * 1e6),
+    }
+    runs = {f"T = {cal.duration_s:.3f} s: time-indexed rms {values['nominal']['time_rms_um']:.1f} µm": (xi, g)}
+    # the letters' non-optimised curve, made as ch2_tradeoff makes it
+    names = [n for n in CH2_GROUPS["letters"] if n in contours]
+    tc = oc.tradeoff
+    t_grid = np.geomspace(tc.baseline_duration_range_s[0], tc.baseline_duration_range_s[1], tc.baseline_points)
+    settle = int(round(oc.settle_s * rate))
+    l2 = constant_speed_curve(
+        {n: contours[n] for n in names},
+        t_grid,
+        lambda c, t: hold(project_input(constant_speed(c, t, rate), rate, oc, cfg.plant), settle),
+        lambda inputs, labels: twin.run(inputs, rng, names=labels),
+    )
+    dev = float(thesis["chapter_2_headlines"]["letters_tradeoff"]["deviation_um"])
+    values["letters"] = {
+        "shapes": names,
+        "T_grid_s": [float(t) for t in t_grid],
+        "L2_um": [v * 1e6 for v in l2],
+        "deviation_um": dev,
+        "T_at_deviation_s": time_at_accuracy(t_grid, np.array(l2) * 1e6, dev),
+    }
+    # repeatability: one input run repeat_runs times
+    reps = np.array(twin.run([xi] * cal.repeat_runs, rng))
     spread = reps.std(axis=0, ddof=1).mean(axis=0)
     values["repeatability_um"] = {"x": float(spread[0] * 1e6), "y": float(spread[1] * 1e6)}
-    lo, hi = cal.rms_range_um
-    nominal = values["nominal"]
-    values["checks"] = {
-        "nominal_rms_in_range": bool(lo <= nominal["L2_um"] <= hi),
-        "slow_rms_below_max": bool(values["slow"]["L2_um"] < cal.slow_rms_max_um),
-        "y_errs_more_than_x": bool(nominal["tracking_sigma_y_um"] > nominal["tracking_sigma_x_um"]),
-    }
+    # coupling: one axis traces the letter's component while the other holds its start, against both at
+    # rest under the same noise draws (a fresh generator of one seed for each run), so the noise cancels
+    rest = np.repeat(xi[:1], len(xi), axis=0)
+    still = twin.run([rest], np.random.default_rng(seed + 1))[0]
+    coupling = {}
+    for resting, key in ((1, "x_to_y"), (0, "y_to_x")):
+        r = xi.copy()
+        r[:, resting] = xi[0, resting]
+        out = twin.run([r], np.random.default_rng(seed + 1))[0]
+        coupling[key] = float(np.sqrt(np.mean((out[:, resting] - still[:, resting]) ** 2)) * 1e6)
+    values["coupling_um"] = coupling
     return values, runs
 
 
-def report(values: dict[str, Any], cfg: Config, thesis_rms_um: float) -> str:
+def stage1_times(cfg: Config, letter: Contour, lti: LTIModel) -> dict[str, Any]:
+    """Stage 1 (2.8) on the calibration letter with the identified model at ``calibration.a_max_pair``."""
     cal = cfg.plant.calibration
-    lo, hi = cal.rms_range_um
-    rows = []
-    for label in ("nominal", "slow"):
-        v = values[label]
-        rows.append(
-            {
-                "run": label,
-                "T [s]": f"{v['duration_s']:.3f}",
-                "L1 [µm]": v["L1_um"],
-                "L2 [µm]": v["L2_um"],
-                "L∞ [µm]": v["Linf_um"],
-                "σ_x tracking [µm]": v["tracking_sigma_x_um"],
-                "σ_y tracking [µm]": v["tracking_sigma_y_um"],
-            }
-        )
-    checks = values["checks"]
-    rep = values["repeatability_um"]
+    results = [
+        solve_stage1(stage1_problem(letter, lti, dataclasses.replace(cfg.optim, a_max_m_s2=float(a)), cfg.plant))
+        for a in cal.a_max_pair
+    ]
+    return {
+        "a_max_m_s2": [float(a) for a in cal.a_max_pair],
+        "T_s": [r.duration_s for r in results],
+        "status": [str(r.status) for r in results],
+        "converged": all(r.success for r in results),
+        "ratio": results[1].duration_s / results[0].duration_s,
+    }
+
+
+def report(values: dict[str, Any], checks: list[Check], cfg: Config) -> str:
+    cal = cfg.plant.calibration
+    lt = values["letters"]
+    curve = [{"T [s]": t, "pooled L2 [µm]": v} for t, v in zip(lt["T_grid_s"], lt["L2_um"])]
     lines = [
         "# Stage twin calibration",
         "",
-        f"Measured by the `twin_calibration` stage on `{cal.letter}` traced at constant",
-        "speed, r(t) = Ξ(tS/T). Parameters: `conf/plant/stage_twin.yaml`.",
+        f"Measured by the `twin_calibration` stage, profile `{cfg.profile_name}`, against the thesis's machine "
+        "(`data/raw/reference/thesis_results.yaml`). Parameters: `conf/plant/stage_twin.yaml`; targets: its "
+        "`calibration`. A missed target fails the stage"
+        + ("" if cal.fail_on_miss else " (not in this profile: `plant.calibration.fail_on_miss` is off)")
+        + ".",
         "",
-        markdown_table(rows, list(rows[0].keys())),
-        "| check | target | measured | holds |",
-        "|---|---|---|---|",
-        f"| L2 at T = {cal.duration_s} s | {lo}–{hi} µm (thesis, experimental: {thesis_rms_um} µm) | {values['nominal']['L2_um']:.1f} µm | {checks['nominal_rms_in_range']} |",
-        f"| L2 at {cal.slow_factor:g}× slower | < {cal.slow_rms_max_um} µm | {values['slow']['L2_um']:.1f} µm | {checks['slow_rms_below_max']} |",
-        f"| Y errs more than X | σ_y > σ_x | {values['nominal']['tracking_sigma_y_um']:.1f} > {values['nominal']['tracking_sigma_x_um']:.1f} µm | {checks['y_errs_more_than_x']} |",
-        f"| repeatability ({cal.repeat_runs} runs of one input) | ≈ 2 µm (Table 1.1) | x {rep['x']:.2f}, y {rep['y']:.2f} µm | – |",
+        markdown_table([c.row() for c in checks], ["check", "target", "measured", "holds"]),
+        f"The letters ({', '.join(lt['shapes'])}) at constant speed, the same speed on each, their T summed and "
+        "their L2 (2.11b) pooled (the non-optimised curve of Fig. 2.11):",
         "",
-        "The third calibration target, that the best 4-state LTI model predicts at least 5× worse than the",
-        "ANN on the same validation data, is measured by the `model_accuracy` stage (`reports/tables/table_2_1.md`).",
+        markdown_table(curve, ["T [s]", "pooled L2 [µm]"], digits=2),
+        "The models' targets (linear σ / ANN σ on the same validation data, the ANN's σ) are checked by the "
+        "`model_accuracy` stage (`reports/tables/table_2_1.md`).",
         "",
-        f"![calibration runs](figures/{FIGURE})",
+        f"![calibration run](figures/{FIGURE})",
         "",
     ]
     return "\n".join(lines)
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
-    load_thesis_results(ctx.inp(cfg.paths.thesis_results))  # fail before any output if it is missing
+    thesis = load_thesis_results(ctx.inp(cfg.paths.thesis_results))
     contours = load_contours(ctx.inp(cfg.paths.geometry))
     name = cfg.plant.calibration.letter
     if name not in contours:
         raise DataError(ctx.inp(cfg.paths.geometry), f"has no contour '{name}' (plant.calibration.letter)")
-    values, runs = measure(cfg, contours[name])
+    lti = LTIModel.load(ctx.inp(cfg.paths.linear_model))
+    values, runs = measure(cfg, contours, thesis)
+    values["stage1"] = stage1_times(cfg, contours[name], lti)
+    checks = twin_checks(values, cfg.plant.calibration, thesis)
+    values["checks"] = {c.name: c.holds for c in checks}
     fig = ctx.out(cfg.paths.figures_dir) / FIGURE
     fig_calibration(contours[name], runs, fig)
     md = ctx.out(cfg.paths.reports_dir) / "twin_calibration.md"
-    thesis = load_thesis_results(ctx.inp(cfg.paths.thesis_results))
-    write_text(
-        md, report(values, cfg, thesis["chapter_3_headlines"]["experimental_letter_r_0783s"]["non_optimized"][0])
-    )
+    write_text(md, report(values, checks, cfg))
     metrics_file = ctx.out(cfg.paths.metrics_dir) / "twin_calibration.json"
     write_json(metrics_file, values)
     with stage_run(cfg, ctx) as log:
-        log.metrics({f"{k}_{m}": v for k in ("nominal", "slow") for m, v in values[k].items()})
+        log.metrics({f"nominal_{m}": v for m, v in values["nominal"].items()})
+        if values["letters"]["T_at_deviation_s"] is not None:
+            log.metrics({"letters_T_at_deviation_s": values["letters"]["T_at_deviation_s"]})
         log.metrics({f"repeatability_{k}_um": v for k, v in values["repeatability_um"].items()})
+        log.metrics({f"coupling_{k}_um": v for k, v in values["coupling_um"].items()})
+        log.metrics({"stage1_time_ratio": values["stage1"]["ratio"]})
         log.artifact(md)
         log.artifact(fig, "figures")
         log.artifact(metrics_file)
-    ok = all(values["checks"].values())
+    held = sum(c.holds for c in checks)
     print(
-        f"twin_calibration: L2 {values['nominal']['L2_um']:.1f} um at {cfg.plant.calibration.duration_s} s, "
-        f"{values['slow']['L2_um']:.1f} um slow; repeatability x {values['repeatability_um']['x']:.2f} "
-        f"y {values['repeatability_um']['y']:.2f} um; checks {'all hold' if ok else 'FAIL: ' + str(values['checks'])}"
+        f"twin_calibration: {held} of {len(checks)} targets hold; "
+        + "; ".join(f"{c.name}: {c.measured}" for c in checks)
     )
+    enforce("twin_calibration", checks, cfg.plant.calibration.fail_on_miss)
     return values

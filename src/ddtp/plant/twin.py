@@ -3,9 +3,10 @@
 It plays the part of the experimental apparatus of Sec. 1.2 (ETEL DXL-LM325, Table 1.1).  The
 Y axis carries the X axis, so it moves more mass.  Per axis, at the control rate (10 kHz):
 
-- setpoint: the input trajectory r, sampled at the input rate (400 Hz), is linearly
-  interpolated by the machine's trajectory interpolator with a one-sample delay, so the output
-  logged at t_i depends only on r_0 .. r_{i-1}, exactly the causal structure of (2.4);
+- setpoint: the input trajectory r, sampled at the input rate (400 Hz), reaches the controller
+  ``setpoint_delay_s`` late (communication and trajectory generation: :func:`delayed`) and is
+  linearly interpolated by the machine's trajectory interpolator with a one-sample delay, so the
+  output logged at t_i depends only on r_0 .. r_{i-1}, the causal structure of (2.4);
 - controller: PID designed by pole placement for the nominal mass, P and I on the error, D on
   the (filtered, quantised) measured velocity, with conditional-integration anti-windup;
 - amplifier and motor saturation: the force constant rolls off at high current, so the force
@@ -178,7 +179,7 @@ class StageTwin:
         ends = lengths[perm]
         r = np.empty((n_max, b, 2))
         for k, j in enumerate(perm):
-            traj = batch[j]
+            traj = delayed(batch[j], cfg.setpoint_delay_s * cfg.input_rate_hz)
             r[: len(traj), k] = traj
             r[len(traj) :, k] = traj[-1]
 
@@ -385,6 +386,18 @@ def _control_loop(
                 r_prev[p] = r[i, lo + p]
         state[0, lo:hi], state[1, lo:hi], state[2, lo:hi], state[3, lo:hi] = x, v, meas, meas_prev
         state[4, lo:hi], state[5, lo:hi], state[6, lo:hi], state[7, lo:hi] = v_est, integ, dist, r_prev
+
+
+def delayed(r: FloatArray, samples: float) -> FloatArray:
+    """r delayed by ``samples`` input periods (fractional: linear interpolation between the samples), r_0
+    before its start, as long as r: the setpoint latency of the machine's controller."""
+    if samples <= 0.0:
+        return r
+    t = np.arange(len(r)) - samples
+    k = np.clip(np.floor(t).astype(np.intp), 0, len(r) - 1)
+    f = np.clip(t - np.floor(t), 0.0, 1.0)[:, None]
+    f[t < 0] = 0.0
+    return (1.0 - f) * r[k] + f * r[np.minimum(k + 1, len(r) - 1)]
 
 
 def settle_padding(trajectory: FloatArray, hold_s: float, input_rate_hz: float) -> FloatArray:
