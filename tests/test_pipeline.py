@@ -152,9 +152,7 @@ def test_repro_runs_every_stage_and_writes_the_reports(project):
     root, out = project
     assert ran(out) == STAGES
     table = (root / "reports/tables/table_2_1.md").read_text()
-    rows = [
-        ln for ln in table.splitlines() if ln.split("|")[1:2] and ln.split("|")[1].strip() in ("linear", "nonlinear")
-    ]
+    rows = [ln for ln in table.splitlines() if ln.startswith(("| linear |", "| nonlinear |"))]
     assert len(rows) == 4
     for ln in rows:  # measured train and validation sigma present, positive
         cells = [c.strip() for c in ln.strip("|").split("|")]
