@@ -346,7 +346,7 @@ stages:
         src/ddtp/optim, src/ddtp/model, src/ddtp/sysid, src/ddtp/geometry, src/ddtp/plant, "${paths.ilc_dir}/inits.npz",
         "${paths.linear_model}", "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
       params:
-        - conf/ilc/default.yaml: [settings, gradients, "campaigns.${key}", "processes.${item.process}"]
+        - conf/ilc/default.yaml: [settings, seeds, gradients, "campaigns.${key}", "processes.${item.process}"]
         - conf/ilc/links.yaml: [settings, gradients, "processes.${item.process}"]
         - conf/plant/stage_twin.yaml: *twin
         - conf/profile/${profile}.yaml: [ilc]
@@ -356,7 +356,7 @@ stages:
   # Figs 3.3-3.9, 3.11, 3.12 and the campaigns' table beside the thesis
   ilc_figures:
     cmd: python stages/ilc_figures.py profile=${profile}
-    deps: [stages/ilc_figures.py, src/ddtp/pipeline/ilc_figures.py, src/ddtp/plotting/chapter3.py, src/ddtp/reports.py,
+    deps: [stages/ilc_figures.py, src/ddtp/pipeline/ilc_figures.py, src/ddtp/ilc/seeds.py, src/ddtp/plotting/chapter3.py, src/ddtp/reports.py,
       "${paths.thesis_results}", "${paths.ilc_dir}"]
     params:
       - conf/ilc/default.yaml: [durations_s, settings, processes.nl2.disturbance_um, campaigns]

@@ -235,6 +235,21 @@ def test_chapter_3_reports(project):
     assert all(float(ln.split("|")[4]) > 0 for ln in rows.values())  # measured sigma
     m = json.loads((root / "reports/metrics/ilc_figures.json").read_text())
     assert len(m["rows"]) == 16 and len(m["figures"]) == 9
+    assert all(r["seeds"] == 2 and r["rms_after_sd_um"] >= 0 for r in m["rows"])  # the smoke profile's 2 seeds
+    # the thesis's two findings, tested where both sides ran: LM vs NL1 in sim_models (one start),
+    # sim_inits (two) and twin_models (one); the step-size range after the last iteration (smoke: 2, below 10)
+    lm = m["findings"]["lm_beats_nl1"]
+    assert [(c["campaign"], c["init"]) for c in lm["comparisons"]] == [
+        ("sim_models", "constant_speed"),
+        ("sim_inits", "stage1"),
+        ("sim_inits", "stage2_nl1"),
+        ("twin_models", "constant_speed"),
+    ]
+    assert lm["verdict"] in ("holds", "does not hold", "not shown") and all(c["seeds"] == 2 for c in lm["comparisons"])
+    assert list(m["findings"]["best_c_in_range"]["counts"]) == ["2"]
+    table = (root / "reports/tables/ilc_campaigns.md").read_text()
+    assert "**LM beats NL1** (the thesis" in table and f"**{lm['verdict']}** here" in table
+    assert "**c in 0.3–0.6 is best**" in table
     twin = [r for r in m["rows"] if r["campaign"] == "twin_inits" and r["init"] == "non-optimised"][0]
     assert twin["rms_after_um"] < twin["rms_before_um"] / 2  # two SQP steps on the twin from the constant-speed start
     for f in m["figures"]:
@@ -311,7 +326,7 @@ def test_every_stage_logged_an_mlflow_run(project):
     # every ILC run is a child of its campaign's stage run, with the rms per iteration as a history
     camp = {r.info.run_id: r for r in runs if r.data.tags["stage"] == "ilc_campaign"}
     ilc_points = [p for p in points if p.data.tags["stage"] == "ilc_campaign"]
-    assert len(camp) == 5 and len(ilc_points) == 3 + 4 + 2 + 4 + 3
+    assert len(camp) == 5 and len(ilc_points) == (3 + 4 + 2 + 4 + 3) * 2  # runs x the smoke profile's 2 seeds
     for p in ilc_points:
         assert p.data.tags["mlflow.parentRunId"] in camp
         assert len(client.get_metric_history(p.info.run_id, "rms_um")) == 3  # smoke: 2 iterations, 3 trials
@@ -733,11 +748,13 @@ def test_ilc_step_size_sweeps_with_hydra_multirun(project):
     assert len(parent) == 1
     jobs = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent[0].info.run_id]
     assert sorted(r.data.params["ilc.settings.c"] for r in jobs) == ["0.2", "0.9"]
-    for job in jobs:  # each job's one ILC run, with its convergence curve
-        (point,) = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == job.info.run_id]
-        assert point.data.params["c"] == job.data.params["ilc.settings.c"]
-        hist = client.get_metric_history(point.info.run_id, "rms_um")
-        assert [m.step for m in hist] == [0, 1, 2] and hist[-1].value < hist[0].value
+    for job in jobs:  # each job's one ILC run once per seed (the smoke profile's 2), with its convergence curve
+        points = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == job.info.run_id]
+        assert sorted(p.data.params["seed"] for p in points) == ["0", "1"]
+        for point in points:
+            assert point.data.params["c"] == job.data.params["ilc.settings.c"]
+            hist = client.get_metric_history(point.info.run_id, "rms_um")
+            assert [m.step for m in hist] == [0, 1, 2] and hist[-1].value < hist[0].value
 
 
 def test_the_dag_twice_from_clean_gives_the_same_metrics(project):

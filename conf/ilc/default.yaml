@@ -16,6 +16,8 @@ processes:                    # the true process a campaign runs its trials on
     seed: 11
   twin:                       # its experiments: the stage twin (its own repeatability noise)
     seed: 12
+seeds: [0, 1, 2, 3, 4]        # every run once per noise stream s, the child s of its process's seed, shared by the
+                              # runs of a campaign (paired comparisons: ddtp.ilc.seeds); tables give mean ± sd
 gradients:                    # the gradient models F (3.9a) the campaigns name: ddtp.ilc.gradients, built by
                               # hydra.utils.instantiate at the machine's input rate (their model paths: links.yaml)
   lm: {_target_: ddtp.ilc.gradients.LiftedLinearGradient.load, rtol: 1.0e-3, name: LM}   # Markov parameters below 0.1 % of the largest dropped (sparser QPs)

@@ -27,6 +27,7 @@ optim:
   ablation: {a_max: [3.0]}  # its variants on letter r at one a_max
 ilc:                        # a couple of iterations per run, one bisection step
   inits: {search_iterations: 1}
+  seeds: [0, 1]
   gradients: {nl1_smooth: {samples: 2}}
   campaigns:
     sim_models: {iterations: 2}

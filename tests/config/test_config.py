@@ -33,6 +33,9 @@ def test_smoke_profile_composes(cfg):
         # the library's settings types are the schema: their ranges are checked with the key's name
         ("drone.lidar.step_m=-0.1", "drone.lidar.step_m"),
         ("ilc.settings.eta0=1.5", "ilc.settings.eta0"),
+        ("ilc.seeds=[]", "ilc.seeds"),  # no noise stream
+        ("ilc.seeds=[0,0]", "ilc.seeds"),  # the same stream twice
+        ("ilc.seeds=[-1]", "ilc.seeds"),
         ("optim.stage1.end_condition=later", "optim.stage1.end_condition"),
         ("optim.stage2.jacobian_samples=0", "optim.stage2.jacobian_samples"),
         ("+drone.map.colour=red", "drone.map.colour"),

@@ -145,6 +145,8 @@ def _check_ilc(cfg: Config) -> None:
     for name, t in c.durations_s.items():
         if not t > 0:
             raise ConfigError(f"ilc.durations_s.{name}", f"must be > 0, got {t}")
+    if not c.seeds or len(set(c.seeds)) != len(c.seeds):
+        raise ConfigError("ilc.seeds", f"must list one or more distinct noise streams, got {list(c.seeds)}")
 
 
 def _missing_keys(cfg: DictConfig, prefix: str = "") -> list[str]:

@@ -398,6 +398,7 @@ class IlcConfig:
     durations_s: dict[str, float] = _f()
     settings: ILCSettings = MISSING  # no default: the machine's rate and workspace come from conf/ilc (the plant)
     processes: dict[str, IlcProcessConfig] = _f()
+    seeds: list[int] = _f(**NONNEG)  # every run once per noise stream s (spawn key s of the process's seed)
     gradients: dict[str, Any] = _f()  # name -> {_target_: a ddtp.ilc.gradients loader, path, its arguments}
     inits: IlcInitsConfig = field(default_factory=IlcInitsConfig)
     table_3_1: IlcTableConfig = field(default_factory=IlcTableConfig)

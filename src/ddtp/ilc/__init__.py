@@ -13,6 +13,17 @@ _EXPORTS = {
     "campaign": ["ModelProcess", "TrialRun", "TwinProcess", "run_trials"],
     "gradients": ["ANNGradient", "GradientModel", "LiftedLinearGradient", "SmoothedANNGradient", "markov_parameters"],
     "obilc": ["OBILC", "ILCSolveError", "IterationRecord", "init", "rms_error_um"],
+    "seeds": [
+        "Comparison",
+        "RateVerdict",
+        "SeedSummary",
+        "best_rate",
+        "combined_status",
+        "compare",
+        "finding",
+        "sample_sd",
+        "summarise",
+    ],
     "settings": ["ILCSettings"],
 }
 

@@ -3,11 +3,14 @@
 Reads the campaigns of ``ilc_campaign`` (``<ilc_dir>/<campaign>.npz``, every campaign of
 ``ilc.campaigns``) and writes the figures and
 ``<tables_dir>/ilc_campaigns.md`` / ``.csv``: per run, the rms before, after 9 iterations (the
-thesis's experimental count) and after the last, beside the thesis's numbers where it gives them.
+thesis's experimental count) and after the last, mean ± sd over the seeds of the process noise,
+beside the thesis's numbers where it gives them; above the table, the thesis's two findings of
+Sec. 3.6 ("LM beats NL1", "c in 0.3–0.6 is best") tested on the seeds (``ddtp.ilc.seeds``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from typing import Any
 
@@ -17,6 +20,7 @@ import pandas as pd
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import DataError
+from ddtp.ilc.seeds import HIGHER, LOWER, TIE, SeedSummary, best_rate, compare, finding, sample_sd, summarise
 from ddtp.io import atomic_path, write_json, write_text
 from ddtp.names import ilc_run_label as run_label
 from ddtp.plotting.chapter3 import fig_convergence, fig_detail, fig_error_time, fig_stepsize
@@ -47,6 +51,93 @@ def _campaign(cfg: Config, ctx: StageContext, name: str) -> tuple[dict[str, Any]
     return json.loads(str(arrays.pop("summary_json"))), arrays
 
 
+def _seeds(run: dict[str, Any]) -> SeedSummary:
+    """One run's rms per seed and trial, from its summary (``ilc_campaign``)."""
+    return summarise([p["rms_um"] for p in run["per_seed"]])
+
+
+def _stepsize_counts(runs: list[dict[str, Any]]) -> list[int]:
+    """Fig. 3.9's iteration counts: 10 and the last (only the last where the runs are shorter)."""
+    last = max(len(r["rms_um"]) for r in runs) - 1
+    return sorted({min(10, last), last})
+
+
+def _pm(mean: float | None, sd: float | None) -> str:
+    return "–" if mean is None else f"{fmt(mean, 1)} ± {fmt(sd, 2)}"
+
+
+def _findings(data: dict[str, Any], best_c: list[float]) -> tuple[list[str], dict[str, Any]]:
+    """The two findings of Sec. 3.6 tested on the seeds: "LM beats NL1" (rms after the last iteration,
+    every campaign and start where both ran) and "c in [lo, hi] is best" (Fig. 3.9's counts)."""
+    lines: list[str] = []
+    out: dict[str, Any] = {}
+    pairs = []
+    for name, (m, _) in data.items():
+        by = {(r["init"], r["c"], r["gradient"]): r for r in m["runs"].values()}
+        for (init, c, g), lm in by.items():
+            nl1 = by.get((init, c, "NL1"))
+            if g == "LM" and nl1 is not None:
+                cmp = compare(_seeds(lm).at(None), _seeds(nl1).at(None))
+                pairs.append((name, init, c, len(lm["rms_um"]) - 1, cmp))
+    if pairs:
+        verdict = finding([p[-1].verdict for p in pairs])
+        lines.append(
+            f'- **LM beats NL1** (the thesis: "LM gradients converge faster and lower than NL1 gradients, in simulation '
+            f'and experiment"): **{verdict}** here; rms after the last iteration, LM vs NL1, NL1 − LM:'
+        )
+        for name, init, c, k, cmp in pairs:
+            lines.append(
+                f"  - {name}, {INIT_LABELS.get(init, init)} start, c = {c:g}, {k} iterations, {cmp.seeds} seeds: "
+                f"LM {cmp.a_mean:.1f} ± {cmp.a_sd:.2f}, NL1 {cmp.b_mean:.1f} ± {cmp.b_sd:.2f} µm; "
+                f"NL1 − LM {cmp.diff:+.1f} ± {cmp.half_width:.2f} µm: LM {cmp.verdict}"
+            )
+        out["lm_beats_nl1"] = {
+            "verdict": verdict,
+            "comparisons": [
+                {"campaign": n, "init": i, "c": c, "iterations": k, **dataclasses.asdict(cmp), "lm": cmp.verdict}
+                for n, i, c, k, cmp in pairs
+            ],
+        }
+    if "sim_stepsize" in data:
+        runs = list(data["sim_stepsize"][0]["runs"].values())
+        lo, hi = best_c
+        tests = {
+            k: best_rate([r["c"] for r in runs], [_seeds(r).at(k) for r in runs], lo, hi)
+            for k in _stepsize_counts(runs)
+        }
+        verdict = finding([t.verdict for t in tests.values()])
+        lines.append(
+            f'- **c in {lo:g}–{hi:g} is best** (Fig. 3.9: "fast decreases in the error without compromising the value at '
+            f'a steady state"): **{verdict}** here; the best c inside the range against the best outside it:'
+        )
+        for k, t in tests.items():
+            if t.comparison is None:
+                lines.append(f"  - after {k} iterations: every c lies in the range (best {t.best_c:g})")
+                continue
+            cmp = t.comparison
+            lines.append(
+                f"  - after {k} iterations, {cmp.seeds} seeds: c = {t.inside_c:g} {cmp.a_mean:.1f} ± {cmp.a_sd:.2f}, "
+                f"c = {t.outside_c:g} {cmp.b_mean:.1f} ± {cmp.b_sd:.2f} µm (best of all c = {t.best_c:g}); "
+                f"outside − inside {cmp.diff:+.1f} ± {cmp.half_width:.2f} µm: "
+                + {LOWER: "the range's best is lower", HIGHER: f"c = {t.outside_c:g} is lower", TIE: TIE}[cmp.verdict]
+            )
+        out["best_c_in_range"] = {
+            "verdict": verdict,
+            "range": [lo, hi],
+            "counts": {
+                str(k): {
+                    "best_c": t.best_c,
+                    "inside_c": t.inside_c,
+                    "outside_c": t.outside_c,
+                    **(dataclasses.asdict(t.comparison) if t.comparison else {}),
+                    "range": t.verdict,
+                }
+                for k, t in tests.items()
+            },
+        }
+    return lines, out
+
+
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     ic = cfg.ilc
     rate = float(cfg.plant.input_rate_hz)
@@ -57,8 +148,17 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     written: list[str] = []
 
     def curves(name: str, label_of: Any) -> dict[str, list[float]]:
+        """The runs' rms per iteration, mean over the seeds."""
         m, _ = data[name]
         return {label_of(r): r["rms_um"] for r in m["runs"].values()}
+
+    def spreads(name: str, label_of: Any) -> dict[str, list[float]]:
+        """The seeds' standard deviation around :func:`curves`."""
+        m, _ = data[name]
+        return {label_of(r): r["rms_sd_um"] for r in m["runs"].values()}
+
+    def over(m: dict[str, Any]) -> str:
+        return f"mean ± sd over {len(m['seeds'])} seeds"
 
     def fig(name: str) -> Any:
         written.append(name)
@@ -67,24 +167,26 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     n_main = int(round(ic.durations_s["main"] * rate)) + 1
     n_short = int(round(ic.durations_s["short"] * rate)) + 1
     if "sim_models" in data:
-        fig_convergence(
-            curves("sim_models", lambda r: f"{r['gradient']} gradients"),
-            f"Fig. 3.3 (simulation, NL2 true): non-optimised start, c = {c0:g}, N = {n_main}",
-            fig("fig_3_3_sim_models.png"),
-        )
+        by_model = lambda r: f"{r['gradient']} gradients"  # noqa: E731
         m, a = data["sim_models"]
+        fig_convergence(
+            curves("sim_models", by_model),
+            f"Fig. 3.3 (simulation, NL2 true): non-optimised start, c = {c0:g}, N = {n_main}; {over(m)}",
+            fig("fig_3_3_sim_models.png"),
+            spread=spreads("sim_models", by_model),
+        )
         for g, fname, num in (("lm", "fig_3_5_sim_error_lm.png", "3.5"), ("nl1", "fig_3_6_sim_error_nl1.png", "3.6")):
             lab = run_label(g, "constant_speed", c0)
             if f"{lab}/y_last" in a:
                 xi = a["constant_speed/target"]
-                k = len(a[f"{lab}/rms_um"]) - 1
+                k = int(np.sum(np.isfinite(a[f"{lab}/rms_um"][0]))) - 1  # the first seed's, whose outputs these are
                 fig_error_time(
                     rate,
                     {
                         "before": np.linalg.norm(a[f"{lab}/y_first"] - xi, axis=1) * 1e6,
                         f"after {k} iterations": np.linalg.norm(a[f"{lab}/y_last"] - xi, axis=1) * 1e6,
                     },
-                    f"Fig. {num}: error vs time, {m['runs'][lab]['gradient']} gradients (simulation)",
+                    f"Fig. {num}: error vs time, {m['runs'][lab]['gradient']} gradients (simulation, seed {m['seeds'][0]})",
                     fig(fname),
                 )
         lab_lm, lab_nl1 = run_label("lm", "constant_speed", c0), run_label("nl1", "constant_speed", c0)
@@ -95,46 +197,54 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             fig_detail(a["constant_speed/target"], outs, 20.0, fig("fig_3_7_sim_detail.png"))
     if "sim_inits" in data:
         sim0 = th["sim_initial_rms_um"]
-        marks = {}
-        cur = curves("sim_inits", lambda r: f"{r['gradient']}, {INIT_LABELS[r['init']]} start")
+        by_start = lambda r: f"{r['gradient']}, {INIT_LABELS[r['init']]} start"  # noqa: E731
         fig_convergence(
-            cur,
+            curves("sim_inits", by_start),
             f"Fig. 3.4 (simulation): two starts per model, c = {c0:g}; thesis starts: "
-            f"{sim0['lm_time_optimal']:g} (stage 1), {sim0['nl1_second_stage']:g} µm (stage 2)",
+            f"{sim0['lm_time_optimal']:g} (stage 1), {sim0['nl1_second_stage']:g} µm (stage 2); "
+            f"{over(data['sim_inits'][0])}",
             fig("fig_3_4_sim_inits.png"),
-            marks or None,
+            spread=spreads("sim_inits", by_start),
         )
     if "sim_stepsize" in data:
         m, a = data["sim_stepsize"]
         runs = list(m["runs"].values())
-        shown = {
-            f"c = {r['c']:g}": r["rms_um"] for r in runs if any(abs(r["c"] - c) < 1e-9 for c in th["step_sizes_shown"])
-        }
+        shown = [r for r in runs if any(abs(r["c"] - c) < 1e-9 for c in th["step_sizes_shown"])]
         fig_convergence(
-            shown, "Fig. 3.8 (simulation): step size η_k = η_0 k^-c, LM, stage-1 start", fig("fig_3_8_sim_stepsize.png")
+            {f"c = {r['c']:g}": r["rms_um"] for r in shown},
+            f"Fig. 3.8 (simulation): step size η_k = η_0 k^-c, LM, stage-1 start; {over(m)}",
+            fig("fig_3_8_sim_stepsize.png"),
+            spread={f"c = {r['c']:g}": r["rms_sd_um"] for r in shown},
         )
         cs = [r["c"] for r in runs]
-        after = {
-            f"after {k} iterations": [r["rms_um"][min(k, len(r["rms_um"]) - 1)] for r in runs]
-            for k in sorted({10, len(runs[0]["rms_um"]) - 1})
-        }
-        fig_stepsize(cs, after, th["best_step_size_c"], fig("fig_3_9_sim_stepsize_c.png"))
+        at = {k: [_seeds(r).at(k) for r in runs] for k in _stepsize_counts(runs)}
+        fig_stepsize(
+            cs,
+            {f"after {k} iterations": [float(v.mean()) for v in vals] for k, vals in at.items()},
+            th["best_step_size_c"],
+            fig("fig_3_9_sim_stepsize_c.png"),
+            spread={f"after {k} iterations": [sample_sd(v) for v in vals] for k, vals in at.items()},
+        )
     if "twin_inits" in data:
         ex = th["experimental_letter_r_0783s"]
         marks = {f"{INIT_LABELS[i]}": tuple(ex[t]) for i, t in THESIS_TWIN.items()}
         fig_convergence(
             curves("twin_inits", lambda r: INIT_LABELS[r["init"]]),
-            f"Fig. 3.11 (twin): LM gradients, c = {c0:g}, letter r in {(n_main - 1) / rate:.4f} s",
+            f"Fig. 3.11 (twin): LM gradients, c = {c0:g}, letter r in {(n_main - 1) / rate:.4f} s; "
+            f"{over(data['twin_inits'][0])}",
             fig("fig_3_11_twin_inits.png"),
             marks,
             mark_iteration=AFTER,
+            spread=spreads("twin_inits", lambda r: INIT_LABELS[r["init"]]),
         )
     if "twin_models" in data:
         fig_convergence(
             curves("twin_models", lambda r: f"{r['gradient']} gradients"),
-            f"Fig. 3.12 (twin): gradient models, letter r in {(n_short - 1) / rate:.4f} s",
+            f"Fig. 3.12 (twin): gradient models, letter r in {(n_short - 1) / rate:.4f} s; "
+            f"{over(data['twin_models'][0])}",
             fig("fig_3_12_twin_models.png"),
             mark_iteration=AFTER,
+            spread=spreads("twin_models", lambda r: f"{r['gradient']} gradients"),
         )
     # the table: every run of every campaign
     rows = []
@@ -142,6 +252,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     for name, (m, _) in data.items():
         for r in m["runs"].values():
             rms = r["rms_um"]
+            seeds = _seeds(r)
+            after9 = seeds.at(AFTER) if len(rms) > AFTER else None
             thesis = ex.get(THESIS_TWIN.get(r["init"], ""), [None, None]) if name == "twin_inits" else [None, None]
             if name.startswith("sim") and r["init"] == "stage1":
                 thesis = [th["sim_initial_rms_um"]["lm_time_optimal"], None]
@@ -156,10 +268,14 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     "init": INIT_LABELS.get(r["init"], r["init"]),
                     "c": r["c"],
                     "iterations": len(rms) - 1,
-                    "rms_before_um": rms[0],
-                    "rms_after_9_um": rms[AFTER] if len(rms) > AFTER else None,
-                    "rms_after_um": rms[-1],
-                    "reduction": rms[0] / rms[-1],
+                    "seeds": seeds.seeds,
+                    "rms_before_um": r["rms_before_um"],
+                    "rms_before_sd_um": r["rms_before_sd_um"],
+                    "rms_after_9_um": float(after9.mean()) if after9 is not None else None,
+                    "rms_after_9_sd_um": sample_sd(after9) if after9 is not None else None,
+                    "rms_after_um": r["rms_after_um"],
+                    "rms_after_sd_um": r["rms_after_sd_um"],
+                    "reduction": r["reduction"],
                     "status": r["status"],
                     "thesis_before_um": thesis[0],
                     "thesis_after_9_um": thesis[1],
@@ -167,6 +283,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     "qp_ms": (r["qp_s_median"] or 0) * 1e3,
                 }
             )
+    finding_lines, findings = _findings(data, th["best_step_size_c"])
     tables = ctx.out(cfg.paths.tables_dir)
     with atomic_path(tables / "ilc_campaigns.csv") as tmp:
         pd.DataFrame(rows).to_csv(tmp, index=False, float_format="%.3f")
@@ -178,8 +295,17 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "non-repeating disturbance as the true process (the thesis's simulations); *twin*: the stage twin (its experiments).",
         "The thesis gives rms values only for the experiments (Fig. 3.11, after nine iterations) and the starts of Fig. 3.4.",
         "",
-        "| campaign | process | N | gradient | start | c | iter. | rms before | after 9 | after last | ÷ | thesis before | thesis after 9 | Jacobian ms | QP ms | status |",
-        "|" + "---|" * 16,
+        f"Every run is repeated over the seeds of the process noise ({len(ic.seeds)} here; seed s is the same noise for every",
+        "run of a campaign, so runs compare on the same draws): rms values are the mean ± sd over the seeds, ÷ the ratio of",
+        "the means; the timings are medians over every iteration of every seed.",
+        "",
+        "The thesis's findings, tested on these runs (`ddtp.ilc.seeds`: the 95 % confidence interval of the mean paired",
+        "difference, Student's t over the seeds, must exclude zero):",
+        "",
+        *finding_lines,
+        "",
+        "| campaign | process | N | gradient | start | c | iter. | seeds | rms before | after 9 | after last | ÷ | thesis before | thesis after 9 | Jacobian ms | QP ms | status |",
+        "|" + "---|" * 17,
     ]
     for r in rows:
         lines.append(
@@ -193,9 +319,10 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     r["init"],
                     f"{r['c']:g}",
                     str(r["iterations"]),
-                    fmt(r["rms_before_um"], 1),
-                    fmt(r["rms_after_9_um"], 1),
-                    fmt(r["rms_after_um"], 1),
+                    str(r["seeds"]),
+                    _pm(r["rms_before_um"], r["rms_before_sd_um"]),
+                    _pm(r["rms_after_9_um"], r["rms_after_9_sd_um"]),
+                    _pm(r["rms_after_um"], r["rms_after_sd_um"]),
                     f"{r['reduction']:.1f}",
                     fmt(r["thesis_before_um"], 1),
                     fmt(r["thesis_after_9_um"], 1),
@@ -212,6 +339,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     metrics = {
         "figures": written,
         "rows": rows,
+        "findings": findings,
         "twin_non_optimised_reduction_after_9": (
             twin_ns[0]["rms_before_um"] / twin_ns[0]["rms_after_9_um"]
             if twin_ns and twin_ns[0]["rms_after_9_um"]

@@ -31,11 +31,17 @@ def fig_convergence(
     path: str | Path,
     thesis: Mapping[str, tuple[float, float]] | None = None,
     mark_iteration: int | None = None,
+    spread: Mapping[str, Sequence[float]] | None = None,
 ) -> None:
-    """rms error vs ILC iteration (Figs 3.3, 3.4, 3.8, 3.11, 3.12); thesis before/after as markers."""
+    """rms error vs ILC iteration (Figs 3.3, 3.4, 3.8, 3.11, 3.12); thesis before/after as markers;
+    ``spread``: a band of ± this around a curve (the seeds' standard deviation)."""
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for label, rms in curves.items():
-        (line,) = ax.semilogy(np.arange(len(rms)), rms, marker="o", ms=3, lw=1.2, label=label)
+        k = np.arange(len(rms))
+        (line,) = ax.semilogy(k, rms, marker="o", ms=3, lw=1.2, label=label)
+        if spread and label in spread:
+            m, sd = np.asarray(rms, dtype=float), np.asarray(spread[label], dtype=float)
+            ax.fill_between(k, np.maximum(m - sd, m * 1e-3), m + sd, color=line.get_color(), alpha=0.18, lw=0)
         if thesis and label in thesis:
             b, a = thesis[label]
             ax.semilogy(
@@ -102,13 +108,20 @@ def fig_detail(
 
 
 def fig_stepsize(
-    c: Sequence[float], after: Mapping[str, Sequence[float]], best: Sequence[float], path: str | Path
+    c: Sequence[float],
+    after: Mapping[str, Sequence[float]],
+    best: Sequence[float],
+    path: str | Path,
+    spread: Mapping[str, Sequence[float]] | None = None,
 ) -> None:
-    """rms after a number of iterations vs the step-size decay c (Fig. 3.9), the thesis's best range shaded."""
+    """rms after a number of iterations vs the step-size decay c (Fig. 3.9), the thesis's best range shaded;
+    ``spread``: error bars of ± this (the seeds' standard deviation)."""
     fig, ax = plt.subplots(figsize=(6.0, 3.6))
     ax.axvspan(best[0], best[1], color="0.85", label="thesis: best c")
     for label, v in after.items():
-        ax.semilogy(c, v, marker="o", label=label)
+        err = spread.get(label) if spread else None
+        ax.errorbar(c, v, yerr=err, marker="o", capsize=3, label=label)
+    ax.set_yscale("log")
     ax.set_xlabel("c  (η_k = η_0 k^-c)")
     ax.set_ylabel("rms error [µm]")
     ax.grid(True, which="both", alpha=0.3)
