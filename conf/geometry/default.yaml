@@ -22,4 +22,4 @@ kinematics:                   # the sizing check: kinematic time-optimal travers
   v_max_m_s: 1.5
   ds_m: 2.0e-5
   letters_time_range_s: [0.5, 1.5]
-  airfoil_time_range_s: [1.0, 1.5]
+  airfoil_time_range_s: [1.0, 2.0]   # the outline is the .dat points densified linearly: it turns by up to 9 degrees at them

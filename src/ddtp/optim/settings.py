@@ -58,7 +58,7 @@ class Stage1Settings:
         0 whatever the time law, so a_max bounds only the centripetal part); ``"nonuniform"``, the second
         derivative on the uneven time grid, 2 (dgamma_{k+1} / Delta tau_{k+1} - dgamma_k / Delta tau_k) /
         (Delta tau_k + Delta tau_{k+1}), which bounds the tangential part too (the default: the thesis's
-        letter r takes 0.807 / 0.473 s at a_max 1 / 3, 1.08-1.10 times the kinematic time law at those
+        letter r takes 0.807 / 0.473 s at a_max 1 / 3, 1.11-1.12 times the kinematic time law at those
         limits, which only a bound on the tangential acceleration gives; with its operator as written, a
         tenth of a_max changed T by a few per cent here).
     max_iterations
