@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from conftest import copy_checkout, copy_numba_cache
@@ -235,7 +236,15 @@ def test_chapter_3_reports(project):
     assert all(float(ln.split("|")[4]) > 0 for ln in rows.values())  # measured sigma
     m = json.loads((root / "reports/metrics/ilc_figures.json").read_text())
     assert len(m["rows"]) == 16 and len(m["figures"]) == 9
-    assert all(r["seeds"] == 2 and r["rms_after_sd_um"] >= 0 for r in m["rows"])  # the smoke profile's 2 seeds
+    assert all(r["seeds"] == 2 for r in m["rows"])  # the smoke profile's 2 seeds
+    # seed s is one noise stream for every run of a campaign: the same start measures the same rms on it
+    # under every gradient model, and another on the other seed; the table's values are the seeds' means
+    sim = json.loads((root / "reports/metrics/ilc_sim_models.json").read_text())["runs"]
+    first = {(label, p["seed"]): p["rms_um"][0] for label, r in sim.items() for p in r["per_seed"]}
+    assert first[("lm/constant_speed/c0.5", 0)] == first[("nl1/constant_speed/c0.5", 0)]
+    assert first[("lm/constant_speed/c0.5", 0)] != first[("lm/constant_speed/c0.5", 1)]
+    lm_run = sim["lm/constant_speed/c0.5"]
+    assert lm_run["rms_after_um"] == pytest.approx(np.mean([p["rms_um"][-1] for p in lm_run["per_seed"]]))
     # the thesis's two findings, tested where both sides ran: LM vs NL1 in sim_models (one start),
     # sim_inits (two) and twin_models (one); the step-size range after the last iteration (smoke: 2, below 10)
     lm = m["findings"]["lm_beats_nl1"]
@@ -245,8 +254,10 @@ def test_chapter_3_reports(project):
         ("sim_inits", "stage2_nl1"),
         ("twin_models", "constant_speed"),
     ]
-    assert lm["verdict"] in ("holds", "does not hold", "not shown") and all(c["seeds"] == 2 for c in lm["comparisons"])
-    assert list(m["findings"]["best_c_in_range"]["counts"]) == ["2"]
+    assert all(c["seeds"] == 2 and c["iterations"] == 2 for c in lm["comparisons"])
+    (group,) = m["findings"]["best_c_in_range"]["groups"]  # LM from the stage-1 start, c in {0.2, 0.5}
+    assert (group["gradient"], group["init"], list(group["counts"])) == ("LM", "stage1", ["2"])
+    assert group["counts"]["2"]["inside_c"] == 0.5 and group["counts"]["2"]["outside_c"] == 0.2
     table = (root / "reports/tables/ilc_campaigns.md").read_text()
     assert "**LM beats NL1** (the thesis" in table and f"**{lm['verdict']}** here" in table
     assert "**c in 0.3–0.6 is best**" in table

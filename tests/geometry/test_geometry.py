@@ -7,7 +7,7 @@ import pytest
 
 from conftest import ROOT
 from ddtp.geometry.contour import Contour, deviation_norms, point_segment_distance
-from ddtp.geometry.kinematics import smooth_path, time_optimal_profile
+from ddtp.geometry.kinematics import _turning, smooth_path, time_optimal_profile
 from ddtp.geometry.shapes import circle
 from ddtp.pipeline.geometry import build_geometries, kinematic_times
 
@@ -125,6 +125,32 @@ def test_smooth_path_keeps_to_the_polyline_its_corners_and_its_straights():
     p = smooth_path(stem)
     on_stem = p(np.linspace(0.0, 0.0099, 500))
     assert np.abs(on_stem[:, 0] - 0.001).max() < 1e-7
+
+
+def test_a_corner_at_the_start_of_a_closed_contour_is_a_corner():
+    # a teardrop: two straights from the tip (vertex 0), tangent to a round end; the tip its only corner
+    R, c = 0.002, 0.004  # the end's radius and its centre's distance from the tip: tangents at 60 degrees
+    phi = np.arccos(R / c)  # the tangent points, seen from the centre (-c, 0), at +-phi from the tip's side
+    th = np.linspace(phi, 2 * np.pi - phi, 200)
+    arc = np.c_[-c + R * np.cos(th), R * np.sin(th)]
+    f = np.linspace(0.0, 1.0, 60)[1:-1, None]
+    drop = Contour(np.vstack([[[0.0, 0.0]], f * arc[0], arc, (1 - f) * arc[-1]]), closed=True, name="teardrop")
+    assert np.degrees(_turning(np.vstack([drop.vertices, drop.vertices[:1]]))).max() < 30.0  # no other corner
+    path = smooth_path(drop)
+    assert not path.periodic and path.breaks[0] == 0.0
+    assert drop.distance(path(np.linspace(0.0, drop.length, 5000))).max() < 2e-6  # not rounded off at the tip
+    prof = time_optimal_profile(drop, 1.0, 1.5, ds=2e-5)
+    assert prof.speed[0] == 0.0 and prof.speed[-1] == 0.0
+
+
+def test_a_short_piece_refines_only_its_own_grid():
+    sq = Contour(np.array([[0.0, 0.0], [0.01, 0.0], [0.01, 0.01], [0.0, 0.01]]), closed=True)
+    chamfered = Contour(
+        np.array([[0.0, 0.0], [0.01, 0.0], [0.01, 0.01], [1e-6, 0.01], [0.0, 0.01 - 1e-6]]), closed=True
+    )
+    n_sq = len(time_optimal_profile(sq, 1.0, 1.5, ds=5e-5).s)
+    n_ch = len(time_optimal_profile(chamfered, 1.0, 1.5, ds=5e-5).s)
+    assert n_ch < 1.2 * n_sq, (n_sq, n_ch)
 
 
 def test_a_square_is_traversed_from_corner_to_corner_at_rest():

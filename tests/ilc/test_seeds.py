@@ -23,16 +23,19 @@ from ddtp.status import SolverStatus
 
 
 def test_summary_of_seeds_of_different_lengths():
-    s = summarise([[10.0, 4.0, 2.0], [12.0, 6.0], [8.0, 5.0, 3.0]])
-    assert s.seeds == 3 and s.rms.shape == (3, 3)
-    np.testing.assert_allclose(s.mean, [10.0, 5.0, 2.5])
-    np.testing.assert_allclose(s.sd, [2.0, 1.0, np.std([2.0, 3.0], ddof=1)])
+    s = summarise([[10.0, 4.0, 2.0], [12.0, 6.0], [8.0, 5.0, 3.0]])  # the second seed stopped after one iteration
+    assert s.seeds == 3 and s.rms.shape == (3, 3) and s.trials.tolist() == [3, 2, 3]
+    np.testing.assert_allclose(s.mean, [10.0, 5.0, 11.0 / 3.0])  # it counts with its last rms from then on
+    np.testing.assert_allclose(s.sd, [2.0, 1.0, np.std([2.0, 6.0, 3.0], ddof=1)])
     np.testing.assert_allclose(s.at(1), [4.0, 6.0, 5.0])
-    np.testing.assert_allclose(s.at(None), [2.0, 6.0, 3.0])  # the seed that stopped counts with its last trial
+    np.testing.assert_allclose(s.at(None), [2.0, 6.0, 3.0])
     np.testing.assert_allclose(s.at(9), [2.0, 6.0, 3.0])
+    assert s.mean[-1] == pytest.approx(s.at(None).mean())  # the curve's end is the value after the last
     assert summarise([[3.0, 1.0]]).sd.tolist() == [0.0, 0.0]
     with pytest.raises(ValueError):
         summarise([[1.0], []])
+    with pytest.raises(ValueError):
+        summarise([[1.0, float("nan"), 2.0]])
 
 
 def test_paired_comparison_against_students_t():
@@ -72,7 +75,8 @@ def test_best_rate_inside_and_outside_the_range():
     assert v.best_c == 1.0 and v.inside_c == 0.5 and v.outside_c == 1.0 and v.verdict == HIGHER
     flat = [[10.0 + s + 0.01 * i * (-1) ** j for j, s in enumerate(seeds)] for i, _ in enumerate(cs)]
     assert best_rate(cs, flat, 0.3, 0.6).verdict == TIE
-    assert best_rate([0.3, 0.5], [[2.0, 2.1], [1.0, 1.1]], 0.3, 0.6).outside_c is None
+    only_inside = best_rate([0.3, 0.5], [[2.0, 2.1], [1.0, 1.1]], 0.3, 0.6)
+    assert only_inside.outside_c is None and only_inside.verdict == TIE  # nothing to compare the range with
     with pytest.raises(ValueError):
         best_rate([0.1, 0.9], [[1.0], [2.0]], 0.3, 0.6)
 

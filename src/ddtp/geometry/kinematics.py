@@ -23,6 +23,7 @@ of every grid interval (its "interpolation" discretisation) and s_ddot constant 
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,6 +95,7 @@ class SmoothPath:
 
     breaks: FloatArray
     pieces: tuple[CubicSpline, ...]
+    periodic: bool = False  # one periodic piece: a closed contour without corners
 
     def __call__(self, s: FloatArray, nu: int = 0) -> FloatArray:
         """Xi (``nu`` 0), Xi' (1) or Xi'' (2) at arc lengths ``s``; at a corner, the piece that starts there."""
@@ -114,15 +116,21 @@ def smooth_path(contour: Contour, corner_deg: float = CORNER_DEG) -> SmoothPath:
     evenly (so that a straight stays straight next to a curve).  A closed contour without corners is one
     periodic spline.  The arc lengths are the polyline's, so ``contour.point_at(s)`` and the path
     agree at every vertex.  A polyline's kinks are the path's: a curve densified linearly between
-    coarse points (as an airfoil's .dat points are) turns at those points, and the time law slows there."""
+    coarse points (as an airfoil's .dat points are) turns at those points, and the time law slows there.
+    A reference sampled from the profile (:func:`ddtp.geometry.references.from_profile`) follows the
+    polyline itself, which between its vertices lies within a micrometre of this path on the test cases;
+    at a kink it turns at once where the path turns over a few micrometres, so its acceleration at the
+    input rate may exceed the limit there by a little (finite differences on the polyline, which this
+    replaced, exceeded it several times over)."""
     pts = _loop(contour)
     s_v = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
     step = 2.0 * _spacing(s_v)
     corners = 1 + np.flatnonzero(_turning(pts) > np.radians(corner_deg))
-    if contour.closed and len(corners) == 0:
-        ends = np.array([0, len(pts) - 1])
-    else:
-        ends = np.concatenate([[0], corners, [len(pts) - 1]])
+    # a closed contour turns at Xi(0) too (between its closing segment and its first): a corner there
+    # ends the path like any other, and a periodic spline would round it off
+    closing = contour.closed and _turning(np.vstack([pts[-2:], pts[1:2]]))[0] > np.radians(corner_deg)
+    periodic = contour.closed and len(corners) == 0 and not closing
+    ends = np.concatenate([[0], corners, [len(pts) - 1]])
     pieces = []
     for i0, i1 in zip(ends[:-1], ends[1:]):
         xs, ss = [pts[i0 : i0 + 1]], [s_v[i0 : i0 + 1]]
@@ -131,9 +139,8 @@ def smooth_path(contour: Contour, corner_deg: float = CORNER_DEG) -> SmoothPath:
             f = np.arange(1, m + 1) / m
             xs.append(pts[k] + f[:, None] * (pts[k + 1] - pts[k]))
             ss.append(s_v[k] + f * (s_v[k + 1] - s_v[k]))
-        periodic = contour.closed and len(corners) == 0
         pieces.append(CubicSpline(np.concatenate(ss), np.vstack(xs), bc_type="periodic" if periodic else "not-a-knot"))
-    return SmoothPath(s_v[ends].astype(float), tuple(pieces))
+    return SmoothPath(s_v[ends].astype(float), tuple(pieces), periodic)
 
 
 def time_optimal_profile(contour: Contour, a_max: float, v_max: float, ds: float = 5e-5) -> KinematicProfile:
@@ -151,8 +158,8 @@ def time_optimal_profile(contour: Contour, a_max: float, v_max: float, ds: float
     v_max
         Per-axis velocity limit, m/s.
     ds
-        Largest arc-length grid spacing, metres; the grid is made finer where the knots are
-        (a quarter of a piece's median knot spacing), so that a tight turn is resolved.
+        Largest arc-length grid spacing, metres; each piece's grid is made finer where its knots are
+        (a quarter of its median knot spacing), so that a tight turn is resolved.
 
     Returns
     -------
@@ -166,9 +173,8 @@ def time_optimal_profile(contour: Contour, a_max: float, v_max: float, ds: float
     import toppra.algorithm
     import toppra.constraint
 
-    toppra.setup_logging("WARNING")
+    logging.getLogger("toppra").setLevel(logging.WARNING)
     path = smooth_path(contour)
-    h = min(ds, min(_spacing(p.x) for p in path.pieces) / 4.0)
     limits = [
         toppra.constraint.JointVelocityConstraint(np.array([v_max, v_max])),
         toppra.constraint.JointAccelerationConstraint(
@@ -177,9 +183,10 @@ def time_optimal_profile(contour: Contour, a_max: float, v_max: float, ds: float
     ]
     s_all, sd_all, t_all = [np.zeros(1)], [np.zeros(1)], [np.zeros(1)]
     for (s0, s1), piece in zip(zip(path.breaks[:-1], path.breaks[1:]), path.pieces):
+        h = min(ds, _spacing(piece.x) / 4.0)  # each piece its own: a short chamfer does not refine the rest
         grid = np.linspace(s0, s1, max(int(np.ceil((s1 - s0) / h)) + 1, 3))
-        knots = piece.x
-        bc = "periodic" if len(path.pieces) == 1 and contour.closed else "not-a-knot"
+        knots = piece.x  # toppra's spline type, built on the same knots and conditions: the same spline
+        bc = "periodic" if path.periodic else "not-a-knot"
         problem = toppra.algorithm.TOPPRA(
             limits, toppra.SplineInterpolator(knots, piece(knots), bc_type=bc), gridpoints=grid
         )

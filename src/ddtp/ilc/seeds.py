@@ -13,7 +13,9 @@ numbers), so two gradient models are compared on the same draws: the difference 
   lies above 0, *higher* when below, otherwise *indistinguishable* (always so for one seed).
 - :func:`best_rate`: is the best step-size rate c of eta_k = eta_0 k^-c (3.11) inside a range (the
   thesis's "c between 0.3 and 0.6", Fig. 3.9)?  The best c inside and the best c outside (lowest mean)
-  compared as above.
+  compared as above.  Both are picked on the same seeds they are then compared on, so the interval is
+  a little optimistic for whichever side is picked; and a claim tested in several comparisons
+  (:func:`finding`) fails on any one of them, each at 5 %.
 """
 
 from __future__ import annotations
@@ -34,7 +36,11 @@ LOWER, HIGHER, TIE = "lower", "higher", "indistinguishable"
 
 @dataclass(frozen=True)
 class SeedSummary:
-    """One run's rms per trial over its seeds [µm]: ``rms`` (seeds, trials), NaN past a seed's last trial."""
+    """One run's rms per trial over its seeds [µm]: ``rms`` (seeds, trials), NaN past a seed's last trial.
+
+    A seed that stopped early (a failed QP) counts with its last trial's rms from then on, in the mean
+    and sd per trial as in :meth:`at`, so the curve's last point and the value after the last iteration
+    are the same number."""
 
     rms: FloatArray
 
@@ -43,30 +49,39 @@ class SeedSummary:
         return int(self.rms.shape[0])
 
     @property
+    def trials(self) -> FloatArray:
+        """How many trials each seed ran."""
+        return np.sum(np.isfinite(self.rms), axis=1)
+
+    @property
+    def filled(self) -> FloatArray:
+        """``rms`` with each seed's last trial carried forward over the NaN after it."""
+        out = self.rms.copy()
+        for row, n in zip(out, self.trials):
+            row[n:] = row[n - 1]
+        return out
+
+    @property
     def mean(self) -> FloatArray:
-        """Mean over the seeds that reached each trial."""
-        return np.nanmean(self.rms, axis=0)
+        return self.filled.mean(axis=0)
 
     @property
     def sd(self) -> FloatArray:
-        """Sample standard deviation (ddof 1) over the seeds that reached each trial; 0 where one did."""
-        n = np.sum(np.isfinite(self.rms), axis=0)
-        dev = np.where(np.isfinite(self.rms), self.rms - self.mean, 0.0)
-        return np.sqrt(np.sum(dev**2, axis=0) / np.maximum(n - 1, 1))
+        """Sample standard deviation (ddof 1) over the seeds per trial; 0 for one seed."""
+        return self.filled.std(axis=0, ddof=1) if self.seeds > 1 else np.zeros(self.rms.shape[1])
 
     def at(self, k: int | None) -> FloatArray:
         """Each seed's rms after ``k`` iterations (its last trial where it stopped before; ``None``: the last)."""
-        out = np.empty(self.seeds)
-        for s, row in enumerate(self.rms):
-            done = row[np.isfinite(row)]
-            out[s] = done[-1] if k is None or k >= len(done) else done[k]
-        return out
+        f = self.filled
+        return f[:, -1] if k is None else f[:, min(k, f.shape[1] - 1)]
 
 
 def summarise(curves: Sequence[Sequence[float]]) -> SeedSummary:
     """Stack the rms curves of one run's seeds (lists of different lengths allowed) into a :class:`SeedSummary`."""
     if not curves or any(len(c) == 0 for c in curves):
         raise ValueError("every seed needs at least its first trial's rms")
+    if any(not np.all(np.isfinite(c)) for c in curves):
+        raise ValueError("an rms curve holds NaN or inf")
     width = max(len(c) for c in curves)
     rms = np.full((len(curves), width), np.nan)
     for s, c in enumerate(curves):
@@ -95,7 +110,7 @@ class Comparison:
     b_mean: float
     b_sd: float
     diff: float  # mean of b_s - a_s
-    half_width: float  # of the 95 % confidence interval of diff (inf for one seed)
+    half_width: float  # of the 95 % confidence interval of diff (inf for one seed: nothing is known)
     seeds: int
 
     @property
@@ -151,8 +166,9 @@ class RateVerdict:
 
     @property
     def verdict(self) -> str:
-        """*lower* (the range holds the best rate), *higher* (a rate outside is better) or *indistinguishable*."""
-        return LOWER if self.comparison is None else self.comparison.verdict
+        """*lower* (the range holds the best rate), *higher* (a rate outside is better) or *indistinguishable*
+        (also when every rate lies in the range: nothing to compare it with)."""
+        return TIE if self.comparison is None else self.comparison.verdict
 
 
 def best_rate(c: Sequence[float], values: Sequence[Sequence[float]], lo: float, hi: float) -> RateVerdict:

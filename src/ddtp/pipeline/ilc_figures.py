@@ -56,9 +56,14 @@ def _seeds(run: dict[str, Any]) -> SeedSummary:
     return summarise([p["rms_um"] for p in run["per_seed"]])
 
 
+def _reached(*runs: dict[str, Any]) -> int:
+    """The iterations every seed of these runs reached (a seed whose QP failed stops early)."""
+    return int(min(_seeds(r).trials.min() for r in runs)) - 1
+
+
 def _stepsize_counts(runs: list[dict[str, Any]]) -> list[int]:
-    """Fig. 3.9's iteration counts: 10 and the last (only the last where the runs are shorter)."""
-    last = max(len(r["rms_um"]) for r in runs) - 1
+    """Fig. 3.9's iteration counts: 10 and the last that every seed reached (only that where it is below 10)."""
+    last = _reached(*runs)
     return sorted({min(10, last), last})
 
 
@@ -66,9 +71,15 @@ def _pm(mean: float | None, sd: float | None) -> str:
     return "–" if mean is None else f"{fmt(mean, 1)} ± {fmt(sd, 2)}"
 
 
+def _record(cmp: Any) -> dict[str, Any]:
+    """A comparison for the metrics file (an interval without end, for one seed, as null: JSON has no inf)."""
+    return {k: (v if not isinstance(v, float) or np.isfinite(v) else None) for k, v in dataclasses.asdict(cmp).items()}
+
+
 def _findings(data: dict[str, Any], best_c: list[float]) -> tuple[list[str], dict[str, Any]]:
-    """The two findings of Sec. 3.6 tested on the seeds: "LM beats NL1" (rms after the last iteration,
-    every campaign and start where both ran) and "c in [lo, hi] is best" (Fig. 3.9's counts)."""
+    """The two findings of Sec. 3.6 tested on the seeds: "LM beats NL1" (the rms after the iterations
+    every seed of both runs reached, every campaign and start where both ran; "faster" is not tested)
+    and "c in [lo, hi] is best" (Fig. 3.9's counts, per gradient model and start of ``sim_stepsize``)."""
     lines: list[str] = []
     out: dict[str, Any] = {}
     pairs = []
@@ -77,13 +88,13 @@ def _findings(data: dict[str, Any], best_c: list[float]) -> tuple[list[str], dic
         for (init, c, g), lm in by.items():
             nl1 = by.get((init, c, "NL1"))
             if g == "LM" and nl1 is not None:
-                cmp = compare(_seeds(lm).at(None), _seeds(nl1).at(None))
-                pairs.append((name, init, c, len(lm["rms_um"]) - 1, cmp))
+                k = _reached(lm, nl1)
+                pairs.append((name, init, c, k, compare(_seeds(lm).at(k), _seeds(nl1).at(k))))
     if pairs:
         verdict = finding([p[-1].verdict for p in pairs])
         lines.append(
             f'- **LM beats NL1** (the thesis: "LM gradients converge faster and lower than NL1 gradients, in simulation '
-            f'and experiment"): **{verdict}** here; rms after the last iteration, LM vs NL1, NL1 − LM:'
+            f'and experiment"): **{verdict}** here; the rms after the last iteration (lower, not faster), LM vs NL1:'
         )
         for name, init, c, k, cmp in pairs:
             lines.append(
@@ -94,46 +105,64 @@ def _findings(data: dict[str, Any], best_c: list[float]) -> tuple[list[str], dic
         out["lm_beats_nl1"] = {
             "verdict": verdict,
             "comparisons": [
-                {"campaign": n, "init": i, "c": c, "iterations": k, **dataclasses.asdict(cmp), "lm": cmp.verdict}
+                {"campaign": n, "init": i, "c": c, "iterations": k, **_record(cmp), "lm": cmp.verdict}
                 for n, i, c, k, cmp in pairs
             ],
         }
     if "sim_stepsize" in data:
-        runs = list(data["sim_stepsize"][0]["runs"].values())
         lo, hi = best_c
-        tests = {
-            k: best_rate([r["c"] for r in runs], [_seeds(r).at(k) for r in runs], lo, hi)
-            for k in _stepsize_counts(runs)
+        groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+        for r in data["sim_stepsize"][0]["runs"].values():
+            groups.setdefault((r["gradient"], r["init"]), []).append(r)
+        tested = {
+            key: {
+                k: best_rate([r["c"] for r in runs], [_seeds(r).at(k) for r in runs], lo, hi)
+                for k in _stepsize_counts(runs)
+            }
+            for key, runs in groups.items()
+            if any(lo - 1e-12 <= r["c"] <= hi + 1e-12 for r in runs)
         }
-        verdict = finding([t.verdict for t in tests.values()])
+        verdicts = [t.verdict for tests in tested.values() for t in tests.values()]
+        verdict = finding(verdicts) if verdicts else "not tested (no c in the range)"
         lines.append(
             f'- **c in {lo:g}–{hi:g} is best** (Fig. 3.9: "fast decreases in the error without compromising the value at '
             f'a steady state"): **{verdict}** here; the best c inside the range against the best outside it:'
         )
-        for k, t in tests.items():
-            if t.comparison is None:
-                lines.append(f"  - after {k} iterations: every c lies in the range (best {t.best_c:g})")
-                continue
-            cmp = t.comparison
-            lines.append(
-                f"  - after {k} iterations, {cmp.seeds} seeds: c = {t.inside_c:g} {cmp.a_mean:.1f} ± {cmp.a_sd:.2f}, "
-                f"c = {t.outside_c:g} {cmp.b_mean:.1f} ± {cmp.b_sd:.2f} µm (best of all c = {t.best_c:g}); "
-                f"outside − inside {cmp.diff:+.1f} ± {cmp.half_width:.2f} µm: "
-                + {LOWER: "the range's best is lower", HIGHER: f"c = {t.outside_c:g} is lower", TIE: TIE}[cmp.verdict]
-            )
+        for (g, init), tests in tested.items():
+            for k, t in tests.items():
+                head = f"  - {g}, {INIT_LABELS.get(init, init)} start, after {k} iterations"
+                if t.comparison is None:
+                    lines.append(f"{head}: every c lies in the range (best {t.best_c:g}), nothing to compare it with")
+                    continue
+                cmp = t.comparison
+                lines.append(
+                    f"{head}, {cmp.seeds} seeds: c = {t.inside_c:g} {cmp.a_mean:.1f} ± {cmp.a_sd:.2f}, "
+                    f"c = {t.outside_c:g} {cmp.b_mean:.1f} ± {cmp.b_sd:.2f} µm (best of all c = {t.best_c:g}); "
+                    f"outside − inside {cmp.diff:+.1f} ± {cmp.half_width:.2f} µm: "
+                    + {LOWER: "the range's best is lower", HIGHER: f"c = {t.outside_c:g} is lower", TIE: TIE}[
+                        cmp.verdict
+                    ]
+                )
         out["best_c_in_range"] = {
             "verdict": verdict,
             "range": [lo, hi],
-            "counts": {
-                str(k): {
-                    "best_c": t.best_c,
-                    "inside_c": t.inside_c,
-                    "outside_c": t.outside_c,
-                    **(dataclasses.asdict(t.comparison) if t.comparison else {}),
-                    "range": t.verdict,
+            "groups": [
+                {
+                    "gradient": g,
+                    "init": init,
+                    "counts": {
+                        str(k): {
+                            "best_c": t.best_c,
+                            "inside_c": t.inside_c,
+                            "outside_c": t.outside_c,
+                            **(_record(t.comparison) if t.comparison else {}),
+                            "range": t.verdict,
+                        }
+                        for k, t in tests.items()
+                    },
                 }
-                for k, t in tests.items()
-            },
+                for (g, init), tests in tested.items()
+            ],
         }
     return lines, out
 
@@ -295,7 +324,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "non-repeating disturbance as the true process (the thesis's simulations); *twin*: the stage twin (its experiments).",
         "The thesis gives rms values only for the experiments (Fig. 3.11, after nine iterations) and the starts of Fig. 3.4.",
         "",
-        f"Every run is repeated over the seeds of the process noise ({len(ic.seeds)} here; seed s is the same noise for every",
+        f"Every run is repeated over the seeds of the process noise ({'/'.join(sorted({str(len(m['seeds'])) for m, _ in data.values()}))} here; seed s is the same noise for every",
         "run of a campaign, so runs compare on the same draws): rms values are the mean ± sd over the seeds, ÷ the ratio of",
         "the means; the timings are medians over every iteration of every seed.",
         "",
