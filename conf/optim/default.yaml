@@ -34,5 +34,6 @@ ablation:                     # the ablation stage: each departure from (2.8) an
     no_input_smoothness: {stage2: {input_smoothness: 0.0}}         # (2.10) without the w ||D2 r||^2 term
     tolerance_as_constraint: {stage1: {tolerance_penalty: null, max_iterations: 200}}   # (2.8h) hard; IPOPT's budget
     no_held_tail: {stage1: {end_condition: free}}                  # (2.8) ends at the last point
-    constant_speed_start: {stage1: {initial_guess: constant_speed}}  # IPOPT started as the thesis does (Sec. 2.5)
+    constant_speed_start: {stage1: {initial_guess: constant_speed, max_iterations: 500}}  # IPOPT started as the thesis
+                              # does (Sec. 2.5); a budget: from that start it may wander off for 3000 iterations of ~0.4 s
     thesis_acceleration: {stage1: {acceleration: thesis}}         # (2.8j) with the thesis's operator as written
