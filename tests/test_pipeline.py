@@ -430,14 +430,17 @@ def test_the_mlflow_ui_shows_the_runs_and_their_metrics(project, chromium, tmp_p
         exp = client.get_experiment_by_name("ddtp-chapter-2")
         # the runs table (a model-training experiment; the link the README gives)
         url = f"{base}/#/experiments/{exp.experiment_id}?workflowType=machine_learning"
-        dom = chromium.dom(url, wait_ms=5000)
-        for name in ("sysid", "table_2_2", "model_accuracy"):
+        names = ("sysid", "table_2_2", "model_accuracy")
+        dom = chromium.dom(url, wait_ms=5000, until=lambda d: all(f">{n}<" in d for n in names))
+        for name in names:
             assert f">{name}<" in dom, name
         chromium.screenshot(url, tmp_path / "mlflow_runs.png", size=(1400, 1000), wait_ms=5000)
         # a run's page: its metrics, names and values
         (run,) = client.search_runs([exp.experiment_id], "tags.stage = 'table_2_2'")
         key = "table_2_2/letter_r/a_max_1/L2_pct"
-        dom = chromium.dom(f"{base}/#/experiments/{exp.experiment_id}/runs/{run.info.run_id}", wait_ms=5000)
+        dom = chromium.dom(
+            f"{base}/#/experiments/{exp.experiment_id}/runs/{run.info.run_id}", wait_ms=5000, until=lambda d: key in d
+        )
         assert key in dom and repr(run.data.metrics[key]) in dom
         print(f"screenshot: {tmp_path / 'mlflow_runs.png'}")
 

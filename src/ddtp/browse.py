@@ -66,9 +66,25 @@ class Chromium:
             errors.append(f"exit {res.returncode}: {res.stderr[-500:]}")
         raise RuntimeError(f"chromium failed on {url}: {'; '.join(errors)}")
 
-    def dom(self, url: str, wait_ms: int = 0, timeout: float = 60) -> str:
-        """The DOM, serialised."""
-        return self._run(url, ["--dump-dom"], wait_ms, timeout, lambda out: "</html>" in out)
+    def dom(
+        self,
+        url: str,
+        wait_ms: int = 0,
+        timeout: float = 60,
+        until: Callable[[str], bool] | None = None,
+        tries: int = 4,
+    ) -> str:
+        """The DOM, serialised.
+
+        With ``until``, a page whose data has not arrived yet (``until(dom)`` false) is loaded again
+        with twice the wait, up to ``tries`` loads, and the last DOM is returned whatever it holds: a
+        single-page app on a loaded machine can take longer than its virtual-time budget to fetch its
+        data (the MLflow UI's runs table was still empty after 5 s once in CI with both cores busy)."""
+        for attempt in range(tries if until is not None else 1):
+            dom = self._run(url, ["--dump-dom"], wait_ms * 2**attempt, timeout, lambda out: "</html>" in out)
+            if until is None or until(dom):
+                break
+        return dom
 
     def screenshot(
         self, url: str, path: str | os.PathLike[str], size: tuple[int, int] = (1200, 1600), wait_ms: int = 0
