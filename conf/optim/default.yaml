@@ -29,11 +29,14 @@ horizon_study:                # Fig. 2.12: stage 1 with a receding horizon (ddtp
 ablation:                     # the ablation stage: each departure from (2.8) and (2.10) switched back alone
   shapes: ${..results.shapes}
   a_max: ${..results.table_a_max}
+  max_iterations: 300         # stage 1's IPOPT budget in every variant (ours converges in 40-120 iterations here, and
+                              # keeps stage1.max_iterations): from the thesis's start or without the held tail IPOPT
+                              # can wander for thousands of iterations of ~0.6 s (letter u at a_max 1, letter h at 3);
+                              # a variant that needs more is counted as not converged
   variants:                   # name: the settings that put one part of the problem back as the thesis wrote it
     smoothness_weight_1: {stage1: {smoothness_weight: 1.0}}        # the thesis's w of (2.8a)
     no_input_smoothness: {stage2: {input_smoothness: 0.0}}         # (2.10) without the w ||D2 r||^2 term
-    tolerance_as_constraint: {stage1: {tolerance_penalty: null, max_iterations: 200}}   # (2.8h) hard; IPOPT's budget
+    tolerance_as_constraint: {stage1: {tolerance_penalty: null}}   # (2.8h) hard
     no_held_tail: {stage1: {end_condition: free}}                  # (2.8) ends at the last point
-    constant_speed_start: {stage1: {initial_guess: constant_speed, max_iterations: 500}}  # IPOPT started as the thesis
-                              # does (Sec. 2.5); a budget: from that start it may wander off for 3000 iterations of ~0.4 s
+    constant_speed_start: {stage1: {initial_guess: constant_speed}}  # IPOPT started as the thesis does (Sec. 2.5)
     thesis_acceleration: {stage1: {acceleration: thesis}}         # (2.8j) with the thesis's operator as written

@@ -22,6 +22,14 @@ def test_each_variant_changes_only_its_settings():
     assert v["smoothness_weight_1"].stage1.smoothness_weight == 1.0
     assert v["constant_speed_start"].stage1.initial_guess == "constant_speed" != cfg.optim.stage1.initial_guess
     assert v[OURS] is cfg.optim
+    budget = cfg.optim.ablation.max_iterations
+    assert budget != cfg.optim.stage1.max_iterations
+    assert all(v[name].stage1.max_iterations == budget for name in cfg.optim.ablation.variants)
+
+
+def test_a_variant_may_set_its_own_budget():
+    v = variant_settings(smoke_config("+optim.ablation.variants.long={stage1:{max_iterations:7}}"))
+    assert v["long"].stage1.max_iterations == 7
 
 
 @pytest.mark.parametrize(

@@ -298,6 +298,7 @@ class AblationConfig:
     shapes: list[str] = _f()
     a_max: list[float] = _f(**POS)
     variants: dict[str, Any] = field(default_factory=dict)  # name -> the optim settings it changes
+    max_iterations: int = _f(ge=1)  # stage 1's IPOPT budget in every variant (ours keeps optim.stage1's)
 
 
 @dataclass

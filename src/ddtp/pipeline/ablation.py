@@ -36,13 +36,15 @@ OURS = "ours"
 
 def variant_settings(cfg: Config) -> dict[str, Any]:
     """name -> the optim settings of each variant: ours, then each of ``optim.ablation.variants``
-    merged over them (a key that is not a setting is a :class:`ConfigError` naming it)."""
+    merged over them with stage 1's IPOPT budget ``optim.ablation.max_iterations`` (a variant may set
+    its own; a key that is not a setting is a :class:`ConfigError` naming it)."""
     out = {OURS: cfg.optim}
+    budget = {"stage1": {"max_iterations": cfg.optim.ablation.max_iterations}}
     for name, change in cfg.optim.ablation.variants.items():
         if name == OURS:
             raise ConfigError(f"optim.ablation.variants.{name}", f"'{OURS}' names our own settings")
         try:
-            out[name] = OmegaConf.merge(cfg.optim, change)
+            out[name] = OmegaConf.merge(cfg.optim, budget, change)
         except Exception as exc:  # omegaconf's validation errors: a key or a type the settings lack
             raise ConfigError(f"optim.ablation.variants.{name}", str(exc).splitlines()[0]) from exc
     return out
