@@ -175,7 +175,7 @@ stages:
       "${paths.metrics_dir}/drone_flight_sand_square_wave.json", "${paths.metrics_dir}/drone_flight_sand_greedy.json",
       "${paths.metrics_dir}/drone_flight_sand_receding_horizon.json"]
     params:
-      - conf/optim/default.yaml:
+      - conf/optim/default.yaml: [tolerance_m, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1, stage2, results]
       - conf/optim/links.yaml:
       - conf/benchmarks/default.yaml:
       - conf/ilc/default.yaml: [settings]
