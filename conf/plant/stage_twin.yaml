@@ -58,4 +58,4 @@ calibration:                  # targets (ddtp.plant.calibration); the thesis's v
   ann_sigma_max_um: 6.0       # model_accuracy: the ANN's validation sigma, per axis (Table 2.1: 3.2, 6.0)
   repeat_runs: 8
   fail_on_miss: true          # a missed target of the twin's fails twin_calibration (the smoke profile: off)
-  models_fail_on_miss: false  # ... of the models' fails model_accuracy: off, the ratio is not met (reports/twin_calibration.md)
+  models_fail_on_miss: true   # ... of the models' fails model_accuracy (the smoke profile: off)

@@ -8,7 +8,7 @@ excitation:
 sysid:
   max_points: 200000
 plant:
-  calibration: {fail_on_miss: false}   # its small models cannot meet the default profile's targets
+  calibration: {fail_on_miss: false, models_fail_on_miss: false}   # its small models cannot meet the default profile's targets
 train:
   continue_epochs: 1        # generations 2 and 3 continue from the previous one
   epochs: 2

@@ -17,9 +17,8 @@ projection of row spaces is computed on rows of L.  Steps:
 4. B and D: with ``focus='simulation'`` (MATLAB's ``Focus`` option) by linear least squares on
    the simulation error of all experiments, each starting from rest (zero state, offset-free
    data); with ``focus='prediction'`` from the state sequences X_i, X_{i+1}.  D is fixed to zero
-   with ``feedthrough=False`` (MATLAB's ``Feedthrough`` option, whose default there is false; here
-   the default is the pipeline's, ``conf/sysid/n4sid.yaml``): the output y_k then depends on
-   u_0 .. u_{k-1} only, as the stage's does (2.4).
+   by default (``feedthrough=False``, as MATLAB's ``Feedthrough`` option): the output y_k then
+   depends on u_0 .. u_{k-1} only, as the stage's does (2.4); ``feedthrough=True`` estimates it.
 
 The test suite checks it against ``nfoursid`` and against a known system's frequency response.
 """
@@ -53,8 +52,8 @@ class N4SID:
     dt
         Sample time in seconds, stored with the model.
     feedthrough
-        Estimate D (the default, as the pipeline does on the twin); ``False``: D = 0, a strictly causal
-        model (MATLAB ``n4sid``'s default).
+        ``False`` (the default, as MATLAB ``n4sid``'s): D = 0, a strictly causal model; ``True``:
+        D estimated.
 
     Attributes
     ----------
@@ -72,7 +71,7 @@ class N4SID:
         block_rows: int = 20,
         focus: str = "simulation",
         dt: float = 1.0,
-        feedthrough: bool = True,
+        feedthrough: bool = False,
     ) -> None:
         self.order = order
         self.block_rows = block_rows
