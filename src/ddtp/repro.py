@@ -22,6 +22,10 @@ of each stage starting and reading the DAG, and waited for the repository lock.
   stage that the last ``make timing`` measured using more than 1.5 cores;
 - a failed stage stops the run (no new stage starts, the running ones finish) with exit code 1.
 
+- a stage command ``python <script.py> [args]`` is forked from an interpreter that has imported
+  torch, MLflow, CasADi and Hydra once (:mod:`ddtp.stage_server`; ``--cold`` starts each as a new
+  process, as ``dvc repro`` does), saving each stage about 4 s of CPU.
+
 The result is the one ``dvc repro`` gives: the same commands on the same inputs, the same
 ``dvc.lock`` (a plain ``dvc repro`` afterwards finds nothing to do).  Each stage's output is printed
 in one piece when it ends.
@@ -474,12 +478,53 @@ class DvcProject:
         self._written_at = time.monotonic()
 
 
-def dvc_runner(project: DvcProject, force: bool = False) -> Callable[[str, tuple[int, ...]], tuple[int, str, float]]:
+class WarmStages:
+    """The :class:`ddtp.stage_server.StageServer` for each stage width (its cores: the thread variables
+    a cold start would get, :func:`run_pinned`), started when first needed, closed by :meth:`close`."""
+
+    def __init__(self) -> None:
+        import tempfile
+        import threading
+
+        self._servers: dict[int, Any] = {}
+        self._lock = threading.Lock()
+        self._scratch = Path(tempfile.mkdtemp(prefix="ddtp-stages-"))
+
+    def run(self, cmd: str, cpus: tuple[int, ...], cwd: Path, env: Mapping[str, str]) -> tuple[int, str, float] | None:
+        """``cmd`` in a warm child if it is ``python <script.py> [args]`` with the ``python`` on the PATH
+        being this interpreter (else None: the caller runs it cold)."""
+        import shutil
+
+        from ddtp.stage_server import StageServer, python_script
+
+        argv = python_script(cmd, cwd)
+        found = shutil.which(cmd.split()[0]) if argv else None
+        if argv is None or found is None or Path(found).resolve() != Path(sys.executable).resolve():
+            return None
+        with self._lock:
+            server = self._servers.get(len(cpus))
+            if server is None:
+                server = self._servers[len(cpus)] = StageServer(len(cpus), self._scratch / str(len(cpus)))
+        return server.run(argv, cpus, cwd, env, _RUNNING.add, _RUNNING.discard)
+
+    def close(self) -> None:
+        import shutil
+
+        for server in self._servers.values():
+            server.close()
+        shutil.rmtree(self._scratch, ignore_errors=True)
+
+
+def dvc_runner(
+    project: DvcProject, force: bool = False, warm: WarmStages | None = None
+) -> Callable[[str, tuple[int, ...]], tuple[int, str, float]]:
     """``run(name, cpus)``: stage ``name`` as ``dvc repro --single-item [--force] <name>`` runs it, on the
     cores ``cpus`` (:func:`run_pinned`): without ``force`` not at all if nothing it reads changed (a stage
     after one that ran but wrote the same bytes, as after a refactor), else its outputs removed, each line
     of its command in its folder under ``$SHELL`` (``/bin/sh`` without) with ``DVC_ROOT`` and
-    ``DVC_STAGE`` set, and on success committed (:class:`DvcProject`)."""
+    ``DVC_STAGE`` set, and on success committed (:class:`DvcProject`).  With ``warm``, a command
+    ``python <script.py> [args]`` is forked from a warm interpreter instead (:class:`WarmStages`: the
+    same script, arguments, folder, cores and environment, without its ~4 s of imports)."""
     shell = os.environ.get("SHELL") or "/bin/sh"
 
     def run(name: str, cpus: tuple[int, ...]) -> tuple[int, str, float]:
@@ -490,7 +535,8 @@ def dvc_runner(project: DvcProject, force: bool = False) -> Callable[[str, tuple
         output, cpu_s = [f"Running stage '{name}':\n"], 0.0
         for cmd in cmds:
             output.append(f"> {cmd}\n")
-            rc, out, cpu = run_pinned([shell, "-c", cmd], cpus, wdir, env)
+            res = warm.run(cmd, cpus, wdir, env) if warm is not None else None
+            rc, out, cpu = res if res is not None else run_pinned([shell, "-c", cmd], cpus, wdir, env)
             output.append(out)
             cpu_s += cpu
             if rc != 0:
@@ -518,10 +564,12 @@ def repro(
     weights: Mapping[str, float] | None = None,
     wide: Iterable[str] = (),
     echo: Callable[[str], None] = print,
+    warm: bool = True,
 ) -> RunReport:
     """Reproduce the DVC pipeline at ``root`` (or only ``targets`` and what they depend on) with
     up to ``jobs`` stages at once (0: one per core).  The stages that run are the changed ones and
-    everything downstream of them (every stage with ``force``)."""
+    everything downstream of them (every stage with ``force``); with ``warm``, their Python commands
+    forked from warm interpreters (:class:`WarmStages`)."""
     root = Path(root)
     dag = dvc_stages(root)
     scope = upstream_closure(dag, targets) if targets else set(dag)
@@ -548,13 +596,17 @@ def repro(
         )
 
     project = DvcProject(root)
+    servers = WarmStages() if warm else None
     try:
-        report = run_dag(stages, dvc_runner(project, force), cpus, jobs, weights, timed_alone, wide, started, ended)
+        runner = dvc_runner(project, force, servers)
+        report = run_dag(stages, runner, cpus, jobs, weights, timed_alone, wide, started, ended)
     except BaseException:  # Ctrl-C or SIGTERM: the running stages' commands and their workers end too
         stop_running()
         raise
     finally:
         project.close()  # the lock entries written also after a failure or Ctrl-C: what ran stays recorded
+        if servers is not None:
+            servers.close()
     m, s = divmod(report.total_s, 60.0)
     echo(
         f"ddtp.repro: {len(report.outcomes)} stage(s) in {int(m)} min {s:.0f} s, up to {report.max_parallel} at once"
@@ -573,13 +625,20 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="run the timed stages beside others too (their reported timings are then not their own)",
     )
+    ap.add_argument(
+        "--cold",
+        action="store_true",
+        help="start every stage command as a new process (default: Python stages forked from a warm interpreter)",
+    )
     args = ap.parse_args(argv)
     root = Path.cwd()
     weights, wide = timing_hints(root)
     from dvc.exceptions import DvcException
 
     try:
-        report = repro(root, args.targets, args.force, args.jobs, not args.all_parallel, weights, wide)
+        report = repro(
+            root, args.targets, args.force, args.jobs, not args.all_parallel, weights, wide, warm=not args.cold
+        )
     except (KeyError, ValueError, DvcException, RuntimeError) as exc:  # a bad target, -j or dvc.yaml: nothing ran
         print(f"error: {str(exc.args[0] if isinstance(exc, KeyError) else exc).splitlines()[0]}", file=sys.stderr)
         return 2
