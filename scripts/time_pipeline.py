@@ -40,6 +40,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("-j", "--jobs", type=int, default=0, help="stages at once (default 0: one per core)")
     ap.add_argument("--allow-dirty", action="store_true", help="run on a tree with uncommitted code or config")
     ap.add_argument(
+        "--cold", action="store_true", help="every stage command a new process (python -m ddtp.repro --cold)"
+    )
+    ap.add_argument(
         "--profile", default=None, help="time this profile's DAG in a fresh clone (default: params.yaml's, here)"
     )
     args = ap.parse_args(argv)
@@ -65,10 +68,10 @@ def main(argv: list[str] | None = None) -> int:
     out_file = ROOT / cfg.paths.metrics_dir / timing_file(profile)
     if profile == here:
         weights, wide = timing_hints(ROOT)
-        report = repro(ROOT, force=not args.no_force, jobs=args.jobs, weights=weights, wide=wide)
+        report = repro(ROOT, force=not args.no_force, jobs=args.jobs, weights=weights, wide=wide, warm=not args.cold)
         beside = False
     else:
-        report = _in_a_clone(profile, out_file, args.jobs)
+        report = _in_a_clone(profile, out_file, args.jobs, warm=not args.cold)
         beside = True
     if report.failed:
         print(f"error: stage {report.failed} failed; no timing written", file=sys.stderr)
@@ -77,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
         "command": "python -m ddtp.repro"
         + ("" if args.no_force and profile == here else " --force")
         + (" --all-parallel" if beside else "")
-        + (f" -j {args.jobs}" if args.jobs else ""),
+        + (f" -j {args.jobs}" if args.jobs else "")
+        + (" --cold" if args.cold else ""),
         "forced": not args.no_force or profile != here,
         "profile": profile,
         "git_commit": commit,
@@ -106,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _in_a_clone(profile: str, out_file: Path, jobs: int):
+def _in_a_clone(profile: str, out_file: Path, jobs: int, warm: bool = True):
     """:func:`ddtp.repro.repro` of every stage of ``profile`` in a fresh clone of this tree's last
     commit, running its own ``src`` (not this tree's editable install), the timed stages beside others."""
     from dvc.utils.serialize import modify_yaml
@@ -121,7 +125,7 @@ def _in_a_clone(profile: str, out_file: Path, jobs: int):
         here = Path.cwd()
         os.chdir(clone)  # DVC names a stage relative to the working folder: "geometry", not ".../dvc.yaml:geometry"
         try:
-            return repro(clone, force=True, jobs=jobs, timed_alone=False, weights=weights)
+            return repro(clone, force=True, jobs=jobs, timed_alone=False, weights=weights, warm=warm)
         finally:
             from ddtp.tracking import flush
 
