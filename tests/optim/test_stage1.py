@@ -235,3 +235,35 @@ def test_the_constant_speed_start_is_the_thesis_s_and_reaches_the_same_optimum()
     a, b = solve_stage1(base), solve_stage1(const)
     assert a.success and b.success
     assert b.duration_s == pytest.approx(a.duration_s, rel=1e-3)
+
+
+def test_a_fine_problem_starts_from_its_coarse_solution():
+    """Stage1Settings.coarse_points: (2.8) on more points starts IPOPT from the same problem solved on
+    fewer (its time law and input interpolated in arc length): the same optimum, the coarse solve
+    recorded, and the coarse problem keeps w (N - 2)."""
+    import dataclasses
+
+    from ddtp.optim.stage1 import coarse_guess, coarse_problem, rk4_simulate
+
+    fine = stage1_problem(n=60)
+    fine.smoothness_weight = 1e-3 / (60 - 2)
+    direct = solve_stage1(dataclasses.replace(fine, settings=dataclasses.replace(fine.settings, coarse_points=None)))
+    fine.settings = dataclasses.replace(fine.settings, coarse_points=30)
+    coarse = coarse_problem(fine)
+    assert coarse.n_points == 30 and coarse.settings.coarse_points is None
+    assert coarse.smoothness_weight * (30 - 2) == pytest.approx(fine.smoothness_weight * (60 - 2))
+    res = solve_stage1(fine)
+    assert res.success and direct.success, (res.status, direct.status)
+    assert res.stats["coarse_points"] == 30 and res.stats["coarse_status"] == "converged"
+    assert res.duration_s == pytest.approx(direct.duration_s, rel=1e-3)
+    # the start: the coarse time law at the fine points, and states that obey the model along it
+    c = solve_stage1(coarse)
+    s, _ = fine.contour.sample(fine.n_points)
+    dt0, r0, z0 = coarse_guess(fine, c, s, 1.0)
+    np.testing.assert_allclose(np.concatenate([[0.0], np.cumsum(dt0)])[-1], c.duration_s, rtol=1e-9)
+    z, _ = rk4_simulate(fine.model, r0, dt0, z0[0], fine.settings.rk4_substeps)
+    np.testing.assert_allclose(z, z0, atol=1e-15)
+    # a problem not above 1.5 x coarse_points is solved directly
+    small = stage1_problem(n=40)
+    small.settings = dataclasses.replace(small.settings, coarse_points=30)
+    assert "coarse_points" not in solve_stage1(small).stats

@@ -61,6 +61,13 @@ class Stage1Settings:
         letter r takes 0.807 / 0.473 s at a_max 1 / 3, 1.11-1.12 times the kinematic time law at those
         limits, which only a bound on the tangential acceleration gives; with its operator as written, a
         tenth of a_max changed T by a few per cent here).
+    coarse_points
+        A problem of more than 1.5 times this many points starts IPOPT from the solution of the same
+        problem on this many (its time law and input interpolated in arc length, the model's states
+        simulated along them: :func:`ddtp.optim.stage1.coarse_guess`), falling back to
+        ``initial_guess`` if that solve fails; ``None``: never.  With the strictly causal model
+        (D = 0) the fine problem from ``initial_guess`` wanders: letter r at a_max 1 converged at
+        N = 250 and was infeasible after 784 iterations at N = 500, 3000 iterations at N = 1000.
     max_iterations
         IPOPT's iteration limit.
     """
@@ -77,6 +84,7 @@ class Stage1Settings:
     initial_settle_s: float = bounded(0.2, ge=0.0)
     initial_smoothing: float = bounded(1e-2, ge=0.0)
     acceleration: str = bounded("nonuniform", choices=("thesis", "nonuniform"))
+    coarse_points: int | None = bounded(300, ge=8)
     max_iterations: int = bounded(3000, ge=1)
 
 

@@ -558,10 +558,16 @@ def solve_stage1(
     opti.minimize(ca.sum1(tau) + w * ca.sumsqr(d2r) + excess)
 
     # initial guess: a feasible traversal (see initial_guess)
+    coarse = None
     if window is not None and window.guess is not None:
         dt0, r_init, z_init = window.guess
     else:
-        dt0, r_init, z_init = initial_guess(p, s, xi, tau_max)
+        if window is None and p.settings.coarse_points is not None and n_all > 1.5 * p.settings.coarse_points:
+            coarse = solve_stage1(coarse_problem(p))
+        if coarse is not None and coarse.success:
+            dt0, r_init, z_init = coarse_guess(p, coarse, s, tau_max)
+        else:
+            dt0, r_init, z_init = initial_guess(p, s, xi, tau_max)
     opti.set_initial(tau, dt0)
     opti.set_initial(r, r_init * MM)
     opti.set_initial(z, z_init * MM)
@@ -609,11 +615,43 @@ def solve_stage1(
         z_m=z_v,
         stats={
             "iterations": int(stats.get("iter_count", -1)),
-            "solve_s": wall,
+            "solve_s": wall + (coarse.stats["solve_s"] if coarse is not None else 0.0),
             "objective": float(sol.value(opti.f)),
             "n_points": n,
+            **(
+                {
+                    "coarse_points": coarse.stats["n_points"],
+                    "coarse_iterations": coarse.stats["iterations"],
+                    "coarse_status": str(coarse.status),
+                    "coarse_s": coarse.stats["solve_s"],
+                }
+                if coarse is not None
+                else {}
+            ),
         },
     )
+
+
+def coarse_problem(p: Stage1Problem) -> Stage1Problem:
+    """``p`` on ``p.settings.coarse_points`` points, with the same smoothness weight per interval sum
+    (w (N - 2) of (2.8a) kept) and no coarse start of its own."""
+    n_c = int(p.settings.coarse_points or p.n_points)
+    w = None if p.smoothness_weight is None else p.smoothness_weight * (p.n_points - 2) / max(n_c - 2, 1)
+    return dataclasses.replace(
+        p, n_points=n_c, smoothness_weight=w, settings=dataclasses.replace(p.settings, coarse_points=None)
+    )
+
+
+def coarse_guess(
+    p: Stage1Problem, coarse: Stage1Result, s: FloatArray, tau_max: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(Delta tau, r, z) at the points ``s`` from a solve on fewer points: its t(s) and r(s)
+    interpolated linearly in arc length, the model's states simulated along them from rest (so
+    (2.8b) holds from the start and only the output constraints are approximate)."""
+    t = np.interp(s, coarse.s_m, coarse.t_s)
+    dt0 = np.clip(np.diff(t), p.settings.tau_min_s, tau_max)
+    r = np.column_stack([np.interp(s, coarse.s_m, coarse.r_m[:, j]) for j in range(2)])
+    return _model_along(p, r, dt0)
 
 
 def discrete_acceleration(x_m: FloatArray, t_s: FloatArray, form: str = "nonuniform") -> FloatArray:
