@@ -250,14 +250,14 @@ def test_a_fine_problem_starts_from_its_coarse_solution():
     direct = solve_stage1(dataclasses.replace(fine, settings=dataclasses.replace(fine.settings, coarse_points=None)))
     fine.settings = dataclasses.replace(fine.settings, coarse_points=30)
     coarse = coarse_problem(fine)
-    assert coarse.n_points == 30 and coarse.settings.coarse_points is None
+    assert coarse.n_points == 30
     assert coarse.smoothness_weight * (30 - 2) == pytest.approx(fine.smoothness_weight * (60 - 2))
     res = solve_stage1(fine)
     assert res.success and direct.success, (res.status, direct.status)
     assert res.stats["coarse_points"] == 30 and res.stats["coarse_status"] == "converged"
     assert res.duration_s == pytest.approx(direct.duration_s, rel=1e-3)
     # the start: the coarse time law at the fine points, and states that obey the model along it
-    c = solve_stage1(coarse)
+    c = solve_stage1(coarse, coarse_start=False)
     s, _ = fine.contour.sample(fine.n_points)
     dt0, r0, z0 = coarse_guess(fine, c, s, 1.0)
     np.testing.assert_allclose(np.concatenate([[0.0], np.cumsum(dt0)])[-1], c.duration_s, rtol=1e-9)
@@ -267,3 +267,13 @@ def test_a_fine_problem_starts_from_its_coarse_solution():
     small = stage1_problem(n=40)
     small.settings = dataclasses.replace(small.settings, coarse_points=30)
     assert "coarse_points" not in solve_stage1(small).stats
+
+
+def test_the_coarse_start_takes_settings_merged_by_omegaconf():
+    """The ablation's variants are OmegaConf merges of the settings, not dataclass instances."""
+    from omegaconf import OmegaConf
+
+    p = stage1_problem(n=60)
+    p.settings = OmegaConf.merge(OmegaConf.structured(p.settings), {"coarse_points": 30})
+    res = solve_stage1(p)
+    assert res.success and res.stats["coarse_points"] == 30

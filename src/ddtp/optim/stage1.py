@@ -418,12 +418,17 @@ class Window:
 
 
 def solve_stage1(
-    p: Stage1Problem, ipopt_options: dict[str, Any] | None = None, window: Window | None = None
+    p: Stage1Problem,
+    ipopt_options: dict[str, Any] | None = None,
+    window: Window | None = None,
+    coarse_start: bool = True,
 ) -> Stage1Result:
     """Solve (2.8) with IPOPT; the Result carries the status, never a silent failure.
 
     With ``window``, only that piece of the discretisation (its times start at 0); the end
-    condition applies only to the window that reaches the last point."""
+    condition applies only to the window that reaches the last point.  A problem of more than 1.5
+    times ``settings.coarse_points`` points (no window) starts from its coarse solution
+    (:func:`coarse_guess`) unless ``coarse_start`` is false."""
     n_all = p.n_points
     if n_all < 4:
         raise ValueError(f"stage 1 needs at least 4 points, got {n_all}")
@@ -562,8 +567,9 @@ def solve_stage1(
     if window is not None and window.guess is not None:
         dt0, r_init, z_init = window.guess
     else:
-        if window is None and p.settings.coarse_points is not None and n_all > 1.5 * p.settings.coarse_points:
-            coarse = solve_stage1(coarse_problem(p))
+        cp = p.settings.coarse_points
+        if coarse_start and window is None and cp is not None and n_all > 1.5 * cp:
+            coarse = solve_stage1(coarse_problem(p), ipopt_options, coarse_start=False)
         if coarse is not None and coarse.success:
             dt0, r_init, z_init = coarse_guess(p, coarse, s, tau_max)
         else:
@@ -633,13 +639,10 @@ def solve_stage1(
 
 
 def coarse_problem(p: Stage1Problem) -> Stage1Problem:
-    """``p`` on ``p.settings.coarse_points`` points, with the same smoothness weight per interval sum
-    (w (N - 2) of (2.8a) kept) and no coarse start of its own."""
+    """``p`` on ``p.settings.coarse_points`` points, with the same w (N - 2) of (2.8a)."""
     n_c = int(p.settings.coarse_points or p.n_points)
     w = None if p.smoothness_weight is None else p.smoothness_weight * (p.n_points - 2) / max(n_c - 2, 1)
-    return dataclasses.replace(
-        p, n_points=n_c, smoothness_weight=w, settings=dataclasses.replace(p.settings, coarse_points=None)
-    )
+    return dataclasses.replace(p, n_points=n_c, smoothness_weight=w)
 
 
 def coarse_guess(
