@@ -87,7 +87,7 @@ def test_children_run_side_by_side_and_their_cpu_is_counted(server, tmp_path):
         t.start()
     for t in threads:
         t.join(30)
-    assert [r[0] for r in res] == [0, 0] and all(0.3 <= r[2] < 2 for r in res)
+    assert [r[0] for r in res] == [0, 0] and all(0.3 <= r[2] < 1.5 for r in res), res
 
 
 def test_stop_running_ends_a_warm_stage(server, tmp_path):
@@ -120,3 +120,18 @@ def test_the_server_preloads_what_the_stages_import(server, tmp_path):
     rc, out, _ = server.run(["mods.py"], [0], tmp_path, {})
     assert rc == 0 and out.strip() == "True"
     assert Path(sys.executable).exists()
+
+
+@pytest.mark.parametrize("code, rc", [("None", 0), ("0", 0), ("7", 7), ("'a message'", 1)])
+def test_sys_exit_codes_as_the_interpreter_maps_them(server, tmp_path, code, rc):
+    (tmp_path / "ex.py").write_text(f"import sys\nsys.exit({code})\n")
+    got, out, _ = server.run(["ex.py"], [0], tmp_path, {})
+    assert got == rc and (out.strip() == "a message") == (rc == 1)
+
+
+def test_a_child_skips_the_teardown_of_the_preloaded_modules(server, tmp_path):
+    """An empty script costs the child well under the 1.6 s of CPU that tearing torch, MLflow and
+    CasADi down takes (measured here); what a script wrote to a closed file is there."""
+    (tmp_path / "empty.py").write_text("open('done.txt', 'w').write('x')\n")
+    rc, _, cpu = server.run(["empty.py"], [0], tmp_path, {})
+    assert rc == 0 and (tmp_path / "done.txt").read_text() == "x" and cpu < 0.5

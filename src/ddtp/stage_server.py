@@ -11,7 +11,10 @@ that does what ``python`` does with it:
 - stdout and stderr to one file, stdin from ``/dev/null``;
 - ``sys.argv = [script, *args]``, the script's folder first on ``sys.path``, the script run as
   ``__main__``; its exit code is the interpreter's (0, ``sys.exit``'s, 1 after a traceback), and
-  it ends as an interpreter ends (atexit handlers, non-daemon threads).
+  it ends as an interpreter ends (non-daemon threads joined, atexit handlers, streams flushed) but
+  for the teardown of the preloaded modules, which a forked child need not do (``os._exit``, as in
+  :mod:`multiprocessing`'s forked children): a file a script leaves open is flushed only if it
+  is closed by then, as after any ``os._exit``.
 
 The server answers on its stdout, one JSON object per line: ``{"id", "pid"}`` once a child runs and
 ``{"id", "rc", "cpu_s"}`` when it has ended (``cpu_s``: user + system seconds of the child and of
@@ -21,12 +24,14 @@ the stage commands that have this form; anything else runs under the shell as be
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
 import runpy
 import shlex
 import sys
 import threading
+import traceback
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
@@ -76,8 +81,34 @@ def _child(req: Mapping[str, Any]) -> None:
     script, *args = req["argv"]
     sys.argv = [script, *args]
     sys.path[0] = str(Path(script).resolve().parent)
-    runpy.run_path(script, run_name="__main__")
-    sys.exit(0)
+    try:
+        runpy.run_path(script, run_name="__main__")
+        code = 0
+    except SystemExit as exc:  # as the interpreter maps it: None 0, an int itself, anything else printed, 1
+        code = _exit_code(exc.code)
+    except BaseException:  # noqa: BLE001 - reported as python reports an uncaught exception
+        traceback.print_exc()
+        code = 1
+    # the interpreter's exit up to its teardown: non-daemon threads joined, atexit handlers (weakref
+    # finalizers among them), the streams flushed; the teardown of the preloaded modules (1.6 s of CPU
+    # here, measured on an empty script) is skipped, as multiprocessing's forked children skip it
+    threading._shutdown()  # type: ignore[attr-defined]
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
+def _exit_code(code: object) -> int:
+    if code is None:
+        return 0
+    if isinstance(code, int):
+        return code & 0xFF
+    print(code, file=sys.stderr)
+    return 1
 
 
 def serve(stdin: IO[str], stdout: IO[str]) -> None:
