@@ -24,7 +24,7 @@ of each stage starting and reading the DAG, and waited for the repository lock.
 
 - a stage command ``python <script.py> [args]`` is forked from an interpreter that has imported
   torch, MLflow, CasADi and Hydra once (:mod:`ddtp.stage_server`; ``--cold`` starts each as a new
-  process, as ``dvc repro`` does), saving each stage about 4 s of CPU.
+  process, as ``dvc repro`` does), saving each stage 4-5 s of CPU (imports and teardown).
 
 The result is the one ``dvc repro`` gives: the same commands on the same inputs, the same
 ``dvc.lock`` (a plain ``dvc repro`` afterwards finds nothing to do).  Each stage's output is printed

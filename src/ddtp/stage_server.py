@@ -1,8 +1,8 @@
 """Stage commands forked from a warm interpreter instead of started cold.
 
 Every stage of the DAG is a Python script that imports torch, MLflow, CasADi, pandas and Hydra
-before it does anything: about 4 s of CPU per stage on this 2-core machine, a third of the smoke
-DAG's CPU time.  A :class:`StageServer` is one interpreter that has imported them once (``python -m
+before it does anything and tears them down at exit: 4.2-5.3 s of CPU per stage on this 2-core
+machine (45 stages: about 40 % of the smoke DAG's CPU time), 0.05 s in a warm child.  A :class:`StageServer` is one interpreter that has imported them once (``python -m
 ddtp.stage_server``, the thread variables of :data:`ddtp.parallel.THREAD_VARIABLES` set before,
 as a cold start would read them); for each command ``python <script.py> [args]`` it forks a child
 that does what ``python`` does with it:
