@@ -135,3 +135,19 @@ def test_a_child_skips_the_teardown_of_the_preloaded_modules(server, tmp_path):
     (tmp_path / "empty.py").write_text("open('done.txt', 'w').write('x')\n")
     rc, _, cpu = server.run(["empty.py"], [0], tmp_path, {})
     assert rc == 0 and (tmp_path / "done.txt").read_text() == "x" and cpu < 0.5
+
+
+def test_a_python_of_another_environment_runs_cold(tmp_path, monkeypatch):
+    """WarmStages forks only for the python of its own environment: another one's packages may differ."""
+    import shutil
+
+    from ddtp.repro import WarmStages
+
+    warm = WarmStages()
+    try:
+        other = tmp_path / "other-venv" / "bin"
+        monkeypatch.setattr(shutil, "which", lambda name, *a, **k: str(other / name))
+        assert warm.run("python x.py", (0,), tmp_path, {}) is None
+        assert not warm._servers  # nothing started
+    finally:
+        warm.close()

@@ -492,14 +492,14 @@ class WarmStages:
 
     def run(self, cmd: str, cpus: tuple[int, ...], cwd: Path, env: Mapping[str, str]) -> tuple[int, str, float] | None:
         """``cmd`` in a warm child if it is ``python <script.py> [args]`` with the ``python`` on the PATH
-        being this interpreter (else None: the caller runs it cold)."""
+        in this interpreter's folder (its virtual environment; else None: the caller runs it cold)."""
         import shutil
 
         from ddtp.stage_server import StageServer, python_script
 
         argv = python_script(cmd, cwd)
         found = shutil.which(cmd.split()[0]) if argv else None
-        if argv is None or found is None or Path(found).resolve() != Path(sys.executable).resolve():
+        if argv is None or found is None or Path(found).parent.resolve() != Path(sys.executable).parent.resolve():
             return None
         with self._lock:
             server = self._servers.get(len(cpus))
