@@ -36,9 +36,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
@@ -408,8 +411,6 @@ class DvcProject:
     then reruns."""
 
     def __init__(self, root: Path, write_every_s: float = 20.0) -> None:
-        import threading
-
         from dvc.repo import Repo
 
         self.root = Path(root)
@@ -483,9 +484,6 @@ class WarmStages:
     a cold start would get, :func:`run_pinned`), started when first needed, closed by :meth:`close`."""
 
     def __init__(self) -> None:
-        import tempfile
-        import threading
-
         self._servers: dict[int, Any] = {}
         self._lock = threading.Lock()
         self._scratch = Path(tempfile.mkdtemp(prefix="ddtp-stages-"))
@@ -493,8 +491,6 @@ class WarmStages:
     def run(self, cmd: str, cpus: tuple[int, ...], cwd: Path, env: Mapping[str, str]) -> tuple[int, str, float] | None:
         """``cmd`` in a warm child if it is ``python <script.py> [args]`` with the ``python`` on the PATH
         in this interpreter's folder (its virtual environment; else None: the caller runs it cold)."""
-        import shutil
-
         from ddtp.stage_server import StageServer, python_script
 
         argv = python_script(cmd, cwd)
@@ -508,8 +504,6 @@ class WarmStages:
         return server.run(argv, cpus, cwd, env, _RUNNING.add, _RUNNING.discard)
 
     def close(self) -> None:
-        import shutil
-
         for server in self._servers.values():
             server.close()
         shutil.rmtree(self._scratch, ignore_errors=True)
