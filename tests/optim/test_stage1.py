@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -94,6 +96,26 @@ def test_surrogate_target_follows_the_time_profile(solved):
     assert len(xi_bar) == int(np.floor(res.duration_s * 400 + 0.5)) + 1
     np.testing.assert_allclose(xi_bar[0], p.contour.point_at(0.0), atol=1e-12)
     assert np.allclose(p.contour.distance(xi_bar), 0.0, atol=1e-9)  # every sample lies on the target
+
+
+def test_surrogate_target_reads_the_time_law_the_models_hold_later(solved):
+    """With output_delay_s = delta (a model identified at 400 Hz: 1.25 ms), Xi_bar(t) = Xi(s(t - delta)):
+    the undelayed target delta later, at rest at Xi_0 until delta, through T + delta to the end."""
+    p, res = solved
+    assert res.output_delay_s == p.model.hold_delay_s == 0.0  # known_system() records no rate
+    rate, delay = 400.0, 1.25e-3
+    late = dataclasses.replace(res, output_delay_s=delay)
+    xi_late = surrogate_target(p.contour, late, rate)
+    t = np.arange(len(xi_late)) / rate
+    expect = p.contour.point_at(np.interp(t - delay, res.t_s, res.s_m))
+    np.testing.assert_allclose(xi_late, expect, atol=1e-12)
+    assert t[-1] >= res.duration_s + delay - 0.5 / rate
+    np.testing.assert_allclose(xi_late[-1], p.contour.point_at(res.s_m[-1]), atol=1e-9)
+    np.testing.assert_allclose(xi_late[0], p.contour.point_at(0.0), atol=1e-12)
+    assert not np.allclose(xi_late[1:20], surrogate_target(p.contour, res, rate)[1:20], atol=1e-7)
+    fixed = surrogate_target(p.contour, late, rate, samples=50)  # a campaign's fixed length
+    assert len(fixed) == 50
+    np.testing.assert_allclose(fixed, xi_late[:50], atol=1e-12)
 
 
 def test_input_limit_and_rest_at_the_end_hold():

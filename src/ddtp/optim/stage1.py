@@ -114,6 +114,9 @@ class Stage1Result:
     message : IPOPT's return status
     stats : iterations, wall time, objective
     z_m : (N, n_z) the model's state at the points (the receding horizon starts from it)
+    output_delay_s : delta, how much later than t_k the identified model reaches Xi_k under the input
+        hold it was identified with (:attr:`ddtp.sysid.lti.LTIModel.hold_delay_s`): (2.5) integrates
+        the input linear between the points; :func:`surrogate_target` reads the time law delta later
     """
 
     s_m: FloatArray
@@ -126,6 +129,7 @@ class Stage1Result:
     message: str = ""
     stats: dict[str, Any] = field(default_factory=dict)
     z_m: FloatArray | None = None  # (N, n_z) model state at the points
+    output_delay_s: float = 0.0  # delta: the identified model's hold against (2.5)'s linear input
 
     @property
     def success(self) -> bool:
@@ -619,6 +623,7 @@ def solve_stage1(
         status=status,
         message=message,
         z_m=z_v,
+        output_delay_s=p.model.hold_delay_s,
         stats={
             "iterations": int(stats.get("iter_count", -1)),
             "solve_s": wall + (coarse.stats["solve_s"] if coarse is not None else 0.0),
@@ -717,8 +722,15 @@ def _hold_constraints(
     return p.settings.tolerance_penalty * ca.sum1(slack)
 
 
-def surrogate_target(contour: Contour, result: Stage1Result, rate_hz: float) -> FloatArray:
-    """Xi_bar (2.9): the target sampled at the fixed rate along stage 1's time profile s(t)."""
-    t = np.arange(0.0, result.duration_s + 0.5 / rate_hz, 1.0 / rate_hz)
-    s = np.interp(t, result.t_s, result.s_m)
+def surrogate_target(contour: Contour, result: Stage1Result, rate_hz: float, samples: int | None = None) -> FloatArray:
+    """Xi_bar (2.9): the target sampled at the fixed rate along stage 1's time profile s(t), read
+    delta = ``result.output_delay_s`` later, Xi_bar(t) = Xi(s(t - delta)) (s = s_0 until delta), so that
+    its timing is the identified model's (the machine's) and not that of the linear input hold of (2.5):
+    through T + delta by default, or ``samples`` samples from t = 0 (a campaign of fixed length)."""
+    delay = result.output_delay_s
+    if samples is None:
+        t = np.arange(0.0, result.duration_s + delay + 0.5 / rate_hz, 1.0 / rate_hz)
+    else:
+        t = np.arange(samples) / rate_hz
+    s = np.interp(t - delay, result.t_s, result.s_m)
     return contour.point_at(s)

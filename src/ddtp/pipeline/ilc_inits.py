@@ -102,7 +102,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             t0 = time.perf_counter()
             a_max, res1, trace = search_a_max(cfg, contour, lti, duration)
             res = res1.stretched(duration)
-            xi_bar = surrogate_target(contour, res, rate)
+            xi_bar = surrogate_target(contour, res, rate, samples=n)
             assert len(xi_bar) == n, (len(xi_bar), n)
             oc = optim_for_ilc(cfg, a_max)
             r1 = stage1_input(res, n, oc, cfg.plant)

@@ -91,6 +91,17 @@ class LTIModel:
     def order(self) -> int:
         return int(self.A.shape[0])
 
+    @property
+    def hold_delay_s(self) -> float:
+        """delta = dt / 2 for a model identified at the period dt (``info["sample_rate_hz"]``; 0 when
+        not recorded): how much later its output is than that of (2.3) driven by the input *linear*
+        between the same samples.  The model is the ZOH inverse of the identified one, and a held input
+        lags the linear one through the same samples by dt / 2 (exactly on a ramp; in general a phase
+        of -w dt / 2 beside a gain sinc(w dt / 2) ~ 1), so a first-order hold of r, as stage 1's RK4
+        (2.5) integrates it, has to be read delta later to be the identified model's hold."""
+        rate = self.info.get("sample_rate_hz")
+        return 0.5 / float(rate) if rate else 0.0
+
     def discretize(self, dt: float) -> DiscreteLTI:
         """Exact zero-order-hold discretisation via the matrix exponential."""
         n, m = self.B.shape
