@@ -40,3 +40,4 @@ ablation:                     # the ablation stage: each departure from (2.8) an
     no_held_tail: {stage1: {end_condition: free}}                  # (2.8) ends at the last point
     constant_speed_start: {stage1: {initial_guess: constant_speed}}  # IPOPT started as the thesis does (Sec. 2.5)
     thesis_acceleration: {stage1: {acceleration: thesis}}         # (2.8j) with the thesis's operator as written
+    stage2_receding_horizon: {stage2: {horizon_samples: 11}}      # (2.10) by the thesis's receding horizon of 11 steps (Sec. 2.4)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from conftest import EXACT_SQP, TOY_H, toy_model, toy_problem
 from ddtp.model.sensitivity import output_and_jacobian
@@ -117,3 +118,52 @@ def test_sqp_with_a_smoothed_jacobian_decreases_the_exact_merit():
     s = dataclasses.replace(EXACT_SQP, jacobian_smoothing_um=0.5, jacobian_samples=4)
     assert sol.success and sol.status == "converged", sol.status
     assert sol.stats["criticality_um2"] <= s.rel_tolerance * max(sol.objective, 1.0)
+
+
+def test_the_receding_horizon_with_one_window_is_the_one_shot_solve():
+    from ddtp.optim.stage2 import solve_axis_receding
+
+    ap = toy_problem()
+    one = solve_axis(ap, EXACT_SQP)
+    whole = solve_axis_receding(ap, dataclasses.replace(EXACT_SQP, horizon_samples=ap.n))
+    np.testing.assert_array_equal(whole.r_m, one.r_m)
+    assert whole.objective == one.objective and whole.stats["windows"] == 1
+
+
+def test_a_window_moves_only_its_inputs_on_the_whole_merit():
+    ap = dataclasses.replace(toy_problem(), w_in=1.0)  # the smoothness term's held rows count too
+    from ddtp.optim.stage2 import project_inputs
+
+    r0 = project_inputs(ap, ap.r_init_um.copy())
+    g0, _ = ap.gamma(r0, jacobian=False)
+    sol = solve_axis(ap, EXACT_SQP, r0_um=r0, free=slice(10, 21))
+    assert sol.success, (sol.status, sol.message)
+    r = sol.r_m * 1e6
+    np.testing.assert_array_equal(r[:10], r0[:10])
+    np.testing.assert_array_equal(r[21:], r0[21:])
+    assert np.abs(r[10:21] - r0[10:21]).max() > 1.0  # it did move
+    g, _ = ap.gamma(r, jacobian=False)
+    assert sol.objective == pytest.approx(ap.merit(g, r), rel=1e-12)
+    assert sol.objective < ap.merit(g0, r0)
+    # the input limits hold across the window's edges, where it meets the held inputs
+    d1, d2 = np.diff(r), np.diff(np.concatenate([r[:1], r, r[-1:]]), 2)
+    assert np.abs(d1).max() <= ap.v_in_um * (1 + 1e-6)
+    assert np.abs(d2).max() <= ap.a_in_um * (1 + 1e-6)
+
+
+def test_the_receding_horizon_solves_window_by_window():
+    from ddtp.optim.stage2 import solve_axis_receding
+
+    ap = toy_problem()
+    s = dataclasses.replace(EXACT_SQP, horizon_samples=11, horizon_commit_samples=5)
+    sol = solve_axis_receding(ap, s)
+    assert sol.success, sol.message
+    # windows start at 0, 5, ..., until one holds the last input: 0..10, 5..15, ..., 30..39
+    assert sol.stats["windows"] == 7 == sol.stats["windows_converged"]
+    assert sol.objective < 0.5 * sol.stats["objective_initial_um2"]
+    one = solve_axis(ap, EXACT_SQP)
+    assert sol.objective >= one.objective * (1 - 1e-3)  # no better than optimising every input at once
+    r = sol.r_m * 1e6
+    assert np.abs(np.diff(r)).max() <= ap.v_in_um * (1 + 1e-6)
+    with pytest.raises(ValueError, match="horizon_samples"):
+        solve_axis_receding(ap, EXACT_SQP)

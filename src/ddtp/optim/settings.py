@@ -117,6 +117,10 @@ class Stage2Settings:
     input_smoothness
         w of + w ||D2 r||^2 (um^2 per um^2 of the input's second difference), not in (2.10) (0 is
         the thesis's problem): without it stage 2 exploits the ANN with chattering inputs.
+    horizon_samples, horizon_commit_samples
+        ``None``: the one-shot solve over all M input samples.  H: the thesis's receding horizon
+        (Sec. 2.4, "a horizon of 11 steps"), H input samples optimised at a time, the window moving on
+        by ``horizon_commit_samples`` (``None``: H // 2, at least 1) (:func:`ddtp.optim.stage2.solve_axis_receding`).
     """
 
     max_iterations: int = bounded(60, ge=1)
@@ -134,3 +138,5 @@ class Stage2Settings:
     osqp_max_iterations: int = bounded(10000, ge=1)
     time_limit_s: float = bounded(600.0, gt=0.0)
     input_smoothness: float = bounded(1.0, ge=0.0)
+    horizon_samples: int | None = bounded(None, ge=1)
+    horizon_commit_samples: int | None = bounded(None, ge=1)

@@ -238,13 +238,38 @@ def input_difference_operators(n: int) -> tuple[sp.csc_matrix, sp.csc_matrix]:
 
 
 class _AxisQP:
-    """The SQP's QP for one axis; the sparsity pattern is fixed, J's values are updated."""
+    """The SQP's QP for one axis; the sparsity pattern is fixed, J's values are updated.
 
-    def __init__(self, ap: AxisProblem, settings: Stage2Settings) -> None:
-        self.ap, n, no = ap, ap.n, ap.n_out
-        idx = window_index(n, no, ap.model.spec.history)
+    With ``free`` (a slice of the inputs) the step d moves those inputs only, the others held: the QP
+    keeps the outputs they move (output i reads r_(i-h) .. r_(i-1)) and two held ones on each side,
+    so that every difference (2.10e, f) a step can change is in it, and the input limits' rows that
+    touch them, with the held inputs' share in the bounds.  Its objective is then the merit's
+    linearisation up to a constant (the receding horizon's window, :func:`solve_axis_receding`)."""
+
+    def __init__(self, ap: AxisProblem, settings: Stage2Settings, free: slice | None = None) -> None:
+        self.ap = ap
+        idx_all = window_index(ap.n, ap.n_out, ap.model.spec.history)
+        di1_all, di2_all = input_difference_operators(ap.n)
+        if free is None or (free.start in (0, None) and (free.stop is None or free.stop >= ap.n)):
+            self.free, self.rows = None, slice(0, ap.n_out)
+            idx, di1, di2 = idx_all, di1_all, di2_all
+            self.di1_r, self.di2_r = di1_all, di2_all
+        else:
+            k0, k1 = free.start or 0, min(free.stop, ap.n)
+            self.free = slice(k0, k1)
+            moved = np.nonzero(((idx_all >= k0) & (idx_all < k1)).any(axis=1))[0]
+            self.rows = slice(max(int(moved[0]) - 2, 0), min(int(moved[-1]) + 3, ap.n_out))
+            idx = idx_all[self.rows] - k0
+            touch1 = np.nonzero(np.asarray(abs(di1_all[:, k0:k1]).sum(axis=1)).ravel() > 0)[0]
+            touch2 = np.nonzero(np.asarray(abs(di2_all[:, k0:k1]).sum(axis=1)).ravel() > 0)[0]
+            self.di1_r, self.di2_r = di1_all[touch1].tocsc(), di2_all[touch2].tocsc()
+            di1, di2 = self.di1_r[:, k0:k1].tocsc(), self.di2_r[:, k0:k1].tocsc()
+        n = ap.n if self.free is None else self.free.stop - self.free.start
+        no = self.rows.stop - self.rows.start
+        self.n, self.no = n, no
         mask = np.zeros((no, n), dtype=bool)
-        mask[np.arange(no)[:, None], idx] = True
+        inside = (idx >= 0) & (idx < n)
+        mask[np.broadcast_to(np.arange(no)[:, None], idx.shape)[inside], idx[inside]] = True
         self.j_rows, self.j_cols = np.nonzero(mask)
         # variables x = [d (n), e (no), s_t (no), s_v (no-1), s_a (no-2)]
         self.sizes = (n, no, no, no - 1, no - 2)
@@ -256,8 +281,8 @@ class _AxisQP:
         e2 = sp.diags(
             [np.ones(no - 2), -2 * np.ones(no - 2), np.ones(no - 2)], [0, 1, 2], shape=(no - 2, no), format="csc"
         )
-        di1, di2 = input_difference_operators(n)
         nt, nv, na = no, no - 1, no - 2
+        m1, m2 = di1.shape[0], di2.shape[0]
         self._blocks_fixed = [
             # e - s_t <= tol ; e + s_t >= -tol
             sp.hstack([z(no, n), eye(no), -eye(no), z(no, nv), z(no, na)]),
@@ -271,14 +296,16 @@ class _AxisQP:
             sp.hstack([z(no, n), eye(no), z(no, nt + nv + na)]),
             sp.hstack([z(nt + nv + na, n + no), eye(nt + nv + na)]),
             # input limits on r + d (hard), trust region box on d
-            sp.hstack([di1, z(n - 1, no + nt + nv + na)]),
-            sp.hstack([di2, z(n, no + nt + nv + na)]),
+            sp.hstack([di1, z(m1, no + nt + nv + na)]),
+            sp.hstack([di2, z(m2, no + nt + nv + na)]),
             sp.hstack([eye(n), z(n, no + nt + nv + na)]),
         ]
         self.di1, self.di2, self.e1, self.e2 = di1, di2, e1, e2
         p_diag = np.concatenate([np.full(n, 1e-8), np.full(no, 2.0), np.zeros(nt + nv + na)])
         self.P = sp.diags(p_diag, format="csc")
         self._smooth = 2.0 * ap.w_in * (di2.T @ di2).tocsc() if ap.w_in > 0 else None
+        # its gradient 2 w D2'D2 r over the whole input (the held inputs' rows included)
+        self._smooth_r = None if self.free is None or ap.w_in <= 0 else 2.0 * ap.w_in * (di2.T @ self.di2_r).tocsc()
         if self._smooth is not None:  # + w ||D2 (r + d)||^2: Hessian 2 w D2'D2 on d, gradient 2 w D2'D2 r
             self.P = sp.block_diag([sp.diags(np.full(n, 1e-8)) + self._smooth, sp.diags(p_diag[n:])], format="csc")
         self.q = np.concatenate([np.zeros(n + no), np.full(nt, ap.rho_tol), np.full(nv + na, ap.rho_lim)])
@@ -286,19 +313,22 @@ class _AxisQP:
         self._pattern: NDArray[np.int32] | None = None
 
     def _matrix(self, jac: FloatArray) -> sp.csc_matrix:
-        n, no = self.ap.n, self.ap.n_out
+        n, no = self.n, self.no
+        if self.free is not None:
+            jac = jac[self.rows, self.free]
         jb = sp.csc_matrix((-jac[self.j_rows, self.j_cols], (self.j_rows, self.j_cols)), shape=(no, n))
         top = sp.hstack([jb, sp.identity(no, format="csc"), sp.csc_matrix((no, self.nx - n - no))])
         return sp.vstack([top, *self._blocks_fixed], format="csc")
 
     def _bounds(self, e0: FloatArray, r_um: FloatArray, radius: float) -> tuple[FloatArray, FloatArray]:
         ap = self.ap
-        n, no = ap.n, ap.n_out
+        n, no = self.n, self.no
         nv, na, ns = no - 1, no - 2, 3 * no - 3
-        xi = ap.target_um
+        xi = ap.target_um[self.rows]
+        e0 = e0[self.rows]
         inf = np.inf
         dxi1, dxi2 = self.e1 @ xi, self.e2 @ xi
-        dr1, dr2 = self.di1 @ r_um, self.di2 @ r_um
+        dr1, dr2 = self.di1_r @ r_um, self.di2_r @ r_um
         lo = np.concatenate(
             [
                 e0,
@@ -336,13 +366,14 @@ class _AxisQP:
     def solve(
         self, jac: FloatArray, e0: FloatArray, r_um: FloatArray, radius: float
     ) -> tuple[FloatArray | None, str, int]:
-        """Step d (um) of the QP, OSQP's status and iterations; d is None unless solved."""
+        """Step d (um) of the QP, OSQP's status and iterations; d is None unless solved.  ``jac``,
+        ``e0`` and ``r_um`` are the whole axis's; d moves the free inputs only."""
         a = self._matrix(jac)
         lo, hi = self._bounds(e0, r_um, radius)
         q = self.q
         if self._smooth is not None:
             q = self.q.copy()
-            q[: self.ap.n] = self._smooth @ r_um
+            q[: self.n] = self._smooth @ r_um if self._smooth_r is None else self._smooth_r @ r_um
         if self.solver is None or self._pattern is None or not np.array_equal(a.indices, self._pattern):
             s = self.settings
             self.solver = osqp.OSQP()
@@ -366,7 +397,7 @@ class _AxisQP:
         status = res.info.status
         if res.info.status_val not in [int(v) for v in _OK]:
             return None, status, int(res.info.iter)
-        return np.asarray(res.x[: self.ap.n], dtype=float), status, int(res.info.iter)
+        return np.asarray(res.x[: self.n], dtype=float), status, int(res.info.iter)
 
 
 def project_inputs(ap: AxisProblem, r_um: FloatArray) -> FloatArray:
@@ -402,8 +433,14 @@ def project_onto_input_limits(r_um: FloatArray, v_in_um: float, a_in_um: float) 
     return np.asarray(res.x, dtype=float)
 
 
-def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisSolution:
+def solve_axis(
+    ap: AxisProblem, settings: Stage2Settings | None = None, r0_um: FloatArray | None = None, free: slice | None = None
+) -> AxisSolution:
     """Trust-region Gauss-Newton SQP for one axis (module docstring).
+
+    From ``r0_um`` (default: the problem's initial input projected onto the input limits); with
+    ``free`` only those inputs move, the others held (one window of :func:`solve_axis_receding`),
+    on the whole axis's merit.
 
     Stops on a first-order optimality measure: the criticality chi(r) = phi(r) - min_{|d| <=
     Delta_c} m_r(d), the decrease the model m_r (the QP's objective, exact L1 penalties included)
@@ -434,7 +471,18 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
     """
     s = settings or Stage2Settings()
     t0 = time.perf_counter()
-    r = project_inputs(ap, ap.r_init_um.copy())
+    r = project_inputs(ap, ap.r_init_um.copy()) if r0_um is None else np.array(r0_um, dtype=float)
+    moves = slice(None) if free is None else free
+
+    def stepped(d: FloatArray) -> FloatArray:
+        if free is None:
+            return r + d
+        out = r.copy()
+        out[free] += d
+        return out
+
+    def predicted(d: FloatArray) -> FloatArray:
+        return gamma + (jac @ d if free is None else jac[:, moves] @ d)
 
     def linearise(r_um: FloatArray, sigma_um: float) -> tuple[FloatArray, FloatArray]:
         g, j = ap.gamma(r_um)
@@ -445,7 +493,7 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
 
     gamma, jac = linearise(r, min(s.jacobian_smoothing_um, s.trust_radius_um))
     phi = ap.merit(gamma, r)
-    qp = _AxisQP(ap, s)
+    qp = _AxisQP(ap, s, free)
     radius = s.trust_radius_um
     history = [(0.0, phi)]
     chis: list[tuple[int, float]] = []
@@ -462,7 +510,7 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
         d_c, _, k_c = qp.solve(jac, gamma - ap.target_um, r, s.criticality_radius_um)
         t_qp += time.perf_counter() - tq
         qp_iter += k_c
-        return None if d_c is None else max(phi - ap.merit(gamma + jac @ d_c, r + d_c), 0.0)
+        return None if d_c is None else max(phi - ap.merit(predicted(d_c), stepped(d_c)), 0.0)
 
     for it in range(1, s.max_iterations + 1):
         e0 = gamma - ap.target_um
@@ -473,15 +521,16 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
         if d is None:
             status, message = SolverStatus.QP_FAILED, f"OSQP {qp_status} at iteration {it}"
             break
-        pred = phi - ap.merit(gamma + jac @ d, r + d)
+        pred = phi - ap.merit(predicted(d), stepped(d))
         tol = s.rel_tolerance * max(phi, 1.0)
         if radius >= s.criticality_radius_um and pred <= tol:
             chis.append((it, max(pred, 0.0)))
             status, message = SolverStatus.CONVERGED, f"predicted decrease {pred:.3g} um^2 at iteration {it}"
             break
         tj = time.perf_counter()
-        g_new, _ = ap.gamma(r + d, jacobian=False)
-        phi_new = ap.merit(g_new, r + d)
+        r_new = stepped(d)
+        g_new, _ = ap.gamma(r_new, jacobian=False)
+        phi_new = ap.merit(g_new, r_new)
         ratio = (phi - phi_new) / pred if pred > 0 else -1.0
         step = float(np.max(np.abs(d)))
         if ratio < 0.25:
@@ -490,7 +539,7 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
             radius *= 2.0
         sig = min(s.jacobian_smoothing_um, radius)
         if ratio >= s.accept_ratio:
-            r = r + d
+            r = r_new
             gamma, jac = linearise(r, sig)
             phi = phi_new
         elif sig != sigma:
@@ -538,10 +587,76 @@ def solve_axis(ap: AxisProblem, settings: Stage2Settings | None = None) -> AxisS
     )
 
 
+def solve_axis_receding(ap: AxisProblem, settings: Stage2Settings) -> AxisSolution:
+    """(2.10) for one axis by the thesis's receding horizon (Sec. 2.4: "for longer trajectories, due to
+    memory constraints, the optimization problem can be solved with a receding horizon strategy. In
+    this case we use an horizon of 11 steps"; read here as 11 input samples, the thesis does not say
+    of what, nor how far the window moves).
+
+    The window holds H = ``horizon_samples`` inputs r_k .. r_(k+H-1); the inputs before it are the
+    ones committed, those after it the current guess (stage 1's, projected onto the input limits).
+    :func:`solve_axis` optimises the window on the whole merit phi, which changes only in the outputs
+    the window's inputs move (r_j reaches gamma_(j+1) .. gamma_(j+h)): a QP of H inputs and H + h
+    outputs instead of M and M + tail.  The window then moves on by ``horizon_commit_samples`` (H // 2
+    by default), its unkept part the next window's start, until it holds the last input.  Each window
+    stops on the one-shot solve's criticality test, relative to the whole phi.  ``converged`` when
+    every window did; else the first other status, with its window in the message."""
+    if settings.horizon_samples is None:
+        raise ValueError("solve_axis_receding needs settings.horizon_samples")
+    t0 = time.perf_counter()
+    h = settings.horizon_samples
+    commit = settings.horizon_commit_samples or max(h // 2, 1)
+    r = project_inputs(ap, ap.r_init_um.copy())
+    phi0 = ap.merit(ap.gamma(r, jacobian=False)[0], r)
+    windows: list[AxisSolution] = []
+    k = 0
+    while True:
+        stop = min(k + h, ap.n)
+        sol = solve_axis(ap, settings, r0_um=r, free=slice(k, stop))
+        windows.append(sol)
+        r = sol.r_m * UM
+        if stop >= ap.n:
+            break
+        k += commit
+    gamma, _ = ap.gamma(r, jacobian=False)
+    phi = ap.merit(gamma, r)
+    bad = next(((i, w) for i, w in enumerate(windows) if not w.success), None)
+    status = SolverStatus.CONVERGED if bad is None else bad[1].status
+    message = (
+        f"{len(windows)} windows of {h} inputs, {commit} kept each"
+        if bad is None
+        else f"window {bad[0]} of {len(windows)}: {bad[1].status} ({bad[1].message})"
+    )
+    total = lambda key: int(sum(w.stats[key] for w in windows))  # noqa: E731
+    return AxisSolution(
+        r_m=r / UM,
+        gamma_m=gamma / UM,
+        objective=phi,
+        status=status,
+        message=message,
+        stats={
+            "iterations": total("iterations"),
+            "rejected_steps": total("rejected_steps"),
+            "qp_iterations": total("qp_iterations"),
+            "solve_s": time.perf_counter() - t0,
+            "qp_s": float(sum(w.stats["qp_s"] for w in windows)),
+            "model_s": float(sum(w.stats["model_s"] for w in windows)),
+            "objective_initial_um2": phi0,
+            "objective_um2": phi,
+            "windows": len(windows),
+            "horizon_samples": h,
+            "commit_samples": commit,
+            "windows_converged": sum(w.success for w in windows),
+        },
+    )
+
+
 def solve_stage2(p: Stage2Problem, settings: Stage2Settings | None = None) -> Stage2Result:
-    """Solve (2.10) for both axes; each axis's status travels with the result."""
+    """Solve (2.10) for both axes, one shot or by the receding horizon (``settings.horizon_samples``);
+    each axis's status travels with the result."""
     s = settings or Stage2Settings()
-    sols = tuple(solve_axis(ap, s) for ap in axis_problems(p, s))
+    solve = solve_axis if s.horizon_samples is None else solve_axis_receding
+    sols = tuple(solve(ap, s) for ap in axis_problems(p, s))
     r = np.column_stack([a.r_m for a in sols])
     g = np.column_stack([a.gamma_m for a in sols])
     return Stage2Result(r_m=r, gamma_m=g, axes=(sols[0], sols[1]))  # type: ignore[arg-type]
