@@ -167,3 +167,19 @@ def test_the_receding_horizon_solves_window_by_window():
     assert np.abs(np.diff(r)).max() <= ap.v_in_um * (1 + 1e-6)
     with pytest.raises(ValueError, match="horizon_samples"):
         solve_axis_receding(ap, EXACT_SQP)
+
+
+def test_without_a_tail_the_last_window_ends_at_the_last_input_read():
+    """No output reads the last input when nothing follows the end (output i reads r_(i-h) .. r_(i-1)):
+    the windows stop before it, so that none is empty, whatever the horizon and the step."""
+    from ddtp.optim.stage2 import project_inputs, solve_axis_receding
+
+    base = toy_problem()
+    ap = dataclasses.replace(base, tail=0, target_um=base.target_um[: base.n])
+    for h, commit in ((13, 13), (39, 39), (1, 1)):
+        sol = solve_axis_receding(ap, dataclasses.replace(EXACT_SQP, horizon_samples=h, horizon_commit_samples=commit))
+        assert sol.success, (h, commit, sol.message)
+        assert sol.stats["windows"] == -(-(ap.n - 1) // commit)
+        assert sol.r_m[-1] * 1e6 == project_inputs(ap, ap.r_init_um.copy())[-1]  # unread: left at the start
+    with pytest.raises(ValueError, match="no output reads"):
+        solve_axis(ap, EXACT_SQP, free=slice(ap.n - 1, ap.n))

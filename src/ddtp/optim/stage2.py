@@ -258,6 +258,8 @@ class _AxisQP:
             k0, k1 = free.start or 0, min(free.stop, ap.n)
             self.free = slice(k0, k1)
             moved = np.nonzero(((idx_all >= k0) & (idx_all < k1)).any(axis=1))[0]
+            if not len(moved):
+                raise ValueError(f"no output reads the inputs {k0}..{k1 - 1} of {ap.n} (tail {ap.tail})")
             self.rows = slice(max(int(moved[0]) - 2, 0), min(int(moved[-1]) + 3, ap.n_out))
             idx = idx_all[self.rows] - k0
             touch1 = np.nonzero(np.asarray(abs(di1_all[:, k0:k1]).sum(axis=1)).ravel() > 0)[0]
@@ -608,14 +610,15 @@ def solve_axis_receding(ap: AxisProblem, settings: Stage2Settings) -> AxisSoluti
     commit = settings.horizon_commit_samples or max(h // 2, 1)
     r = project_inputs(ap, ap.r_init_um.copy())
     phi0 = ap.merit(ap.gamma(r, jacobian=False)[0], r)
+    read = min(ap.n, ap.n_out - 1)  # the inputs some output reads (without a tail, no output reads the last)
     windows: list[AxisSolution] = []
     k = 0
     while True:
-        stop = min(k + h, ap.n)
+        stop = min(k + h, read)
         sol = solve_axis(ap, settings, r0_um=r, free=slice(k, stop))
         windows.append(sol)
         r = sol.r_m * UM
-        if stop >= ap.n:
+        if stop >= read:
             break
         k += commit
     gamma, _ = ap.gamma(r, jacobian=False)
