@@ -102,6 +102,7 @@ CASES = [
     ("learning rate as text", stage("train", "train.learning_rate=fast"), "train.learning_rate"),
     ("a_max zero", contour("contour.path=inputs/part.csv", "optim.a_max_m_s2=0"), "optim.a_max_m_s2"),
     ("a_max beyond the machine", contour("contour.path=inputs/part.csv", "optim.a_max_m_s2=400"), "optim.a_max_m_s2"),
+    ("receding horizon skipping inputs", contour("contour.path=inputs/part.csv", "optim.stage2.horizon_samples=11", "optim.stage2.horizon_commit_samples=12"), "optim.stage2.horizon_commit_samples"),
     ("input rate not dividing the loop", stage("excitation", "plant.input_rate_hz=333"), "plant.input_rate_hz"),
     ("workspace inside out", stage("excitation", "plant.workspace.x_min_m=0.5"), "plant.workspace.x_min_m"),
     ("not a choice", stage("sysid", "sysid.focus=both"), "sysid.focus"),

@@ -167,6 +167,10 @@ def test_the_receding_horizon_solves_window_by_window():
     assert np.abs(np.diff(r)).max() <= ap.v_in_um * (1 + 1e-6)
     with pytest.raises(ValueError, match="horizon_samples"):
         solve_axis_receding(ap, EXACT_SQP)
+    from ddtp.errors import ArgumentError
+
+    with pytest.raises(ArgumentError, match="inputs between windows"):
+        solve_axis_receding(ap, dataclasses.replace(s, horizon_commit_samples=12))
 
 
 def test_without_a_tail_the_last_window_ends_at_the_last_input_read():

@@ -105,6 +105,15 @@ def _check_consistency(cfg: Config) -> None:
             f"must be > 0 and at most the machine's absolute limit "
             f"plant.limits.a_abs_max_m_s2 ({p.limits.a_abs_max_m_s2} m/s^2), got {a}",
         )
+    s2 = cfg.optim.stage2
+    if s2.horizon_commit_samples is not None and (
+        s2.horizon_samples is None or s2.horizon_commit_samples > s2.horizon_samples
+    ):
+        raise ConfigError(
+            "optim.stage2.horizon_commit_samples",
+            f"must be at most optim.stage2.horizon_samples ({s2.horizon_samples}): a window may not skip inputs, "
+            f"got {s2.horizon_commit_samples}",
+        )
     _check_ilc(cfg)
     if cfg.model.rate_hz != p.log_rate_hz:
         raise ConfigError(

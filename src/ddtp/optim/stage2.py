@@ -45,6 +45,7 @@ import osqp
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from ddtp.errors import ArgumentError
 from ddtp.model.ann import AxisANN
 from ddtp.model.sensitivity import output_and_jacobian, smoothed_jacobian, window_index
 from ddtp.optim.settings import Stage2Settings
@@ -608,6 +609,10 @@ def solve_axis_receding(ap: AxisProblem, settings: Stage2Settings) -> AxisSoluti
     t0 = time.perf_counter()
     h = settings.horizon_samples
     commit = settings.horizon_commit_samples or max(h // 2, 1)
+    if commit > h:
+        raise ArgumentError(
+            "settings", f"horizon_commit_samples {commit} > horizon_samples {h}: inputs between windows"
+        )
     r = project_inputs(ap, ap.r_init_um.copy())
     phi0 = ap.merit(ap.gamma(r, jacobian=False)[0], r)
     read = min(ap.n, ap.n_out - 1)  # the inputs some output reads (without a tail, no output reads the last)
