@@ -137,17 +137,24 @@ def _inert(name: str) -> bool:
     )
 
 
+_RENDER = re.compile(r"""\brender\(\s*["']([^"']+)["']""")
+
+
+def rendered_templates(modules: set[str]) -> set[str]:
+    """The report templates (``ddtp.reports.render("<name>", ...)``) that ``modules`` fill."""
+    names = {n for m in modules for n in _RENDER.findall(module_file(m).read_text())}
+    return {(SRC / "ddtp" / "templates" / n).relative_to(ROOT).as_posix() for n in names}
+
+
 def missing_deps(cmd: str, deps: list[str]) -> list[str]:
-    """The module files the stage's script imports that none of ``deps`` (files or folders) covers."""
+    """The module files the stage's script imports, and the report templates they fill, that none of
+    ``deps`` (files or folders) covers."""
     script = re.search(r"\bpython (stages/\w+\.py)", cmd)
     assert script, cmd
     assert script.group(1) in deps, f"{script.group(1)} is not a dep of its own stage"
-    missing = []
-    for m in sorted(imported_modules(ROOT / script.group(1))):
-        rel = module_file(m).relative_to(ROOT).as_posix()
-        if not any(rel == d or rel.startswith(d.rstrip("/") + "/") for d in deps):
-            missing.append(rel)
-    return missing
+    modules = imported_modules(ROOT / script.group(1))
+    files = [module_file(m).relative_to(ROOT).as_posix() for m in modules] + sorted(rendered_templates(modules))
+    return sorted(f for f in files if not any(f == d or f.startswith(d.rstrip("/") + "/") for d in deps))
 
 
 @pytest.fixture(scope="module")

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 
+import jinja2
 import pytest
 
-from ddtp.reports import cell_number, metric_key, table_metrics
+from ddtp.reports import cell_number, environment, metric_key, span, table_metrics
 
 
 @pytest.mark.parametrize(
@@ -38,3 +39,21 @@ def test_table_metrics_takes_every_numeric_cell():
         "table_2_2/letter_r/a_max_1/L2_pct": 92.5,
         "table_2_2/letter_r/a_max_3/T_s": 0.573,
     }
+
+
+def test_span():
+    assert span([0.5, 1.25, 0.75]) == "0.50–1.25"
+    assert span([2.0, 2.001], ".1f") == "2.0"
+
+
+def test_a_template_renders_tables_and_refuses_an_unknown_name(tmp_path):
+    (tmp_path / "t.md.j2").write_text(
+        "# {{ title }}\n{% for r in rows %}\n- {{ r.shape }}: {{ r.T | fmt(2) }}\n{% endfor %}\n{{ rows | table(['shape', 'T'], 3) }}"
+    )
+    template = environment(tmp_path).get_template("t.md.j2")
+    rows = [{"shape": "letter_r", "T": 0.6154}, {"shape": "airfoil", "T": None}]
+    assert template.render(title="T", rows=rows) == (
+        "# T\n- letter_r: 0.62\n- airfoil: –\n| shape | T |\n|---|---|\n| letter_r | 0.615 |\n| airfoil | – |\n"
+    )
+    with pytest.raises(jinja2.UndefinedError):
+        template.render(rows=rows)

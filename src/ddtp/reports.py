@@ -1,13 +1,18 @@
-"""Small helpers for the Markdown/CSV reports under ``reports/``."""
+"""Small helpers for the Markdown/CSV reports under ``reports/``: table cells, tables, the thesis's
+numbers, MLflow metrics from tables, and :func:`render`, which fills a report's Markdown template
+(``src/ddtp/templates/<name>.j2``, Jinja2) so that a stage computes its numbers and the prose lives
+in one file a reader can edit without touching code."""
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import jinja2
 import yaml
 
 from ddtp.errors import DataError
@@ -35,6 +40,39 @@ def markdown_table(
     sep = "|" + "|".join("---" for _ in keys) + "|"
     body = ["| " + " | ".join(fmt(r.get(c), digits) for c in keys) + " |" for r in rows]
     return "\n".join([head, sep, *body]) + "\n"
+
+
+TEMPLATES = Path(__file__).parent / "templates"
+
+
+def span(values: Sequence[float], spec: str = ".2f") -> str:
+    """``min–max`` of ``values`` in the format ``spec`` (one value: just it)."""
+    lo, hi = min(values), max(values)
+    return f"{lo:{spec}}" if f"{lo:{spec}}" == f"{hi:{spec}}" else f"{lo:{spec}}–{hi:{spec}}"
+
+
+@functools.cache
+def environment(folder: Path = TEMPLATES) -> jinja2.Environment:
+    """The Jinja2 environment :func:`render` uses, loading from ``folder``."""
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(folder),
+        undefined=jinja2.StrictUndefined,  # a misspelt field fails the stage, never prints as ""
+        keep_trailing_newline=True,
+        trim_blocks=True,  # a line holding only {% ... %} leaves no blank line behind
+        lstrip_blocks=True,
+        autoescape=False,  # Markdown, not HTML
+    )
+    env.filters.update(fmt=fmt, table=markdown_table, span=span)
+    return env
+
+
+def render(template: str, /, **context: Any) -> str:
+    """The report ``template`` (a file under ``src/ddtp/templates/``) filled with ``context``.
+
+    Filters beside Jinja2's own: ``fmt`` (:func:`fmt`), ``table`` (:func:`markdown_table`: ``{{ rows |
+    table(columns, 2) }}``) and ``span`` (:func:`span`).  An undefined name raises
+    ``jinja2.UndefinedError``: a template and its stage are checked against each other on every run."""
+    return environment().get_template(template).render(**context)
 
 
 def load_thesis_results(path: str | Path) -> dict[str, Any]:
