@@ -324,7 +324,7 @@ stages:
   # the campaigns' targets and initial inputs: constant speed, stage 1, stage 2 with NL1 and with NL2
   ilc_inits:
     cmd: python stages/ilc_inits.py profile=${profile}
-    deps: [stages/ilc_inits.py, src/ddtp/pipeline/ilc_inits.py, src/ddtp/pipeline/ilc_common.py, src/ddtp/ilc,
+    deps: [stages/ilc_inits.py, src/ddtp/pipeline/ilc_inits.py, src/ddtp/ilc/inits.py, src/ddtp/ilc/settings.py,
       src/ddtp/optim, src/ddtp/model, src/ddtp/sysid, src/ddtp/geometry, "${paths.geometry}", "${paths.linear_model}",
       "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
     params:

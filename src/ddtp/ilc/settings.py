@@ -2,7 +2,9 @@
 
 :class:`ILCSettings` is also the schema of ``conf/ilc``'s ``settings`` (:mod:`ddtp.config.schema`):
 each default is written here, once.  The machine's own values, its input rate and workspace, have
-no default: the YAML takes them from the plant, a library user from the machine at hand.  This module imports nothing heavy, so the config loads without OSQP.
+no default: the YAML takes them from the plant, a library user from the machine at hand.  Beside it,
+the sample grid of a trajectory's duration (:func:`samples_of`, :func:`grid_duration`).  This module
+imports nothing heavy, so the config loads without OSQP.
 """
 
 from __future__ import annotations
@@ -66,3 +68,13 @@ class ILCSettings:
     def eta(self, k: int) -> float:
         """eta_k = eta_0 k^-c, k = 1, 2, ... (3.11)."""
         return self.eta0 * float(k) ** (-self.c)
+
+
+def samples_of(duration_s: float, rate_hz: float) -> int:
+    """N of a trajectory lasting ``duration_s`` at ``rate_hz`` (its sample grid): T rate + 1, rounded."""
+    return int(round(duration_s * rate_hz)) + 1
+
+
+def grid_duration(duration_s: float, rate_hz: float) -> float:
+    """``duration_s`` rounded to the sample grid: T = (N - 1) / rate (:func:`samples_of`)."""
+    return (samples_of(duration_s, rate_hz) - 1) / rate_hz
