@@ -308,9 +308,9 @@ stages:
   # Table 3.1 (the three models' sigma on held-out twin data) and Fig. 3.10 (NL1 along a ramp family)
   ilc_models:
     cmd: python stages/ilc_models.py profile=${profile}
-    deps: [stages/ilc_models.py, src/ddtp/pipeline/ilc_models.py, src/ddtp/pipeline/ilc_common.py, src/ddtp/ilc,
-      src/ddtp/optim, src/ddtp/model, src/ddtp/sysid, src/ddtp/geometry, src/ddtp/experiments,
-      src/ddtp/plotting/chapter3.py, src/ddtp/reports.py, "${paths.thesis_results}", "${paths.logs_dir}/gen1.parquet",
+    deps: [stages/ilc_models.py, src/ddtp/pipeline/ilc_models.py, src/ddtp/ilc/analysis.py, src/ddtp/ilc/gradients.py,
+      src/ddtp/model, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/plotting/chapter3.py, src/ddtp/reports.py,
+      src/ddtp/templates/table_3_1.md.j2, "${paths.thesis_results}", "${paths.logs_dir}/gen1.parquet",
       "${paths.logs_dir}/gen2.parquet", "${paths.logs_dir}/gen3.parquet", "${paths.linear_model}",
       "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
     params:

@@ -25,6 +25,7 @@ Second derivatives are zero for every model here (H = 0 in (3.9b), as in the the
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -32,7 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from ddtp.errors import ArgumentError
+from ddtp.errors import ArgumentError, DdtpError
 from ddtp.model.ann import AxisANN, load_pair
 from ddtp.model.sensitivity import mean_jacobian, output_and_jacobian, window_index
 from ddtp.sysid import LTIModel
@@ -223,3 +224,29 @@ def check_rate(model: GradientModel, rate_hz: float) -> None:
             "rate_hz",
             f"the gradient model {model.name} runs at {model.rate_hz:g} Hz, the trajectory at {rate_hz:g} Hz",
         )
+
+
+def from_spec(spec: Mapping[str, Any], rate_hz: float, root: str | Path = ".") -> GradientModel:
+    """A gradient model from its spec: ``_target_``, a loader of this module (``LiftedLinearGradient.load``,
+    ``ANNGradient.load``, ``SmoothedANNGradient.load``, as a dotted path), ``path``, its saved model
+    (relative to ``root``), and the loader's other keyword arguments (``rtol``, ``sigma_m``, ``name``, ...);
+    built by ``hydra.utils.instantiate`` at the trajectory's rate ``rate_hz``.
+
+    Raises
+    ------
+    ArgumentError
+        Naming the spec's field: ``_target_`` (missing, or not a loader that builds with these
+        arguments), ``path`` (missing), or the loader's own argument (``sigma_m``, ...).
+    """
+    from hydra.errors import InstantiationException
+    from hydra.utils import instantiate
+
+    for field in ("_target_", "path"):
+        if field not in spec:
+            raise ArgumentError(field, f"a gradient model's spec needs {field} (it has {sorted(spec)})")
+    try:
+        return instantiate(dict(spec), path=str(Path(root) / spec["path"]), rate_hz=float(rate_hz))
+    except InstantiationException as exc:
+        if isinstance(exc.__cause__, DdtpError):
+            raise exc.__cause__ from None
+        raise ArgumentError("_target_", " ".join(str(exc).split())) from exc
