@@ -342,8 +342,9 @@ stages:
     do:
       meta: {timed: true}
       cmd: python stages/ilc_campaign.py profile=${profile} ilc.campaign=${key}
-      deps: [stages/ilc_campaign.py, src/ddtp/pipeline/ilc_campaign.py, src/ddtp/pipeline/ilc_common.py, src/ddtp/ilc,
-        src/ddtp/optim, src/ddtp/model, src/ddtp/sysid, src/ddtp/geometry, src/ddtp/plant, "${paths.ilc_dir}/inits.npz",
+      deps: [stages/ilc_campaign.py, src/ddtp/pipeline/ilc_campaign.py, src/ddtp/ilc/campaign.py, src/ddtp/ilc/gradients.py,
+        src/ddtp/ilc/obilc.py, src/ddtp/ilc/seeds.py, src/ddtp/ilc/settings.py, src/ddtp/ilc/summary.py, src/ddtp/model,
+        src/ddtp/sysid, src/ddtp/plant, "${paths.ilc_dir}/inits.npz",
         "${paths.linear_model}", "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
       params:
         - conf/ilc/default.yaml: [settings, seeds, gradients, "campaigns.${key}", "processes.${item.process}"]

@@ -5,18 +5,25 @@ non-repeating disturbance (the thesis's simulations use NL2), a real machine, or
 logged files.  :func:`run_trials` runs ``iterations`` SQP steps, i.e. ``iterations + 1``
 trials (the last one measures the final input), and never loses what it has measured: a QP that
 fails ends the run with its status, the trials so far kept.
+
+A *campaign* (Sec. 3.5, 3.6) is a plan of runs, gradient model x initialisation x step-size rate c
+(:func:`campaign_plan`), each once per seed of the process noise (:func:`noise_stream`: seed s is the
+same stream for every run, so runs compare on the same draws): :func:`campaign_jobs`, run side by side
+by :func:`run_jobs`, summarised by :mod:`ddtp.ilc.summary`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ddtp.ilc.obilc import OBILC, ILCSolveError, IterationRecord, rms_error_um
+from ddtp.ilc.settings import ILCSettings
 from ddtp.status import SolverStatus
 
 FloatArray = NDArray[np.float64]
@@ -127,3 +134,51 @@ class TwinProcess:
             # the start from rest uses the machine's limit, above its recommended one: expected here
             warnings.filterwarnings("ignore", message=".*exceed the recommended limits.*")
             return self.twin.run([u], self.rng)[0]  # type: ignore[attr-defined]
+
+
+def campaign_plan(gradients: Sequence[str], inits: Sequence[str], c: Sequence[float]) -> list[tuple[str, str, float]]:
+    """The runs of a campaign: every (gradient model, initialisation, step-size rate c), in that nesting."""
+    return [(g, i, rate) for g in gradients for i in inits for rate in c]
+
+
+def noise_stream(seed: int, s: int) -> np.random.Generator:
+    """Noise stream ``s`` of a process seeded ``seed``: the child ``s`` of its seed sequence, the same for
+    every run of a campaign, so that its runs compare on the same draws (:mod:`ddtp.ilc.seeds`)."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(s,)))
+
+
+def campaign_jobs(
+    plan: Sequence[tuple[str, str, float]],
+    seeds: Sequence[int],
+    starts: Mapping[str, tuple[FloatArray, FloatArray]],
+    models: Mapping[str, object],
+    settings: ILCSettings,
+    iterations: int,
+    make_process: Callable[[np.random.Generator], Process],
+    process_seed: int,
+) -> list[ILCJob]:
+    """Every run of ``plan`` once per seed, seed-major (job ``k * len(plan) + j``: run ``j`` on ``seeds[k]``).
+
+    Parameters
+    ----------
+    starts
+        Initialisation -> (target Xi, initial input u_0), (N, 2) each [m].
+    models
+        Gradient key of the plan -> its gradient model.
+    settings
+        Algorithm 1's settings; each run takes its c, and ``iterations`` as ``max_iterations``.
+    make_process
+        The true process on a noise stream (:func:`noise_stream` of ``process_seed``).
+    """
+    return [
+        ILCJob(
+            starts[i][0],
+            starts[i][1],
+            models[g],
+            dataclasses.replace(settings, c=c, max_iterations=iterations),
+            make_process(noise_stream(process_seed, s)),
+            iterations,
+        )
+        for s in seeds
+        for (g, i, c) in plan
+    ]
