@@ -357,8 +357,9 @@ stages:
   # Figs 3.3-3.9, 3.11, 3.12 and the campaigns' table beside the thesis
   ilc_figures:
     cmd: python stages/ilc_figures.py profile=${profile}
-    deps: [stages/ilc_figures.py, src/ddtp/pipeline/ilc_figures.py, src/ddtp/ilc/seeds.py, src/ddtp/plotting/chapter3.py, src/ddtp/reports.py,
-      "${paths.thesis_results}", "${paths.ilc_dir}"]
+    deps: [stages/ilc_figures.py, src/ddtp/pipeline/ilc_figures.py, src/ddtp/ilc/findings.py, src/ddtp/ilc/seeds.py,
+      src/ddtp/ilc/settings.py, src/ddtp/ilc/summary.py, src/ddtp/plotting/chapter3.py, src/ddtp/reports.py,
+      src/ddtp/templates/ilc_campaigns.md.j2, "${paths.thesis_results}", "${paths.ilc_dir}"]
     params:
       - conf/ilc/default.yaml: [durations_s, settings, processes.nl2.disturbance_um, campaigns]
       - conf/ilc/links.yaml: [settings]

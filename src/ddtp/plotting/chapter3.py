@@ -1,9 +1,11 @@
-"""Figures of Chapter 3 (PNG, matplotlib, headless): OB-ILC convergence, errors and models."""
+"""Figures of Chapter 3 (PNG, matplotlib, headless): OB-ILC convergence, errors and models, each drawn
+from the files the Chapter 3 stages wrote (:func:`ilc_campaign_figures`: the campaigns' figures)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -14,6 +16,7 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
 from ddtp.io import atomic_path  # noqa: E402
+from ddtp.names import ilc_run_label as run_label  # noqa: E402
 
 DPI = 150
 FloatArray = NDArray[np.float64]
@@ -140,3 +143,152 @@ def fig_staircase(relative: FloatArray, deviations_m: Mapping[str, FloatArray], 
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     save(fig, path)
+
+
+def _curves(summary: Mapping[str, Any], label_of: Callable[[Mapping[str, Any]], str]) -> dict[str, list[float]]:
+    """A campaign's runs' rms per iteration, mean over the seeds, labelled."""
+    return {label_of(r): r["rms_um"] for r in summary["runs"].values()}
+
+
+def _spreads(summary: Mapping[str, Any], label_of: Callable[[Mapping[str, Any]], str]) -> dict[str, list[float]]:
+    """The seeds' standard deviation around :func:`_curves`."""
+    return {label_of(r): r["rms_sd_um"] for r in summary["runs"].values()}
+
+
+def _over(summary: Mapping[str, Any]) -> str:
+    return f"mean ± sd over {len(summary['seeds'])} seeds"
+
+
+def ilc_campaign_figures(
+    data: Mapping[str, tuple[Mapping[str, Any], Mapping[str, FloatArray]]],
+    thesis: Mapping[str, Any],
+    rate_hz: float,
+    c: float,
+    samples: Mapping[str, int],
+    folder: str | Path,
+    *,
+    init_labels: Mapping[str, str],
+    twin_marks: Mapping[str, tuple[float, float]],
+    stepsize_after: Mapping[int, tuple[Sequence[float], Sequence[float]]],
+    mark_iteration: int,
+) -> list[str]:
+    """Figs 3.3-3.9, 3.11 and 3.12 from the campaigns that ran, into ``folder``; the names written.
+
+    Parameters
+    ----------
+    data
+        Campaign name -> (its summary, its arrays), as the ``ilc_campaign`` stages wrote them
+        (``sim_models``, ``sim_inits``, ``sim_stepsize``, ``twin_inits``, ``twin_models``: each
+        figure is drawn where its campaign ran).
+    thesis
+        The thesis's Chapter 3 headlines (``thesis_results.yaml``): its starts, the step sizes it
+        shows and its best range of c, drawn beside ours.
+    rate_hz
+        The input rate.
+    c
+        The step-size rate of the campaigns that do not sweep it (``ILCSettings.c``).
+    samples
+        N of the durations ``main`` and ``short``.
+    init_labels
+        Initialisation -> its name in the legends.
+    twin_marks
+        Fig. 3.11's thesis markers: start's label -> (rms before, after ``mark_iteration``) [µm].
+    stepsize_after
+        Fig. 3.9: iterations k -> (mean, sd over the seeds) of the rms after k, one per run of
+        ``sim_stepsize`` in its order.
+    mark_iteration
+        The iteration marked on the twin's figures (the thesis's experiments report the rms after it).
+    """
+    folder = Path(folder)
+    written: list[str] = []
+
+    def fig(name: str) -> Path:
+        written.append(name)
+        return folder / name
+
+    def by_model(r: Mapping[str, Any]) -> str:
+        return f"{r['gradient']} gradients"
+
+    def by_start(r: Mapping[str, Any]) -> str:
+        return f"{r['gradient']}, {init_labels[r['init']]} start"
+
+    def start(r: Mapping[str, Any]) -> str:
+        return init_labels[r["init"]]
+
+    n_main, n_short = samples["main"], samples["short"]
+    if "sim_models" in data:
+        m, a = data["sim_models"]
+        fig_convergence(
+            _curves(m, by_model),
+            f"Fig. 3.3 (simulation, NL2 true): non-optimised start, c = {c:g}, N = {n_main}; {_over(m)}",
+            fig("fig_3_3_sim_models.png"),
+            spread=_spreads(m, by_model),
+        )
+        for g, fname, num in (("lm", "fig_3_5_sim_error_lm.png", "3.5"), ("nl1", "fig_3_6_sim_error_nl1.png", "3.6")):
+            lab = run_label(g, "constant_speed", c)
+            if f"{lab}/y_last" in a:
+                xi = a["constant_speed/target"]
+                k = int(np.sum(np.isfinite(a[f"{lab}/rms_um"][0]))) - 1  # the first seed's, whose outputs these are
+                fig_error_time(
+                    rate_hz,
+                    {
+                        "before": np.linalg.norm(a[f"{lab}/y_first"] - xi, axis=1) * 1e6,
+                        f"after {k} iterations": np.linalg.norm(a[f"{lab}/y_last"] - xi, axis=1) * 1e6,
+                    },
+                    f"Fig. {num}: error vs time, {m['runs'][lab]['gradient']} gradients (simulation, seed {m['seeds'][0]})",
+                    fig(fname),
+                )
+        lab_lm, lab_nl1 = run_label("lm", "constant_speed", c), run_label("nl1", "constant_speed", c)
+        if f"{lab_lm}/y_last" in a:
+            outs = {"before": a[f"{lab_lm}/y_first"], "after, LM": a[f"{lab_lm}/y_last"]}
+            if f"{lab_nl1}/y_last" in a:
+                outs["after, NL1"] = a[f"{lab_nl1}/y_last"]
+            fig_detail(a["constant_speed/target"], outs, 20.0, fig("fig_3_7_sim_detail.png"))
+    if "sim_inits" in data:
+        m, _ = data["sim_inits"]
+        sim0 = thesis["sim_initial_rms_um"]
+        fig_convergence(
+            _curves(m, by_start),
+            f"Fig. 3.4 (simulation): two starts per model, c = {c:g}; thesis starts: "
+            f"{sim0['lm_time_optimal']:g} (stage 1), {sim0['nl1_second_stage']:g} µm (stage 2); "
+            f"{_over(m)}",
+            fig("fig_3_4_sim_inits.png"),
+            spread=_spreads(m, by_start),
+        )
+    if "sim_stepsize" in data:
+        m, _ = data["sim_stepsize"]
+        runs = list(m["runs"].values())
+        shown = [r for r in runs if any(abs(r["c"] - cs) < 1e-9 for cs in thesis["step_sizes_shown"])]
+        fig_convergence(
+            {f"c = {r['c']:g}": r["rms_um"] for r in shown},
+            f"Fig. 3.8 (simulation): step size η_k = η_0 k^-c, LM, stage-1 start; {_over(m)}",
+            fig("fig_3_8_sim_stepsize.png"),
+            spread={f"c = {r['c']:g}": r["rms_sd_um"] for r in shown},
+        )
+        fig_stepsize(
+            [r["c"] for r in runs],
+            {f"after {k} iterations": list(mean) for k, (mean, _) in stepsize_after.items()},
+            thesis["best_step_size_c"],
+            fig("fig_3_9_sim_stepsize_c.png"),
+            spread={f"after {k} iterations": list(sd) for k, (_, sd) in stepsize_after.items()},
+        )
+    if "twin_inits" in data:
+        m, _ = data["twin_inits"]
+        fig_convergence(
+            _curves(m, start),
+            f"Fig. 3.11 (twin): LM gradients, c = {c:g}, letter r in {(n_main - 1) / rate_hz:.4f} s; {_over(m)}",
+            fig("fig_3_11_twin_inits.png"),
+            twin_marks,
+            mark_iteration=mark_iteration,
+            spread=_spreads(m, start),
+        )
+    if "twin_models" in data:
+        m, _ = data["twin_models"]
+        fig_convergence(
+            _curves(m, by_model),
+            f"Fig. 3.12 (twin): gradient models, letter r in {(n_short - 1) / rate_hz:.4f} s; {_over(m)}",
+            fig("fig_3_12_twin_models.png"),
+            mark_iteration=mark_iteration,
+            spread=_spreads(m, by_model),
+        )
+    return written
