@@ -98,3 +98,24 @@ def test_rounding_the_inputs_to_float32_makes_a_staircase_of_their_spacing():
     assert st.steps[thesis] == 0
     x32 = (80 * (1 + 5e-7 * np.linspace(0, 1, 600))).astype(np.float32)
     assert st.steps[rounded] == int(np.count_nonzero(np.diff(x32))) > 0
+
+
+def test_table_3_1_pools_the_models_errors_and_counts_the_samples():
+    class Net:
+        def __init__(self, offset_m, history):
+            self.offset, self.spec = offset_m, SimpleNamespace(history=history)
+
+        def predict(self, series):
+            return [np.asarray(s) + self.offset for s in series]
+
+    trajs = [_traj(np.zeros((3, 2)), np.full((3, 2), 1e-6)), _traj(np.zeros((2, 2)), np.full((2, 2), 1e-6))]
+    thesis = {m: {"sigma_um": 1.0, "description": m} for m in ("LM", "NL1", "NL2")}
+    lm = lambda r: r  # noqa: E731  # error 1 um everywhere
+    truncated = lambda r: r + np.array([0.0, 2e-6])  # noqa: E731  # errors 1 and -1 um: sigma 1 um
+    nl1, nl2 = [Net(1e-6, 80)] * 2, [Net(0.0, 200)] * 2
+    table = analysis.table_3_1(trajs, lm, truncated, nl1, nl2, 400.0, thesis)
+    assert (table.trajectories, table.samples) == (2, 5) and table.truncated_sigma_um == pytest.approx(1.0)
+    assert [r["model"] for r in table.rows] == ["LM", "NL1", "NL2"]
+    assert [r["history_ms"] for r in table.rows] == [None, 200.0, 500.0]
+    assert [r["mu_um"] for r in table.rows] == pytest.approx([1.0, 0.0, 1.0])
+    assert [r["sigma_um"] for r in table.rows] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)

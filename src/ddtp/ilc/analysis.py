@@ -2,7 +2,7 @@
 staircase along a ramp family (Fig. 3.10).
 
 - :func:`prediction_errors`: e = gamma - gamma_hat of each predictor on each trajectory, pooled;
-  :func:`error_stats_um`: its sigma (both axes pooled, and per axis) and mu; :func:`table_3_1_rows`.
+  :func:`error_stats_um`: its sigma (both axes pooled, and per axis) and mu; :func:`table_3_1`.
 - :func:`staircase_families`: a network's x output along u = {l, 2l, ..., h l}, l in [l0, l0 (1 +
   relative)], minus its least-squares line (:func:`ddtp.model.sensitivity.staircase`), for three
   families: the thesis's (l0 = 1 m, features ~1e4 training standard deviations, where float32
@@ -84,6 +84,41 @@ def table_3_1_rows(
         }
         for label in history_ms
     ]
+
+
+@dataclass(frozen=True)
+class PredictionTable:
+    """Table 3.1 (:func:`table_3_1`): its rows, the trajectories and samples measured on, and the sigma
+    of the truncated LM that the ILC's gradient uses [um]."""
+
+    rows: list[dict[str, Any]]
+    trajectories: int
+    samples: int
+    truncated_sigma_um: float
+
+
+def table_3_1(
+    trajectories: Sequence[_Trajectory],
+    lm: Predictor,
+    lm_truncated: Predictor,
+    nl1: Sequence[AxisANN],
+    nl2: Sequence[AxisANN],
+    rate_hz: float,
+    thesis: Mapping[str, Mapping[str, Any]],
+) -> PredictionTable:
+    """Table 3.1 on ``trajectories``: LM (``lm``, every Markov parameter), NL1 and NL2 (the x and y
+    networks, their history in ms at ``rate_hz``) beside ``thesis`` (model -> its sigma and description);
+    ``lm_truncated``: the LM the ILC's gradient uses, whose sigma the table gives beside it."""
+    errors = prediction_errors(
+        trajectories, {"LM": lm, "truncated": lm_truncated, "NL1": pair_predictor(nl1), "NL2": pair_predictor(nl2)}
+    )
+    history = {"LM": None, "NL1": nl1[0].spec.history / rate_hz * 1e3, "NL2": nl2[0].spec.history / rate_hz * 1e3}
+    return PredictionTable(
+        table_3_1_rows(errors, history, thesis),
+        len(trajectories),
+        int(sum(len(t.r) for t in trajectories)),
+        float(errors["truncated"].std() * 1e6),
+    )
 
 
 def table_3_1_cells(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:

@@ -56,19 +56,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         nl1 = from_spec(ic.gradients["nl1"], rate, ctx.root).models
     nl2 = load_pair(ctx.inp(ic.processes["nl2"].model or ""), rate_hz=rate)
     lm = LiftedLinearGradient(lm_ilc.lti, rate)  # every Markov parameter
-    errors = a.prediction_errors(
-        trajs,
-        {
-            "LM": lm.predict_lifted,
-            "truncated": lm_ilc.predict_lifted,
-            "NL1": a.pair_predictor(nl1),
-            "NL2": a.pair_predictor(nl2),
-        },
-    )
-    history = {"LM": None, "NL1": nl1[0].spec.history / rate * 1e3, "NL2": nl2[0].spec.history / rate * 1e3}
-    rows = a.table_3_1_rows(errors, history, thesis)
-    samples = int(sum(len(t.r) for t in trajs))
-    sigma_truncated = float(errors["truncated"].std() * 1e6)
+    table = a.table_3_1(trajs, lm.predict_lifted, lm_ilc.predict_lifted, nl1, nl2, rate, thesis)
+    rows = table.rows
     sc = ic.staircase
     stairs = a.staircase_families(nl1[0], sc.l0_m, sc.l0_in_range_m, sc.relative_range, sc.points)
     fig = ctx.out(cfg.paths.figures_dir) / "fig_3_10_nl1_staircase.png"
@@ -78,12 +67,12 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     text = render(
         "table_3_1.md.j2",
         profile=cfg.profile_name,
-        trajectories=len(trajs),
-        samples=samples,
+        trajectories=table.trajectories,
+        samples=table.samples,
         logs=ic.table_3_1.logs,
         max_acceleration_m_s2=ic.table_3_1.max_acceleration_m_s2,
         rtol=lm_ilc.rtol,
-        sigma_truncated_um=sigma_truncated,
+        sigma_truncated_um=table.truncated_sigma_um,
         rows=a.table_3_1_cells(rows),
         relative_range=sc.relative_range,
         points=sc.points,
@@ -93,9 +82,9 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     write_text(tables / f"{TABLE}.md", text)
     metrics = {
         "rows": rows,
-        "lm_truncated_sigma_um": sigma_truncated,
-        "trajectories": len(trajs),
-        "samples": samples,
+        "lm_truncated_sigma_um": table.truncated_sigma_um,
+        "trajectories": table.trajectories,
+        "samples": table.samples,
         "staircase_steps": stairs.steps,
         "staircase_span_um": stairs.spans_um,
     }
