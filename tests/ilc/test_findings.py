@@ -142,3 +142,10 @@ def test_the_report_states_each_finding_and_ends_with_the_table():
 def test_the_report_without_findings_keeps_its_blank_lines():
     text = _report({"twin_models": _campaign("twin", _run("LM", "constant_speed", 0.5, [[5.0, 4.0]]))})
     assert "must exclude zero):\n\n\n| campaign | process |" in text and TIE not in text
+
+
+def test_fig_3_9s_values_after_each_count():
+    runs = [_run("LM", "stage1", c, [[100.0, 50.0, 40.0], [102.0, 52.0]]) for c in (0.2, 0.5)]
+    at = f.stepsize_after({"sim_stepsize": _campaign("nl2", *runs)})
+    assert list(at) == [1] and at[1] == ([51.0, 51.0], [np.sqrt(2.0), np.sqrt(2.0)])
+    assert f.stepsize_after({"sim_models": _campaign("nl2", *runs)}) == {}

@@ -38,11 +38,10 @@ def _campaign(*runs, arrays=None):
 
 
 def _kw(data):
-    runs = list(data["sim_stepsize"][0]["runs"].values()) if "sim_stepsize" in data else []
     return dict(
         init_labels=f.INIT_LABELS,
         twin_marks=f.twin_marks(THESIS),
-        stepsize_after=f.stepsize_after(runs) if runs else {},
+        stepsize_after=f.stepsize_after({name: m for name, (m, _) in data.items()}),
         mark_iteration=f.AFTER,
     )
 

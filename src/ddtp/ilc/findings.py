@@ -271,8 +271,13 @@ def twin_marks(thesis: Mapping[str, Any]) -> dict[str, tuple[float, float]]:
     return {f"{INIT_LABELS[i]}": tuple(ex[t]) for i, t in THESIS_TWIN.items()}
 
 
-def stepsize_after(runs: Sequence[Run]) -> dict[int, tuple[list[float], list[float]]]:
+def stepsize_after(
+    data: Mapping[str, Summary], stepsize: str = "sim_stepsize"
+) -> dict[int, tuple[list[float], list[float]]]:
     """Fig. 3.9: for each of :func:`stepsize_counts`, the mean and the sd over the seeds of the rms after
-    that many iterations, one per run (the runs of a step-size campaign, in their order)."""
+    that many iterations, one per run of the campaign ``stepsize`` in its order (none where it did not run)."""
+    if stepsize not in data:
+        return {}
+    runs = list(data[stepsize]["runs"].values())
     at = {k: [seeds_of(r).at(k) for r in runs] for k in stepsize_counts(runs)}
     return {k: ([float(v.mean()) for v in vals], [sample_sd(v) for v in vals]) for k, vals in at.items()}

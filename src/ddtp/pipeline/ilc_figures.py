@@ -14,7 +14,18 @@ from typing import Any
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
-from ddtp.ilc import findings as f
+from ddtp.ilc.findings import (
+    AFTER,
+    INIT_LABELS,
+    assess_findings,
+    campaign_cells,
+    campaign_rows,
+    init_label,
+    seed_counts,
+    stepsize_after,
+    twin_marks,
+    twin_reduction_after_9,
+)
 from ddtp.ilc.settings import samples_of
 from ddtp.ilc.summary import read_campaign
 from ddtp.io import write_csv, write_json, write_text
@@ -41,15 +52,13 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         ic.settings.c,
         {d: samples_of(ic.durations_s[d], rate) for d in ("main", "short")},
         figs,
-        init_labels=f.INIT_LABELS,
-        twin_marks=f.twin_marks(th),
-        stepsize_after=f.stepsize_after(list(summaries["sim_stepsize"]["runs"].values()))
-        if "sim_stepsize" in data
-        else {},
-        mark_iteration=f.AFTER,
+        init_labels=INIT_LABELS,
+        twin_marks=twin_marks(th),
+        stepsize_after=stepsize_after(summaries),
+        mark_iteration=AFTER,
     )
-    rows = f.campaign_rows(summaries, th)
-    findings = f.assess_findings(summaries, th["best_step_size_c"])
+    rows = campaign_rows(summaries, th)
+    findings = assess_findings(summaries, th["best_step_size_c"])
     tables = ctx.out(cfg.paths.tables_dir)
     write_csv(tables / "ilc_campaigns.csv", rows, float_format="%.3f")
     text = render(
@@ -57,13 +66,13 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         profile=cfg.profile_name,
         eta0=ic.settings.eta0,
         disturbance_um=ic.processes["nl2"].disturbance_um,
-        seed_counts=f.seed_counts(summaries),
+        seed_counts=seed_counts(summaries),
         findings=findings,
-        label=f.init_label,
-        rows=f.campaign_cells(rows),
+        label=init_label,
+        rows=campaign_cells(rows),
     )
     write_text(tables / "ilc_campaigns.md", text)
-    reduction = f.twin_reduction_after_9(rows)
+    reduction = twin_reduction_after_9(rows)
     metrics = {
         "figures": written,
         "rows": rows,

@@ -25,7 +25,7 @@ from ddtp.config.schema import Config
 from ddtp.errors import DataError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.ilc import LiftedLinearGradient
-from ddtp.ilc import analysis as a
+from ddtp.ilc.analysis import designed_within, staircase_families, table_3_1, table_3_1_cells
 from ddtp.ilc.gradients import from_spec
 from ddtp.io import write_csv, write_json, write_text
 from ddtp.model.ann import load_pair
@@ -43,7 +43,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     trajs = []
     for name in ic.table_3_1.logs:
         logs = TrajectorySet.read(ctx.inp(cfg.paths.logs_dir) / f"{name}.parquet", require_outputs=True)
-        trajs += a.designed_within(logs.select(split="validation"), ic.table_3_1.max_acceleration_m_s2, rate)
+        trajs += designed_within(logs.select(split="validation"), ic.table_3_1.max_acceleration_m_s2, rate)
     if not trajs:
         raise DataError(
             ctx.inp(cfg.paths.logs_dir),
@@ -56,10 +56,10 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         nl1 = from_spec(ic.gradients["nl1"], rate, ctx.root).models
     nl2 = load_pair(ctx.inp(ic.processes["nl2"].model or ""), rate_hz=rate)
     lm = LiftedLinearGradient(lm_ilc.lti, rate)  # every Markov parameter
-    table = a.table_3_1(trajs, lm.predict_lifted, lm_ilc.predict_lifted, nl1, nl2, rate, thesis)
+    table = table_3_1(trajs, lm.predict_lifted, lm_ilc.predict_lifted, nl1, nl2, rate, thesis)
     rows = table.rows
     sc = ic.staircase
-    stairs = a.staircase_families(nl1[0], sc.l0_m, sc.l0_in_range_m, sc.relative_range, sc.points)
+    stairs = staircase_families(nl1[0], sc.l0_m, sc.l0_in_range_m, sc.relative_range, sc.points)
     fig = ctx.out(cfg.paths.figures_dir) / "fig_3_10_nl1_staircase.png"
     fig_staircase(stairs.relative, stairs.curves, fig)
     tables = ctx.out(cfg.paths.tables_dir)
@@ -73,7 +73,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         max_acceleration_m_s2=ic.table_3_1.max_acceleration_m_s2,
         rtol=lm_ilc.rtol,
         sigma_truncated_um=table.truncated_sigma_um,
-        rows=a.table_3_1_cells(rows),
+        rows=table_3_1_cells(rows),
         relative_range=sc.relative_range,
         points=sc.points,
         spacing_um=np.spacing(np.float32(80.0)) * 1e6,
