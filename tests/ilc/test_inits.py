@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import smoke_config
+from ddtp.errors import ArgumentError
 from ddtp.geometry.contour import Contour
 from ddtp.geometry.references import constant_speed
 from ddtp.ilc import inits
@@ -117,3 +118,11 @@ def test_the_stage1_start_stretches_the_time_law_to_the_duration(cfg, monkeypatc
     # the stretched law is at constant speed: the target advances the same every sample
     np.testing.assert_allclose(np.diff(xi[:, 0]), 0.02 / (n - 1), rtol=1e-9)
     assert arrays["stage1/u0"].shape == (n, 2) and list(arrays) == ["stage1/target", "stage1/u0"]
+
+
+def test_an_unknown_start_or_a_missing_network_names_the_argument(cfg):
+    args = (cfg.optim, cfg.plant, cfg.ilc.settings, (0.1, 3.0), 2)
+    with pytest.raises(ArgumentError, match=r"'inits'.*stage3"):
+        inits.initial_inputs(LINE, None, 0.1, ["constant_speed", "stage3"], *args, {})
+    with pytest.raises(ArgumentError, match=r"'stage2_models'.*stage2_nl2"):
+        inits.initial_inputs(LINE, None, 0.1, ["stage2_nl2"], *args, {"nl1": None})

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ddtp.config.schema import OptimConfig, PlantConfig
+from ddtp.errors import ArgumentError
 from ddtp.geometry.contour import Contour
 from ddtp.geometry.references import constant_speed
 from ddtp.ilc.settings import ILCSettings, samples_of
@@ -127,7 +128,20 @@ def initial_inputs(
     (arrays, info): ``<init>/target`` and ``<init>/u0`` (N, 2) [m]; the duration, N and, where an
     initialisation is optimised, the a_max found, T_1, the stretch, the search, stage 2's statuses
     and timings.
+
+    Raises
+    ------
+    ArgumentError
+        An initialisation of none of these kinds, or a ``stage2_<name>`` without its network pair.
+    ddtp.optim.stage1.DurationUnreachable
+        Stage 1 needs more than the duration even at the bracket's top.
     """
+    missing = [i for i in inits if i.startswith(STAGE2_PREFIX) and i.removeprefix(STAGE2_PREFIX) not in stage2_models]
+    unknown = [i for i in inits if i not in (CONSTANT_SPEED, STAGE1) and not i.startswith(STAGE2_PREFIX)]
+    if unknown:
+        raise ArgumentError("inits", f"unknown initialisations {unknown} (constant_speed, stage1, stage2_<name>)")
+    if missing:
+        raise ArgumentError("stage2_models", f"no network pair for {missing} (it has {sorted(stage2_models)})")
     rate = float(plant.input_rate_hz)
     n = samples_of(duration_s, rate)
     arrays: dict[str, FloatArray] = {}
