@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
+from ddtp.geometry.build import build_geometries, kinematic_times
 from ddtp.geometry.contour import Contour, deviation_norms, point_segment_distance
 from ddtp.geometry.kinematics import _turning, smooth_path, time_optimal_profile
 from ddtp.geometry.shapes import circle
-from ddtp.pipeline.geometry import build_geometries, kinematic_times
 
 
 def test_point_segment_distance_is_exact_not_nearest_vertex():

@@ -10,7 +10,7 @@ import pytest
 
 from conftest import ROOT
 from ddtp.errors import PlantLimitError
-from ddtp.pipeline.geometry import build_geometries
+from ddtp.geometry.build import build_geometries
 from ddtp.pipeline.twin_calibration import measure
 from ddtp.plant import StageTwin
 from ddtp.plant.calibration import twin_checks
