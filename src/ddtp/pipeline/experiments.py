@@ -3,17 +3,14 @@
 ``experiments.source: twin`` runs the set on the twin; ``machine`` reads the log your machine wrote
 of it (``<paths.machine_dir>/<set>.csv`` or ``.parquet``, checked by
 :func:`ddtp.machine.read_logs`; ``stages/export_inputs.py`` writes the set for it).
-Either way the logs are written in the same format, so every later stage is the same.
+Either way the logs are written in the same format, so every later stage is the same.  The twin's
+run is :func:`ddtp.plant.runs.run_on_twin`; Fig. 2.5's sample :func:`ddtp.plotting.chapter2.training_sample`.
 """
 
 from __future__ import annotations
 
 import os
-import time
-import warnings
 from typing import Any
-
-import numpy as np
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
@@ -21,39 +18,9 @@ from ddtp.errors import ConfigError, DataError, PlantLimitError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.io import write_json
 from ddtp.machine import read_logs
-from ddtp.plant import StageTwin
-from ddtp.plotting.chapter2 import fig_training_sample
+from ddtp.plant.runs import run_on_twin
+from ddtp.plotting.chapter2 import fig_training_sample, training_sample
 from ddtp.tracking import stage_run
-
-
-def run_on_twin(inputs: TrajectorySet, cfg: Config, progress: bool = False) -> tuple[TrajectorySet, float]:
-    """Outputs of every input on the twin (seeded), and the wall time in seconds."""
-    twin = StageTwin(cfg.plant)
-    names = [f"trajectory {k} ({t.meta['shape']})" for k, t in enumerate(inputs)]
-    t0 = time.perf_counter()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        outputs = twin.run(
-            [t.r for t in inputs],
-            np.random.default_rng(cfg.experiments.seed),
-            batch_size=cfg.experiments.batch_size,
-            progress=progress,
-            names=names,
-        )
-    for w in caught:
-        print(f"warning: {w.message}")
-    logs = inputs.with_outputs(outputs).assign_split(cfg.experiments.validation_fraction, cfg.experiments.seed)
-    return logs, time.perf_counter() - t0
-
-
-def pick_sample(logs: TrajectorySet, count: int) -> list[Any]:
-    """A Fig. 2.5-style sample: mostly random trajectories and one spiral."""
-    rand = [t for t in logs if t.meta["source"] == "random"]
-    spirals = [t for t in logs if t.meta["shape"].startswith("spiral")]
-    regular = [t for t in logs if t.meta["source"] == "regular"]
-    picked = rand[: max(count - 1, 0)]
-    picked += spirals[:1] or regular[:1]
-    return picked[:count]
 
 
 def machine_log_file(cfg: Config, ctx: StageContext) -> Any:
@@ -86,10 +53,14 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     if cfg.experiments.source == "machine":
         return from_machine(cfg, ctx, machine_log_file(cfg, ctx), TrajectorySet.read(path))
     inputs = TrajectorySet.read(path)
+    e = cfg.experiments
     try:
-        logs, wall = run_on_twin(inputs, cfg, progress=True)
+        ran = run_on_twin(inputs, cfg.plant, e.seed, e.batch_size, e.validation_fraction, progress=True)
     except PlantLimitError as exc:
         raise DataError(path, str(exc)) from exc
+    for message in ran.warnings:
+        print(f"warning: {message}")
+    logs, wall = ran.logs, ran.wall_s
     seconds = logs.total_samples / cfg.plant.input_rate_hz
     metrics = {
         "trajectories": len(logs),
@@ -134,7 +105,7 @@ def write_logs(
     fig = ctx.out(cfg.paths.figures_dir) / f"fig_2_5_training_data_{name}.png"
     w = cfg.plant.workspace
     fig_training_sample(
-        pick_sample(logs, cfg.experiments.sample_figure_count), (w.x_min_m, w.x_max_m, w.y_min_m, w.y_max_m), fig
+        training_sample(logs, cfg.experiments.sample_figure_count), (w.x_min_m, w.x_max_m, w.y_min_m, w.y_max_m), fig
     )
     metrics_file = ctx.out(cfg.paths.metrics_dir) / f"experiments_{name}.json"
     write_json(metrics_file, metrics)

@@ -330,3 +330,14 @@ def fig_tradeoff(
         ax2.grid(alpha=0.3, which="both")
         ax2.legend(fontsize=7)
     _save(fig, path)
+
+
+def training_sample(logs: Sequence[Trajectory], count: int) -> list[Trajectory]:
+    """Fig. 2.5's sample of ``logs``: the first ``count - 1`` random trajectories and one spiral (a
+    regular shape when there is no spiral), at most ``count`` in all."""
+    rand = [t for t in logs if t.meta["source"] == "random"]
+    spirals = [t for t in logs if t.meta["shape"].startswith("spiral")]
+    regular = [t for t in logs if t.meta["source"] == "regular"]
+    picked = rand[: max(count - 1, 0)]
+    picked += spirals[:1] or regular[:1]
+    return picked[:count]
