@@ -28,9 +28,10 @@ from ddtp.io import atomic_path, read_json, write_json, write_text
 from ddtp.model.accuracy import ann_errors, error_stats, linear_errors
 from ddtp.model.ann import load_pair
 from ddtp.pipeline.train import AXES, checkpoint_dir
-from ddtp.plant.calibration import Check, enforce, model_checks
+from ddtp.plant.calibration import enforce, model_checks
 from ddtp.plotting.chapter2 import fig_training_curves
-from ddtp.reports import load_thesis_results, markdown_table, table_metrics
+from ddtp.report import table_2_1
+from ddtp.reports import load_thesis_results, render, table_metrics
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
@@ -58,85 +59,6 @@ def letters_after_optimisation(
     }
 
 
-def build_rows(ours: dict[str, dict[str, dict[str, list[float]]]], thesis: dict[str, Any]) -> list[dict[str, Any]]:
-    rows = []
-    ref = {(r["model"], r["axis"]): r for r in thesis["table_2_1"]["rows"]}
-    for model in ("linear", "nonlinear"):
-        for k, ax in enumerate(AXES):
-            t = ref[(model, ax)]
-            rows.append(
-                {
-                    "model": model,
-                    "axis": ax,
-                    "train_mu": ours[model]["train"]["mu_um"][k],
-                    "train_sigma": ours[model]["train"]["sigma_um"][k],
-                    "val_mu": ours[model]["validation"]["mu_um"][k],
-                    "val_sigma": ours[model]["validation"]["sigma_um"][k],
-                    "thesis_train_val_mu": t["train_val_mu"],
-                    "thesis_train_val_sigma": t["train_val_sigma"],
-                    **{
-                        f"amax{a}_{q}": (ours[model][f"amax{a}"][f"{q}_um"][k] if f"amax{a}" in ours[model] else None)
-                        for a in (1, 3)
-                        for q in ("mu", "sigma")
-                    },
-                    "thesis_amax1_mu": t["amax1_mu"],
-                    "thesis_amax1_sigma": t["amax1_sigma"],
-                    "thesis_amax3_mu": t["amax3_mu"],
-                    "thesis_amax3_sigma": t["amax3_sigma"],
-                }
-            )
-    return rows
-
-
-def thesis_ratio(thesis: dict[str, Any]) -> list[float]:
-    """The thesis's linear sigma (training set) over its ANN sigma (validation set), per axis."""
-    ref = {(r["model"], r["axis"]): r["train_val_sigma"] for r in thesis["table_2_1"]["rows"]}
-    return [ref[("linear", ax)] / ref[("nonlinear", ax)] for ax in AXES]
-
-
-# Table 2.1's columns: the row key -> its header (the thesis's values beside ours)
-COLUMNS = dict(model="model", axis="axis", train_mu="train μ", train_sigma="train σ", val_mu="validation μ")
-COLUMNS |= dict(val_sigma="validation σ", thesis_train_val_mu="thesis μ", thesis_train_val_sigma="thesis σ")
-for _a in (1, 3):
-    COLUMNS |= {f"amax{_a}_mu": f"a_max {_a}: μ", f"amax{_a}_sigma": "σ"}
-    COLUMNS |= {f"thesis_amax{_a}_mu": "thesis μ", f"thesis_amax{_a}_sigma": "σ"}
-
-
-def markdown(
-    rows: list[dict[str, Any]],
-    ratio: list[float],
-    cfg: Config,
-    counts: dict[str, int],
-    ref_ratio: list[float],
-    checks: list[Check],
-) -> str:
-    lines = [
-        "# Table 2.1: prediction error of the linear and non-linear models [µm]",
-        "",
-        f"Measured by the `model_accuracy` stage, profile `{cfg.profile_name}`: e = γ − γ̂ (twin output minus model",
-        "prediction) per axis. *Train*: the data each model was fitted on (linear: the random trajectories of the",
-        "train split; ANN: all train-split trajectories). *Validation*: the same held-out trajectories (20 %, split",
-        "by trajectory) for both models. The thesis reports the linear model on its training set and the ANN on its",
-        "validation set (its “train/val” column). The a_max columns: the letters u, r, c, h after optimisation at",
-        f"that a_max (their optimised inputs and twin outputs, `ch2_results`), the ANN being `{cfg.optim.results.ann}`,",
-        "the one that optimised them.",
-        "",
-        markdown_table(rows, COLUMNS, digits=1).rstrip("\n"),
-        "",
-        f"Validation data: {counts['val_trajectories']} trajectories, {counts['val_samples']} samples; ANN training data:",
-        f"{counts['train_trajectories']} trajectories; linear model: {counts['linear_train_trajectories']} random trajectories.",
-        "",
-        f"Linear σ / ANN σ on the same validation data: x {ratio[0]:.1f}×, y {ratio[1]:.1f}× "
-        f"(thesis, linear train vs ANN validation: x {ref_ratio[0]:.1f}×, y {ref_ratio[1]:.1f}×).",
-        "",
-        "The twin's calibration targets on the models (`plant.calibration`; the twin's own: `reports/twin_calibration.md`):",
-        "",
-        markdown_table([c.row() for c in checks], ["check", "target", "measured", "holds"]).rstrip("\n"),
-        "",
-    ]
-    return "\n".join(lines)
-
-
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     thesis = load_thesis_results(ctx.inp(cfg.paths.thesis_results))
     path = ctx.inp(cfg.paths.logs_dir) / f"{cfg.sysid.dataset}.parquet"
@@ -160,10 +82,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             after = letters_after_optimisation(cfg, ctx, linear, float(a))
             for m in ours:
                 ours[m][f"amax{int(a)}"] = after[m]
-    ratio = [
-        ours["linear"]["validation"]["sigma_um"][k] / ours["nonlinear"]["validation"]["sigma_um"][k] for k in range(2)
-    ]
-    rows = build_rows(ours, thesis)
+    ratio = table_2_1.sigma_ratio(ours)
+    rows = table_2_1.rows(ours, thesis)
     counts = {
         "val_trajectories": len(val),
         "val_samples": val.total_samples,
@@ -178,7 +98,18 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     checks = model_checks(
         ours["linear"]["validation"]["sigma_um"], ours["nonlinear"]["validation"]["sigma_um"], cfg.plant.calibration
     )
-    write_text(tables / f"{TABLE}.md", markdown(rows, ratio, cfg, counts, thesis_ratio(thesis), checks))
+    text = render(
+        "table_2_1.md.j2",
+        profile=cfg.profile_name,
+        results_ann=cfg.optim.results.ann,
+        rows=rows,
+        columns=table_2_1.COLUMNS,
+        counts=counts,
+        ratio=ratio,
+        thesis_ratio=table_2_1.thesis_ratio(thesis),
+        checks=[c.row() for c in checks],
+    )
+    write_text(tables / f"{TABLE}.md", text)
     metrics = {
         **ours,
         "sigma_ratio_linear_over_ann": ratio,
@@ -198,7 +129,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             }
         )
         log.metrics({f"sigma_ratio_{ax}": ratio[k] for k, ax in enumerate(AXES)})
-        log.metrics(table_metrics("table_2_1", rows, ["model", "axis"]))  # every cell
+        log.metrics(table_metrics(TABLE, rows, ["model", "axis"]))  # every cell
         log.artifact(tables / f"{TABLE}.md", "tables")
         log.artifact(tables / f"{TABLE}.csv", "tables")
         log.artifact(fig, "figures")
