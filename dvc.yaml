@@ -75,7 +75,8 @@ stages:
     meta: {timed: true}
     cmd: python stages/sysid.py profile=${profile}
     deps: [stages/sysid.py, src/ddtp/pipeline/sysid.py, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry,
-      src/ddtp/model/accuracy.py, src/ddtp/plotting/chapter2.py, src/ddtp/reports.py, "${paths.logs_dir}/gen1.parquet"]
+      src/ddtp/model/accuracy.py, src/ddtp/plotting/chapter2.py, src/ddtp/reports.py, src/ddtp/templates/sysid.md.j2,
+      "${paths.logs_dir}/gen1.parquet"]
     params:
       - conf/sysid/n4sid.yaml:
       - conf/plant/stage_twin.yaml: [log_rate_hz]
@@ -139,7 +140,8 @@ stages:
     cmd: python stages/model_accuracy.py profile=${profile}
     deps: [stages/model_accuracy.py, src/ddtp/pipeline/model_accuracy.py, src/ddtp/pipeline/train.py, src/ddtp/model,
       src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry, src/ddtp/plant,
-      src/ddtp/reports.py, src/ddtp/plotting/chapter2.py, "${paths.thesis_results}", "${paths.logs_dir}/gen1.parquet",
+      src/ddtp/reports.py, src/ddtp/report/table_2_1.py, src/ddtp/templates/table_2_1.md.j2,
+      src/ddtp/plotting/chapter2.py, "${paths.thesis_results}", "${paths.logs_dir}/gen1.parquet",
       "${paths.linear_model}", "${paths.ann_dir}/nl2_gen1", "${paths.metrics_dir}/train_nl2_gen1.json",
       "${paths.ann_dir}/nl2_gen3", "${paths.results_dir}/a_max_1.npz", "${paths.results_dir}/a_max_3.npz"]
     params:
@@ -164,7 +166,8 @@ stages:
     deps: [stages/benchmarks.py, src/ddtp/pipeline/benchmarks.py, src/ddtp/pipeline/train.py,
       src/ddtp/pipeline/drone_common.py, src/ddtp/plant,
       src/ddtp/experiments, src/ddtp/optim, src/ddtp/geometry, src/ddtp/sysid, src/ddtp/model, src/ddtp/drone,
-      src/ddtp/reports.py, src/ddtp/timing.py, "${paths.geometry}", "${paths.linear_model}",
+      src/ddtp/reports.py, src/ddtp/timing.py, src/ddtp/benchmarks.py, src/ddtp/templates/benchmarks.md.j2,
+      "${paths.geometry}", "${paths.linear_model}",
       "${paths.inputs_dir}/gen1.parquet", "${paths.metrics_dir}/experiments_gen1.json",
       "${paths.metrics_dir}/sysid.json", "${paths.metrics_dir}/train_nl2_gen1.json",
       "${paths.metrics_dir}/ch2_results_a_max_1.json", "${paths.metrics_dir}/ch2_results_a_max_3.json",
