@@ -105,3 +105,16 @@ def generate_excitation(
             out.append(Trajectory(settle_padding(r, cfg.hold_s, rate), meta))
             k += 1
     return TrajectorySet(out)
+
+
+def excitation_summary(inputs: TrajectorySet, rate_hz: float) -> dict[str, float]:
+    """Counts and durations (seconds at ``rate_hz``) of an input set: all of it, and its random and
+    regular parts (``meta['source']``)."""
+    random = [t for t in inputs if t.meta["source"] == "random"]
+    return {
+        "trajectories": len(inputs),
+        "random": len(random),
+        "regular": len(inputs) - len(random),
+        "duration_s": inputs.total_samples / rate_hz,
+        "random_duration_s": sum(len(t.r) for t in random) / rate_hz,
+    }

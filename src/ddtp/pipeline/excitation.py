@@ -6,7 +6,7 @@ from typing import Any
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
-from ddtp.excitation import generate_excitation
+from ddtp.excitation.generate import excitation_summary, generate_excitation
 from ddtp.geometry.store import load_contours
 from ddtp.io import write_json
 from ddtp.tracking import stage_run
@@ -18,14 +18,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     shapes = list(load_contours(ctx.inp(cfg.paths.geometry), kind="training").values())
     inputs = generate_excitation(cfg.excitation, cfg.plant, shapes, generation=1, progress=True)
     rate = cfg.plant.input_rate_hz
-    n_random = sum(1 for t in inputs if t.meta["source"] == "random")
-    metrics = {
-        "trajectories": len(inputs),
-        "random": n_random,
-        "regular": len(inputs) - n_random,
-        "duration_s": inputs.total_samples / rate,
-        "random_duration_s": sum(len(t.r) for t in inputs if t.meta["source"] == "random") / rate,
-    }
+    metrics = excitation_summary(inputs, rate)
     out = ctx.out(cfg.paths.inputs_dir) / f"{SET_NAME}.parquet"
     inputs.write(out)
     metrics_file = ctx.out(cfg.paths.metrics_dir) / "excitation.json"
@@ -34,7 +27,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         log.metrics(metrics)
         log.artifact(metrics_file)
     print(
-        f"excitation: {metrics['trajectories']} inputs ({n_random} random, {metrics['regular']} regular), "
+        f"excitation: {metrics['trajectories']} inputs ({metrics['random']} random, {metrics['regular']} regular), "
         f"{metrics['duration_s']:.0f} s at {rate} Hz -> {out.relative_to(ctx.out_root)}"
     )
     return metrics
