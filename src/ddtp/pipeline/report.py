@@ -7,13 +7,11 @@ from __future__ import annotations
 import os
 from typing import Any
 
-import yaml
-
 from ddtp.cli import StageContext, config_group
 from ddtp.config.schema import Config
-from ddtp.errors import DataError
 from ddtp.io import read_json, write_json, write_text
 from ddtp.report import Provenance, build_page, to_html
+from ddtp.report.captions import load_captions
 from ddtp.reports import load_thesis_results
 from ddtp.tracking import git_commit, stage_run
 
@@ -25,15 +23,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     metrics = {p.stem: read_json(p) for p in sorted(ctx.inp(cfg.paths.metrics_dir).glob("*.json"))}
     figures_dir = ctx.inp(cfg.paths.figures_dir)
     figures = [os.path.relpath(p, reports) for p in sorted(figures_dir.glob("*.png"))]
-    captions_file = ctx.inp(cfg.paths.thesis_figures)
-    if not captions_file.is_file():
-        raise DataError(captions_file, "missing (the thesis's figure captions)")
-    captions = (yaml.safe_load(captions_file.read_text()) or {}).get("figures")
-    if not isinstance(captions, dict):
-        raise DataError(captions_file, "has no 'figures' mapping (number -> kind, caption)")
-    for number, entry in captions.items():
-        if not isinstance(entry, dict) or not isinstance(entry.get("caption"), str) or "kind" not in entry:
-            raise DataError(captions_file, f"figure {number!r}: needs a 'kind' and a 'caption'")
+    captions = load_captions(ctx.inp(cfg.paths.thesis_figures))
     provenance = Provenance(cfg.profile_name, git_commit(ctx.root), metrics.get(TIMING))
     with stage_run(cfg, ctx) as log:
         with config_group("report"):
@@ -41,7 +31,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                 cfg.report,
                 reports_dir=reports,
                 thesis=load_thesis_results(ctx.inp(cfg.paths.thesis_results)),
-                captions={str(k): v for k, v in captions.items()},
+                captions=captions,
                 metrics=metrics,
                 figures=figures,
                 provenance=provenance,
