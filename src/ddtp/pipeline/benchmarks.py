@@ -58,7 +58,6 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     tolerance_pct = 100 * cfg.benchmarks.stage2.tolerance
     campaigns = {n: read_json(mdir / f"ilc_{n}.json") for n in ILC_TIMED if (mdir / f"ilc_{n}.json").is_file()}
     ilc_rows = bench.ilc_rows(campaigns)
-    fusion = bench.time_fusion(cfg.drone.map)
     flights = {
         (scene, p): read_json(mdir / metrics_name("drone_flight", scene, p))
         for scene in cfg.drone.scenes
@@ -70,29 +69,25 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "benchmarks.md.j2",
         profile=cfg.profile_name,
         machine=bench.machine(),
-        control_rate_hz=cfg.plant.control_rate_hz,
-        twin_rows=twin_rows,
+        plant=cfg.plant,
+        optim=cfg.optim,
+        ilc=cfg.ilc.settings,
+        drone=cfg.drone,
+        b=cfg.benchmarks,
         exp=exp,
         sysid=sysid,
-        stage1=b1,
-        stage1_rows=stage1_rows,
         ann_name=name,
+        twin_rows=twin_rows,
+        stage1_rows=stage1_rows,
         train_rows=train_rows,
-        results_ann=cfg.optim.results.ann,
-        settle_s=cfg.optim.settle_s,
         optimisation_rows=bench.optimisation_rows(results),
-        stage2=cfg.benchmarks.stage2,
-        bench=stage2,
+        stage2=stage2,
         tolerance_pct=tolerance_pct,
         stage2_rows=bench.stage2_rows(stage2, tolerance_pct),
         ilc_rows=ilc_rows,
         ilc_misses=bench.ilc_misses(ilc_rows),
         ilc_target_ms=bench.ILC_TARGET_MS,
-        osqp_eps_abs=cfg.ilc.settings.osqp_eps_abs,
-        osqp_eps_rel=cfg.ilc.settings.osqp_eps_rel,
-        fusion=fusion,
-        grid_map=cfg.drone.map,
-        flight_rate_hz=cfg.drone.flight.rate_hz,
+        fusion=bench.time_fusion(cfg.drone.map),
         flight_rows=bench.flight_rows(flights),
         timing_sections=["\n".join(timing_section(t)) for t in timing],
     )
