@@ -163,8 +163,7 @@ stages:
   benchmarks:
     meta: {timed: true}
     cmd: python stages/benchmarks.py profile=${profile}
-    deps: [stages/benchmarks.py, src/ddtp/pipeline/benchmarks.py, src/ddtp/pipeline/train.py,
-      src/ddtp/pipeline/drone_common.py, src/ddtp/plant,
+    deps: [stages/benchmarks.py, src/ddtp/pipeline/benchmarks.py, src/ddtp/pipeline/train.py, src/ddtp/plant,
       src/ddtp/experiments, src/ddtp/optim, src/ddtp/geometry, src/ddtp/sysid, src/ddtp/model, src/ddtp/drone,
       src/ddtp/reports.py, src/ddtp/timing.py, src/ddtp/benchmarks.py, src/ddtp/templates/benchmarks.md.j2,
       "${paths.geometry}", "${paths.linear_model}",

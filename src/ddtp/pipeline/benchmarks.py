@@ -19,12 +19,12 @@ from typing import Any
 from ddtp import benchmarks as bench
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
+from ddtp.drone.store import PLANNERS, metrics_name
 from ddtp.errors import DataError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.geometry.store import load_contours
 from ddtp.io import read_json, write_json, write_text
 from ddtp.names import a_max_tag
-from ddtp.pipeline.drone_common import PLANNERS, metrics_name
 from ddtp.pipeline.train import checkpoint_dir
 from ddtp.reports import render
 from ddtp.sysid import LTIModel
