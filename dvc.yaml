@@ -62,7 +62,8 @@ stages:
     cmd: python stages/twin_calibration.py profile=${profile}
     deps: [stages/twin_calibration.py, src/ddtp/pipeline/twin_calibration.py, src/ddtp/plant, src/ddtp/geometry,
       src/ddtp/experiments, src/ddtp/optim, src/ddtp/sysid, src/ddtp/model, src/ddtp/ilc, src/ddtp/plotting/chapter2.py,
-      src/ddtp/reports.py, "${paths.thesis_results}", "${paths.geometry}", "${paths.linear_model}"]
+      src/ddtp/reports.py, src/ddtp/templates/twin_calibration.md.j2, "${paths.thesis_results}", "${paths.geometry}",
+      "${paths.linear_model}"]
     params:
       - conf/plant/stage_twin.yaml:
       - conf/optim/default.yaml: [tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, tradeoff]
@@ -194,7 +195,8 @@ stages:
     meta: {timed: true}
     cmd: python stages/bench_stage2.py profile=${profile}
     deps: [stages/bench_stage2.py, src/ddtp/pipeline/bench_stage2.py, src/ddtp/optim, src/ddtp/model, src/ddtp/sysid,
-      src/ddtp/geometry, src/ddtp/reports.py, "${paths.geometry}", "${paths.linear_model}", "${paths.ann_dir}/nl2_gen3"]
+      src/ddtp/geometry, src/ddtp/reports.py, src/ddtp/templates/benchmarks_stage2.md.j2, "${paths.geometry}",
+      "${paths.linear_model}", "${paths.ann_dir}/nl2_gen3"]
     params:
       - conf/optim/default.yaml: [a_max_m_s2, tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
       - conf/optim/links.yaml: [results.ann]
@@ -212,8 +214,7 @@ stages:
       meta: {timed: true}
       cmd: python stages/ch2_results.py profile=${profile} optim.a_max_m_s2=${item}
       deps: [stages/ch2_results.py, src/ddtp/pipeline/ch2_results.py, src/ddtp/optim, src/ddtp/model, src/ddtp/sysid,
-        src/ddtp/geometry, src/ddtp/plant, src/ddtp/experiments, "${paths.geometry}", "${paths.linear_model}",
-        "${paths.ann_dir}/nl2_gen3"]
+        src/ddtp/geometry, src/ddtp/plant, "${paths.geometry}", "${paths.linear_model}", "${paths.ann_dir}/nl2_gen3"]
       params:
         - conf/optim/default.yaml: [results, tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
         - conf/optim/links.yaml: [results]
@@ -225,7 +226,8 @@ stages:
 
   table_2_2:
     cmd: python stages/table_2_2.py profile=${profile}
-    deps: [stages/table_2_2.py, src/ddtp/pipeline/table_2_2.py, src/ddtp/reports.py, "${paths.thesis_results}",
+    deps: [stages/table_2_2.py, src/ddtp/pipeline/table_2_2.py, src/ddtp/optim/scores.py, src/ddtp/reports.py,
+      src/ddtp/templates/table_2_2.md.j2, "${paths.thesis_results}",
       "${paths.metrics_dir}/ch2_results_a_max_1.json", "${paths.metrics_dir}/ch2_results_a_max_3.json",
       "${paths.metrics_dir}/train_nl2_gen2.json", "${paths.metrics_dir}/train_nl2_gen3.json"]
     params:
@@ -238,7 +240,8 @@ stages:
   ch2_figures:
     cmd: python stages/ch2_figures.py profile=${profile}
     deps: [stages/ch2_figures.py, src/ddtp/pipeline/ch2_figures.py, src/ddtp/plotting/chapter2.py, src/ddtp/model,
-      src/ddtp/geometry, src/ddtp/experiments, "${paths.geometry}", "${paths.results_dir}", "${paths.ann_dir}/nl2_gen3"]
+      src/ddtp/geometry, src/ddtp/experiments, src/ddtp/optim/scores.py, "${paths.geometry}", "${paths.results_dir}",
+      "${paths.ann_dir}/nl2_gen3"]
     params:
       - conf/optim/default.yaml: [tolerance_m, results.shapes, results.table_a_max, results.figure_a_max, tradeoff.a_max]
       - conf/optim/links.yaml: [results.ann]
@@ -255,7 +258,7 @@ stages:
     cmd: python stages/ch2_tradeoff.py profile=${profile}
     deps: [stages/ch2_tradeoff.py, src/ddtp/pipeline/ch2_tradeoff.py, src/ddtp/plant, src/ddtp/geometry, src/ddtp/optim,
       src/ddtp/model, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/plotting/chapter2.py, src/ddtp/reports.py,
-      "${paths.thesis_results}", "${paths.geometry}", "${paths.results_dir}"]
+      src/ddtp/templates/ch2_tradeoff.md.j2, "${paths.thesis_results}", "${paths.geometry}", "${paths.results_dir}"]
     params:
       - conf/optim/default.yaml: [tradeoff, results.shapes, results.seed, settle_s, v_max_m_s, input_limit_margin]
       - conf/plant/stage_twin.yaml: *twin
@@ -268,8 +271,8 @@ stages:
   ablation:
     cmd: python stages/ablation.py profile=${profile}
     deps: [stages/ablation.py, src/ddtp/pipeline/ablation.py, src/ddtp/optim, src/ddtp/model, src/ddtp/sysid,
-      src/ddtp/geometry, src/ddtp/plant, src/ddtp/reports.py, "${paths.geometry}", "${paths.linear_model}",
-      "${paths.ann_dir}/nl2_gen3"]
+      src/ddtp/geometry, src/ddtp/plant, src/ddtp/reports.py, src/ddtp/templates/ablation.md.j2, "${paths.geometry}",
+      "${paths.linear_model}", "${paths.ann_dir}/nl2_gen3"]
     params:
       - conf/optim/default.yaml: [ablation, results, tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
       - conf/optim/links.yaml: [results]

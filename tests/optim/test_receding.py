@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import stage1_problem
-from ddtp.optim.receding import solve_stage1_receding
+from ddtp.optim.receding import horizon_groups, horizon_row, solve_stage1_receding
 from ddtp.optim.stage1 import discrete_acceleration, solve_stage1
 
 
@@ -46,3 +46,27 @@ def test_bad_horizon_is_refused():
         solve_stage1_receding(p, 3)
     with pytest.raises(ValueError, match="commit"):
         solve_stage1_receding(p, 8, commit=8)
+
+
+def test_groups_sum_their_shapes_and_are_relative_to_the_one_shot_solve():
+    def rows(ts, solves, ok=(True, True, True)):
+        return [{"H": h, "T_s": t, "solve_s": c, "success": s} for h, t, c, s in zip((8, 16, 32), ts, solves, ok)]
+
+    per_shape = {
+        "a": rows([2.0, 1.5, 1.0], [1.0, 2.0, 4.0]),
+        "b": rows([4.0, 3.0, 2.0], [3.0, 2.0, 4.0], (True, False, True)),
+    }
+    groups = horizon_groups(per_shape, {"both": ("a", "b", "missing"), "b": ("b",), "none": ("missing",)})
+    assert set(groups) == {"both", "b"}  # a group without any shape has no curve
+    both = groups["both"]
+    assert [r["H"] for r in both] == [8, 16, 32]
+    assert [r["T_s"] for r in both] == [6.0, 4.5, 3.0] and [r["solve_s"] for r in both] == [4.0, 4.0, 8.0]
+    assert [r["T_rel"] for r in both] == [2.0, 1.5, 1.0] and [r["solve_rel"] for r in both] == [0.5, 0.5, 1.0]
+    assert [r["success"] for r in both] == [True, False, True]
+
+
+def test_a_row_reads_the_stitched_result(solved):
+    _, _, rec = solved
+    row = horizon_row(16, rec[16])
+    assert row["H"] == 16 and row["T_s"] == rec[16].duration_s and row["problems"] == rec[16].problems
+    assert row["max_deviation_um"] == pytest.approx(np.abs(rec[16].deviation_m).max() * 1e6)

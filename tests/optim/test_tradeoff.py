@@ -8,7 +8,17 @@ import pytest
 
 from ddtp.geometry.contour import pooled_l2
 from ddtp.geometry.shapes import circle
-from ddtp.optim.tradeoff import compare_to_baseline, constant_speed_curve, interp_loglog, time_at_accuracy
+from ddtp.optim.tradeoff import (
+    add_comparisons,
+    baseline_curves,
+    baseline_grid,
+    compare_to_baseline,
+    constant_speed_curve,
+    headline_ranges,
+    interp_loglog,
+    time_at_accuracy,
+    tradeoff_points,
+)
 
 T = np.geomspace(0.5, 50.0, 9)
 L2 = 300.0 * T**-1.5  # a power law is a straight line in log-log: the interpolation is exact on it
@@ -72,3 +82,73 @@ def test_constant_speed_curve_shares_the_time_by_length_and_pools_the_group():
     v = big.vertices[:100] - big.vertices.mean(axis=0)
     out = big.vertices.mean(axis=0) + v * (1.0 + 2e-6 / np.linalg.norm(v, axis=1))[:, None]
     assert pooled_l2(group, {"small": small.vertices, "big": out}) == pytest.approx(2e-6 * np.sqrt(0.2), rel=1e-6)
+
+
+def _npz(shapes, offset_um):
+    """A ch2_results file's arrays: each shape's outputs at ``offset_um[kind]`` from a circle's outline."""
+    out = {}
+    for n in shapes:
+        c = CIRCLES[n]
+        out[f"{n}/duration_s"] = np.array(1.0)
+        out[f"{n}/kinematic_duration_s"] = np.array(2.0)
+        for kind, off in offset_um.items():
+            out[f"{n}/{kind}"] = _off(c, off * 1e-6)
+    return out
+
+
+def _off(c, d_m):
+    """Points at distance ``d_m`` outside circle ``c``."""
+    v = c.vertices
+    centre = v.mean(axis=0)
+    u = (v - centre) / np.linalg.norm(v - centre, axis=1, keepdims=True)
+    return v + d_m * u
+
+
+CIRCLES = {"a": circle(2e-3, 400, name="a"), "b": circle(3e-3, 400, name="b")}
+
+
+def test_points_sum_the_times_and_pool_the_l2_per_group():
+    kinds = {"optimised/gamma": 5.0, "stage1/gamma": 50.0, "kinematic/gamma": 80.0, "optimised/predicted": 4.0}
+    results = {1.0: _npz("ab", kinds), 3.0: _npz("a", {k: 2 * v for k, v in kinds.items() if "predicted" not in k})}
+    points = tradeoff_points(results, CIRCLES, {"both": ("a", "b"), "only_b": ("b",)})
+    both, only_b = points["both"], points["only_b"]
+    assert [p["a_max"] for p in both] == [1.0, 3.0] and [p["a_max"] for p in only_b] == [1.0]  # b not at 3
+    assert both[0]["T_s"] == 2.0 and both[0]["T_kinematic_s"] == 4.0 and both[1]["T_s"] == 1.0
+    assert both[0]["L2_optimised_um"] == pytest.approx(5.0, rel=1e-3)
+    assert both[0]["L2_stage1_um"] == pytest.approx(50.0, rel=1e-3)
+    assert both[0]["L2_predicted_um"] == pytest.approx(4.0, rel=1e-3)
+    assert both[1]["L2_kinematic_um"] == pytest.approx(160.0, rel=1e-3) and "L2_predicted_um" not in both[1]
+
+
+def test_comparisons_and_ranges_per_group():
+    points = {
+        "g": [{"T_s": 2.0, "L2_optimised_um": 0.25 * 300.0 * 2.0**-1.5}, {"T_s": 100.0, "L2_optimised_um": 1e-4}],
+        "h": [{"T_s": 1.0, "L2_optimised_um": 1.0}],
+    }
+    add_comparisons(points, {"g": {"T_s": list(T), "L2_um": list(L2)}})
+    first, beyond = points["g"]
+    assert first["accuracy_gain_pct"] == pytest.approx(75.0) and "L2_baseline_same_T" not in first
+    assert first["L2_baseline_same_T_um"] == pytest.approx(300.0 * 2.0**-1.5)
+    assert beyond["accuracy_gain_pct"] is None and beyond["time_fraction_pct"] is None  # beyond the T grid
+    assert points["h"] == [{"T_s": 1.0, "L2_optimised_um": 1.0}]  # no curve: left alone
+    ranges = headline_ranges(points["g"])
+    assert ranges["accuracy_gain_pct"] == (pytest.approx(75.0), pytest.approx(75.0))
+    assert headline_ranges(points["h"]) == {"accuracy_gain_pct": None, "time_fraction_pct": None}
+
+
+def test_baseline_curves_run_each_group_in_order_on_its_own_shapes():
+    grid = baseline_grid([1.0, 8.0], 4)
+    np.testing.assert_allclose(grid, [1.0, 2.0, 4.0, 8.0])
+    seen = []
+
+    def run(group, inputs, labels):
+        seen.append((group, len(inputs)))
+        return [r + 3e-6 for r in inputs]  # 3 µm off in x and y: the distance is 3 µm at most
+
+    def make(c, t):
+        return c.vertices[:: max(1, int(len(c.vertices) / (100 * t)))]
+
+    curves = baseline_curves({"both": ["a", "b"], "one": ["a"]}, CIRCLES, grid, make, run)
+    assert seen == [("both", 8), ("one", 4)]
+    assert curves["both"]["T_s"] == [1.0, 2.0, 4.0, 8.0]
+    assert all(0.0 < v <= 3.0 * np.sqrt(2) + 1e-9 for v in curves["both"]["L2_um"])

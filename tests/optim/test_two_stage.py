@@ -6,8 +6,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ddtp.optim.stage1 import Stage1Result
-from ddtp.optim.two_stage import stage1_input, stage2_problem
+from conftest import known_system
+from ddtp.geometry.contour import Contour
+from ddtp.geometry.references import constant_speed
+from ddtp.geometry.shapes import circle
+from ddtp.optim.stage1 import Stage1Result, surrogate_target
+from ddtp.optim.two_stage import (
+    constant_speed_input,
+    predicted_output,
+    stage1_handover,
+    stage1_input,
+    stage2_from_stage1,
+    stage2_problem,
+)
 from ddtp.status import SolverStatus
 
 
@@ -54,3 +65,41 @@ def test_stage2_problem_takes_its_limits_from_conf(cfg):
     )
     assert p.input_a_max_m_s2 == pytest.approx(oc.input_limit_margin * cfg.plant.limits.a_abs_max_m_s2)
     assert p.workspace_m == (w.x_min_m, w.x_max_m, w.y_min_m, w.y_max_m)
+
+
+def test_stage2_starts_from_stage1s_handover(cfg):
+    """Xi_bar (2.9) and stage 1's resampled input on the same samples become the problem's target and
+    start: the step that hands stage 1 to stage 2, written once."""
+    rate = float(cfg.plant.input_rate_hz)
+    line = Contour(np.array([[0.1, 0.1], [0.1002, 0.1]]), closed=False, name="line")
+    points = np.array([[0.1, 0.1], [0.1001, 0.1], [0.1002, 0.1]])
+    s_m, t_s = np.array([0.0, 1e-4, 2e-4]), np.array([0.0, 0.5, 1.0])
+    res = Stage1Result(s_m, t_s, points, points, np.zeros(3), 1.0, SolverStatus.CONVERGED)
+    xi_bar, r1 = stage1_handover(line, res, cfg.optim, cfg.plant)
+    np.testing.assert_array_equal(xi_bar, surrogate_target(line, res, rate))
+    np.testing.assert_array_equal(r1, stage1_input(res, len(xi_bar), cfg.optim, cfg.plant))
+    short, _ = stage1_handover(line, res, cfg.optim, cfg.plant, samples=50)
+    assert short.shape == (50, 2)
+    p = stage2_from_stage1(line, res, (None, None), cfg.optim, cfg.plant)
+    np.testing.assert_array_equal(p.target_m, xi_bar)
+    np.testing.assert_array_equal(p.r_init_m, r1)
+    assert p.tail == round(cfg.optim.settle_s * rate)
+
+
+def test_constant_speed_input_is_the_projected_baseline_with_the_held_tail(cfg):
+    rate = float(cfg.plant.input_rate_hz)
+    c = circle(2e-3, 256)
+    c = Contour(c.vertices + 0.1, closed=True, name="circle")
+    r = constant_speed_input(c, 0.5, cfg.optim, cfg.plant)
+    settle = round(cfg.optim.settle_s * rate)
+    raw = constant_speed(c, 0.5, rate)
+    assert len(r) == len(raw) + settle
+    np.testing.assert_array_equal(r[len(raw) :], np.repeat(r[len(raw) - 1 : len(raw)], settle, axis=0))
+    # slow enough for no limit to act: the projection leaves it as it was
+    np.testing.assert_allclose(r[: len(raw)], raw, atol=1e-9)
+
+
+def test_without_an_ann_the_prediction_is_the_linear_models():
+    lti = known_system()
+    r = np.column_stack([np.linspace(0.1, 0.101, 200), np.full(200, 0.1)])
+    np.testing.assert_array_equal(predicted_output(r, 400.0, None, lti), lti.predict(r, 1 / 400.0))

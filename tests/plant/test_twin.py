@@ -11,9 +11,9 @@ import pytest
 from conftest import ROOT
 from ddtp.errors import PlantLimitError
 from ddtp.geometry.build import build_geometries
-from ddtp.pipeline.twin_calibration import measure
 from ddtp.plant import StageTwin
 from ddtp.plant.calibration import twin_checks
+from ddtp.plant.measurements import measure
 from ddtp.plant.twin import settle_padding
 from ddtp.reports import load_thesis_results
 
@@ -75,7 +75,7 @@ def test_calibration_targets_hold(cfg):
     thesis = load_thesis_results(ROOT / cfg.paths.thesis_results)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        values, _ = measure(cfg, contours, thesis)
+        values, _ = measure(cfg.plant, cfg.optim, contours, thesis)
     values["stage1"] = {"T_s": [1.0, 0.5], "ratio": 0.5, "converged": True}  # checked by the stage
     checks = twin_checks(values, cfg.plant.calibration, thesis)
     assert [c.name for c in checks if not c.holds] == []

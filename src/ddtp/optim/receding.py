@@ -19,7 +19,9 @@ airfoil, and the computation is least for the one-shot solve.
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -108,3 +110,42 @@ def solve_stage1_receding(
         success=ok,
         statuses=statuses,
     )
+
+
+def horizon_row(horizon: int, res: RecedingResult) -> dict[str, Any]:
+    """One shape's point of Fig. 2.12 at window length H: T, IPOPT time, windows solved, whether every
+    window converged, and the largest deviation nu_k2 (µm)."""
+    return {
+        "H": horizon,
+        "T_s": res.duration_s,
+        "solve_s": res.solve_s,
+        "problems": res.problems,
+        "success": res.success,
+        "max_deviation_um": float(abs(res.deviation_m).max() * 1e6),
+    }
+
+
+def horizon_groups(
+    per_shape: Mapping[str, Sequence[Mapping[str, Any]]], groups: Mapping[str, Sequence[str]]
+) -> dict[str, list[dict[str, Any]]]:
+    """Fig. 2.12's curves: per group, at each H (the rows of every shape, in the same H order, the
+    one-shot solve last), T and the IPOPT time summed over the group's shapes, whether all converged,
+    and both relative to the one-shot solve (``T_rel``, ``solve_rel``).  Shapes without rows are left
+    out; a group with none gets no curve."""
+    out: dict[str, list[dict[str, Any]]] = {}
+    for g, names in groups.items():
+        names = tuple(n for n in names if n in per_shape)
+        if not names:
+            continue
+        rows = []
+        for j, first in enumerate(per_shape[names[0]]):
+            t = sum(per_shape[n][j]["T_s"] for n in names)
+            c = sum(per_shape[n][j]["solve_s"] for n in names)
+            rows.append(
+                {"H": first["H"], "T_s": t, "solve_s": c, "success": all(per_shape[n][j]["success"] for n in names)}
+            )
+        one = rows[-1]
+        for r in rows:
+            r["T_rel"], r["solve_rel"] = r["T_s"] / one["T_s"], r["solve_s"] / one["solve_s"]
+        out[g] = rows
+    return out

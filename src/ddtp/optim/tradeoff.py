@@ -10,6 +10,7 @@ Fig. 2.11 is drawn; outside the curve's T range they are None, never extrapolate
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -80,3 +81,84 @@ def constant_speed_curve(
             keys.append((t_total, n))
     outs = run(inputs, [f"T {t:.2f} s ({n})" for t, n in keys])
     return [pooled_l2(contours, {n: o for (t, n), o in zip(keys, outs) if t == t_total}) for t_total in t_grid]
+
+
+def baseline_grid(duration_range_s: Sequence[float], points: int) -> NDArray[np.float64]:
+    """The non-optimised curve's grid of total times T: ``points`` values, geometric over ``duration_range_s``."""
+    return np.geomspace(duration_range_s[0], duration_range_s[1], points)
+
+
+def tradeoff_points(
+    results: Mapping[float, Mapping[str, NDArray[Any]]],
+    contours: Mapping[str, Contour],
+    groups: Mapping[str, Sequence[str]],
+) -> dict[str, list[dict[str, Any]]]:
+    """Fig. 2.11's points: per group and a_max (the keys of ``results``, each the arrays one
+    ``ch2_results`` run wrote), the group's total T (the sum over its shapes, optimised and kinematic)
+    and the L2 (2.11b) pooled over its outputs on the twin, µm: optimised, stage 1 alone, kinematic,
+    and the optimised input's ANN prediction where every shape has one.  A shape the run lacks is left
+    out of its group; a group with none of its shapes gets no point."""
+    points: dict[str, list[dict[str, Any]]] = {g: [] for g in groups}
+    for a, npz in results.items():
+        for g, names in groups.items():
+            names = tuple(n for n in names if f"{n}/duration_s" in npz)
+            if not names:
+                continue
+            row = {
+                "a_max": a,
+                "T_s": sum(float(npz[f"{n}/duration_s"]) for n in names),
+                "T_kinematic_s": sum(float(npz[f"{n}/kinematic_duration_s"]) for n in names),
+            }
+            for kind in ("optimised", "stage1", "kinematic"):
+                row[f"L2_{kind}_um"] = pooled_l2(contours, {n: npz[f"{n}/{kind}/gamma"] for n in names}) * 1e6
+            if all(f"{n}/optimised/predicted" in npz for n in names):
+                row["L2_predicted_um"] = pooled_l2(contours, {n: npz[f"{n}/optimised/predicted"] for n in names}) * 1e6
+            points[g].append(row)
+    return points
+
+
+def add_comparisons(
+    points: Mapping[str, list[dict[str, Any]]], curves: Mapping[str, Mapping[str, Sequence[float]]]
+) -> None:
+    """The headline numbers of each point (:func:`compare_to_baseline` against its group's curve
+    ``{"T_s": [...], "L2_um": [...]}``), added to the point in place: ``L2_baseline_same_T_um``,
+    ``accuracy_gain_pct``, ``T_baseline_same_L2_s``, ``time_fraction_pct``.  A group without a curve
+    is left as it is."""
+    for g, rows in points.items():
+        if g not in curves:
+            continue
+        tb, lb = np.array(curves[g]["T_s"]), np.array(curves[g]["L2_um"])
+        for row in rows:
+            c = compare_to_baseline(row["T_s"], row["L2_optimised_um"], tb, lb)
+            row["L2_baseline_same_T_um"] = c.pop("L2_baseline_same_T")
+            row.update(c)
+
+
+def headline_ranges(rows: Sequence[Mapping[str, Any]]) -> dict[str, tuple[float, float] | None]:
+    """The range (min, max) over a group's points of ``accuracy_gain_pct`` and of ``time_fraction_pct``
+    (points where the curve does not reach left out; None where none remains)."""
+    out: dict[str, tuple[float, float] | None] = {}
+    for key in ("accuracy_gain_pct", "time_fraction_pct"):
+        values = [r[key] for r in rows if r.get(key) is not None]
+        out[key] = (min(values), max(values)) if values else None
+    return out
+
+
+def baseline_curves(
+    groups: Mapping[str, Sequence[str]],
+    contours: Mapping[str, Contour],
+    t_grid_s: ArrayLike,
+    make_input: Callable[[Contour, float], NDArray[np.float64]],
+    run: Callable[[str, list[NDArray[np.float64]], list[str]], Sequence[NDArray[np.float64]]],
+) -> dict[str, dict[str, list[float]]]:
+    """The non-optimised curve of each group (:func:`constant_speed_curve` on its shapes, in order),
+    ``{"T_s": [...], "L2_um": [...]}``; ``run(group, inputs, labels)`` runs a group's inputs (on the
+    twin, one noise stream through the groups in order)."""
+    t_grid = [float(t) for t in np.asarray(t_grid_s, dtype=float)]
+    curves: dict[str, dict[str, list[float]]] = {}
+    for g, names in groups.items():
+        l2 = constant_speed_curve(
+            {n: contours[n] for n in names}, t_grid_s, make_input, lambda inputs, labels, g=g: run(g, inputs, labels)
+        )
+        curves[g] = {"T_s": t_grid, "L2_um": [v * 1e6 for v in l2]}
+    return curves

@@ -17,7 +17,9 @@ from numpy.typing import NDArray
 from ddtp.config.schema import OptimConfig, PlantConfig
 from ddtp.errors import ConfigError
 from ddtp.geometry.contour import Contour
+from ddtp.geometry.references import constant_speed
 from ddtp.model.ann import AxisANN
+from ddtp.model.sensitivity import output_and_jacobian
 from ddtp.optim.stage1 import Stage1Problem, Stage1Result, solve_stage1, surrogate_target
 from ddtp.optim.stage2 import UM, Stage2Problem, Stage2Result, project_onto_input_limits, solve_stage2
 from ddtp.parallel import process_map
@@ -154,6 +156,42 @@ def stage2_problem(
     )
 
 
+def stage1_handover(
+    contour: Contour, res1: Stage1Result, cfg: OptimConfig, plant: PlantConfig, samples: int | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """What stage 1 hands to stage 2 at the machine's input rate: the surrogate target Xi_bar (2.9)
+    (through T plus the model's delay, or ``samples`` samples) and stage 1's input resampled on the same
+    samples and projected onto the input limits (:func:`stage1_input`: it must obey them at the input
+    rate too), each (M, 2) in metres."""
+    xi_bar = surrogate_target(contour, res1, float(plant.input_rate_hz), samples=samples)
+    return xi_bar, stage1_input(res1, len(xi_bar), cfg, plant)
+
+
+def stage2_from_stage1(
+    contour: Contour,
+    res1: Stage1Result,
+    models: tuple[AxisANN, AxisANN],
+    cfg: OptimConfig,
+    plant: PlantConfig,
+    samples: int | None = None,
+) -> Stage2Problem:
+    """(2.10) started from stage 1's solution: :func:`stage1_handover`, then :func:`stage2_problem`
+    (its ``target_m`` is Xi_bar, its ``r_init_m`` stage 1's resampled input)."""
+    xi_bar, r1 = stage1_handover(contour, res1, cfg, plant, samples)
+    return stage2_problem(xi_bar, r1, models, cfg, plant)
+
+
+def constant_speed_input(contour: Contour, duration_s: float, cfg: OptimConfig, plant: PlantConfig) -> FloatArray:
+    """The non-optimised input of duration T as the machine gets it: r(t) = Xi(t S / T) at the input rate
+    (:func:`ddtp.geometry.references.constant_speed`), projected onto the input limits
+    (:func:`project_input`: at a sharp corner the raw one asks for more than the machine accepts on short
+    trajectories), with the held tail of ``settle_s``; (M, 2) metres."""
+    rate = float(plant.input_rate_hz)
+    return hold(
+        project_input(constant_speed(contour, duration_s, rate), rate, cfg, plant), int(round(cfg.settle_s * rate))
+    )
+
+
 def optimise(
     contour: Contour,
     lti: LTIModel,
@@ -177,8 +215,7 @@ def optimise(
                     f"the machine's input at {rate} Hz",
                 )
     res1 = solve_stage1(stage1_problem(contour, lti, cfg, plant))
-    xi_bar = surrogate_target(contour, res1, rate)
-    r1 = stage1_input(res1, len(xi_bar), cfg, plant)  # resampled, it must obey the limits at the input rate too
+    xi_bar, r1 = stage1_handover(contour, res1, cfg, plant)
     settle = int(round(cfg.settle_s * rate))
     res2 = None
     if models is not None and (refine_failed or res1.success):
@@ -229,3 +266,13 @@ def project_input(r: FloatArray, rate: float, cfg: OptimConfig, plant: PlantConf
     dt = 1.0 / rate
     v_in, a_in = cfg.v_max_m_s * dt * UM, cfg.input_limit_margin * plant.limits.a_abs_max_m_s2 * dt**2 * UM
     return np.column_stack([project_onto_input_limits(r[:, j] * UM, v_in, a_in) / UM for j in range(2)])
+
+
+def predicted_output(
+    r_m: FloatArray, rate_hz: float, models: tuple[AxisANN, AxisANN] | None, lti: LTIModel
+) -> FloatArray:
+    """The output the models predict for the input ``r_m`` ((M, 2) metres at ``rate_hz``): the ANN
+    pair's, or without one the linear model's (stage 1's own model); (M, 2) metres."""
+    if models is None:
+        return lti.predict(r_m, 1.0 / rate_hz)
+    return np.column_stack([output_and_jacobian(models[j], r_m[:, j], 0, jacobian=False)[0] for j in range(2)])

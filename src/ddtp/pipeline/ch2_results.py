@@ -1,24 +1,11 @@
 """Stage ``ch2_results``: the experimental results of Sec. 2.5 at one a_max (Table 2.2's rows).
 
-For every test shape (letters u, r, c, h and the airfoil): stage 1 -> stage 2 (2.8)-(2.10), then
-on the stage twin, each with the same held tail after the end:
-
-- ``optimised``: the two-stage input;
-- ``stage1``: stage 1's input alone (resampled to the input rate, projected onto the machine's
-  input limits);
-- ``baseline``: the non-optimised input of the same duration T, r(t) = Xi(t S / T), projected
-  onto the machine's input limits (at a sharp corner such as the airfoil's trailing edge the
-  raw one asks for more than the machine's 40 m/s^2 on short trajectories, and the stage
-  refuses it);
-- ``kinematic``: the model-free time-optimal traversal under the same a_max and v_max (the
-  baseline the thesis's future work asks for), with its own duration.
-
-and the ANN's prediction sigma on the optimised input (its output on the twin against the
-model's prediction), per axis (Fig. 2.6).
-
-Deviation norms L1, L2, L_inf (2.11) use the exact point-to-segment distance to the contour.
-Writes ``<results_dir>/a_max_<a>.npz`` (the traces, for the figures) and
-``<metrics_dir>/ch2_results_a_max_<a>.json`` (norms, times, solver statuses).
+For every test shape (letters u, r, c, h and the airfoil): stage 1 -> stage 2 (2.8)-(2.10), then on
+the stage twin the optimised input, stage 1's alone, the non-optimised baseline of the same duration
+and the kinematic time-optimal traversal (:mod:`ddtp.optim.evaluation`), and the ANN's prediction
+sigma on the optimised input, per axis (Fig. 2.6).  Writes ``<results_dir>/a_max_<a>.npz`` (the
+traces, for the figures) and ``<metrics_dir>/ch2_results_a_max_<a>.json`` (norms, times, solver
+statuses).
 """
 
 from __future__ import annotations
@@ -31,14 +18,12 @@ import numpy as np
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import DataError
-from ddtp.geometry.contour import deviation_norms
-from ddtp.geometry.kinematics import time_optimal_profile
-from ddtp.geometry.references import constant_speed, from_profile
 from ddtp.geometry.store import load_contours
-from ddtp.io import atomic_path, write_json
+from ddtp.io import write_json, write_npz
 from ddtp.model.ann import load_pair
 from ddtp.names import a_max_tag as tag
-from ddtp.optim.two_stage import hold, optimise_many, project_input
+from ddtp.optim.evaluation import all_improve, evaluate_case, evaluation_inputs
+from ddtp.optim.two_stage import optimise_many
 from ddtp.plant import StageTwin
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
@@ -51,11 +36,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     if missing:
         raise DataError(ctx.inp(cfg.paths.geometry), f"holds no contour named {missing} (optim.results.shapes)")
     lti = LTIModel.load(ctx.inp(cfg.paths.linear_model))
-    folder = ctx.inp(oc.results.ann)
-    models = load_pair(folder, history=cfg.model.history, rate_hz=float(cfg.plant.input_rate_hz))
-    twin = StageTwin(cfg.plant)
-    rng = np.random.default_rng(oc.results.seed)
-    rate = float(cfg.plant.input_rate_hz)
+    models = load_pair(ctx.inp(oc.results.ann), history=cfg.model.history, rate_hz=float(cfg.plant.input_rate_hz))
+    twin, rng = StageTwin(cfg.plant), np.random.default_rng(oc.results.seed)
     cases: dict[str, Any] = {}
     traces: dict[str, np.ndarray] = {}
     # the optimisations in parallel; then, shape by shape in order, the twin (one noise stream)
@@ -63,63 +45,28 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     results = optimise_many([(contours[name], oc) for name in oc.results.shapes], lti, models, cfg.plant, cfg.workers)
     wall_all = time.perf_counter() - t0
     for name, res in zip(oc.results.shapes, results):
-        contour = contours[name]
-        wall = res.wall_s
-        prof = time_optimal_profile(contour, oc.a_max_m_s2, oc.v_max_m_s, ds=2e-5)
-        inputs = {
-            "optimised": res.r_m,
-            "stage1": hold(res.r_stage1_m, res.settle),
-            "baseline": hold(
-                project_input(constant_speed(contour, res.duration_s, rate), rate, oc, cfg.plant), res.settle
-            ),
-            "kinematic": hold(from_profile(contour, prof, rate), res.settle),
-        }
+        inputs, prof = evaluation_inputs(res, oc, cfg.plant)
         outs = twin.run(list(inputs.values()), rng, names=[f"{name} {k}" for k in inputs])
-        case: dict[str, Any] = {
-            "duration_s": res.duration_s,
-            "kinematic_duration_s": prof.duration,
-            "solve_s": wall,
-            **res.summary(),
-            "twin_um": {},
-            "predicted_um": {},
-        }
-        for (kind, r), g in zip(inputs.items(), outs):
-            case["twin_um"][kind] = deviation_norms(contour, g).as_um()
-            traces[f"{name}/{kind}/r"] = r
-            traces[f"{name}/{kind}/gamma"] = g
-        assert res.stage2 is not None
-        case["predicted_um"]["optimised"] = deviation_norms(contour, res.stage2.gamma_m).as_um()
-        # the ANN's prediction error on the optimised input it produced (Fig. 2.6: sigma vs a_max)
-        r_opt, g_opt = inputs["optimised"], outs[0]
-        case["ann_sigma_um"] = {
-            ax: float(np.std(g_opt[:, k] - models[k].predict([r_opt[:, k]])[0]) * 1e6) for k, ax in enumerate("xy")
-        }
-        base, opt = case["twin_um"]["baseline"], case["twin_um"]["optimised"]
-        case["improvement_pct"] = {k: 100.0 * (1.0 - opt[k] / base[k]) for k in base}
-        traces[f"{name}/xi_bar"] = res.xi_bar_m
-        traces[f"{name}/optimised/predicted"] = res.stage2.gamma_m  # the ANN's prediction, same samples
-        traces[f"{name}/duration_s"] = np.array(res.duration_s)
-        traces[f"{name}/kinematic_duration_s"] = np.array(prof.duration)
+        case, shape_traces = evaluate_case(res, inputs, outs, prof, models)
         cases[name] = case
+        traces.update({f"{name}/{k}": v for k, v in shape_traces.items()})
+        tw = case["twin_um"]
         print(
-            f"{name} a_max {oc.a_max_m_s2:g}: T {res.duration_s:.3f} s; L2 optimised {opt['L2_um']:.1f}, "
-            f"baseline {base['L2_um']:.1f}, stage 1 {case['twin_um']['stage1']['L2_um']:.1f} um; "
-            f"{wall:.1f} s; {res.stage1.status}; {res.stage2.status}"
+            f"{name} a_max {oc.a_max_m_s2:g}: T {res.duration_s:.3f} s; L2 optimised {tw['optimised']['L2_um']:.1f}, "
+            f"baseline {tw['baseline']['L2_um']:.1f}, stage 1 {tw['stage1']['L2_um']:.1f} um; "
+            f"{res.wall_s:.1f} s; {res.stage1.status}; {res.stage2.status}"
         )
     metrics = {
         "a_max_m_s2": oc.a_max_m_s2,
         "model": oc.results.ann,
         "cases": cases,
         "optimise_wall_s": wall_all,
-        "all_improve": all(v > 0 for c in cases.values() for v in c["improvement_pct"].values()),
+        "all_improve": all_improve(cases),
     }
     traces["model"] = np.array(oc.results.ann)
-    out_npz = ctx.out(cfg.paths.results_dir) / f"{tag(oc.a_max_m_s2)}.npz"
-    out_npz.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out_npz) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **traces)
-    write_json(ctx.out(cfg.paths.metrics_dir) / f"ch2_results_{tag(oc.a_max_m_s2)}.json", metrics)
+    write_npz(ctx.out(cfg.paths.results_dir) / f"{tag(oc.a_max_m_s2)}.npz", **traces)
+    metrics_file = ctx.out(cfg.paths.metrics_dir) / f"ch2_results_{tag(oc.a_max_m_s2)}.json"
+    write_json(metrics_file, metrics)
     with stage_run(cfg, ctx, {"a_max": f"{oc.a_max_m_s2:g}"}) as log:
         for name, c in cases.items():
             log.metrics(
@@ -129,5 +76,5 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
                     f"{name}_L2_baseline_um": c["twin_um"]["baseline"]["L2_um"],
                 }
             )
-        log.artifact(ctx.out(cfg.paths.metrics_dir) / f"ch2_results_{tag(oc.a_max_m_s2)}.json")
+        log.artifact(metrics_file)
     return metrics

@@ -3,7 +3,8 @@
 For every test shape at ``optim.a_max_m_s2``, with the study's N and band
 (``optim.horizon_study``): the trajectory time T and the IPOPT time of stage 1 solved with
 windows of H points (:func:`ddtp.optim.receding.solve_stage1_receding`), both normalised by the
-one-shot solve (H = N), for the letters (times summed over u, r, c, h) and the airfoil.
+one-shot solve (H = N), for the letters (times summed over u, r, c, h) and the airfoil
+(:func:`ddtp.optim.receding.horizon_groups`).
 Writes ``reports/figures/fig_2_12_horizon.png`` and ``<metrics_dir>/horizon_study.json``.
 """
 
@@ -17,7 +18,7 @@ from ddtp.config.schema import Config
 from ddtp.geometry.store import load_contours
 from ddtp.io import write_json
 from ddtp.names import CH2_GROUPS as GROUPS
-from ddtp.optim.receding import solve_stage1_receding
+from ddtp.optim.receding import horizon_groups, horizon_row, solve_stage1_receding
 from ddtp.optim.two_stage import check_limits, stage1_problem
 from ddtp.parallel import call, process_map
 from ddtp.plotting.chapter2 import fig_horizon
@@ -32,7 +33,6 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     lti = LTIModel.load(ctx.inp(cfg.paths.linear_model))
     ocs = dataclasses.replace(oc, tolerance_m=hs.tolerance_m)
     horizons = sorted({min(h, hs.n_points) for h in hs.horizons} | {hs.n_points})
-    per_shape: dict[str, list[dict[str, Any]]] = {}
     jobs = [
         (name, h, dataclasses.replace(stage1_problem(contours[name], lti, ocs, cfg.plant), n_points=hs.n_points))
         for name in oc.results.shapes
@@ -41,41 +41,16 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     # the solves side by side, one worker per core with one thread each (ddtp.parallel).  The
     # receding-horizon T at H < N follows IPOPT's rounding, which depends on MUMPS's BLAS threads
     # (letter r, H 16: 0.79 s with two threads, 0.62 s with one, each run repeatable)
-    results = process_map(
-        call,
-        [(solve_stage1_receding, (p, h)) for _, h, p in jobs],
-        cfg.workers,
-    )
+    results = process_map(call, [(solve_stage1_receding, (p, h)) for _, h, p in jobs], cfg.workers)
+    per_shape: dict[str, list[dict[str, Any]]] = {}
     for (name, h, _), res in zip(jobs, results):
-        per_shape.setdefault(name, []).append(
-            {
-                "H": h,
-                "T_s": res.duration_s,
-                "solve_s": res.solve_s,
-                "problems": res.problems,
-                "success": res.success,
-                "max_deviation_um": float(abs(res.deviation_m).max() * 1e6),
-            }
-        )
+        per_shape.setdefault(name, []).append(horizon_row(h, res))
         print(
             f"horizon_study: {name} H {h}: T {res.duration_s:.3f} s, {res.problems} problems, {res.solve_s:.2f} s, "
             f"{'ok' if res.success else 'FAILED: ' + ', '.join(sorted(set(res.statuses)))}",
             flush=True,
         )
-    groups: dict[str, list[dict[str, Any]]] = {}
-    for g, names in GROUPS.items():
-        names = tuple(n for n in names if n in per_shape)
-        if not names:
-            continue
-        rows = []
-        for j, h in enumerate(horizons):
-            t = sum(per_shape[n][j]["T_s"] for n in names)
-            c = sum(per_shape[n][j]["solve_s"] for n in names)
-            rows.append({"H": h, "T_s": t, "solve_s": c, "success": all(per_shape[n][j]["success"] for n in names)})
-        one = rows[-1]
-        for r in rows:
-            r["T_rel"], r["solve_rel"] = r["T_s"] / one["T_s"], r["solve_s"] / one["solve_s"]
-        groups[g] = rows
+    groups = horizon_groups(per_shape, GROUPS)
     fig_path = ctx.out(cfg.paths.figures_dir) / "fig_2_12_horizon.png"
     fig_horizon(groups, hs.n_points, hs.tolerance_m, oc.a_max_m_s2, fig_path)
     out = {

@@ -29,14 +29,13 @@ import pandas as pd
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
-from ddtp.errors import ConfigError, DataError, GeometryError, PlantLimitError
+from ddtp.errors import ConfigError, DataError, GeometryError
 from ddtp.geometry.contour import Contour, deviation_norms
-from ddtp.geometry.references import constant_speed
 from ddtp.geometry.user_contour import load_user_contour
 from ddtp.io import atomic_path, write_json
 from ddtp.model.ann import AxisANN, load_pair
-from ddtp.model.sensitivity import output_and_jacobian
-from ddtp.optim.two_stage import check_limits, hold, optimise, workspace_of
+from ddtp.optim.evaluation import twin_against_baseline
+from ddtp.optim.two_stage import check_limits, optimise, predicted_output, workspace_of
 from ddtp.plant import StageTwin
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
@@ -77,13 +76,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     lti = LTIModel.load(ctx.inp(c.linear_model))
     models = load_models(cfg, ctx)
     res = optimise(contour, lti, models, cfg.optim, cfg.plant)
-    rate = res.rate_hz
-    r = res.r_m
-    t = np.arange(len(r)) / rate
-    if models is not None:
-        gamma = np.column_stack([output_and_jacobian(models[j], r[:, j], 0, jacobian=False)[0] for j in range(2)])
-    else:
-        gamma = lti.predict(r, 1.0 / rate)
+    rate, r = res.rate_hz, res.r_m
+    gamma = predicted_output(r, rate, models, lti)
     summary: dict[str, Any] = {
         "contour": contour.name,
         "length_m": contour.length,
@@ -96,24 +90,13 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "model": c.ann or "linear (stage 1 only)",
     }
     if c.run_on_twin:
-        twin = StageTwin(cfg.plant)
-        base = hold(constant_speed(contour, res.duration_s, rate), res.settle)
-        try:  # the baseline is for comparison only: a machine that refuses it does not lose the result
-            twin.guard.check(base, twin.input_dt, "baseline")
-        except PlantLimitError as exc:
-            summary["baseline_refused"] = str(exc)
-            print(f"warning: no twin baseline to compare with: {exc}", file=sys.stderr)
-            base = None
-        inputs, names = ([r], ["optimised"]) if base is None else ([r, base], ["optimised", "baseline"])
-        runs = twin.run(inputs, np.random.default_rng(c.seed), names=names)
-        summary["twin_um"] = {
-            "optimised": deviation_norms(contour, runs[0]).as_um(),
-            "baseline": deviation_norms(contour, runs[1]).as_um() if base is not None else None,
-        }
+        summary.update(twin_against_baseline(res, StageTwin(cfg.plant), np.random.default_rng(c.seed)))
+        if "baseline_refused" in summary:
+            print(f"warning: no twin baseline to compare with: {summary['baseline_refused']}", file=sys.stderr)
     out_dir = ctx.out(c.output_dir) / contour.name
     frame = pd.DataFrame(
         {
-            "t_s": t,
+            "t_s": np.arange(len(r)) / rate,
             "r_x_m": r[:, 0],
             "r_y_m": r[:, 1],
             "gamma_x_m": gamma[:, 0],

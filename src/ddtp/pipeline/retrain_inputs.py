@@ -2,11 +2,10 @@
 
 With the generation-k ANN (``retrain.generation`` = k+1), each regular training shape named in
 ``retrain.shapes`` is optimised at each ``retrain.a_max_m_s2`` by the two-stage method
-(:func:`ddtp.optim.two_stage.optimise`); the optimised input (and, with
+(:func:`ddtp.optim.two_stage.optimise_many`); the optimised input (and, with
 ``retrain.include_stage1``, stage 1's input alone) becomes one trajectory of the input set
-``<inputs_dir>/gen<k+1>.parquet``, which the ``experiments`` stage runs on the twin.  The models
-then learn where the optimiser goes: the data of generation 1 (random motion, constant-speed
-shapes) does not reach the inputs the optimiser asks for (up to the machine's 40 m/s^2).
+``<inputs_dir>/gen<k+1>.parquet`` (:func:`ddtp.optim.retrain.retraining_inputs`), which the
+``experiments`` stage runs on the twin.
 
 Writes ``<metrics_dir>/retrain_inputs_gen<k+1>.json``: per case the trajectory time, the solver
 statuses and times, and the predicted deviation norms.  An unconverged solve is reported there
@@ -19,17 +18,15 @@ import dataclasses
 import time
 from typing import Any
 
-import numpy as np
-
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import ConfigError, DataError
-from ddtp.experiments.dataset import Trajectory, TrajectorySet
-from ddtp.geometry.contour import deviation_norms
+from ddtp.experiments.dataset import TrajectorySet
 from ddtp.geometry.store import load_contours
 from ddtp.io import write_json
 from ddtp.model.ann import load_pair
-from ddtp.optim.two_stage import hold, optimise_many
+from ddtp.optim.retrain import retraining_inputs
+from ddtp.optim.two_stage import optimise_many
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
@@ -49,39 +46,18 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     folder = ctx.inp(model_dir(cfg, k - 1))
     if not (folder / "x.pt").exists():
         raise DataError(folder, f"generation {k - 1}'s ANN is needed to make generation {k}'s inputs")
-    models = load_pair(folder, history=cfg.model.history, rate_hz=float(cfg.plant.input_rate_hz))
     rate = float(cfg.plant.input_rate_hz)
-    trajectories: list[Trajectory] = []
-    cases: list[dict[str, Any]] = []
+    models = load_pair(folder, history=cfg.model.history, rate_hz=rate)
     t_all = time.perf_counter()
     todo = [(name, float(a)) for name in rc.shapes for a in rc.a_max_m_s2]
-    results = optimise_many(
-        [(contours[name], dataclasses.replace(cfg.optim, a_max_m_s2=a)) for name, a in todo],
-        lti,
-        models,
-        cfg.plant,
-        cfg.workers,
-    )
-    for (name, a), res in zip(todo, results):
-        assert res.stage2 is not None
-        pred = deviation_norms(contours[name], res.stage2.gamma_m).as_um()
-        case = {"shape": name, "a_max_m_s2": a, "wall_s": res.wall_s, **res.summary(), "predicted_um": pred}
-        cases.append(case)
-        kinds = [("optimised", res.r_m)] + ([("stage1", hold(res.r_stage1_m, res.settle))] if rc.include_stage1 else [])
-        for kind, r in kinds:
-            meta = dict(
-                source=f"optimised_{kind}",
-                shape=name,
-                speed_m_s=float("nan"),
-                a_max_m_s2=a,
-                generation=k,
-                seed=int(cfg.experiments.seed),
-                rate_hz=rate,
-            )
-            trajectories.append(Trajectory(np.asarray(r, dtype=float), meta))
+    jobs = [(contours[name], dataclasses.replace(cfg.optim, a_max_m_s2=a)) for name, a in todo]
+    results = optimise_many(jobs, lti, models, cfg.plant, cfg.workers)
+    meta = {"generation": k, "seed": int(cfg.experiments.seed), "rate_hz": rate}
+    trajectories, cases = retraining_inputs(todo, results, contours, rc.include_stage1, meta)
+    for case, res in zip(cases, results):
         print(
-            f"retrain gen{k}: {name} a_max {a:g}: T {res.duration_s:.3f} s, predicted L2 {pred['L2_um']:.1f} um, "
-            f"{case['wall_s']:.1f} s; {res.stage1.status}; {res.stage2.status}",
+            f"retrain gen{k}: {case['shape']} a_max {case['a_max_m_s2']:g}: T {res.duration_s:.3f} s, predicted L2 "
+            f"{case['predicted_um']['L2_um']:.1f} um, {case['wall_s']:.1f} s; {res.stage1.status}; {res.stage2.status}",
             flush=True,
         )
     inputs = TrajectorySet(trajectories)

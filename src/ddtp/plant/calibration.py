@@ -13,6 +13,9 @@ what the twin does, each a :class:`Check` that holds or not:
 - stage 1 (2.8) on letter r: T(a_max 3) / T(a_max 1) at most ``time_ratio_max`` (Table 2.2: 0.59);
 - the models (``model_accuracy``): linear sigma / ANN sigma on the same validation data at least
   ``lti_over_ann_min`` per axis (Table 2.1: 15 and 26), the ANN's sigma at most ``ann_sigma_max_um``.
+
+:func:`ddtp.plant.measurements.measure` and :func:`~ddtp.plant.measurements.stage1_times` make the twin's
+values that :func:`twin_checks` checks.
 """
 
 from __future__ import annotations
@@ -47,8 +50,9 @@ def _within(value: float | None, reference: float, tolerance: float) -> bool:
 
 
 def twin_checks(values: Mapping[str, Any], cal: Any, thesis: Mapping[str, Any]) -> list[Check]:
-    """The twin's own targets (the first four items of the module docstring) from :func:`measured values
-    <ddtp.pipeline.twin_calibration.measure>`; ``cal`` the ``plant.calibration`` settings, ``thesis`` the
+    """The twin's own targets (the first four items of the module docstring) from the values of
+    :func:`ddtp.plant.measurements.measure` and, under ``stage1``,
+    :func:`~ddtp.plant.measurements.stage1_times`; ``cal`` the ``plant.calibration`` settings, ``thesis`` the
     thesis's results."""
     rms_ref = float(thesis["chapter_3_headlines"]["experimental_letter_r_0783s"]["non_optimized"][0])
     lt = thesis["chapter_2_headlines"]["letters_tradeoff"]

@@ -1,0 +1,99 @@
+"""Stage 2 (2.10) by three solvers on the same instances: our Gauss-Newton SQP against IPOPT with the
+exact Hessian and with its limited-memory (L-BFGS) Hessian.
+
+:func:`solve_with` runs one of :data:`SOLVERS` on one axis problem (a worker's piece); every iterate of
+every solver is scored by one function (the SQP's exact-penalty merit of the torch network), and
+:func:`benchmark_rows` compares the solvers of each instance and axis with :func:`ddtp.optim.compare.compare`
+(the best objective any reached, each one's gap to it, its time to come within a tolerance of it and
+that time over ours); :func:`benchmark_summary` gives the headline numbers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from ddtp.optim.compare import SolverRun, compare
+from ddtp.optim.settings import Stage2Settings
+from ddtp.optim.stage2 import AxisProblem, AxisSolution, solve_axis
+from ddtp.optim.stage2_ipopt import solve_axis_ipopt
+
+OURS = "ours (GN-SQP + OSQP)"
+SOLVERS = (OURS, "IPOPT exact Hessian", "IPOPT limited-memory")
+
+
+def solve_with(label: str, ap: AxisProblem, settings: Stage2Settings, ipopt_max_cpu_s: float) -> AxisSolution:
+    """One solver of :data:`SOLVERS` on one axis problem: ours with ``settings``, IPOPT with up to
+    ``ipopt_max_cpu_s`` of CPU (:func:`ddtp.optim.stage2_ipopt.solve_axis_ipopt`: lifted formulation,
+    structured derivatives)."""
+    if label == OURS:
+        return solve_axis(ap, settings)
+    hessian = "exact" if "exact" in label else "limited-memory"
+    return solve_axis_ipopt(ap, hessian=hessian, max_cpu_time_s=ipopt_max_cpu_s)
+
+
+def benchmark_rows(
+    solutions: Mapping[tuple[str, str], Mapping[str, AxisSolution]], tolerance: float
+) -> list[dict[str, Any]]:
+    """Per (shape, axis) instance, in order, one row per solver (:func:`ddtp.optim.compare.compare`
+    against ours, ``tolerance`` relative), with the instance's keys and the SQP's criticality measure
+    (µm², None for IPOPT) beside it."""
+    rows: list[dict[str, Any]] = []
+    for (shape, axis), mine in solutions.items():
+        runs = [
+            SolverRun(
+                name,
+                s.objective,
+                s.status,
+                int(s.stats.get("iterations", -1)),
+                s.stats["solve_s"],
+                s.stats.get("history", []),
+            )
+            for name, s in mine.items()
+        ]
+        for row in compare(runs, reference=OURS, tolerance=tolerance):
+            chi = mine[row["solver"]].stats.get("criticality_um2")
+            rows.append({"shape": shape, "axis": axis, **row, "criticality_um2": chi})
+    return rows
+
+
+def benchmark_summary(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The headline numbers: our worst gap to the best objective (percent), the least of IPOPT's times
+    to within the tolerance over ours (None where IPOPT never gets there), and how many of IPOPT's runs
+    never do, of how many."""
+    ours = [r for r in rows if r["solver"] == OURS]
+    theirs = [r for r in rows if r["solver"] != OURS]
+    speedups = [r["time_vs_reference"] for r in theirs if r["time_vs_reference"] is not None]
+    return {
+        "ours_worst_gap_pct": max(r["gap_pct"] for r in ours),
+        "min_speedup": min(speedups) if speedups else None,
+        "ipopt_not_reached": sum(r["time_to_best_s"] is None for r in theirs),
+        "ipopt_runs": len(theirs),
+    }
+
+
+def benchmark_table(rows: Sequence[Mapping[str, Any]], tolerance: float) -> list[dict[str, Any]]:
+    """The report's table: the rows of :func:`benchmark_rows` under their headers (objectives µm², times
+    s; the time to within ``tolerance`` of the best, relative, named with it in percent)."""
+    return [
+        {
+            "shape": r["shape"],
+            "axis": r["axis"],
+            "solver": r["solver"],
+            "best objective µm²": r["best_objective"],
+            "objective µm²": r["objective"],
+            "gap %": r["gap_pct"],
+            "status": r["status"],
+            "iterations": r["iterations"],
+            "wall s": r["wall_s"],
+            f"time to within {100 * tolerance:g} % of best, s": r["time_to_best_s"],
+            "vs ours": r["time_vs_reference"],
+        }
+        for r in rows
+    ]
+
+
+def metric_name(row: Mapping[str, Any]) -> str:
+    """A row's key among the logged metrics: ``<shape>_<axis>_<ours|ipopt_exact|ipopt_lbfgs>``."""
+    solver = "ours" if row["solver"] == OURS else "ipopt_exact" if "exact" in row["solver"] else "ipopt_lbfgs"
+    return f"{row['shape']}_{row['axis']}_{solver}"
