@@ -88,7 +88,7 @@ def test_bad_part_or_limit_is_refused_before_writing(tmp_path, models):
 def test_a_baseline_the_machine_refuses_does_not_lose_the_result(tmp_path, models, monkeypatch, capsys):
     """A part with sharp corners: its constant-speed baseline of the optimised T may exceed the machine's
     absolute acceleration (the twin refuses it); the optimised reference is still written."""
-    import ddtp.pipeline.optimise_contour as command
+    import ddtp.optim.evaluation as evaluation  # the twin's comparison, where the baseline is made
 
     part = tmp_path / "sharp.csv"
     write_part(part)
@@ -98,7 +98,7 @@ def test_a_baseline_the_machine_refuses_does_not_lose_the_result(tmp_path, model
         r[len(r) // 2 :, 0] += 1e-3
         return r
 
-    monkeypatch.setattr(command, "constant_speed", jerky)
+    monkeypatch.setattr(evaluation, "constant_speed", jerky)
     summary = run(config(tmp_path, models, part), StageContext("optimise_contour", ROOT, tmp_path))
     assert "acceleration" in summary["baseline_refused"] and summary["twin_um"]["baseline"] is None
     assert summary["twin_um"]["optimised"]["L2_um"] > 0
