@@ -13,10 +13,17 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from ddtp.config.schema import OptimConfig, PlantConfig
+from ddtp.geometry.contour import Contour
+from ddtp.model.ann import AxisANN
 from ddtp.optim.compare import SolverRun, compare
 from ddtp.optim.settings import Stage2Settings
-from ddtp.optim.stage2 import AxisProblem, AxisSolution, solve_axis
+from ddtp.optim.stage1 import solve_stage1
+from ddtp.optim.stage2 import AxisProblem, AxisSolution, axis_problems, solve_axis
 from ddtp.optim.stage2_ipopt import solve_axis_ipopt
+from ddtp.optim.two_stage import stage1_problem, stage2_from_stage1
+from ddtp.parallel import call, process_map
+from ddtp.sysid import LTIModel
 
 OURS = "ours (GN-SQP + OSQP)"
 SOLVERS = (OURS, "IPOPT exact Hessian", "IPOPT limited-memory")
@@ -30,6 +37,46 @@ def solve_with(label: str, ap: AxisProblem, settings: Stage2Settings, ipopt_max_
         return solve_axis(ap, settings)
     hessian = "exact" if "exact" in label else "limited-memory"
     return solve_axis_ipopt(ap, hessian=hessian, max_cpu_time_s=ipopt_max_cpu_s)
+
+
+def stage2_instances(
+    contours: Mapping[str, Contour],
+    lti: LTIModel,
+    models: tuple[AxisANN, AxisANN],
+    cfg: OptimConfig,
+    plant: PlantConfig,
+) -> tuple[dict[str, dict[str, Any]], dict[tuple[str, str], AxisProblem]]:
+    """The benchmark's instances: for each contour stage 1 (2.8) with the linear model, then (2.10)
+    started from it (:func:`ddtp.optim.two_stage.stage2_from_stage1`: Xi_bar at the input rate, stage
+    1's input, the held tail), split into its two axis problems.  Returns per shape what the instance
+    is (samples M, tail, stage 1's T and status) and the axis problems by (shape, axis)."""
+    instances: dict[str, dict[str, Any]] = {}
+    problems: dict[tuple[str, str], AxisProblem] = {}
+    for shape, contour in contours.items():
+        res1 = solve_stage1(stage1_problem(contour, lti, cfg, plant))
+        p2 = stage2_from_stage1(contour, res1, models, cfg, plant)
+        instances[shape] = {
+            "M": len(p2.target_m),
+            "tail": p2.tail,
+            "stage1_T_s": res1.duration_s,
+            "stage1_status": res1.status,
+        }
+        problems.update({(shape, axis): ap for axis, ap in zip("xy", axis_problems(p2, cfg.stage2))})
+    return instances, problems
+
+
+def solve_all(
+    problems: Mapping[tuple[str, str], AxisProblem], settings: Stage2Settings, ipopt_max_cpu_s: float, workers: int = 0
+) -> dict[tuple[str, str], dict[str, AxisSolution]]:
+    """Every solver of :data:`SOLVERS` on every axis problem, each solve in a worker of its own (one core
+    each, :func:`ddtp.parallel.process_map`; ``workers`` 0: one per core), the solvers of one instance
+    side by side; (shape, axis) -> solver -> solution."""
+    jobs = [(key, label, ap) for key, ap in problems.items() for label in SOLVERS]
+    sols = process_map(call, [(solve_with, (label, ap, settings, ipopt_max_cpu_s)) for _, label, ap in jobs], workers)
+    out: dict[tuple[str, str], dict[str, AxisSolution]] = {}
+    for (key, label, _), sol in zip(jobs, sols):
+        out.setdefault(key, {})[label] = sol
+    return out
 
 
 def benchmark_rows(

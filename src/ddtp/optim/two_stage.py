@@ -9,15 +9,18 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 from numpy.typing import NDArray
 
 from ddtp.config.schema import OptimConfig, PlantConfig
 from ddtp.errors import ConfigError
 from ddtp.geometry.contour import Contour
 from ddtp.geometry.references import constant_speed
+from ddtp.io import atomic_path
 from ddtp.model.ann import AxisANN
 from ddtp.model.sensitivity import output_and_jacobian
 from ddtp.optim.stage1 import Stage1Problem, Stage1Result, solve_stage1, surrogate_target
@@ -276,3 +279,28 @@ def predicted_output(
     if models is None:
         return lti.predict(r_m, 1.0 / rate_hz)
     return np.column_stack([output_and_jacobian(models[j], r_m[:, j], 0, jacobian=False)[0] for j in range(2)])
+
+
+def write_reference(path: str | Path, res: TwoStageResult, gamma_m: FloatArray) -> None:
+    """The reference file a machine is fed (atomically): r at the input rate with the held tail (t_s,
+    r_x_m, r_y_m), the models' predicted output ``gamma_m`` and its distance to the contour (gamma_x_m,
+    gamma_y_m, predicted_deviation_m), under one comment line naming the contour, the rate and the
+    solvers' statuses."""
+    r, rate = res.r_m, res.rate_hz
+    frame = pd.DataFrame(
+        {
+            "t_s": np.arange(len(r)) / rate,
+            "r_x_m": r[:, 0],
+            "r_y_m": r[:, 1],
+            "gamma_x_m": gamma_m[:, 0],
+            "gamma_y_m": gamma_m[:, 1],
+            "predicted_deviation_m": res.contour.distance(gamma_m),
+        }
+    )
+    with atomic_path(path) as tmp:
+        with open(tmp, "w") as fh:
+            fh.write(
+                f"# reference for '{res.contour.name}' at {rate:g} Hz; success={res.success}; {res.stage1.status}"
+                f"{'; ' + res.stage2.status if res.stage2 else ''}\n"
+            )
+            frame.to_csv(fh, index=False, float_format="%.9g")

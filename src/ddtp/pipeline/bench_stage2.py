@@ -25,11 +25,16 @@ from ddtp.errors import DataError
 from ddtp.geometry.store import load_contours
 from ddtp.io import write_json, write_text
 from ddtp.model.ann import load_pair
-from ddtp.optim.benchmark import SOLVERS, benchmark_rows, benchmark_summary, benchmark_table, metric_name, solve_with
-from ddtp.optim.stage1 import solve_stage1
-from ddtp.optim.stage2 import axis_problems
-from ddtp.optim.two_stage import stage1_problem, stage2_from_stage1
-from ddtp.parallel import call, cores, process_map, worker_count
+from ddtp.optim.benchmark import (
+    SOLVERS,
+    benchmark_rows,
+    benchmark_summary,
+    benchmark_table,
+    metric_name,
+    solve_all,
+    stage2_instances,
+)
+from ddtp.parallel import cores, worker_count
 from ddtp.reports import render
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
@@ -44,28 +49,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         raise DataError(ctx.inp(cfg.paths.geometry), f"holds no contour named {missing} (benchmarks.stage2.shapes)")
     lti = LTIModel.load(ctx.inp(cfg.paths.linear_model))
     models = load_pair(ctx.inp(oc.results.ann), history=cfg.model.history, rate_hz=float(cfg.plant.input_rate_hz))
-    instances: dict[str, Any] = {}
-    jobs: list[tuple[tuple[str, str], str, Any]] = []
-    for shape in bc.shapes:
-        res1 = solve_stage1(stage1_problem(contours[shape], lti, oc, cfg.plant))
-        p2 = stage2_from_stage1(contours[shape], res1, models, oc, cfg.plant)
-        instances[shape] = {
-            "M": len(p2.target_m),
-            "tail": p2.tail,
-            "stage1_T_s": res1.duration_s,
-            "stage1_status": res1.status,
-        }
-        for axis, ap in zip("xy", axis_problems(p2, oc.stage2)):
-            jobs += [((shape, axis), label, ap) for label in SOLVERS]
-    # every solve in a worker of its own (one core each; ddtp.parallel), the solvers of one instance side by side
-    sols = process_map(
-        call,
-        [(solve_with, (label, ap, oc.stage2, cfg.benchmarks.ipopt_max_cpu_s)) for _, label, ap in jobs],
-        cfg.workers,
-    )
-    solutions: dict[tuple[str, str], dict[str, Any]] = {}
-    for (key, label, _), sol in zip(jobs, sols):
-        solutions.setdefault(key, {})[label] = sol
+    instances, problems = stage2_instances({s: contours[s] for s in bc.shapes}, lti, models, oc, cfg.plant)
+    solutions = solve_all(problems, oc.stage2, cfg.benchmarks.ipopt_max_cpu_s, cfg.workers)
     rows = benchmark_rows(solutions, bc.tolerance)
     for shape, axis in solutions:
         mine = [r for r in rows if (r["shape"], r["axis"]) == (shape, axis)]
@@ -80,23 +65,16 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         "min_speedup": head["min_speedup"],
         "ipopt_not_reached": head["ipopt_not_reached"],
         "cpu": platform.processor() or platform.machine(),
-        "torch_threads": max(1, cores() // worker_count(len(jobs), cfg.workers)),
+        "torch_threads": max(1, cores() // worker_count(len(problems) * len(SOLVERS), cfg.workers)),
     }
     text = render(
         "benchmarks_stage2.md.j2",
-        report=bc.report,
-        shapes=bc.shapes,
-        a_max=bc.a_max_m_s2,
+        bench=bc,
         ann=oc.results.ann,
-        ipopt_max_cpu_s=cfg.benchmarks.ipopt_max_cpu_s,
-        torch_threads=summary["torch_threads"],
-        cpu=summary["cpu"],
         profile=cfg.profile_name,
-        worst_gap=head["ours_worst_gap_pct"],
-        min_speedup=head["min_speedup"],
+        summary=summary,
+        head=head,
         tolerance_pct=f"{100 * bc.tolerance:g}",
-        not_reached=head["ipopt_not_reached"],
-        ipopt_runs=head["ipopt_runs"],
         table=benchmark_table(rows, bc.tolerance),
     )
     report = ctx.out(cfg.paths.reports_dir) / f"{bc.report}.md"

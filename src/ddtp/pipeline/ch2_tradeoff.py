@@ -28,20 +28,6 @@ from ddtp.plotting.chapter2 import fig_tradeoff
 from ddtp.reports import load_thesis_results, render
 from ddtp.tracking import stage_run
 
-COLUMNS = [
-    "a_max",
-    "T_s",
-    "L2_optimised_um",
-    "L2_predicted_um",
-    "L2_stage1_um",
-    "L2_baseline_same_T_um",
-    "accuracy_gain_pct",
-    "T_baseline_same_L2_s",
-    "time_fraction_pct",
-    "T_kinematic_s",
-    "L2_kinematic_um",
-]
-
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     oc, tc = cfg.optim, cfg.optim.tradeoff
@@ -72,7 +58,6 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         ann=", ".join(sorted({str(npz["model"]) for npz in results.values()})),
         thesis=load_thesis_results(ctx.inp(cfg.paths.thesis_results))["chapter_2_headlines"],
         groups=[{"name": g, "rows": rows, "ranges": headline_ranges(rows)} for g, rows in points.items() if rows],
-        columns=COLUMNS,
     )
     write_text(table, text)
     out = {"points": points, "baseline_curves": curves}

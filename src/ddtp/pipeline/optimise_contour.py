@@ -25,17 +25,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import ConfigError, DataError, GeometryError
 from ddtp.geometry.contour import Contour, deviation_norms
 from ddtp.geometry.user_contour import load_user_contour
-from ddtp.io import atomic_path, write_json
+from ddtp.io import write_json
 from ddtp.model.ann import AxisANN, load_pair
 from ddtp.optim.evaluation import twin_against_baseline
-from ddtp.optim.two_stage import check_limits, optimise, predicted_output, workspace_of
+from ddtp.optim.two_stage import check_limits, optimise, predicted_output, workspace_of, write_reference
 from ddtp.plant import StageTwin
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
@@ -76,8 +75,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     lti = LTIModel.load(ctx.inp(c.linear_model))
     models = load_models(cfg, ctx)
     res = optimise(contour, lti, models, cfg.optim, cfg.plant)
-    rate, r = res.rate_hz, res.r_m
-    gamma = predicted_output(r, rate, models, lti)
+    rate = res.rate_hz
+    gamma = predicted_output(res.r_m, rate, models, lti)
     summary: dict[str, Any] = {
         "contour": contour.name,
         "length_m": contour.length,
@@ -94,24 +93,8 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         if "baseline_refused" in summary:
             print(f"warning: no twin baseline to compare with: {summary['baseline_refused']}", file=sys.stderr)
     out_dir = ctx.out(c.output_dir) / contour.name
-    frame = pd.DataFrame(
-        {
-            "t_s": np.arange(len(r)) / rate,
-            "r_x_m": r[:, 0],
-            "r_y_m": r[:, 1],
-            "gamma_x_m": gamma[:, 0],
-            "gamma_y_m": gamma[:, 1],
-            "predicted_deviation_m": contour.distance(gamma),
-        }
-    )
     out_dir.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out_dir / "reference.csv") as tmp:
-        with open(tmp, "w") as fh:
-            fh.write(
-                f"# reference for '{contour.name}' at {rate:g} Hz; success={res.success}; {res.stage1.status}"
-                f"{'; ' + res.stage2.status if res.stage2 else ''}\n"
-            )
-            frame.to_csv(fh, index=False, float_format="%.9g")
+    write_reference(out_dir / "reference.csv", res, gamma)
     write_json(out_dir / "summary.json", summary)
     with stage_run(cfg, ctx, {"contour": contour.name}) as log:
         log.metrics({"duration_s": res.duration_s, **{f"predicted_{k}": v for k, v in summary["predicted_um"].items()}})
