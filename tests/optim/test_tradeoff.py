@@ -84,6 +84,9 @@ def test_constant_speed_curve_shares_the_time_by_length_and_pools_the_group():
     assert pooled_l2(group, {"small": small.vertices, "big": out}) == pytest.approx(2e-6 * np.sqrt(0.2), rel=1e-6)
 
 
+CIRCLES = {"a": circle(2e-3, 400, name="a"), "b": circle(3e-3, 400, name="b")}
+
+
 def _npz(shapes, offset_um):
     """A ch2_results file's arrays: each shape's outputs at ``offset_um[kind]`` from a circle's outline."""
     out = {}
@@ -102,9 +105,6 @@ def _off(c, d_m):
     centre = v.mean(axis=0)
     u = (v - centre) / np.linalg.norm(v - centre, axis=1, keepdims=True)
     return v + d_m * u
-
-
-CIRCLES = {"a": circle(2e-3, 400, name="a"), "b": circle(3e-3, 400, name="b")}
 
 
 def test_points_sum_the_times_and_pool_the_l2_per_group():
