@@ -15,11 +15,14 @@ ground control points:
 
 :func:`height_differences` is Fig. 4.12's comparison: a grid-based surface interpolated (bilinearly,
 "interpolation is used to obtain points from the grid-based surface model") at the survey's points in a
-band of y, minus the survey's heights.  Nothing here is used by the estimators.
+band of y, minus the survey's heights (:func:`survey_differences`: a flight's map's cells);
+:func:`survey_surfaces` is Fig. 4.11's, the survey and the truth on the map's cells.  Nothing here is
+used by the estimators.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,3 +94,39 @@ def height_differences(
 
     f = RegularGridInterpolator((gy, gx), surface, method="linear")
     return f(np.column_stack([p[:, 1], p[:, 0]])) - p[:, 2]
+
+
+def cell_centres(
+    extent_m: tuple[float, float, float, float], shape: tuple[int, int]
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The edges (x, y) and centres (x, y) of the map's cells: ``shape`` (ny, nx) cells over ``extent_m``."""
+    x0, x1, y0, y1 = extent_m
+    ny, nx = shape
+    ex, ey = np.linspace(x0, x1, nx + 1), np.linspace(y0, y1, ny + 1)
+    return ex, ey, 0.5 * (ex[1:] + ex[:-1]), 0.5 * (ey[1:] + ey[:-1])
+
+
+def survey_differences(
+    extent_m: tuple[float, float, float, float],
+    final_maps: Mapping[str, FloatArray],
+    points: FloatArray,
+    y_band: tuple[float, float],
+) -> dict[str, FloatArray]:
+    """Fig. 4.12: each planner's final GP surface (``final_maps``: planner -> heights (ny, nx) m over
+    ``extent_m``) interpolated at the survey's ``points`` (N, 3) with y in ``y_band``, minus their heights."""
+    out = {}
+    for p, mean in final_maps.items():
+        _, _, gx, gy = cell_centres(extent_m, mean.shape)
+        out[p] = height_differences(gx, gy, mean, points, y_band)
+    return out
+
+
+def survey_surfaces(
+    terrain: Terrain, shape: tuple[int, int], points: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Fig. 4.11: the map's cell edges (x, y), the survey's mean height per cell, and the true terrain's
+    (the mean of its nodes in each cell) on the same cells."""
+    ex, ey, _, _ = cell_centres(terrain.extent_m, shape)
+    tx, ty = np.meshgrid(terrain.x_m, terrain.y_m)
+    truth = gridded(np.column_stack([tx.ravel(), ty.ravel(), terrain.heights_m.ravel()]), ex, ey)
+    return ex, ey, gridded(points, ex, ey), truth

@@ -1,4 +1,5 @@
-"""Figures of Chapter 4 (PNG, matplotlib, headless): the scene, slopes, q_pos, maps, volume and the survey."""
+"""Figures of Chapter 4 (PNG, matplotlib, headless): the scene, slopes, q_pos, maps, volume and the survey;
+:func:`simulation_figures` and :func:`scene_figures` draw a scene's set from the files its stages wrote."""
 
 from __future__ import annotations
 
@@ -13,6 +14,10 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
+from ddtp.drone.planning import FreeSpace  # noqa: E402
+from ddtp.drone.store import snapshots  # noqa: E402
+from ddtp.drone.survey import cell_centres, survey_surfaces  # noqa: E402
+from ddtp.drone.terrain import Terrain  # noqa: E402
 from ddtp.plotting.chapter3 import save  # noqa: E402
 
 FloatArray = NDArray[np.float64]
@@ -232,3 +237,116 @@ def fig_camera_view(
     ax.legend(fontsize=8, loc="lower right")
     ax.set_title(title, fontsize=9)
     save(fig, path)
+
+
+# ------------------------------------------------------------------- a scene's figures, from its files ----
+SIMULATION_MAPS = {  # Figs 4.6 / 4.7 of the first scene (the thesis's simulation)
+    "square_wave": "fig_4_6_maps_square_wave.png",
+    "greedy": "fig_4_7_maps_greedy.png",
+    "receding_horizon": "fig_4_7b_maps_receding_horizon.png",
+}
+WAREHOUSE_MAPS = {"square_wave": "4_9", "greedy": "4_10", "receding_horizon": "4_10b"}  # Figs 4.9 / 4.10
+
+
+def maps_figure(index: int, scene: str, planner: str) -> str:
+    """The file of a planner's maps: Figs 4.6 / 4.7 for the first scene (the thesis's simulation), 4.9 /
+    4.10 for any further one (its warehouse experiment)."""
+    if index == 0:
+        return SIMULATION_MAPS[planner]
+    return f"fig_{WAREHOUSE_MAPS[planner]}_maps_{scene}_{planner}.png"
+
+
+def simulation_figures(
+    folder: Path,
+    terrain: Terrain,
+    features_g: FloatArray,
+    start_xyz: FloatArray,
+    view: tuple[FloatArray, NDArray[np.bool_], float],
+    camera_px: tuple[int, int],
+    free: FreeSpace,
+    free_map: NDArray[np.bool_],
+    flights: Mapping[str, Mapping[str, FloatArray]],
+    seeds: Mapping[str, int],
+    v_true: float,
+) -> None:
+    """Figs 4.1, 4.2, 4.5 and 4.8 of the first scene into ``folder``: the scene, the camera's image at the
+    start (``view``: image coordinates, detected, q_pos; ``camera_px``: width, height), the truth and q_pos
+    with C_free (``free_map``) and each planner's waypoints, and mu^V ± sigma^V along each planner's flight
+    (``flights``: planner -> its flight file's arrays; ``seeds``: planner -> the seed drawn)."""
+    fig_scene(terrain.x_m, terrain.y_m, terrain.heights_m, features_g, start_xyz, folder / "fig_4_1_scene.png")
+    uv, vis, q = view
+    fig_camera_view(
+        uv,
+        vis,
+        camera_px[0],
+        camera_px[1],
+        f"Fig. 4.2: the camera's image at the start ({start_xyz[0]:g}, {start_xyz[1]:g}, {start_xyz[2]:g}) m, yaw "
+        f"{np.degrees(float(free.yaw)):g}°: q_pos (4.7) = {q:.1f} 1/m",
+        folder / "fig_4_2_camera_view.png",
+    )
+    fig_truth_qpos(
+        terrain.x_m,
+        terrain.y_m,
+        terrain.heights_m,
+        free.xs,
+        free.ys,
+        free.q,
+        free_map,
+        np.asarray(free.no_fly, dtype=float).reshape(-1, 4),
+        {p: f[f"seed{seeds[p]}/waypoints"] for p, f in flights.items()},
+        free.z,
+        folder / "fig_4_5_truth_qpos.png",
+        yaw=free.yaw,
+    )
+    fig_volume(
+        {
+            p: (f[f"seed{seeds[p]}/samples"], f[f"seed{seeds[p]}/volume_m3"], f[f"seed{seeds[p]}/volume_sd_m3"])
+            for p, f in flights.items()
+        },
+        v_true,
+        folder / "fig_4_8_volume.png",
+    )
+
+
+def scene_figures(
+    folder: Path,
+    index: int,
+    scene: str,
+    terrain: Terrain,
+    flights: Mapping[str, Mapping[str, FloatArray]],
+    seeds: Mapping[str, int],
+    survey_points: FloatArray,
+    y_band: tuple[float, float],
+    differences: Mapping[str, FloatArray],
+) -> None:
+    """Every scene's maps and survey figures into ``folder``: each planner's uncertainty and reconstruction
+    at its snapshot steps (:func:`maps_figure`), Fig. 4.11 (the survey's surface beside the truth on the
+    map's cells) and Fig. 4.12 (``differences``: the square wave's and greedy's surfaces minus the survey,
+    :func:`ddtp.drone.evaluation.survey_differences`)."""
+    shape = None
+    for p, f in flights.items():
+        snaps = snapshots(f)
+        if not snaps:
+            continue
+        shape = snaps[max(snaps)]["mean"].shape
+        _, _, gx, gy = cell_centres(terrain.extent_m, shape)
+        title = f"{scene}: {p.replace('_', ' ')} (seed {seeds[p]})"
+        fig_maps(gx, gy, snaps, f[f"seed{seeds[p]}/waypoints"], title, folder / maps_figure(index, scene, p))
+    if shape is None:
+        return
+    ex, ey, surveyed, truth = survey_surfaces(terrain, shape, survey_points)
+    fig_survey(
+        ex,
+        ey,
+        surveyed,
+        truth,
+        y_band,
+        f"Fig 4.11: {scene}, the independent survey",
+        folder / f"fig_4_11_survey_{scene}.png",
+    )
+    fig_survey_heights(
+        {p: differences[p] for p in ("square_wave", "greedy") if p in differences},
+        y_band,
+        f"Fig 4.12: {scene}, LiDAR surfaces against the survey",
+        folder / f"fig_4_12_survey_heights_{scene}.png",
+    )
