@@ -389,8 +389,8 @@ stages:
     foreach: ${scenes}
     do:
       cmd: python stages/drone_terrain.py profile=${profile} drone/scene=${item}
-      deps: [stages/drone_terrain.py, src/ddtp/pipeline/drone_terrain.py, src/ddtp/pipeline/drone_common.py,
-        src/ddtp/drone, src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py]
+      deps: [stages/drone_terrain.py, src/ddtp/pipeline/drone_terrain.py, src/ddtp/drone,
+        src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py]
       params:
         - conf/drone/default.yaml:     # terrain and survey (a survey setting may be left to its default)
         - conf/drone/scene/${item}.yaml:
@@ -404,8 +404,8 @@ stages:
     foreach: ${scenes}
     do:
       cmd: python stages/drone_localisation.py profile=${profile} drone/scene=${item}
-      deps: [stages/drone_localisation.py, src/ddtp/pipeline/drone_localisation.py, src/ddtp/pipeline/drone_common.py,
-        src/ddtp/drone, "${paths.drone_dir}/${item}/terrain.npz"]
+      deps: [stages/drone_localisation.py, src/ddtp/pipeline/drone_localisation.py, src/ddtp/drone,
+        "${paths.drone_dir}/${item}/terrain.npz"]
       params:
         - conf/drone/default.yaml:     # the whole group: camera and flight settings set here count too
         - conf/drone/scene/${item}.yaml:
@@ -420,8 +420,8 @@ stages:
       planner: [square_wave, greedy, receding_horizon]
     meta: {timed: true}
     cmd: python stages/drone_flight.py profile=${profile} drone/scene=${item.scene} drone.planner=${item.planner}
-    deps: [stages/drone_flight.py, src/ddtp/pipeline/drone_flight.py, src/ddtp/pipeline/drone_common.py,
-      src/ddtp/drone, "${paths.drone_dir}/${item.scene}/terrain.npz", "${paths.drone_dir}/${item.scene}/free_space.npz"]
+    deps: [stages/drone_flight.py, src/ddtp/pipeline/drone_flight.py, src/ddtp/drone,
+      "${paths.drone_dir}/${item.scene}/terrain.npz", "${paths.drone_dir}/${item.scene}/free_space.npz"]
     params:
       - conf/drone/default.yaml:
       - conf/drone/scene/${item.scene}.yaml:
@@ -432,9 +432,9 @@ stages:
   # Figs 4.1, 4.2, 4.5-4.12 and the volume table beside the thesis, from every scene's terrain, survey, C_free and flights
   drone_report:
     cmd: python stages/drone_report.py profile=${profile}
-    deps: [stages/drone_report.py, src/ddtp/pipeline/drone_report.py, src/ddtp/pipeline/drone_common.py,
-      src/ddtp/drone, src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py, src/ddtp/reports.py,
-      "${paths.thesis_results}", "${paths.drone_dir}"]
+    deps: [stages/drone_report.py, src/ddtp/pipeline/drone_report.py, src/ddtp/drone, src/ddtp/plotting/chapter3.py,
+      src/ddtp/plotting/chapter4.py, src/ddtp/reports.py, src/ddtp/templates/volume.md.j2, "${paths.thesis_results}",
+      "${paths.drone_dir}"]
     params:
       - conf/drone/default.yaml:
       - conf/profile/${profile}.yaml: [drone]
@@ -462,9 +462,9 @@ stages:
   # sigma^V over random halls in the sand scene's hall (a scene's seeds share one terrain): both estimators' z
   drone_calibration:
     cmd: python stages/drone_calibration.py profile=${profile} drone/scene=sand
-    deps: [stages/drone_calibration.py, src/ddtp/pipeline/drone_calibration.py, src/ddtp/pipeline/drone_flight.py,
-      src/ddtp/pipeline/drone_common.py, src/ddtp/drone, src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py,
-      src/ddtp/reports.py, "${paths.drone_dir}/sand/free_space.npz"]
+    deps: [stages/drone_calibration.py, src/ddtp/pipeline/drone_calibration.py, src/ddtp/drone,
+      src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py, src/ddtp/reports.py,
+      src/ddtp/templates/volume_calibration.md.j2, "${paths.drone_dir}/sand/free_space.npz"]
     params:
       - conf/drone/default.yaml:
       - conf/drone/scene/sand.yaml:

@@ -11,8 +11,8 @@ import pytest
 from conftest import smoke_config
 from ddtp.drone.campaign import (
     check_start,
+    flight_tasks,
     flights_summary,
-    fly_seeds,
     make_planner,
     random_halls,
     seed_record,
@@ -87,7 +87,7 @@ def test_a_start_outside_c_free_and_a_bad_budget_are_refused_before_any_flight(d
         (replace(dc, planner="zigzag"), "planner"),
     ):
         with pytest.raises(ArgumentError) as exc:
-            fly_seeds(bad, t, free, 0.2, np.zeros((0, 3)), workers=1)
+            flight_tasks(bad, t, free, 0.2, np.zeros((0, 3)))
         assert exc.value.argument == argument
 
 

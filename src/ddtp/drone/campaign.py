@@ -119,13 +119,14 @@ def one_flight(
     return res
 
 
-def fly_seeds(
-    dc: DroneConfig, terrain: Terrain, free: FreeSpace, sigma_t: float, feats: FloatArray, workers: int = 0
-) -> list[MissionResult]:
-    """Planner ``dc.planner``'s flights over ``terrain``, one per seed of ``dc.seeds``, side by side over
-    ``workers`` processes (:func:`ddtp.parallel.process_map`; 0: one per core); the first seed keeps the GP
-    maps at ``budget.snapshot_steps``.  A bad budget (``steps``), no seed (``seeds``), a start outside C_free
-    (``start_xy``) or a planner its settings cannot build fails here, before any flight."""
+def flight_tasks(
+    dc: DroneConfig, terrain: Terrain, free: FreeSpace, sigma_t: float, feats: FloatArray
+) -> list[tuple[Any, tuple]]:
+    """Planner ``dc.planner``'s flights over ``terrain``, one per seed of ``dc.seeds``, as tasks for
+    :func:`ddtp.parallel.process_map` (``(call, tasks, workers)``: the seeds side by side; each gives its
+    :func:`one_flight`); the first seed keeps the GP maps at ``budget.snapshot_steps``, and all share one GP.
+    A bad budget (``steps``), no seed (``seeds``), a start outside C_free (``start_xy``) or a planner its
+    settings cannot build fails here, before any flight."""
     name = dc.planner
     if dc.budget.steps < 1:
         raise ArgumentError("steps", f"the planner budget must be at least one step, got {dc.budget.steps}")
@@ -136,11 +137,10 @@ def fly_seeds(
     make_planner(dc, name, grid0, free, sigma_t)
     gp = dc.map.gp(grid0)
     snaps = tuple(s for s in dc.budget.snapshot_steps if 0 <= s <= dc.budget.steps)
-    tasks = [
+    return [
         (one_flight, (dc, name, terrain, free, gp, sigma_t, feats, s, snaps if i == 0 else ()))
         for i, s in enumerate(dc.seeds)
     ]
-    return process_map(call, tasks, workers)
 
 
 def seed_record(seed: int, result: MissionResult, true_volume_m3: float) -> dict[str, Any]:

@@ -4,10 +4,10 @@ distribution with its fitted sigma_t (Fig. 4.4).
 ``drone.terrain.source``: ``dem`` (matplotlib's Jacksboro fault DEM scaled by ``scale``, as the
 thesis scaled its Alps segment by 1e-3), ``file`` (any height grid with its spacing), ``cone`` (a
 cone at the angle of repose, whose volume is known in closed form) or ``sand`` (a warehouse's piles,
-cones and ridges at the angle of repose, ``drone.terrain.sand``); the scene (``drone.scene``) picks it.
-Draws the scene's independent survey (:mod:`ddtp.drone.survey`, ``drone.survey``), the stand-in for the
-thesis's SfM reconstruction.  Writes ``<drone_dir>/<scene>/terrain.npz`` and ``survey.npz``, Fig. 4.4
-(``fig_4_4_slopes_<scene>.png``) and ``<metrics_dir>/drone_terrain_<scene>.json``.
+cones and ridges at the angle of repose, ``drone.terrain.sand``); the scene (``drone.scene``) picks it
+(:func:`ddtp.drone.scene.build_terrain`).  Draws the scene's independent survey (:mod:`ddtp.drone.survey`,
+``drone.survey``), the stand-in for the thesis's SfM reconstruction.  Writes ``<drone_dir>/<scene>/terrain.npz``
+and ``survey.npz``, Fig. 4.4 (``fig_4_4_slopes_<scene>.png``) and ``<metrics_dir>/drone_terrain_<scene>.json``.
 """
 
 from __future__ import annotations
@@ -15,21 +15,21 @@ from __future__ import annotations
 import zlib
 from typing import Any
 
-import numpy as np
-
 from ddtp.cli import StageContext, config_group
 from ddtp.config.schema import Config
+from ddtp.drone.scene import build_terrain, terrain_summary
+from ddtp.drone.store import SURVEY_FILE, TERRAIN_FILE, metrics_name, scene_dir, terrain_arrays
 from ddtp.drone.survey import survey
 from ddtp.errors import ConfigError
 from ddtp.io import write_json, write_npz
-from ddtp.pipeline.drone_common import SURVEY_FILE, TERRAIN_FILE, build_terrain, metrics_name, scene_dir
 from ddtp.plotting.chapter4 import fig_slopes
 from ddtp.tracking import stage_run
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     dc = cfg.drone
-    terrain, exact = build_terrain(dc, ctx.root)
+    with config_group("drone.terrain"):
+        terrain, exact = build_terrain(dc.terrain, ctx.root)
     x0, x1, y0, y1 = terrain.extent_m
     b = dc.localisation.box
     if not terrain.covers(tuple(b.x), tuple(b.y)):
@@ -39,41 +39,14 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
             f"x [{x0:g}, {x1:g}] m, y [{y0:g}, {y1:g}] m ({terrain.shape[1]} x {terrain.shape[0]} cells, "
             f"drone.terrain.source {dc.terrain.source}): give a height grid that spans the hall, or a box inside it",
         )
-    volume = terrain.volume_m3()
-    sigma_t = terrain.slope_sigma()
     with config_group("drone.survey"):
         points, scale_error = survey(terrain, dc.survey, zlib.crc32(dc.scene.encode()))  # one draw per scene
-    survey_err = points[:, 2] - terrain.height_at(points[:, 0], points[:, 1])
-    metrics = {
-        "scene": dc.scene,
-        "source": dc.terrain.source,
-        "shape": list(terrain.shape),
-        "dx_m": terrain.dx_m,
-        "dy_m": terrain.dy_m,
-        "extent_m": [x0, x1, y0, y1],
-        "area_m2": (x1 - x0) * (y1 - y0),
-        "volume_m3": volume,
-        "exact_volume_m3": exact,
-        "max_height_m": float(terrain.heights_m.max()),
-        "mean_height_m": float(terrain.heights_m.mean()),
-        "sigma_t": sigma_t,
-        "survey_points": len(points),
-        "survey_scale_error": scale_error,
-        "survey_rms_error_m": float(np.sqrt(np.mean(survey_err**2))),  # against the truth at the points' (x, y)
-    }
+    metrics = {"scene": dc.scene, "source": dc.terrain.source, **terrain_summary(terrain, exact, points, scale_error)}
+    volume, sigma_t = metrics["volume_m3"], metrics["sigma_t"]
     out = ctx.out(scene_dir(cfg.paths.drone_dir, dc.scene))
     with stage_run(cfg, ctx, {"scene": dc.scene}) as log:
         write_npz(out / SURVEY_FILE, points=points, scale_error=scale_error)
-        write_npz(
-            out / TERRAIN_FILE,
-            heights_m=terrain.heights_m,
-            dx_m=terrain.dx_m,
-            dy_m=terrain.dy_m,
-            x0_m=terrain.x0_m,
-            y0_m=terrain.y0_m,
-            volume_m3=volume,
-            sigma_t=sigma_t,
-        )
+        write_npz(out / TERRAIN_FILE, **terrain_arrays(terrain, volume, sigma_t))
         fig = ctx.out(cfg.paths.figures_dir) / f"fig_4_4_slopes_{dc.scene}.png"
         fig_slopes(terrain.slopes(), sigma_t, fig)
         log.artifact(fig, "figures")
