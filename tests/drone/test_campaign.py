@@ -10,7 +10,6 @@ import pytest
 
 from conftest import smoke_config
 from ddtp.drone.campaign import (
-    check_start,
     flight_tasks,
     flights_summary,
     make_planner,
@@ -75,10 +74,6 @@ def test_a_bad_planner_or_its_settings_raise_the_librarys_error_naming_the_argum
 
 def test_a_start_outside_c_free_and_a_bad_budget_are_refused_before_any_flight(dc):
     free = open_hall(dc)
-    check_start(free, [2.0, 2.0])
-    with pytest.raises(ArgumentError, match=r"start \(0.50, 2.00\) m lies outside C_free") as exc:
-        check_start(free, [0.5, 2.0])  # outside the box
-    assert exc.value.argument == "start_xy"
     t = Terrain(np.zeros((33, 31)), 1.0, 1.0)
     for bad, argument in (
         (replace(dc, budget=replace(dc.budget, steps=0)), "steps"),

@@ -25,7 +25,7 @@ from ddtp.drone.flight import FlightTwin, segment_duration
 from ddtp.drone.fusion import HeightGrid
 from ddtp.drone.gp import SparseGP
 from ddtp.drone.mission import MissionResult, check_against_truth, fly, score, summarise
-from ddtp.drone.planning import FreeSpace, Greedy, RecedingHorizon, ScanPredictor, SquareWave
+from ddtp.drone.planning import FreeSpace, Greedy, RecedingHorizon, ScanPredictor, SquareWave, check_start
 from ddtp.drone.store import PLANNERS
 from ddtp.drone.terrain import RandomPiles, SandHall, Terrain, random_piles
 from ddtp.errors import ArgumentError
@@ -69,13 +69,6 @@ def make_planner(dc: DroneConfig, name: str, grid: HeightGrid, free: FreeSpace, 
         return Greedy(pred, sw.step_m, dc.planners.greedy.headings)
     rh = dc.planners.receding_horizon
     return RecedingHorizon(pred, sw.step_m, rh.headings, rh.horizon or 1, rh.beam or 1)
-
-
-def check_start(free: FreeSpace, start_xy: Any) -> None:
-    """Refuse a start outside C_free (``start_xy``)."""
-    start = np.asarray(start_xy, dtype=float)
-    if not free.free(start)[0]:
-        raise ArgumentError("start_xy", f"start ({start[0]:.2f}, {start[1]:.2f}) m lies outside C_free")
 
 
 def one_flight(

@@ -18,7 +18,7 @@ from ddtp.drone.flight import FlightTwin, Track
 from ddtp.drone.fusion import HeightGrid
 from ddtp.drone.gp import SparseGP
 from ddtp.drone.lidar import Lidar, scan
-from ddtp.drone.planning import FreeSpace
+from ddtp.drone.planning import FreeSpace, check_start
 from ddtp.drone.terrain import Terrain
 from ddtp.drone.volume import ReturnBins, VolumeEstimate, VolumeSettings, calibrated_volume
 from ddtp.errors import ArgumentError
@@ -66,9 +66,8 @@ def fly(
     with ``volume``, also the calibrated estimate of :mod:`ddtp.drone.volume` from the same returns."""
     if steps < 1:
         raise ArgumentError("steps", f"the planner budget must be at least one step, got {steps}")
+    check_start(free, start_xy)
     start = np.asarray(start_xy, dtype=float)
-    if not free.free(start)[0]:
-        raise ArgumentError("start_xy", f"start ({start[0]:.2f}, {start[1]:.2f}) m lies outside C_free")
     planner.steps = steps  # the receding horizon looks no further than the budget
     twin.reset(np.array([start[0], start[1], free.z]))
     wps, vols, sds, counts, paths = [start], [], [], [0.0], []

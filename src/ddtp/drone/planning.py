@@ -90,6 +90,13 @@ class FreeSpace:
         return float(self.free(np.column_stack([xx.ravel(), yy.ravel()])).mean())
 
 
+def check_start(free: FreeSpace, start_xy: FloatArray | list[float]) -> None:
+    """Refuse a start ``start_xy`` (x, y) m outside C_free (``start_xy``)."""
+    start = np.asarray(start_xy, dtype=float)
+    if not free.free(start)[0]:
+        raise ArgumentError("start_xy", f"start ({start[0]:.2f}, {start[1]:.2f}) m lies outside C_free")
+
+
 def free_space(
     camera: Camera,
     features_g: FloatArray,

@@ -12,8 +12,7 @@ from typing import Any
 
 from ddtp.cli import StageContext, config_group, config_keys
 from ddtp.config.schema import Config
-from ddtp.drone.campaign import check_start
-from ddtp.drone.planning import free_space
+from ddtp.drone.planning import check_start, free_space
 from ddtp.drone.scene import free_space_summary, lattice, panel_features
 from ddtp.drone.store import FREE_FILE, TERRAIN_FILE, free_arrays, load_npz, metrics_name, scene_dir, terrain_from
 from ddtp.errors import ConfigError
