@@ -12,7 +12,10 @@ from ddtp.optim.stage1 import discrete_acceleration, solve_stage1
 
 @pytest.fixture(scope="module")
 def solved():
-    p = stage1_problem(tol=200e-6, n=48, penalty=10.0)
+    # the band hard (no L1 penalty): "keeps every constraint" is then what IPOPT's convergence means; with
+    # a soft band (penalty 10) a window may re-time the step into a point its predecessor placed and pay
+    # for a small excess (0.55 µm at H = 8 on an Intel Xeon host, none on the AMD host before it)
+    p = stage1_problem(tol=200e-6, n=48, penalty=None)
     return p, solve_stage1(p), {h: solve_stage1_receding(p, h) for h in (8, 16, 48)}
 
 
