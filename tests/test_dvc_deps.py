@@ -180,6 +180,10 @@ def test_a_removed_dep_is_found(stages):
     # a module imported only inside a function counts too (the benchmarks' fusion timing)
     cmd, deps = stages["benchmarks"]
     assert "src/ddtp/drone/fusion.py" in missing_deps(cmd, [d for d in deps if d != "src/ddtp/drone"])
+    # and so does a report template the stage fills (ddtp.reports.render("volume.md.j2", ...))
+    cmd, deps = stages["drone_report"]
+    template = "src/ddtp/templates/volume.md.j2"
+    assert template in deps and missing_deps(cmd, [d for d in deps if d != template]) == [template]
 
 
 def test_every_stage_is_given_the_profile(stages):
