@@ -70,6 +70,12 @@ def test_a_bad_planner_or_its_settings_raise_the_librarys_error_naming_the_argum
     with pytest.raises(ArgumentError, match="within d_min") as exc:
         make_planner(dc, "greedy", grid(dc), low, 0.2)
     assert exc.value.argument == "free"
+    rh = dc.planners.receding_horizon
+    for arg in ("horizon", "beam"):  # a 0 is refused, not read as "unset"
+        zero = replace(dc, planners=replace(dc.planners, receding_horizon=replace(rh, **{arg: 0})))
+        with pytest.raises(ArgumentError, match=f"needs {arg} >= 1") as exc:
+            make_planner(zero, "receding_horizon", grid(dc), free, 0.2)
+        assert exc.value.argument == arg
 
 
 def test_a_start_outside_c_free_and_a_bad_budget_are_refused_before_any_flight(dc):

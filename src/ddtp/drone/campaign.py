@@ -68,7 +68,9 @@ def make_planner(dc: DroneConfig, name: str, grid: HeightGrid, free: FreeSpace, 
     if name == "greedy":
         return Greedy(pred, sw.step_m, dc.planners.greedy.headings)
     rh = dc.planners.receding_horizon
-    return RecedingHorizon(pred, sw.step_m, rh.headings, rh.horizon or 1, rh.beam or 1)
+    # unset: one step, one branch (greedy); a 0 is passed on and refused by RecedingHorizon, never read as 1
+    horizon, beam = (1 if v is None else v for v in (rh.horizon, rh.beam))
+    return RecedingHorizon(pred, sw.step_m, rh.headings, horizon, beam)
 
 
 def one_flight(
