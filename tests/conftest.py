@@ -75,6 +75,16 @@ def cfg():
     return smoke_config()
 
 
+def thesis_headlines(chapter: int) -> dict:
+    """The thesis's transcribed numbers of one chapter (``paths.thesis_results``, conf/paths.yaml)."""
+    import yaml
+
+    from ddtp.reports import load_thesis_results
+
+    path = yaml.safe_load((ROOT / "conf" / "paths.yaml").read_text())["paths"]["thesis_results"]
+    return load_thesis_results(ROOT / path)[f"chapter_{chapter}_headlines"]
+
+
 def pytest_collection_modifyitems(items):
     """The tests on the smoke DAG (the ``project`` fixture, minutes of `dvc repro`) first: under
     ``pytest -n`` (the Makefile's ``make test``) one worker then runs the DAG while the others take

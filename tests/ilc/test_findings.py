@@ -6,22 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import thesis_headlines
 from ddtp.ilc import findings as f
 from ddtp.ilc.campaign import TrialRun
 from ddtp.ilc.seeds import FAILS, HOLDS, LOWER, TIE, compare
 from ddtp.ilc.summary import summarise_run
 from ddtp.reports import render
 
-THESIS = {
-    "best_step_size_c": [0.3, 0.6],
-    "sim_initial_rms_um": {"lm_time_optimal": 5250.0, "nl1_second_stage": 32.1},
-    "experimental_letter_r_0783s": {
-        "non_optimized": [305.6, 13.0],
-        "first_stage": [136.0, 6.5],
-        "second_stage_nl1": [11.2, 9.5],
-        "second_stage_nl2": [13.3, 8.5],
-    },
-}
+THESIS = thesis_headlines(3)  # the thesis's numbers, as the stages read them
 
 
 def _run(gradient, init, c, curves):
