@@ -487,7 +487,7 @@ class DronePlannersConfig:
 
 @dataclass
 class DroneCalibrationConfig:
-    """The drone_calibration stage: sigma^V's calibration over random halls (ddtp.pipeline.drone_calibration)."""
+    """The drone_calibration stage: sigma^V's calibration over random halls (ddtp.drone.campaign.fly_halls)."""
 
     halls: int = _f(ge=1)
     seed: int = _f()
