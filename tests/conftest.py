@@ -75,6 +75,13 @@ def cfg():
     return smoke_config()
 
 
+def ramp(start, end, seconds: float, rate: float = 400.0):
+    """A smooth rest-to-rest move (3t^2 - 2t^3) from ``start`` to ``end`` (m) in ``seconds``, sampled at ``rate``."""
+    t = np.linspace(0, 1, int(seconds * rate))
+    s = 3 * t**2 - 2 * t**3
+    return np.asarray(start) + s[:, None] * (np.asarray(end) - np.asarray(start))
+
+
 def thesis_headlines(chapter: int) -> dict:
     """The thesis's transcribed numbers of one chapter (``paths.thesis_results``, conf/paths.yaml)."""
     import yaml

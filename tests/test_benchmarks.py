@@ -3,20 +3,13 @@ the sizes it was given; the rows tabulated from the other stages' metrics hold k
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from conftest import known_system
+from conftest import known_system, ramp
 from ddtp import benchmarks as bench
 from ddtp.drone.fusion import MapSettings
 from ddtp.errors import ArgumentError
 from ddtp.geometry.shapes import circle
-
-
-def ramp(start, end, seconds, rate):
-    t = np.linspace(0, 1, int(seconds * rate))
-    s = 3 * t**2 - 2 * t**3  # smooth rest-to-rest
-    return np.asarray(start) + s[:, None] * (np.asarray(end) - np.asarray(start))
 
 
 def test_twin_rate_is_positive_and_its_rows_are_the_batch_sizes_given(cfg):

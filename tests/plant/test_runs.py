@@ -4,14 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from conftest import ramp
 from ddtp.experiments.dataset import Trajectory, TrajectorySet
 from ddtp.plant.runs import run_on_twin
-
-
-def ramp(start, end, seconds, rate):
-    t = np.linspace(0, 1, int(seconds * rate))
-    s = 3 * t**2 - 2 * t**3  # smooth rest-to-rest
-    return np.asarray(start) + s[:, None] * (np.asarray(end) - np.asarray(start))
 
 
 def test_every_input_gets_its_output_and_a_split_and_the_seed_repeats_it(cfg):

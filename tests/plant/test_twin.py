@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, ramp
 from ddtp.errors import PlantLimitError
 from ddtp.geometry.build import build_geometries
 from ddtp.plant import StageTwin
@@ -18,35 +18,29 @@ from ddtp.plant.twin import settle_padding
 from ddtp.reports import load_thesis_results
 
 
-def line(start, end, seconds, rate=400):
-    t = np.linspace(0, 1, int(seconds * rate))
-    s = 3 * t**2 - 2 * t**3  # smooth rest-to-rest
-    return np.asarray(start) + s[:, None] * (np.asarray(end) - np.asarray(start))
-
-
 def test_refuses_input_outside_workspace(cfg):
     twin = StageTwin(cfg.plant)
-    r = line([0.1, 0.1], [0.31, 0.1], 1.0)
+    r = ramp([0.1, 0.1], [0.31, 0.1], 1.0)
     with pytest.raises(PlantLimitError, match="outside the workspace"):
         twin.run([r], np.random.default_rng(0))
 
 
 def test_refuses_acceleration_above_absolute_limit(cfg):
     twin = StageTwin(cfg.plant)
-    r = line([0.1, 0.1], [0.2, 0.1], 0.05)  # 0.1 m in 50 ms: peak about 240 m/s^2
+    r = ramp([0.1, 0.1], [0.2, 0.1], 0.05)  # 0.1 m in 50 ms: peak about 240 m/s^2
     with pytest.raises(PlantLimitError, match="absolute limit"):
         twin.run([r], np.random.default_rng(0))
 
 
 def test_refuses_nan(cfg):
-    r = line([0.1, 0.1], [0.12, 0.1], 1.0)
+    r = ramp([0.1, 0.1], [0.12, 0.1], 1.0)
     r[10, 0] = np.nan
     with pytest.raises(PlantLimitError, match="NaN"):
         StageTwin(cfg.plant).run([r], np.random.default_rng(0))
 
 
 def test_warns_above_recommended_but_runs(cfg):
-    r = line([0.1, 0.1], [0.2, 0.1], 0.2)  # peak 15 m/s^2 > 3, < 40
+    r = ramp([0.1, 0.1], [0.2, 0.1], 0.2)  # peak 15 m/s^2 > 3, < 40
     with pytest.warns(UserWarning, match="recommended"):
         out = StageTwin(cfg.plant).run([r], np.random.default_rng(0))
     assert out[0].shape == r.shape
@@ -54,8 +48,8 @@ def test_warns_above_recommended_but_runs(cfg):
 
 def test_same_seed_same_output_and_batching_is_transparent(cfg):
     twin = StageTwin(cfg.plant)
-    a = settle_padding(line([0.1, 0.1], [0.12, 0.11], 1.0), 0.5, 400)
-    b = line([0.2, 0.15], [0.18, 0.12], 1.5)
+    a = settle_padding(ramp([0.1, 0.1], [0.12, 0.11], 1.0), 0.5, 400)
+    b = ramp([0.2, 0.15], [0.18, 0.12], 1.5)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         one = twin.run([a, b], np.random.default_rng(4))
@@ -92,7 +86,7 @@ def test_setpoint_delay_shifts_the_response(cfg):
         x=dataclasses.replace(cfg.plant.x, cogging_amplitude_n=0.0),
         y=dataclasses.replace(cfg.plant.y, cogging_amplitude_n=0.0),
     )
-    r = settle_padding(line([0.1, 0.1], [0.11, 0.105], 0.5), 0.3, 400)
+    r = settle_padding(ramp([0.1, 0.1], [0.11, 0.105], 0.5), 0.3, 400)
     k = 3
     late = dataclasses.replace(plant, setpoint_delay_s=k / plant.input_rate_hz)
     rng = np.random.default_rng(0)
