@@ -7,7 +7,8 @@ import time
 
 from conftest import smoke_config
 from ddtp.cli import StageContext
-from ddtp.tracking import EXPERIMENT_KIND, SPOOL_DIR, flush, stage_run
+from ddtp.io import read_json
+from ddtp.tracking import EXPERIMENT_KIND, SPOOL_DIR, flush, numeric_leaves, publish, stage_run
 
 
 def _runs(root):
@@ -117,3 +118,26 @@ def test_a_stages_data_inputs_are_its_dvc_deps(tmp_path):
     assert ds.dataset.digest == hashlib.md5((tmp_path / "logs.parquet").read_bytes()).hexdigest()  # as dvc.lock
     assert '"num_rows": 3' in ds.dataset.profile and '"name": "x"' in ds.dataset.schema
     assert dvc_inputs(tmp_path, "no_such_stage") == []  # the run is written without its datasets
+
+
+def test_numeric_leaves_are_the_flat_numbers_of_a_metrics_dict():
+    got = numeric_leaves({"x": {"sigma_um": 2.5, "epochs": 3, "curve": [1.0, 2.0], "holds": True}, "name": "a"})
+    assert got == {"x_sigma_um": 2.5, "x_epochs": 3.0}
+
+
+def test_publish_writes_the_metrics_file_and_logs_the_run(tmp_path):
+    cfg = smoke_config()
+    cfg = dataclasses.replace(cfg, tracking=dataclasses.replace(cfg.tracking, deferred=False))
+    ctx = StageContext("demo", tmp_path, tmp_path)
+    fig = tmp_path / "fig.png"
+    fig.write_bytes(b"png")
+    path = publish(cfg, ctx, {"a": {"b": 1.5}, "flag": False}, name="demo_x", artifacts={"figures": fig})
+    assert path == tmp_path / cfg.paths.metrics_dir / "demo_x.json"
+    assert read_json(path) == {"a": {"b": 1.5}, "flag": False}
+    client, (run,) = _runs(tmp_path)
+    assert run.data.metrics == {"a_b": 1.5}
+    assert sorted(a.path for a in client.list_artifacts(run.info.run_id)) == ["demo_x.json", "figures"]
+    publish(cfg, ctx, {"a": 1.0}, logged={"only": 7.0})  # the stage's name, and only what it is told to log
+    assert read_json(tmp_path / cfg.paths.metrics_dir / "demo.json") == {"a": 1.0}
+    runs = _runs(tmp_path)[1]
+    assert sorted(r.data.metrics.get("only", 0.0) for r in runs) == [0.0, 7.0]

@@ -254,6 +254,49 @@ def stage_run(cfg: Config, ctx: StageContext, extra_tags: Mapping[str, str] | No
                 write_record(record, target, parent)
 
 
+def numeric_leaves(metrics: Mapping[str, Any]) -> dict[str, float]:
+    """The int and float leaves of a nested metrics dict, under ``_``-joined keys (lists and
+    booleans left out): what :func:`publish` logs when it is not told which values to log."""
+    out: dict[str, float] = {}
+    for key, v in flatten(metrics).items():
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            out[key.replace(".", "_")] = float(v)
+    return out
+
+
+def publish(
+    cfg: Config,
+    ctx: StageContext,
+    metrics: Mapping[str, Any] | None = None,
+    *,
+    name: str | None = None,
+    artifacts: Mapping[str | None, Any] | None = None,
+    logged: Mapping[str, float] | None = None,
+    tags: Mapping[str, str] | None = None,
+) -> Path | None:
+    """What ends most stages: ``metrics`` written to ``<paths.metrics_dir>/<name>.json`` (``name``
+    defaults to the stage's), then the stage's run with ``logged`` (default: the metrics' numeric
+    leaves) as its metrics, each file of ``artifacts`` (MLflow folder, or None for the root ->
+    a path or a list of paths) and the metrics file as artifacts, and ``tags``.
+
+    Returns the metrics file (None when no metrics were given)."""
+    from ddtp.io import write_json
+
+    metrics_file = None
+    if metrics is not None:
+        metrics_file = ctx.out(cfg.paths.metrics_dir) / f"{name or ctx.stage}.json"
+        write_json(metrics_file, metrics)
+    with stage_run(cfg, ctx, tags) as log:
+        values = logged if logged is not None else numeric_leaves(metrics or {})
+        log.metrics(values)
+        for folder, paths in (artifacts or {}).items():
+            for path in [paths] if isinstance(paths, str | os.PathLike) else paths:
+                log.artifact(path, folder)
+        if metrics_file is not None:
+            log.artifact(metrics_file)
+    return metrics_file
+
+
 # ------------------------------------------------------------------------------ writing ----
 def _spool(spool: Path, record: RunRecord, target: dict[str, Any]) -> None:
     """Queue the record and start a detached writer."""
