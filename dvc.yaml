@@ -1,11 +1,7 @@
-# The DAG.  Every stage is a Hydra app (stages/<name>.py) given the profile (params.yaml, the one
-# place it is chosen) on its command line: a profile change reruns every stage, whose sizes come from
-# conf/profile/<profile>.yaml.  params: the conf files, or the keys of them, a stage reads (a changed
-# value reruns exactly those stages and shows in `dvc params diff`); conf/config.yaml only picks the
-# groups, the worker count and the thread count, which change no result (threads: 1, ddtp.parallel).  deps: every ddtp module a stage imports
-# except the plumbing all stages share (tests/test_dvc_deps.py checks it), so that a log message
-# does not retrain the models (`dvc repro -f` if it must).  `meta: {timed: true}`: the stage
-# measures a time or a speed for reports/benchmarks.md; `python -m ddtp.repro` runs it alone.
+# The DAG: each stage is a Hydra app (stages/<name>.py) run on the profile of params.yaml, whose sizes are in
+# conf/profile/<profile>.yaml.  params: the conf files or keys a stage reads (conf/config.yaml changes no result).
+# deps: every ddtp module a stage imports but the shared plumbing (tests/test_dvc_deps.py checks it), so that
+# a log message retrains nothing.  meta timed: the stage measures a speed, and `python -m ddtp.repro` runs it alone.
 vars:
   - conf/paths.yaml
   - conf/optim/default.yaml:tradeoff   # tradeoff.a_max: the a_max sweep ch2_results fans out over
@@ -36,7 +32,7 @@ stages:
     outs: ["${paths.inputs_dir}/gen1.parquet"]
     metrics: [{"${paths.metrics_dir}/excitation.json": {cache: false}}]
 
-  # the input sets logged, on the twin or your machine: gen1 (the excitation, Sec. 2.3), then each generation's optimised inputs
+  # the input sets logged on the twin or your machine (experiments.source): gen1 (Sec. 2.3), then the optimised ones
   experiments:
     foreach: [gen1, gen2, gen3]
     do:
@@ -45,9 +41,6 @@ stages:
       deps: [stages/experiments.py, src/ddtp/pipeline/experiments.py, src/ddtp/plant, src/ddtp/experiments,
         src/ddtp/machine.py, src/ddtp/geometry, src/ddtp/plotting/chapter2.py, "${paths.inputs_dir}/${item}.parquet",
         "${paths.machine_dir}"]
-      # source machine: the set's log comes from your machine (${paths.machine_dir}), not the twin.  A new file
-      # there reruns every set (twin: its simulation, ~15 s; machine: its import); the logs come out the same,
-      # so nothing below them reruns
       params:
         - conf/experiments/default.yaml: [source, machine, seed, batch_size, validation_fraction, sample_figure_count]
         # &twin: the plant keys the twin reads (all but its calibration targets)
@@ -98,8 +91,7 @@ stages:
     outs: ["${paths.ann_dir}/nl2_gen1"]
     metrics: [{"${paths.metrics_dir}/train_nl2_gen1.json": {cache: false}}]
 
-  # The retraining cycle (Sec. 2.3-2.4): generation k optimises the training shapes, the inputs run on
-  # the twin, generation k+1 continues from k on all logs so far (each optimised trajectory 25 times)
+  # the retraining cycle (Sec. 2.3-2.4): generation k optimises the training shapes, k+1 continues from k on all logs
   retrain_inputs:
     foreach:
       gen2: {k: 2, prev: gen1}
@@ -154,9 +146,8 @@ stages:
       - conf/profile/${profile}.yaml: [sysid, plant]
       - conf/model/nl2.yaml: [name, history, rate_hz]
       - conf/train/default.yaml: [generation]
-    outs:
-      - ${paths.tables_dir}/table_2_1.md: {cache: false}
-      - ${paths.tables_dir}/table_2_1.csv: {cache: false}
+    outs: [{"${paths.tables_dir}/table_2_1.md": {cache: false}},
+      {"${paths.tables_dir}/table_2_1.csv": {cache: false}}]
     plots: [{"${paths.figures_dir}/train_nl2_gen1.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/model_accuracy.json": {cache: false}}]
 
@@ -189,8 +180,7 @@ stages:
     outs: [{"${paths.reports_dir}/benchmarks.md": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/benchmarks.json": {cache: false}}]
 
-  # Stage 2 (2.10): our Gauss-Newton SQP against IPOPT (exact and limited-memory Hessian), the short
-  # version (conf/benchmarks stage2; `make bench-stage2` runs the long one outside the DAG)
+  # stage 2 (2.10) against IPOPT, the short version (`make bench-stage2` runs the long one outside the DAG)
   bench_stage2:
     meta: {timed: true}
     cmd: python stages/bench_stage2.py profile=${profile}
@@ -206,8 +196,7 @@ stages:
     outs: [{"${paths.reports_dir}/benchmarks_stage2.md": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/benchmarks_stage2.json": {cache: false}}]
 
-  # Sec. 2.5: every test shape at one a_max (stage 1 -> stage 2 -> twin, with the baselines), fanned
-  # out over the a_max sweep (conf/optim/default.yaml tradeoff.a_max, which holds Table 2.2's 1 and 3)
+  # Sec. 2.5: every test shape at one a_max of the sweep (optim.tradeoff.a_max): stage 1 -> stage 2 -> twin
   ch2_results:
     foreach: ${tradeoff.a_max}
     do:
@@ -248,10 +237,9 @@ stages:
       - conf/plant/stage_twin.yaml: [input_rate_hz]
       - conf/model/nl2.yaml: [history]
       - conf/profile/${profile}.yaml: [optim]
-    plots:
-      - ${paths.figures_dir}/fig_2_6_ann_sigma.png: {cache: false}
-      - ${paths.figures_dir}/fig_2_8_letter_r.png: {cache: false}
-      - ${paths.figures_dir}/fig_2_10a_letter_r.png: {cache: false}
+    plots: [{"${paths.figures_dir}/fig_2_6_ann_sigma.png": {cache: false}},
+      {"${paths.figures_dir}/fig_2_8_letter_r.png": {cache: false}},
+      {"${paths.figures_dir}/fig_2_10a_letter_r.png": {cache: false}}]
 
   # Fig. 2.11 and the headline numbers, from the whole ch2_results sweep
   ch2_tradeoff:
@@ -370,21 +358,19 @@ stages:
       - conf/ilc/links.yaml: [settings]
       - conf/plant/stage_twin.yaml: [input_rate_hz]
     outs: [{"${paths.tables_dir}/ilc_campaigns.md": {cache: false}}, {"${paths.tables_dir}/ilc_campaigns.csv": {cache: false}}]
-    plots:
-      - ${paths.figures_dir}/fig_3_3_sim_models.png: {cache: false}
-      - ${paths.figures_dir}/fig_3_4_sim_inits.png: {cache: false}
-      - ${paths.figures_dir}/fig_3_5_sim_error_lm.png: {cache: false}
-      - ${paths.figures_dir}/fig_3_6_sim_error_nl1.png: {cache: false}
-      - ${paths.figures_dir}/fig_3_7_sim_detail.png: {cache: false}
-      - ${paths.figures_dir}/fig_3_8_sim_stepsize.png: {cache: false}
-      - ${paths.figures_dir}/fig_3_9_sim_stepsize_c.png: {cache: false}
-      - ${paths.figures_dir}/fig_3_11_twin_inits.png: {cache: false}
-      - ${paths.figures_dir}/fig_3_12_twin_models.png: {cache: false}
+    plots: [{"${paths.figures_dir}/fig_3_3_sim_models.png": {cache: false}},
+      {"${paths.figures_dir}/fig_3_4_sim_inits.png": {cache: false}},
+      {"${paths.figures_dir}/fig_3_5_sim_error_lm.png": {cache: false}},
+      {"${paths.figures_dir}/fig_3_6_sim_error_nl1.png": {cache: false}},
+      {"${paths.figures_dir}/fig_3_7_sim_detail.png": {cache: false}},
+      {"${paths.figures_dir}/fig_3_8_sim_stepsize.png": {cache: false}},
+      {"${paths.figures_dir}/fig_3_9_sim_stepsize_c.png": {cache: false}},
+      {"${paths.figures_dir}/fig_3_11_twin_inits.png": {cache: false}},
+      {"${paths.figures_dir}/fig_3_12_twin_models.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/ilc_figures.json": {cache: false}}]
 
   # ------------------------------------------------------------------------------ Chapter 4 ----
-  # per scene (conf/drone/scene/, drone.scenes): the pile in the hall, its true volume (4.1), slope
-  # distribution and sigma_t (Fig 4.4), and its independent survey (the thesis's SfM, Fig 4.11)
+  # per scene (conf/drone/scene/): the pile, its true volume (4.1), slopes and sigma_t (Fig 4.4), its survey (Fig 4.11)
   drone_terrain:
     foreach: ${scenes}
     do:
@@ -438,25 +424,22 @@ stages:
     params:
       - conf/drone/default.yaml:
       - conf/profile/${profile}.yaml: [drone]
-    outs:
-      - ${paths.tables_dir}/volume.md: {cache: false}
-      - ${paths.tables_dir}/volume.csv: {cache: false}
-      - ${paths.tables_dir}/volume_flights.csv: {cache: false}
-    plots:
-      - ${paths.figures_dir}/fig_4_1_scene.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_2_camera_view.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_5_truth_qpos.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_6_maps_square_wave.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_7_maps_greedy.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_7b_maps_receding_horizon.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_8_volume.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_9_maps_sand_square_wave.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_10_maps_sand_greedy.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_10b_maps_sand_receding_horizon.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_11_survey_dem.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_11_survey_sand.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_12_survey_heights_dem.png: {cache: false}
-      - ${paths.figures_dir}/fig_4_12_survey_heights_sand.png: {cache: false}
+    outs: [{"${paths.tables_dir}/volume.md": {cache: false}}, {"${paths.tables_dir}/volume.csv": {cache: false}},
+      {"${paths.tables_dir}/volume_flights.csv": {cache: false}}]
+    plots: [{"${paths.figures_dir}/fig_4_1_scene.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_2_camera_view.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_5_truth_qpos.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_6_maps_square_wave.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_7_maps_greedy.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_7b_maps_receding_horizon.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_8_volume.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_9_maps_sand_square_wave.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_10_maps_sand_greedy.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_10b_maps_sand_receding_horizon.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_11_survey_dem.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_11_survey_sand.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_12_survey_heights_dem.png": {cache: false}},
+      {"${paths.figures_dir}/fig_4_12_survey_heights_sand.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/drone_report.json": {cache: false}}]
 
   # sigma^V over random halls in the sand scene's hall (a scene's seeds share one terrain): both estimators' z
@@ -469,9 +452,8 @@ stages:
       - conf/drone/default.yaml:
       - conf/drone/scene/sand.yaml:
       - conf/profile/${profile}.yaml: [drone]
-    outs:
-      - ${paths.tables_dir}/volume_calibration.md: {cache: false}
-      - ${paths.tables_dir}/volume_calibration.csv: {cache: false}
+    outs: [{"${paths.tables_dir}/volume_calibration.md": {cache: false}},
+      {"${paths.tables_dir}/volume_calibration.csv": {cache: false}}]
     plots: [{"${paths.figures_dir}/fig_volume_calibration.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/drone_calibration.json": {cache: false}}]
 

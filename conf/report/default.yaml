@@ -2,7 +2,6 @@
 # A claim's `thesis` is a JMESPath query into thesis_results.yaml, its `ours` "<metrics stem>:<query>"
 # into reports/metrics/<stem>.json (https://jmespath.org).  `better`: which way beats the thesis;
 # `why`: the cause when ours differs, in words (the numbers come from the queries, never from here).
-title: "Data-driven trajectory planning: the thesis's results, reproduced"
 chapters:
   "2": "Chapter 2: data-driven models and the two-stage optimisation of the reference"
   "3": "Chapter 3: optimisation-based ILC"

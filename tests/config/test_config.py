@@ -140,3 +140,63 @@ def test_the_cache_key_covers_the_library_defaults_the_schema_takes():
     files = {f.resolve() for f in cache_files(ROOT)}
     for module in (ddtp.drone.lidar, ddtp.ilc.settings, ddtp.optim.settings):
         assert Path(module.__file__).resolve() in files
+
+
+def _schema_defaults(cls: type, prefix: str = "") -> dict[str, object]:
+    """Every field of a (nested) schema dataclass that has a default, under its dotted key."""
+    import dataclasses
+    import typing
+
+    from omegaconf import MISSING
+
+    out: dict[str, object] = {}
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(hints[f.name]):
+            out.update(_schema_defaults(hints[f.name], f"{prefix}{f.name}."))
+        elif f.default is not dataclasses.MISSING and f.default is not MISSING:
+            out[prefix + f.name] = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            out[prefix + f.name] = f.default_factory()
+    return out
+
+
+def _yaml_values(path):
+    """A conf file's leaf values under their config keys (its ``# @package``, else its group's)."""
+    import re
+
+    import yaml
+
+    text = path.read_text()
+    rel = path.relative_to(ROOT / "conf")
+    m = re.search(r"^# @package (\S+)", text, re.M)
+    package = m.group(1) if m else ".".join(rel.parts[:-1])
+    prefix = "" if package == "_global_" else f"{package}."
+
+    def walk(d, pre):
+        for k, v in d.items():
+            if isinstance(v, dict) and v:
+                yield from walk(v, f"{pre}{k}.")
+            else:
+                yield f"{pre}{k}", v
+
+    return dict(walk(yaml.safe_load(text) or {}, prefix))
+
+
+def test_no_conf_value_repeats_the_default_of_the_field_it_sets():
+    """One value, one place: where a schema field has a default (a library settings type's), the
+    YAML sets only what differs from it, so the two can never drift apart unseen."""
+    from ddtp.config.schema import Config
+    from ddtp.optim.settings import Stage2Settings
+
+    defaults = _schema_defaults(Config)
+    # the walk reaches the library settings nested in the schema
+    assert defaults["optim.stage2.input_smoothness"] == Stage2Settings().input_smoothness
+    repeated = [
+        f"{p.relative_to(ROOT)}: {key} = {value!r}"
+        for p in sorted((ROOT / "conf").rglob("*.yaml"))
+        if "hydra" not in p.parts and p.name not in ("config.yaml", "paths.yaml")
+        for key, value in _yaml_values(p).items()
+        if key in defaults and defaults[key] == value
+    ]
+    assert not repeated, repeated

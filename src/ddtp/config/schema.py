@@ -422,7 +422,7 @@ class DroneTerrainConfig:
     source: str = _f(choices=("dem", "file", "cone", "sand"))
     scale: float = _f(**POS)
     vertical_scale: float = _f(**POS)  # dem, file: heights times this besides
-    file: str | None = None
+    file: str | None = _f()  # source: file
     file_spacing_m: float = _f(**POS)
     cone: DroneConeConfig = field(default_factory=DroneConeConfig)
     sand: SandHall = field(default_factory=SandHall)  # source: sand (ddtp.drone.terrain.sand_piles)
