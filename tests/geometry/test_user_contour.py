@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ddtp.errors import DataError, GeometryError
+from ddtp.errors import ArgumentError, DataError, GeometryError
 from ddtp.geometry.contour import Contour, point_segment_distance
-from ddtp.geometry.user_contour import load_user_contour, place_contour, read_contour, validate_contour
+from ddtp.geometry.user_contour import load_part, load_user_contour, place_contour, read_contour, validate_contour
 
 WORKSPACE = (0.0, 0.1, 0.0, 0.1)  # 100 x 100 mm
 
@@ -308,3 +308,17 @@ def test_svg_rounded_rect_rotated_ellipse_polygon_and_polyline(tmp_path):
     assert tri.closed and abs(tri.signed_area()) == pytest.approx(0.5 * 30e-3 * 20e-3, rel=1e-12)
     hook = read_contour(path, name="hook")
     assert not hook.closed and hook.length == pytest.approx(15e-3, rel=1e-12)
+
+
+def test_a_part_is_told_apart_from_where_it_is_placed(tmp_path):
+    part = _write(tmp_path, "bracket.csv", "# closed: true\n" + SQUARE_MM)
+    centred = load_part(part, WORKSPACE)
+    assert np.mean(centred.bounds[:2]) == pytest.approx(0.05) and np.mean(centred.bounds[2:]) == pytest.approx(0.05)
+    placed = load_part(part, WORKSPACE, centre_m=[0.02, 0.03])
+    assert np.mean(placed.bounds[:2]) == pytest.approx(0.02) and np.mean(placed.bounds[2:]) == pytest.approx(0.03)
+    with pytest.raises(ArgumentError, match="centre_m.*leaves the workspace"):  # a good part, placed off
+        load_part(part, WORKSPACE, centre_m=[0.099, 0.05])
+    big = _write(tmp_path, "big.csv", "# closed: true\nx_mm,y_mm\n0,0\n150,0\n150,20\n0,20\n")
+    with pytest.raises(DataError, match="big.csv.*150.000 x 20.000 mm") as err:  # the part itself: its file
+        load_part(big, WORKSPACE, centre_m=[0.05, 0.05])
+    assert str(err.value).count("big.csv") == 1  # named once, not twice

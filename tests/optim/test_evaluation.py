@@ -12,7 +12,17 @@ from ddtp.errors import ArgumentError, PlantLimitError
 from ddtp.geometry.contour import Contour
 from ddtp.geometry.kinematics import time_optimal_profile
 from ddtp.geometry.references import constant_speed
-from ddtp.optim.evaluation import all_improve, evaluate_case, evaluation_inputs, twin_against_baseline
+from ddtp.optim.evaluation import (
+    all_improve,
+    case_metrics,
+    evaluate_case,
+    evaluate_on_twin,
+    evaluation_inputs,
+    part_metrics,
+    part_summary,
+    tradeoff_on_twin,
+    twin_against_baseline,
+)
 from ddtp.optim.stage1 import Stage1Result
 from ddtp.optim.two_stage import TwoStageResult, constant_speed_input, hold
 from ddtp.status import SolverStatus
@@ -94,3 +104,68 @@ def test_a_part_on_the_twin_beside_the_raw_baseline(cfg):
     out = twin_against_baseline(res, twin, np.random.default_rng(0))
     assert twin.names == ["optimised"] and out["twin_um"]["baseline"] is None and "too fast" in out["baseline_refused"]
     assert len(constant_speed(LINE, res.duration_s, res.rate_hz)) == len(res.xi_bar_m)
+
+
+def solved(cfg, offset_m=2e-6):
+    """``two_stage`` with a stage-2 stand-in whose prediction is ``offset_m`` off the line (y)."""
+    res = two_stage(cfg)
+    res.stage2 = SimpleNamespace(
+        r_m=res.xi_bar_m, gamma_m=res.xi_bar_m + [0.0, offset_m], status="converged", message="ok", success=True
+    )
+    res.stage2.stats, res.stage2.objective, res.stage2.axes = {"solve_s": 0.1}, 1.0, []
+    res.stage1.stats.update(iterations=3, solve_s=0.2, n_points=3)
+    return res
+
+
+def test_shapes_run_on_the_twin_in_order_and_their_headline_numbers(cfg):
+    twin = SimpleNamespace(calls=[])
+
+    def run(inputs, rng, names):  # the k-th input of a call 1 µm off the line per position
+        twin.calls.append(names)
+        return [r + [0.0, 1e-6 * (k + 1)] for k, r in enumerate(inputs)]
+
+    twin.run = run
+    models = [SimpleNamespace(predict=lambda rs: [np.asarray(r) for r in rs])] * 2
+    res = solved(cfg)
+    cases, traces = evaluate_on_twin(["p", "q"], [res, res], cfg.optim, cfg.plant, twin, None, models)
+    assert twin.calls == [[f"{n} {k}" for k in ("optimised", "stage1", "baseline", "kinematic")] for n in "pq"]
+    assert list(cases) == ["p", "q"] and "q/optimised/gamma" in traces and "p/xi_bar" in traces
+    # optimised 1 µm off, baseline (third) 3 µm off
+    assert cases["p"]["improvement_pct"]["L2_um"] == pytest.approx(100.0 * (1 - 1 / 3))
+    m = case_metrics(cases)
+    assert list(m) == [
+        "p_T_s",
+        "p_L2_optimised_um",
+        "p_L2_baseline_um",
+        "q_T_s",
+        "q_L2_optimised_um",
+        "q_L2_baseline_um",
+    ]
+    assert m["p_T_s"] == pytest.approx(1.0) and m["q_L2_baseline_um"] == pytest.approx(3.0)
+
+
+def test_a_parts_summary_and_its_tracked_numbers(cfg):
+    res = solved(cfg)
+    summary = part_summary(res, res.xi_bar_m + [0.0, 5e-6], cfg.optim, "lin")
+    assert summary["contour"] == "line" and summary["length_m"] == pytest.approx(2e-3)
+    assert summary["predicted_um"]["Linf_um"] == pytest.approx(5.0) and summary["model"] == "lin"
+    assert summary["settle_s"] == pytest.approx(cfg.optim.settle_s) and summary["stage2_status"] == "converged"
+    assert part_metrics(summary) == {
+        "duration_s": pytest.approx(1.0),
+        **{f"predicted_{k}": pytest.approx(5.0) for k in ("L1_um", "L2_um", "Linf_um")},
+    }
+    summary.update(twin_against_baseline(res, FakeTwin(), np.random.default_rng(0)))
+    assert part_metrics(summary)["twin_L2_um"] == pytest.approx(1.0)
+
+
+def test_the_tradeoff_runs_the_projected_baselines_on_the_twin(cfg):
+    twin = FakeTwin()
+    results = {1.0: {"line/duration_s": np.array(1.0), "line/kinematic_duration_s": np.array(0.5)}}
+    for kind, off in (("optimised", 1e-6), ("stage1", 2e-6), ("kinematic", 3e-6)):
+        results[1.0][f"line/{kind}/gamma"] = LINE.vertices + [0.0, off]
+    points, curves = tradeoff_on_twin(
+        results, {"line": LINE}, {"g": ("line",)}, ["line"], [0.5, 2.0], cfg.optim, cfg.plant, twin, None
+    )
+    assert twin.names == ["g baseline T 0.50 s (line)", "g baseline T 2.00 s (line)"]
+    assert curves["g"]["L2_um"] == [pytest.approx(1.0), pytest.approx(2.0)]  # FakeTwin: k µm off
+    assert points["g"][0]["L2_optimised_um"] == pytest.approx(1.0)

@@ -8,7 +8,15 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ddtp.optim.scores import pooled_prediction_sigma_um, prediction_sigma_um, retraining_sigma_rows, table_2_2_rows
+from ddtp.errors import DataError
+from ddtp.optim.scores import (
+    ann_sigma_curves,
+    load_results,
+    pooled_prediction_sigma_um,
+    prediction_sigma_um,
+    retraining_sigma_rows,
+    table_2_2_rows,
+)
 
 
 def model(offset_m):
@@ -80,3 +88,26 @@ def test_retraining_rows_per_generation_then_the_test_shapes():
         {"model": "gen 1", "on": "training shapes it optimised (gen2)", "σ x µm": 7.0, "σ y µm": None},
         {"model": "gen 3", "on": "test shapes it optimised, a_max 1", "σ x µm": 3.0, "σ y µm": 5.0},
     ]
+
+
+def test_fig_2_6_curves_pool_each_group_at_each_a_max():
+    models = (model(0.0), model(0.0))
+    r = np.zeros((4, 2))
+    spread = np.array([[1e-6, 1e-6], [-1e-6, -1e-6], [1e-6, 1e-6], [-1e-6, -1e-6]])  # ±1 µm on both axes
+    sweep = {
+        0.5: {"a/optimised/r": r, "a/optimised/gamma": spread, "b/optimised/r": r, "b/optimised/gamma": 3 * spread},
+        2.0: {"a/optimised/r": r, "a/optimised/gamma": 2 * spread},
+    }
+    curves = ann_sigma_curves(models, sweep, {"ab": ("a", "b"), "b": ("b",)})
+    # pooled ±1 and ±3 µm in equal numbers: sigma sqrt((1 + 9) / 2); b is not in the run at 2.0
+    assert curves["ab"] == [pytest.approx(np.sqrt(5.0)), pytest.approx(2.0)]
+    assert curves["b"][0] == pytest.approx(3.0) and np.isnan(curves["b"][1])
+
+
+def test_results_are_read_by_a_max_once_each_and_a_missing_run_is_named(tmp_path):
+    np.savez(tmp_path / "a_max_1.npz", x=np.array(1.0))
+    np.savez(tmp_path / "a_max_0.3.npz", x=np.array(0.3))
+    results = load_results(tmp_path, [1.0, 0.3, 1.0])
+    assert list(results) == [1.0, 0.3] and float(results[0.3]["x"]) == 0.3
+    with pytest.raises(DataError, match=r"a_max_2\.npz.*optim\.a_max_m_s2=2 first"):
+        load_results(tmp_path, [1.0, 2.0])

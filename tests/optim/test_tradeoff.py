@@ -14,9 +14,11 @@ from ddtp.optim.tradeoff import (
     baseline_grid,
     compare_to_baseline,
     constant_speed_curve,
+    gain_metrics,
     headline_ranges,
     interp_loglog,
     time_at_accuracy,
+    tradeoff,
     tradeoff_points,
 )
 
@@ -152,3 +154,22 @@ def test_baseline_curves_run_each_group_in_order_on_its_own_shapes():
     assert seen == [("both", 8), ("one", 4)]
     assert curves["both"]["T_s"] == [1.0, 2.0, 4.0, 8.0]
     assert all(0.0 < v <= 3.0 * np.sqrt(2) + 1e-9 for v in curves["both"]["L2_um"])
+
+
+def test_the_whole_tradeoff_curves_only_groups_with_points_on_optimised_shapes():
+    kinds = {"optimised/gamma": 1.0, "stage1/gamma": 2.0, "kinematic/gamma": 3.0}
+    results = {1.0: _npz("ab", kinds)}
+    seen = []
+
+    def run(group, inputs, labels):
+        seen.append(group)
+        return [_off(CIRCLES["a" if len(r) == len(CIRCLES["a"].vertices) else "b"], 2e-6) for r in inputs]
+
+    groups = {"both": ("a", "b"), "none": ("c",)}
+    points, curves = tradeoff(results, CIRCLES, groups, ["a"], [1.0, 4.0], lambda c, t: c.vertices, run)
+    assert seen == ["both"] and list(curves) == ["both"] and points["none"] == []  # b not optimised: a alone
+    assert curves["both"]["L2_um"] == [pytest.approx(2.0, rel=1e-3)] * 2
+    # a flat curve at 2 µm against the optimised point's 1 µm at T = 2 s: a gain of 50 %
+    assert points["both"][0]["accuracy_gain_pct"] == pytest.approx(50.0, rel=1e-3)
+    assert gain_metrics(points) == {"both_gain_pct_a_max_1": pytest.approx(50.0, rel=1e-3)}
+    assert gain_metrics({"g": [{"a_max": 3.0, "accuracy_gain_pct": None}]}) == {}

@@ -33,7 +33,7 @@ import shapely
 import svgelements as se
 from numpy.typing import ArrayLike, NDArray
 
-from ddtp.errors import DataError, GeometryError
+from ddtp.errors import ArgumentError, DataError, GeometryError
 from ddtp.geometry.contour import Contour
 
 FloatArray = NDArray[np.float64]
@@ -237,6 +237,38 @@ def load_user_contour(
     placed = place_contour(contour, workspace_m, centre_m=centre_m, origin_m=origin_m, margin_m=margin_m)
     _check_fits(placed, _shrunk_workspace(workspace_m, margin_m))
     return placed
+
+
+def load_part(
+    path: str | Path,
+    workspace_m: tuple[float, float, float, float],
+    *,
+    units: str | None = None,
+    closed: bool | None = None,
+    margin_m: float = 0.005,
+    centre_m: ArrayLike | None = None,
+) -> Contour:
+    """A user's part (:func:`load_user_contour`), first checked centred in the workspace, so that what
+    is wrong with the part itself is told apart from where it is placed.
+
+    Raises
+    ------
+    DataError
+        The part itself is unreadable, degenerate or too big for the workspace (names ``path``).
+    ArgumentError
+        ``centre_m`` places a valid part (partly) outside the workspace (names ``centre_m``).
+    """
+    args = {"units": units, "closed": closed, "margin_m": margin_m}
+    try:
+        part = load_user_contour(path, workspace_m, **args)
+    except GeometryError as exc:
+        raise DataError(path, str(exc).removeprefix(f"file '{path}': ")) from exc
+    if centre_m is None:
+        return part
+    try:
+        return load_user_contour(path, workspace_m, centre_m=tuple(centre_m), **args)
+    except GeometryError as exc:
+        raise ArgumentError("centre_m", str(exc)) from exc
 
 
 # ============================================================================================

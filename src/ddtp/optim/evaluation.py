@@ -19,15 +19,16 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ddtp.config.schema import OptimConfig, PlantConfig
 from ddtp.errors import ArgumentError, PlantLimitError
-from ddtp.geometry.contour import deviation_norms
+from ddtp.geometry.contour import Contour, deviation_norms
 from ddtp.geometry.kinematics import KinematicProfile, time_optimal_profile
 from ddtp.geometry.references import constant_speed, from_profile
 from ddtp.model.ann import AxisANN
 from ddtp.optim.scores import prediction_sigma_um
+from ddtp.optim.tradeoff import tradeoff
 from ddtp.optim.two_stage import TwoStageResult, constant_speed_input, hold
 
 FloatArray = NDArray[np.float64]
@@ -90,6 +91,40 @@ def evaluate_case(
     return case, traces
 
 
+def evaluate_on_twin(
+    names: Sequence[str],
+    results: Sequence[TwoStageResult],
+    cfg: OptimConfig,
+    plant: PlantConfig,
+    twin: Any,
+    rng: np.random.Generator,
+    models: Sequence[AxisANN],
+) -> tuple[dict[str, dict[str, Any]], dict[str, FloatArray]]:
+    """Each named shape's two-stage result scored on the twin, shape by shape in order with one noise
+    stream ``rng``: its four inputs (:func:`evaluation_inputs`) run on ``twin`` (a
+    :class:`ddtp.plant.StageTwin`) as ``<shape> <kind>``, then :func:`evaluate_case`.  Returns the cases
+    by shape and all traces, keyed ``<shape>/<trace>``."""
+    cases: dict[str, dict[str, Any]] = {}
+    traces: dict[str, FloatArray] = {}
+    for name, res in zip(names, results):
+        inputs, prof = evaluation_inputs(res, cfg, plant)
+        outs = twin.run(list(inputs.values()), rng, names=[f"{name} {k}" for k in inputs])
+        cases[name], shape_traces = evaluate_case(res, inputs, outs, prof, models)
+        traces.update({f"{name}/{k}": v for k, v in shape_traces.items()})
+    return cases, traces
+
+
+def case_metrics(cases: Mapping[str, Mapping[str, Any]]) -> dict[str, float]:
+    """The headline numbers of each case, flat for a tracking run: ``<shape>_T_s``,
+    ``<shape>_L2_optimised_um`` and ``<shape>_L2_baseline_um`` (on the twin)."""
+    out: dict[str, float] = {}
+    for name, c in cases.items():
+        out[f"{name}_T_s"] = c["duration_s"]
+        out[f"{name}_L2_optimised_um"] = c["twin_um"]["optimised"]["L2_um"]
+        out[f"{name}_L2_baseline_um"] = c["twin_um"]["baseline"]["L2_um"]
+    return out
+
+
 def all_improve(cases: Mapping[str, Mapping[str, Any]]) -> bool:
     """Whether every case's optimised input improves every norm over its baseline."""
     return all(v > 0 for c in cases.values() for v in c["improvement_pct"].values())
@@ -116,4 +151,57 @@ def twin_against_baseline(res: TwoStageResult, twin: Any, rng: np.random.Generat
         "optimised": deviation_norms(contour, runs[0]).as_um(),
         "baseline": deviation_norms(contour, runs[1]).as_um() if base is not None else None,
     }
+    return out
+
+
+def tradeoff_on_twin(
+    results: Mapping[float, Mapping[str, NDArray[Any]]],
+    contours: Mapping[str, Contour],
+    groups: Mapping[str, Sequence[str]],
+    shapes: Sequence[str],
+    t_grid_s: ArrayLike,
+    cfg: OptimConfig,
+    plant: PlantConfig,
+    twin: Any,
+    rng: np.random.Generator,
+) -> tuple[dict[str, list[dict[str, Any]]], dict[str, dict[str, list[float]]]]:
+    """Fig. 2.11 on the twin (:func:`ddtp.optim.tradeoff.tradeoff`): the non-optimised inputs are
+    :func:`constant_speed_input` (projected onto the input limits, as Table 2.2's baseline), run on
+    ``twin`` (a :class:`ddtp.plant.StageTwin`) group by group with one noise stream ``rng``, labelled
+    ``<group> baseline <label>``.  Returns (points, curves)."""
+    return tradeoff(
+        results,
+        contours,
+        groups,
+        shapes,
+        t_grid_s,
+        lambda c, t: constant_speed_input(c, t, cfg, plant),
+        lambda g, inputs, labels: twin.run(inputs, rng, names=[f"{g} baseline {lab}" for lab in labels]),
+    )
+
+
+def part_summary(res: TwoStageResult, gamma_m: FloatArray, cfg: OptimConfig, model: str) -> dict[str, Any]:
+    """What a user's part comes to: its name and length, a_max and tolerance, the rate and the held
+    tail, the solvers' summary (:meth:`TwoStageResult.summary`), the deviation norms (2.11, µm) of the
+    models' predicted output ``gamma_m`` ((M, 2) metres) under ``predicted_um``, and ``model``."""
+    contour = res.contour
+    return {
+        "contour": contour.name,
+        "length_m": contour.length,
+        "a_max_m_s2": cfg.a_max_m_s2,
+        "tolerance_m": cfg.tolerance_m,
+        "rate_hz": res.rate_hz,
+        "settle_s": res.settle / res.rate_hz,
+        **res.summary(),
+        "predicted_um": deviation_norms(contour, gamma_m).as_um(),
+        "model": model,
+    }
+
+
+def part_metrics(summary: Mapping[str, Any]) -> dict[str, float]:
+    """A part's summary (:func:`part_summary`, with :func:`twin_against_baseline`'s keys where run) flat
+    for a tracking run: ``duration_s``, ``predicted_<norm>`` and, on the twin, ``twin_<norm>``."""
+    out = {"duration_s": summary["duration_s"], **{f"predicted_{k}": v for k, v in summary["predicted_um"].items()}}
+    if "twin_um" in summary:
+        out.update({f"twin_{k}": v for k, v in summary["twin_um"]["optimised"].items()})
     return out

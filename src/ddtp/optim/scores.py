@@ -7,16 +7,27 @@ depend on this module alone.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ddtp.io import read_npz
+from ddtp.names import a_max_tag
+
 if TYPE_CHECKING:
     from ddtp.model.ann import AxisANN
 
 FloatArray = NDArray[np.float64]
+MISSING = "missing: run ch2_results at optim.a_max_m_s2={:g} first (optim.tradeoff.a_max)"
+
+
+def load_results(folder: str | Path, a_max: Iterable[float]) -> dict[float, dict[str, NDArray[Any]]]:
+    """The arrays the ``ch2_results`` runs wrote in ``folder`` (``a_max_<a>.npz``), by a_max in the
+    order given (each once); a missing run raises :class:`~ddtp.errors.DataError` naming its file."""
+    return {a: read_npz(Path(folder) / f"{a_max_tag(a)}.npz", MISSING.format(a)) for a in dict.fromkeys(a_max)}
 
 
 def prediction_sigma_um(models: Sequence[AxisANN], r_m: FloatArray, gamma_m: FloatArray) -> dict[str, float]:
@@ -30,6 +41,24 @@ def pooled_prediction_sigma_um(models: Sequence[AxisANN], pairs: Sequence[tuple[
     no pair."""
     errs = [g[:, k] - models[k].predict([r[:, k]])[0] for r, g in pairs for k in range(2)]
     return float(np.std(np.concatenate(errs)) * 1e6) if errs else float("nan")
+
+
+def ann_sigma_curves(
+    models: Sequence[AxisANN],
+    sweep: Mapping[float, Mapping[str, FloatArray]],
+    groups: Mapping[str, Sequence[str]],
+) -> dict[str, list[float]]:
+    """Fig. 2.6's curves: per group, at each a_max of ``sweep`` (in its order; each the arrays one
+    ``ch2_results`` run wrote), :func:`pooled_prediction_sigma_um` over the group's optimised inputs
+    ``<shape>/optimised/r`` and their outputs on the twin ``<shape>/optimised/gamma`` (µm; a shape the
+    run lacks is left out, NaN where none remains)."""
+    curves: dict[str, list[float]] = {}
+    for group, names in groups.items():
+        curves[group] = []
+        for npz in sweep.values():
+            pairs = [(npz[f"{n}/optimised/r"], npz[f"{n}/optimised/gamma"]) for n in names if f"{n}/optimised/r" in npz]
+            curves[group].append(pooled_prediction_sigma_um(models, pairs))
+    return curves
 
 
 def table_2_2_rows(

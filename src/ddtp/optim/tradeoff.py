@@ -162,3 +162,34 @@ def baseline_curves(
         )
         curves[g] = {"T_s": t_grid, "L2_um": [v * 1e6 for v in l2]}
     return curves
+
+
+def tradeoff(
+    results: Mapping[float, Mapping[str, NDArray[Any]]],
+    contours: Mapping[str, Contour],
+    groups: Mapping[str, Sequence[str]],
+    shapes: Sequence[str],
+    t_grid_s: ArrayLike,
+    make_input: Callable[[Contour, float], NDArray[np.float64]],
+    run: Callable[[str, list[NDArray[np.float64]], list[str]], Sequence[NDArray[np.float64]]],
+) -> tuple[dict[str, list[dict[str, Any]]], dict[str, dict[str, list[float]]]]:
+    """Fig. 2.11 whole: the points (:func:`tradeoff_points`), the non-optimised curve of each group
+    with a point (:func:`baseline_curves`, on the group's shapes that are in ``contours`` and were
+    optimised, ``shapes``) and the headline numbers added to the points (:func:`add_comparisons`).
+    Returns (points, curves)."""
+    points = tradeoff_points(results, contours, groups)
+    present = {g: [n for n in groups[g] if n in contours and n in shapes] for g, rows in points.items() if rows}
+    curves = baseline_curves(present, contours, t_grid_s, make_input, run)
+    add_comparisons(points, curves)
+    return points, curves
+
+
+def gain_metrics(points: Mapping[str, Sequence[Mapping[str, Any]]]) -> dict[str, float]:
+    """The accuracy gains of the points (:func:`add_comparisons`) flat for a tracking run,
+    ``<group>_gain_pct_a_max_<a>``; a point without one is left out."""
+    out: dict[str, float] = {}
+    for g, rows in points.items():
+        for row in rows:
+            if row.get("accuracy_gain_pct") is not None:
+                out[f"{g}_gain_pct_a_max_{row['a_max']:g}"] = row["accuracy_gain_pct"]
+    return out

@@ -235,6 +235,47 @@ def fig_deviation_speed(
     _save(fig, path)
 
 
+TRACE_KINDS = ("baseline", "stage1", "optimised")  # the outputs Figs 2.8-2.10 draw, in drawing order
+
+
+def _trace_outputs(npz: Mapping[str, NDArray[np.float64]], shape: str) -> dict[str, NDArray[np.float64]]:
+    return {k: npz[f"{shape}/{k}/gamma"] for k in TRACE_KINDS if f"{shape}/{k}/gamma" in npz}
+
+
+def figs_on_the_twin(
+    contours: Mapping[str, Contour],
+    letter_r: Mapping[str, NDArray[np.float64]],
+    a_letter: float,
+    airfoil: Mapping[str, NDArray[np.float64]],
+    a_airfoil: float,
+    tolerance_m: float,
+    rate_hz: float,
+    folder: Path,
+) -> list[str]:
+    """Figs 2.8, 2.9 and 2.10 from the traces ``ch2_results`` wrote (``letter_r``: its arrays at
+    ``a_letter``, ``airfoil``: at ``a_airfoil``): letter r's outputs in the plane with a detail where
+    the non-optimised input strays most (2.8), the airfoil's with a detail at its trailing edge, the
+    largest x (2.9), and their deviation and speed against progress (2.10a, 2.10b).  A shape whose
+    optimised output is not in its arrays is not drawn.  Returns the names of the files written in
+    ``folder``."""
+    written = []
+    if "letter_r/optimised/gamma" in letter_r:
+        c, outs = contours["letter_r"], _trace_outputs(letter_r, "letter_r")
+        title = f"letter r, a_max {a_letter:g} m/s², on the twin"
+        fig_xy_detail(c, outs, tolerance_m, f"Fig. 2.8: {title}", folder / "fig_2_8_letter_r.png")
+        fig_deviation_speed(c, outs, rate_hz, f"Fig. 2.10a: {title}", folder / "fig_2_10a_letter_r.png")
+        written += ["fig_2_8_letter_r.png", "fig_2_10a_letter_r.png"]
+    if "airfoil/optimised/gamma" in airfoil:
+        c, outs = contours["airfoil"], _trace_outputs(airfoil, "airfoil")
+        te = c.vertices[np.argmax(c.vertices[:, 0])]  # the trailing edge: the largest x
+        title = f"airfoil, a_max {a_airfoil:g} m/s², on the twin"
+        detail = f"Fig. 2.9: {title}; detail at the trailing edge ({te[0] * 1e3:.1f}, {te[1] * 1e3:.1f}) mm"
+        fig_xy_detail(c, outs, tolerance_m, detail, folder / "fig_2_9_airfoil.png", centre_m=te)
+        fig_deviation_speed(c, outs, rate_hz, f"Fig. 2.10b: {title}", folder / "fig_2_10b_airfoil.png")
+        written += ["fig_2_9_airfoil.png", "fig_2_10b_airfoil.png"]
+    return written
+
+
 def fig_ann_sigma(sweep: Sequence[float], sigmas_um: Mapping[str, Sequence[float]], ann: str, path: str | Path) -> None:
     """Fig. 2.6 over the a_max sweep: the ANN's prediction sigma on the optimised inputs, per group."""
     fig, ax = plt.subplots(figsize=(6, 3.8))
