@@ -17,10 +17,11 @@ from ddtp.experiments.dataset import Trajectory, TrajectorySet
 from ddtp.geometry.contour import deviation_norms
 from ddtp.geometry.references import constant_speed
 from ddtp.geometry.shapes import circle
+from ddtp.geometry.user_contour import load_part
 from ddtp.ilc import ILCSettings, LiftedLinearGradient, init
 from ddtp.machine import export_inputs, log_frame, read_logs
 from ddtp.model.ann import load_pair
-from ddtp.optim.two_stage import hold
+from ddtp.optim.two_stage import hold, workspace_of
 from ddtp.pipeline import excitation, experiments, geometry, optimise_contour, sysid, train
 from ddtp.pipeline import export_inputs as export_inputs_stage
 from ddtp.plant import StageTwin
@@ -152,7 +153,7 @@ def test_a_part_and_ilc_on_the_strangers_machine(chain, tmp_path, monkeypatch):
         res = optimise_contour.run(pcfg, StageContext("optimise_contour", ROOT, tmp_path))
         ref = pd.read_csv(tmp_path / str(bool(ann)) / "bracket" / "reference.csv", comment="#")
         out[bool(ann)] = (res, ref[["r_x_m", "r_y_m"]].to_numpy())
-    contour = optimise_contour.load_part(pcfg, StageContext("x", ROOT, tmp_path))
+    contour = load_part(part, workspace_of(pcfg.plant))
     guard = InputGuard(cfg.plant.workspace, cfg.plant.limits)
     res, u = out[True]
     assert out[False][0]["duration_s"] == res["duration_s"]  # stage 2 keeps stage 1's T
