@@ -11,7 +11,17 @@ import pytest
 from conftest import smoke_config
 from ddtp.errors import ArgumentError
 from ddtp.geometry.contour import Contour
-from ddtp.optim.ablation import OURS, case_rows, settings_text, summarise, variant_settings, verdict
+from ddtp.optim import ablation
+from ddtp.optim.ablation import (
+    OURS,
+    case_rows,
+    run_cases,
+    settings_text,
+    summarise,
+    summary_metrics,
+    variant_settings,
+    verdict,
+)
 
 
 def variants_of(cfg):
@@ -127,3 +137,41 @@ def test_rows_score_a_variant_against_ours_only_where_both_converged():
     # the variant against ours on shape a alone, the solve time over both cases
     assert v["twin L2 µm"] == pytest.approx(1.0) and v["ours on those shapes µm"] == pytest.approx(2.0)
     assert v["T / ours"] == pytest.approx(0.5) and v["solve s"] == pytest.approx(4.0)
+
+
+def test_run_cases_solves_every_case_in_order_and_runs_each_variant_on_its_own_seeded_stream(monkeypatch):
+    """The cases (variant, a_max, shape) in that order, each variant's settings at that a_max, stage 1
+    failures not refined, and every variant's twin run drawing from a fresh generator of one seed."""
+    solved, drawn = [], []
+
+    def optimise_many(jobs, lti, models, plant, workers, refine_failed):
+        solved.extend((c.name, dict(s)) for c, s in jobs)
+        assert (lti, models, plant, workers, refine_failed) == ("lti", "models", "plant", 3, False)
+        return [result(1.0 + k, 1e-6 * (k + 1), converged=k != 2) for k in range(len(jobs))]
+
+    class Twin:
+        def __init__(self, plant):
+            assert plant == "plant"
+
+        def run(self, inputs, rng):
+            drawn.append(rng.random())
+            return [r.copy() for r in inputs]
+
+    monkeypatch.setattr(ablation, "optimise_many", optimise_many)
+    monkeypatch.setattr(ablation, "StageTwin", Twin)
+    a, b = (Contour(LINE.vertices, closed=False, name=n) for n in "ab")
+    variants = {OURS: {"a_max_m_s2": 0.0, "w": 1}, "v": {"a_max_m_s2": 0.0, "w": 2}}
+    rows = run_cases({"a": a, "b": b}, variants, [1, 3.0], "lti", "models", "plant", seed=7, workers=3)
+    keys = [(r["variant"], r["a_max_m_s2"], r["shape"]) for r in rows]
+    assert keys == [(v, a_, s) for v in (OURS, "v") for a_ in (1.0, 3.0) for s in "ab"]
+    assert [(name, s["w"], s["a_max_m_s2"]) for name, s in solved] == [
+        (s, w, a_) for w in (1, 2) for a_ in (1.0, 3.0) for s in "ab"
+    ]
+    assert drawn == [np.random.default_rng(7).random()] * 2  # one stream per variant, the same seed
+    assert rows[2]["converged"] is False and np.isnan(rows[2]["twin_L2_um"])
+    assert rows[1]["twin_L2_um"] == pytest.approx(2.0)  # the second case's input, 2 µm off the line
+
+
+def test_summary_metrics_name_each_answered_row():
+    summary = [row(OURS, 1.0, 1.0, 20.0, 20.0), row("v", 3.0, 0.9, 12.5, 25.0), row("w", 1.0, nan, nan, nan, "0/5")]
+    assert summary_metrics(summary) == {"ours/a_max_1/L2_um": 20.0, "v/a_max_3/L2_um": 12.5}

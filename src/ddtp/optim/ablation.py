@@ -16,9 +16,13 @@ import numpy as np
 from numpy.typing import NDArray
 from omegaconf import OmegaConf
 
+from ddtp.config.schema import PlantConfig
 from ddtp.errors import ArgumentError
 from ddtp.geometry.contour import Contour, deviation_norms
-from ddtp.optim.two_stage import TwoStageResult
+from ddtp.model.ann import AxisANN
+from ddtp.optim.two_stage import TwoStageResult, optimise_many
+from ddtp.plant import StageTwin
+from ddtp.sysid import LTIModel
 
 OURS = "ours"
 
@@ -89,6 +93,29 @@ def case_rows(
     return rows
 
 
+def run_cases(
+    contours: Mapping[str, Contour],
+    variants: Mapping[str, Any],
+    a_max: Sequence[float],
+    lti: LTIModel,
+    models: tuple[AxisANN, AxisANN],
+    plant: PlantConfig,
+    seed: int,
+    workers: int = 0,
+) -> list[dict[str, Any]]:
+    """Every case (variant, a_max, shape), in that order, solved stage 1 -> stage 2
+    (:func:`ddtp.optim.two_stage.optimise_many`, ``workers`` 0: one per core) with ``variants[v]`` at
+    that a_max (m/s²) and the ANN pair ``models``, and run on the twin of ``plant``: the rows of
+    :func:`case_rows`.  A case whose stage 1 did not converge is not refined (its last iterate, often
+    many times too long, is no answer) and not run; each variant's runs draw one noise stream of their
+    own, seeded with ``seed``, so that the rows differ only in the settings a variant changes."""
+    keys = [(v, float(a), s) for v in variants for a in a_max for s in contours]
+    jobs = [(contours[s], OmegaConf.merge(variants[v], {"a_max_m_s2": a})) for v, a, s in keys]
+    results = optimise_many(jobs, lti, models, plant, workers, refine_failed=False)
+    twin = StageTwin(plant)
+    return case_rows(keys, results, contours, lambda inputs: twin.run(inputs, np.random.default_rng(seed)))
+
+
 def _mean(values: list[float]) -> float:
     """The mean, NaN for none (written as a dash in the table)."""
     return float(np.mean(values)) if values else float("nan")
@@ -118,6 +145,14 @@ def summarise(
                 }
             )
     return summary
+
+
+def summary_metrics(summary: Sequence[Mapping[str, Any]]) -> dict[str, float]:
+    """The run's metrics: each row of :func:`summarise` with an answer as ``<variant>/a_max_<a>/L2_um``,
+    its mean twin L2 (µm)."""
+    return {
+        f"{r['variant']}/a_max_{r['a_max']:g}/L2_um": r["twin L2 µm"] for r in summary if not np.isnan(r["twin L2 µm"])
+    }
 
 
 def verdict(summary: Sequence[Mapping[str, Any]]) -> list[str]:
