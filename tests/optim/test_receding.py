@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from conftest import stage1_problem
-from ddtp.optim.receding import horizon_groups, horizon_row, solve_stage1_receding
+from conftest import known_system, stage1_problem
+from ddtp.geometry.shapes import circle
+from ddtp.optim.receding import horizon_groups, horizon_metrics, horizon_row, horizon_study, solve_stage1_receding
 from ddtp.optim.stage1 import discrete_acceleration, solve_stage1
+from ddtp.optim.two_stage import stage1_problem as problem_of
 
 
 @pytest.fixture(scope="module")
@@ -73,3 +77,31 @@ def test_a_row_reads_the_stitched_result(solved):
     row = horizon_row(16, rec[16])
     assert row["H"] == 16 and row["T_s"] == rec[16].duration_s and row["problems"] == rec[16].problems
     assert row["max_deviation_um"] == pytest.approx(np.abs(rec[16].deviation_m).max() * 1e6)
+
+
+def test_the_study_solves_each_shape_at_each_horizon_and_one_shot(cfg):
+    """H clipped to N and the one-shot solve added, increasing; the study's band replaces the settings'
+    one; the one-shot row is stage 1 solved once over N points."""
+    c = circle(0.005, n=400).transformed(offset=(0.1, 0.1))
+    oc = dataclasses.replace(cfg.optim, a_max_m_s2=1.0)
+    per_shape = horizon_study({"o": c}, known_system(), oc, cfg.plant, [8, 40], 16, 200e-6, workers=1)
+    (rows,) = per_shape.values()
+    assert list(per_shape) == ["o"] and [r["H"] for r in rows] == [8, 16]
+    assert rows[0]["problems"] > 1 and rows[1]["problems"] == 1 and all(r["success"] for r in rows)
+    one = solve_stage1(
+        dataclasses.replace(
+            problem_of(c, known_system(), dataclasses.replace(oc, tolerance_m=200e-6), cfg.plant), n_points=16
+        )
+    )
+    assert rows[1]["T_s"] == pytest.approx(one.duration_s, rel=1e-9)
+    assert max(r["max_deviation_um"] for r in rows) <= 200.0 * (1 + 1e-4)
+
+
+def test_metrics_name_each_group_and_horizon():
+    groups = {"letters": [{"H": 8, "T_rel": 1.5, "solve_rel": 0.5}, {"H": 16, "T_rel": 1.0, "solve_rel": 1.0}]}
+    assert horizon_metrics(groups) == {
+        "letters_T_rel_H8": 1.5,
+        "letters_solve_rel_H8": 0.5,
+        "letters_T_rel_H16": 1.0,
+        "letters_solve_rel_H16": 1.0,
+    }

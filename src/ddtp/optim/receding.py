@@ -18,6 +18,7 @@ airfoil, and the computation is least for the one-shot solve.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -25,8 +26,13 @@ from typing import Any
 
 import numpy as np
 
+from ddtp.config.schema import OptimConfig, PlantConfig
+from ddtp.geometry.contour import Contour
 from ddtp.optim.stage1 import Stage1Problem, Stage1Result, Window, initial_guess, max_step, solve_stage1
+from ddtp.optim.two_stage import stage1_problem
+from ddtp.parallel import call, process_map
 from ddtp.status import SolverStatus
+from ddtp.sysid import LTIModel
 
 FloatArray = np.ndarray
 
@@ -125,6 +131,36 @@ def horizon_row(horizon: int, res: RecedingResult) -> dict[str, Any]:
     }
 
 
+def horizon_study(
+    contours: Mapping[str, Contour],
+    lti: LTIModel,
+    cfg: OptimConfig,
+    plant: PlantConfig,
+    horizons: Sequence[int],
+    n_points: int,
+    tolerance_m: float,
+    workers: int = 0,
+) -> dict[str, list[dict[str, Any]]]:
+    """Fig. 2.12's points: each contour's stage 1 (``cfg`` with the band ``tolerance_m``, over
+    ``n_points`` points) solved with windows of each H of ``horizons`` (at most N) and one-shot (H = N);
+    name -> its :func:`horizon_row` per H, increasing.  The solves run side by side
+    (:func:`ddtp.parallel.process_map`, ``workers`` 0: one per core, one thread each)."""
+    settings = dataclasses.replace(cfg, tolerance_m=tolerance_m)
+    hs = sorted({min(h, n_points) for h in horizons} | {n_points})
+    jobs = [
+        (name, h, dataclasses.replace(stage1_problem(c, lti, settings, plant), n_points=n_points))
+        for name, c in contours.items()
+        for h in hs
+    ]
+    # one BLAS thread per solve matters: the receding-horizon T at H < N follows IPOPT's rounding, which
+    # depends on MUMPS's BLAS threads (letter r, H 16: 0.79 s with two threads, 0.62 s with one, each repeatable)
+    results = process_map(call, [(solve_stage1_receding, (p, h)) for _, h, p in jobs], workers)
+    per_shape: dict[str, list[dict[str, Any]]] = {}
+    for (name, h, _), res in zip(jobs, results):
+        per_shape.setdefault(name, []).append(horizon_row(h, res))
+    return per_shape
+
+
 def horizon_groups(
     per_shape: Mapping[str, Sequence[Mapping[str, Any]]], groups: Mapping[str, Sequence[str]]
 ) -> dict[str, list[dict[str, Any]]]:
@@ -148,4 +184,14 @@ def horizon_groups(
         for r in rows:
             r["T_rel"], r["solve_rel"] = r["T_s"] / one["T_s"], r["solve_s"] / one["solve_s"]
         out[g] = rows
+    return out
+
+
+def horizon_metrics(groups: Mapping[str, Sequence[Mapping[str, Any]]]) -> dict[str, float]:
+    """The run's metrics: per group and H, ``<group>_T_rel_H<H>`` and ``<group>_solve_rel_H<H>`` of
+    :func:`horizon_groups`."""
+    out: dict[str, float] = {}
+    for g, rows in groups.items():
+        for r in rows:
+            out.update({f"{g}_T_rel_H{r['H']}": r["T_rel"], f"{g}_solve_rel_H{r['H']}": r["solve_rel"]})
     return out
