@@ -5,11 +5,13 @@ exact Hessian and with its limited-memory (L-BFGS) Hessian.
 every solver is scored by one function (the SQP's exact-penalty merit of the torch network), and
 :func:`benchmark_rows` compares the solvers of each instance and axis with :func:`ddtp.optim.compare.compare`
 (the best objective any reached, each one's gap to it, its time to come within a tolerance of it and
-that time over ours); :func:`benchmark_summary` gives the headline numbers.
+that time over ours); :func:`benchmark_summary` gives the headline numbers and :func:`run_benchmark`
+does all of it, from the contours to the record the report and its metrics file are written from.
 """
 
 from __future__ import annotations
 
+import platform
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -22,7 +24,7 @@ from ddtp.optim.stage1 import solve_stage1
 from ddtp.optim.stage2 import AxisProblem, AxisSolution, axis_problems, solve_axis
 from ddtp.optim.stage2_ipopt import solve_axis_ipopt
 from ddtp.optim.two_stage import stage1_problem, stage2_from_stage1
-from ddtp.parallel import call, process_map
+from ddtp.parallel import call, cores, process_map, worker_count
 from ddtp.sysid import LTIModel
 
 OURS = "ours (GN-SQP + OSQP)"
@@ -119,6 +121,36 @@ def benchmark_summary(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     }
 
 
+def run_benchmark(
+    contours: Mapping[str, Contour],
+    lti: LTIModel,
+    models: tuple[AxisANN, AxisANN],
+    cfg: OptimConfig,
+    plant: PlantConfig,
+    tolerance: float,
+    ipopt_max_cpu_s: float,
+    workers: int = 0,
+) -> dict[str, Any]:
+    """The benchmark on ``contours``' instances (:func:`stage2_instances`), every solver once on each
+    (:func:`solve_all`), compared within ``tolerance`` (relative, :func:`benchmark_rows`): the
+    instances, the rows, IPOPT's CPU budget (s), the headline numbers of :func:`benchmark_summary`
+    (but the count of IPOPT's runs), this CPU and the torch threads each solve had."""
+    instances, problems = stage2_instances(contours, lti, models, cfg, plant)
+    solutions = solve_all(problems, cfg.stage2, ipopt_max_cpu_s, workers)
+    rows = benchmark_rows(solutions, tolerance)
+    head = benchmark_summary(rows)
+    return {
+        "instances": instances,
+        "rows": rows,
+        "ipopt_max_cpu_s": ipopt_max_cpu_s,
+        "ours_worst_gap_pct": head["ours_worst_gap_pct"],
+        "min_speedup": head["min_speedup"],
+        "ipopt_not_reached": head["ipopt_not_reached"],
+        "cpu": platform.processor() or platform.machine(),
+        "torch_threads": max(1, cores() // worker_count(len(problems) * len(SOLVERS), workers)),
+    }
+
+
 def benchmark_table(rows: Sequence[Mapping[str, Any]], tolerance: float) -> list[dict[str, Any]]:
     """The report's table: the rows of :func:`benchmark_rows` under their headers (objectives µm², times
     s; the time to within ``tolerance`` of the best, relative, named with it in percent)."""
@@ -144,3 +176,15 @@ def metric_name(row: Mapping[str, Any]) -> str:
     """A row's key among the logged metrics: ``<shape>_<axis>_<ours|ipopt_exact|ipopt_lbfgs>``."""
     solver = "ours" if row["solver"] == OURS else "ipopt_exact" if "exact" in row["solver"] else "ipopt_lbfgs"
     return f"{row['shape']}_{row['axis']}_{solver}"
+
+
+def benchmark_metrics(rows: Sequence[Mapping[str, Any]]) -> dict[str, float]:
+    """The run's metrics: our worst gap (percent), the least speed-up where IPOPT reached the tolerance,
+    and each row's objective (µm²) and wall time (s) under :func:`metric_name`."""
+    head = benchmark_summary(rows)
+    out = {"ours_worst_gap_pct": head["ours_worst_gap_pct"]}
+    if head["min_speedup"] is not None:
+        out["min_speedup"] = head["min_speedup"]
+    for r in rows:
+        out.update({f"{metric_name(r)}_objective_um2": r["objective"], f"{metric_name(r)}_wall_s": r["wall_s"]})
+    return out
