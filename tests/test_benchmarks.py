@@ -120,3 +120,58 @@ def test_flight_rows_leave_the_calibrated_estimate_out_of_the_whole_flight():
     assert (r["scene"], r["planner"], r["flights"]) == ("dem", "greedy", 2)
     assert r["whole flight s"] == 9.0 and r["plan s"] == 2.0 and r["fusion s"] == 0.0  # a missing timing is 0
     assert r["flown s"] == 110.0 and r["LiDAR returns"] == 6.0
+
+
+def test_tabulated_reads_what_the_other_stages_wrote_and_leaves_out_what_they_did_not(tmp_path):
+    from ddtp.io import write_json
+
+    case = dict(stage1_points=10, stage1_iterations=3, stage1_solve_s=0.5, samples=8, success=True)
+    write_json(tmp_path / "ch2_results_a_max_1.json", {"cases": {"letter_u": case}})
+    write_json(tmp_path / "ch2_results_a_max_0.3.json", {"cases": {"letter_r": case}})
+    r = dict(shape="s", axis="x", solver="ours", objective=1.0, gap_pct=0.0, status="converged", wall_s=0.1)
+    write_json(tmp_path / "bench.json", {"rows": [{**r, "time_to_best_s": 0.05, "time_vs_reference": 1.0}]})
+    runs = {"a": run("LM", 0.2), "b": run("LM", 0.01)}
+    write_json(tmp_path / "ilc_sim_inits.json", {"process": "nl2", "samples": 314, "runs": runs})
+    write_json(tmp_path / "ilc_other.json", {"process": "nl2", "samples": 314, "runs": runs})  # not timed
+    seeds = [{"timings_s": {"wall": 10.0}, "flight_s": 100.0, "samples": 5}]
+    flight = {"per_seed": seeds, "steps": 4, "fusion_measurements_per_s": 9.0}
+    write_json(tmp_path / "drone_flight_dem_greedy.json", flight)
+    write_json(tmp_path / "drone_flight_sand_greedy.json", flight)  # a scene not asked for
+    out = bench.tabulated(tmp_path, [0.3, 1.0], "bench", 0.02, ["dem"])
+    assert [(r["shape"], r["a_max"]) for r in out["optimisation_rows"]] == [("letter_r", "0.3"), ("letter_u", "1")]
+    assert out["stage2"]["rows"][0]["objective"] == 1.0 and out["tolerance_pct"] == 2.0
+    assert "time to within 2 % of best, s" in out["stage2_rows"][0]
+    assert [r["campaign"] for r in out["ilc_rows"]] == ["sim_inits"] and out["ilc_misses"] == out["ilc_rows"]
+    assert out["ilc_target_ms"] == bench.ILC_TARGET_MS == 100.0  # the slowest run, 200 ms, misses it
+    assert [(r["scene"], r["planner"]) for r in out["flight_rows"]] == [("dem", "greedy")]
+    assert out["timing_sections"] == []  # the DAG never timed here
+
+
+def test_the_metrics_and_what_the_run_logs_of_them():
+    axis = dict(train_windows=10, epochs=2, epoch_s=1.5, best_val_sigma_um=2.0)
+    train = {
+        "device": "cpu",
+        "x": {**axis, "samples_per_s": 50.0, "roofline_samples_per_s": 100.0},
+        "y": {**axis, "samples_per_s": 60.0, "roofline_samples_per_s": 80.0},
+    }
+    twin = [{"batch size": 1, "trajectory-s per s": 40.0}, {"batch size": 8, "trajectory-s per s": 200.0}]
+    stage1 = [{"N": 30, "T s": 1.0}]
+    m = bench.summary(twin, stage1, {"twin_speed_traj_s_per_s": 150.0}, {"n4sid_s": 0.25}, train)
+    assert list(m) == [
+        "twin",
+        "twin_speed_experiments",
+        "n4sid_s",
+        "train_samples_per_s",
+        "train_epoch_s",
+        "train_roofline_pct",
+        "stage1",
+    ]
+    assert m["twin"] == twin and m["stage1"] == stage1 and m["twin_speed_experiments"] == 150.0
+    assert m["train_samples_per_s"] == {"x": 50.0, "y": 60.0} and m["train_epoch_s"] == {"x": 1.5, "y": 1.5}
+    assert m["train_roofline_pct"] == {"x": 50.0, "y": 60.0}
+    assert bench.run_metrics(m) == {
+        "twin_traj_s_per_s_batch1": 40.0,
+        "twin_traj_s_per_s_batch8": 200.0,
+        "n4sid_s": 0.25,
+        "train_samples_per_s_x": 50.0,
+    }

@@ -56,3 +56,24 @@ def test_each_profile_has_its_own_section_and_file():
     assert "**10 min 0 s**" in again and "**3 min 20 s**" in again and "4 min 0 s" not in again
     assert again.count(markers("smoke")[0]) == 1 and again.count(SECTION_START) == 1
     assert timing_file("default") == "pipeline_timing.json" and timing_file("smoke") == "pipeline_timing_smoke.json"
+
+
+def test_sections_of_the_profiles_timed_in_their_order(tmp_path):
+    from ddtp.io import write_json
+    from ddtp.timing import timing_file, timing_sections
+
+    data = {
+        "stages": {"a": 30.0},
+        "total_s": 30.0,
+        "command": "dvc repro",
+        "git_commit": "abc",
+        "machine": "m",
+        "date": "d",
+    }
+    assert timing_sections(tmp_path) == []
+    write_json(tmp_path / timing_file("smoke"), {**data, "profile": "smoke"})
+    write_json(tmp_path / timing_file("default"), {**data, "profile": "default"})
+    default, smoke = timing_sections(tmp_path)
+    assert default == "\n".join(timing_section({**data, "profile": "default"})) and default.startswith(SECTION_START)
+    assert "on the smoke profile" in smoke and smoke.endswith("<!-- pipeline-timing-smoke:end -->")
+    assert timing_sections(tmp_path, ["smoke"]) == [smoke]

@@ -9,8 +9,8 @@ Timed here (each function times one thing and returns what it measured beside th
 Tabulated from the metrics the other stages wrote (their own timings): ANN training beside its matmul
 roofline (:func:`training_rows`), the two-stage optimisation per shape (:func:`optimisation_rows`),
 stage 2 against IPOPT (:func:`stage2_rows`), the OB-ILC iteration (:func:`ilc_rows`,
-:func:`ilc_misses`) and the drone's flights (:func:`flight_rows`).  The whole DAG's stage times are
-:mod:`ddtp.timing`'s.
+:func:`ilc_misses`) and the drone's flights (:func:`flight_rows`), all read by :func:`tabulated`.  The
+whole DAG's stage times are :mod:`ddtp.timing`'s.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ import platform
 import time
 import warnings
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -29,16 +30,19 @@ from numpy.typing import NDArray
 from ddtp.config.schema import OptimConfig, PlantConfig
 from ddtp.errors import ArgumentError
 from ddtp.geometry.contour import Contour
+from ddtp.io import read_json
+from ddtp.names import AXES, a_max_tag
 from ddtp.optim.stage1 import solve_stage1
 from ddtp.optim.two_stage import stage1_problem
 from ddtp.plant import StageTwin
 from ddtp.sysid import LTIModel
+from ddtp.timing import timing_sections
 
 if TYPE_CHECKING:  # the drone's modules load only when the fusion is timed
     from ddtp.drone.fusion import MapSettings
 
 Row = dict[str, Any]
-AXES = ("x", "y")
+ILC_TIMED = ("sim_models", "sim_inits", "sim_stepsize", "twin_inits")  # the campaigns at N = 314
 ILC_TARGET_MS = 100.0  # Jacobian + QP per OB-ILC iteration, N = 314 on 2 cores
 FLIGHT_TIMINGS = ("wall", "plan", "fly", "scan", "fuse", "gp", "calibrated")  # drone_flight's timings_s keys
 FUSION_AREA_M = (0.0, 30.0, 0.0, 32.0)  # the default hall's grid: x_min, x_max, y_min, y_max
@@ -281,3 +285,69 @@ def flight_rows(flights: Mapping[tuple[str, str], Mapping[str, Any]]) -> list[Ro
             }
         )
     return rows
+
+
+def tabulated(
+    metrics_dir: str | Path,
+    table_a_max: Sequence[float],
+    stage2_report: str,
+    tolerance: float,
+    scenes: Sequence[str],
+) -> dict[str, Any]:
+    """The report's parts tabulated from what the other stages wrote in ``metrics_dir``: the
+    optimisation per shape at each a_max of ``table_a_max`` (``ch2_results``), the stage-2 benchmark
+    (``<stage2_report>.json``, with its time-to-best column named by ``tolerance``, relative), the
+    OB-ILC iteration of the :data:`ILC_TIMED` campaigns, the flights of ``scenes`` with each planner,
+    and the whole DAG's timing sections; a campaign, flight or timing file not written is left out."""
+    from ddtp.drone.store import PLANNERS, metrics_name
+
+    mdir = Path(metrics_dir)
+    results = {a: read_json(mdir / f"ch2_results_{a_max_tag(a)}.json") for a in table_a_max}
+    stage2 = read_json(mdir / f"{stage2_report}.json")
+    campaigns = {n: read_json(mdir / f"ilc_{n}.json") for n in ILC_TIMED if (mdir / f"ilc_{n}.json").is_file()}
+    ilc = ilc_rows(campaigns)
+    flights = {
+        (scene, p): read_json(mdir / metrics_name("drone_flight", scene, p))
+        for scene in scenes
+        for p in PLANNERS
+        if (mdir / metrics_name("drone_flight", scene, p)).is_file()
+    }
+    return {
+        "optimisation_rows": optimisation_rows(results),
+        "stage2": stage2,
+        "tolerance_pct": 100 * tolerance,
+        "stage2_rows": stage2_rows(stage2, 100 * tolerance),
+        "ilc_rows": ilc,
+        "ilc_misses": ilc_misses(ilc),
+        "ilc_target_ms": ILC_TARGET_MS,
+        "flight_rows": flight_rows(flights),
+        "timing_sections": timing_sections(mdir),
+    }
+
+
+def summary(
+    twin: Sequence[Row],
+    stage1: Sequence[Row],
+    experiments: Mapping[str, Any],
+    sysid: Mapping[str, Any],
+    train: Mapping[str, Any],
+) -> dict[str, Any]:
+    """The stage's metrics: the twin's and stage 1's rows timed here, the twin's speed as the
+    ``experiments`` stage measured it, the N4SID fit time (s, ``sysid``) and per axis the training's
+    samples per second, epoch time (s) and share of the roofline (percent, :func:`training_rows`)."""
+    return {
+        "twin": list(twin),
+        "twin_speed_experiments": experiments["twin_speed_traj_s_per_s"],
+        "n4sid_s": sysid["n4sid_s"],
+        "train_samples_per_s": {ax: train[ax]["samples_per_s"] for ax in AXES},
+        "train_epoch_s": {ax: train[ax]["epoch_s"] for ax in AXES},
+        "train_roofline_pct": {r["axis"]: r["% of the roofline (best of both)"] for r in training_rows(train)},
+        "stage1": list(stage1),
+    }
+
+
+def run_metrics(metrics: Mapping[str, Any]) -> dict[str, float]:
+    """What the stage's run logs of :func:`summary`: the twin's speed per batch size
+    (``twin_traj_s_per_s_batch<b>``), ``n4sid_s`` and ``train_samples_per_s_x``."""
+    out = {f"twin_traj_s_per_s_batch{r['batch size']}": r["trajectory-s per s"] for r in metrics["twin"]}
+    return {**out, "n4sid_s": metrics["n4sid_s"], "train_samples_per_s_x": metrics["train_samples_per_s"]["x"]}

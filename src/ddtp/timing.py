@@ -11,13 +11,16 @@ to more than the total.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
+from ddtp.io import read_json
 from ddtp.reports import markdown_table
 
 SECTION_START = "<!-- pipeline-timing:start -->"
 SECTION_END = "<!-- pipeline-timing:end -->"
 DEFAULT_PROFILE = "default"
+PROFILES_TIMED = ("default", "smoke")  # the `make timing` (and `make timing-smoke`) sections, when written
 
 
 def timing_file(profile: str) -> str:
@@ -67,6 +70,13 @@ def timing_section(data: dict[str, Any]) -> list[str]:
         end,
     ]
     return lines
+
+
+def timing_sections(metrics_dir: str | Path, profiles: Sequence[str] = PROFILES_TIMED) -> list[str]:
+    """The sections (:func:`timing_section`, each one text) of the ``profiles`` whose timing file
+    (:func:`timing_file`) is in ``metrics_dir``, in that order; none for a profile never timed."""
+    files = [Path(metrics_dir) / timing_file(p) for p in profiles]
+    return ["\n".join(timing_section(read_json(f))) for f in files if f.is_file()]
 
 
 def replace_section(text: str, section: Sequence[str]) -> str:
