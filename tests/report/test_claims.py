@@ -7,7 +7,7 @@ import math
 import pytest
 
 from ddtp.errors import ArgumentError
-from ddtp.report.claims import Span, Verdict, as_value, check, verdict
+from ddtp.report.claims import Span, Verdict, as_value, check, claims_summary, verdict
 from ddtp.report.settings import Claim
 
 THESIS = {"ch2": {"gain_pct": [30, 60], "time_s": 8.1, "finding": "LM beats NL1"}}
@@ -95,3 +95,16 @@ def test_a_bad_query_names_its_field(field, value):
     with pytest.raises(ArgumentError) as err:
         check(claim(**{field: value}), THESIS, METRICS)
     assert err.value.argument == field
+
+
+def test_the_summary_counts_the_claims_that_stand():
+    gain = check(claim(text="gain", better="higher"), THESIS, METRICS)  # 89.5-94 % against 30-60 %
+    expr = "ilc:min_by(values(runs)[?gradient=='LM'], &rms).rms < min_by(values(runs)[?gradient=='NL1'], &rms).rms"
+    finding = check(claim(text="LM beats NL1", thesis="ch2.finding", ours=expr), THESIS, METRICS)
+    absent = check(claim(text="absent", ours="absent:x"), THESIS, METRICS)
+    assert claims_summary([gain, finding, absent]) == {
+        "claims": 3,
+        "reproduced": 1,
+        "verdicts": {"gain": "better than the thesis", "LM beats NL1": "does not hold", "absent": "not measured"},
+    }
+    assert claims_summary([]) == {"claims": 0, "reproduced": 0, "verdicts": {}}

@@ -8,9 +8,9 @@ from __future__ import annotations
 from ddtp.lazy import exports
 
 _EXPORTS = {
-    "claims": ["ClaimResult", "Span", "Verdict", "check"],
+    "claims": ["ClaimResult", "Span", "Verdict", "check", "claims_summary"],
     "html": ["to_html"],
-    "page": ["Provenance", "build_page"],
+    "page": ["TIMING", "Provenance", "build_page"],
     "settings": ["Claim", "Comparison", "ReportSettings"],
 }
 

@@ -183,3 +183,13 @@ def check(claim: Claim, thesis: Mapping[str, Any], metrics: Mapping[str, Any]) -
     if claim.pairwise and a is not None and b is not None and len(a) == len(b) > 1:
         return ClaimResult(claim, theirs, ours, pairwise(claim, a, b))
     return ClaimResult(claim, theirs, ours, verdict(claim, theirs, ours))
+
+
+def claims_summary(results: Sequence[ClaimResult]) -> dict[str, Any]:
+    """``reports/index.json``: how many claims were checked, how many stand (their verdict
+    :attr:`Verdict.reproduced`), and each claim's verdict by its text."""
+    return {
+        "claims": len(results),
+        "reproduced": sum(r.verdict.reproduced for r in results),
+        "verdicts": {r.claim.text: r.verdict.value for r in results},
+    }

@@ -21,6 +21,7 @@ from ddtp.report.settings import Comparison, ReportSettings
 from ddtp.reports import cell_number, markdown_table
 
 _FIGURE = re.compile(r"^fig_(\d+)_(\d+)([a-z]?)_")
+TIMING = "pipeline_timing"  # the metrics stem of the whole DAG's timing, written by `make timing`
 
 
 @dataclass(frozen=True)
