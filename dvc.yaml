@@ -213,47 +213,27 @@ stages:
       outs: ["${paths.results_dir}/a_max_${item}.npz"]
       metrics: [{"${paths.metrics_dir}/ch2_results_a_max_${item}.json": {cache: false}}]
 
-  table_2_2:
-    cmd: python stages/table_2_2.py profile=${profile}
-    deps: [stages/table_2_2.py, src/ddtp/pipeline/table_2_2.py, src/ddtp/optim/scores.py, src/ddtp/reports.py,
-      src/ddtp/templates/table_2_2.md.j2, "${paths.thesis_results}",
+  # Table 2.2, Figs 2.6, 2.8-2.11 and the headline numbers from the ch2_results sweep (2.9, 2.10b: airfoil, undeclared)
+  ch2_report:
+    cmd: python stages/ch2_report.py profile=${profile}
+    deps: [stages/ch2_report.py, src/ddtp/pipeline/ch2_report.py, src/ddtp/plant, src/ddtp/geometry, src/ddtp/optim,
+      src/ddtp/model, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/plotting/chapter2.py, src/ddtp/reports.py,
+      src/ddtp/templates/table_2_2.md.j2, src/ddtp/templates/ch2_tradeoff.md.j2, "${paths.thesis_results}",
+      "${paths.geometry}", "${paths.results_dir}", "${paths.ann_dir}/nl2_gen3",
       "${paths.metrics_dir}/ch2_results_a_max_1.json", "${paths.metrics_dir}/ch2_results_a_max_3.json",
       "${paths.metrics_dir}/train_nl2_gen2.json", "${paths.metrics_dir}/train_nl2_gen3.json"]
     params:
-      - conf/optim/default.yaml: [results.table_a_max]
-    outs: [{"${paths.tables_dir}/table_2_2.md": {cache: false}}]
-    metrics: [{"${paths.metrics_dir}/table_2_2.json": {cache: false}}]
-
-  # Figs 2.6, 2.8, 2.9 and 2.10 from the ch2_results sweep (2.9 and 2.10b, of the airfoil, not declared: a
-  # profile without the airfoil in optim.results.shapes, such as smoke, does not draw them)
-  ch2_figures:
-    cmd: python stages/ch2_figures.py profile=${profile}
-    deps: [stages/ch2_figures.py, src/ddtp/pipeline/ch2_figures.py, src/ddtp/plotting/chapter2.py, src/ddtp/model,
-      src/ddtp/geometry, src/ddtp/experiments, src/ddtp/optim/scores.py, "${paths.geometry}", "${paths.results_dir}",
-      "${paths.ann_dir}/nl2_gen3"]
-    params:
-      - conf/optim/default.yaml: [tolerance_m, results.shapes, results.table_a_max, results.figure_a_max, tradeoff.a_max]
+      - conf/optim/default.yaml: [tradeoff, results, tolerance_m, settle_s, v_max_m_s, input_limit_margin]
       - conf/optim/links.yaml: [results.ann]
-      - conf/plant/stage_twin.yaml: [input_rate_hz]
+      - conf/plant/stage_twin.yaml: *twin
       - conf/model/nl2.yaml: [history]
       - conf/profile/${profile}.yaml: [optim]
+    outs: [{"${paths.tables_dir}/table_2_2.md": {cache: false}}, {"${paths.tables_dir}/ch2_tradeoff.md": {cache: false}}]
     plots: [{"${paths.figures_dir}/fig_2_6_ann_sigma.png": {cache: false}},
       {"${paths.figures_dir}/fig_2_8_letter_r.png": {cache: false}},
-      {"${paths.figures_dir}/fig_2_10a_letter_r.png": {cache: false}}]
-
-  # Fig. 2.11 and the headline numbers, from the whole ch2_results sweep
-  ch2_tradeoff:
-    cmd: python stages/ch2_tradeoff.py profile=${profile}
-    deps: [stages/ch2_tradeoff.py, src/ddtp/pipeline/ch2_tradeoff.py, src/ddtp/plant, src/ddtp/geometry, src/ddtp/optim,
-      src/ddtp/model, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/plotting/chapter2.py, src/ddtp/reports.py,
-      src/ddtp/templates/ch2_tradeoff.md.j2, "${paths.thesis_results}", "${paths.geometry}", "${paths.results_dir}"]
-    params:
-      - conf/optim/default.yaml: [tradeoff, results.shapes, results.seed, settle_s, v_max_m_s, input_limit_margin]
-      - conf/plant/stage_twin.yaml: *twin
-      - conf/profile/${profile}.yaml: [optim]
-    outs: [{"${paths.tables_dir}/ch2_tradeoff.md": {cache: false}}]
-    plots: [{"${paths.figures_dir}/fig_2_11_tradeoff.png": {cache: false}}]
-    metrics: [{"${paths.metrics_dir}/ch2_tradeoff.json": {cache: false}}]
+      {"${paths.figures_dir}/fig_2_10a_letter_r.png": {cache: false}},
+      {"${paths.figures_dir}/fig_2_11_tradeoff.png": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/table_2_2.json": {cache: false}}, {"${paths.metrics_dir}/ch2_tradeoff.json": {cache: false}}]
 
   # each departure from (2.8) and (2.10) switched back alone (conf/optim/default.yaml ablation)
   ablation:

@@ -42,9 +42,7 @@ STAGES = {
     "train_opt@gen3",
     "ch2_results@1",
     "ch2_results@3",
-    "table_2_2",
-    "ch2_figures",
-    "ch2_tradeoff",
+    "ch2_report",
     "horizon_study",
     "ablation",
     "train_nl1",
@@ -300,9 +298,7 @@ def test_every_stage_logged_an_mlflow_run(project):
         "bench_stage2",
         "retrain_inputs",
         "ch2_results",
-        "table_2_2",
-        "ch2_figures",
-        "ch2_tradeoff",
+        "ch2_report",
         "horizon_study",
         "ablation",
         "ilc_models",
@@ -371,7 +367,7 @@ def test_mlflow_holds_every_table_cell_the_inputs_and_the_models(project, monkey
             by_stage.setdefault(r.data.tags["stage"], []).append(r)
     # every cell of the thesis's tables is a metric of the run that made it
     rows = json.loads((root / "reports/metrics/table_2_2.json").read_text())["rows"]
-    (t22,) = by_stage["table_2_2"]
+    (t22,) = by_stage["ch2_report"]
     for row in rows:
         key = f"table_2_2/{row['shape']}/a_max_{row['a_max']}/L2_pct"
         assert t22.data.metrics[key] == pytest.approx(row["L2 %"]), key
@@ -430,13 +426,13 @@ def test_the_mlflow_ui_shows_the_runs_and_their_metrics(project, chromium, tmp_p
         exp = client.get_experiment_by_name("ddtp-chapter-2")
         # the runs table (a model-training experiment; the link the README gives)
         url = f"{base}/#/experiments/{exp.experiment_id}?workflowType=machine_learning"
-        names = ("sysid", "table_2_2", "model_accuracy")
+        names = ("sysid", "ch2_report", "model_accuracy")
         dom = chromium.dom(url, wait_ms=5000, until=lambda d: all(f">{n}<" in d for n in names))
         for name in names:
             assert f">{name}<" in dom, name
         chromium.screenshot(url, tmp_path / "mlflow_runs.png", size=(1400, 1000), wait_ms=5000)
         # a run's page: its metrics, names and values
-        (run,) = client.search_runs([exp.experiment_id], "tags.stage = 'table_2_2'")
+        (run,) = client.search_runs([exp.experiment_id], "tags.stage = 'ch2_report'")
         key = "table_2_2/letter_r/a_max_1/L2_pct"
         dom = chromium.dom(
             f"{base}/#/experiments/{exp.experiment_id}/runs/{run.info.run_id}", wait_ms=5000, until=lambda d: key in d

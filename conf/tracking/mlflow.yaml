@@ -6,7 +6,7 @@ deferred: true                # a stage's run is spooled and written by a detach
 experiment: ddtp               # the stages no chapter lists (benchmarks, report)
 experiments:                   # one experiment per chapter: name -> its stages (dvc.yaml's names)
   ddtp-chapter-2: [geometry, excitation, experiments, twin_calibration, sysid, train, model_accuracy,
-    retrain_inputs, ch2_results, table_2_2, ch2_figures, ch2_tradeoff, horizon_study, ablation, bench_stage2,
+    retrain_inputs, ch2_results, ch2_report, horizon_study, ablation, bench_stage2,
     optimise_contour]
   ddtp-chapter-3: [ilc_models, ilc_inits, ilc_campaign, ilc_figures]
   ddtp-chapter-4: [drone_terrain, drone_localisation, drone_flight, drone_report, drone_calibration]
