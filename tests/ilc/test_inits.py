@@ -15,6 +15,7 @@ from ddtp.geometry.references import constant_speed
 from ddtp.ilc import inits
 from ddtp.ilc.settings import grid_duration, samples_of
 from ddtp.optim.stage1 import DurationUnreachable, Stage1Result
+from ddtp.optim.two_stage import stage1_handover
 from ddtp.status import SolverStatus
 
 
@@ -126,3 +127,45 @@ def test_an_unknown_start_or_a_missing_network_names_the_argument(cfg):
         inits.initial_inputs(LINE, None, 0.1, ["constant_speed", "stage3"], *args, {})
     with pytest.raises(ArgumentError, match=r"'stage2_models'.*stage2_nl2"):
         inits.initial_inputs(LINE, None, 0.1, ["stage2_nl2"], *args, {"nl1": None})
+
+
+def test_the_stage1_start_is_what_chapter_2_hands_to_stage_2(cfg, monkeypatch):
+    """u_0 and Xi of ``stage1``: :func:`ddtp.optim.two_stage.stage1_handover` of the stretched law, with
+    the input limited as the ILC's (its input resampled and projected, the surrogate target on N samples)."""
+    monkeypatch.setattr(inits, "stage1_at", lambda *args: _law(0.09 / math.sqrt(args[-1])))
+    arrays, info = inits.initial_inputs(
+        LINE, None, 0.1, ["stage1"], cfg.optim, cfg.plant, cfg.ilc.settings, (0.1, 3.0), 6, {}
+    )
+    oc = inits.optim_for_ilc(cfg.optim, cfg.plant, cfg.ilc.settings, info["a_max_m_s2"])
+    law = _law(info["stage1_T_s"]).stretched(0.1)
+    xi, u0 = stage1_handover(LINE, law, oc, cfg.plant, samples=41)
+    np.testing.assert_array_equal(arrays["stage1/target"], xi)
+    np.testing.assert_array_equal(arrays["stage1/u0"], u0)
+    a_in = cfg.ilc.settings.a_max_m_s2 / float(cfg.plant.input_rate_hz) ** 2  # the ILC's a_max (3.12e)
+    assert np.abs(np.diff(u0, 2, axis=0)).max() <= a_in * (1 + 1e-6)
+
+
+def test_every_duration_on_the_grid_and_the_logged_numbers(cfg, monkeypatch):
+    monkeypatch.setattr(inits, "stage1_at", lambda *args: _law(0.09 / math.sqrt(args[-1])))
+    lines = []
+    args = (cfg.optim, cfg.plant, cfg.ilc.settings, (0.1, 3.0), 4, {})
+    durations = {"main": 0.1001, "short": 0.05, "unused": 9.0}
+    needs = {"main": ["constant_speed", "stage1"], "short": ["constant_speed"]}
+    arrays, info = inits.campaign_inits(LINE, None, durations, needs, *args, log=lines.append)
+    assert list(arrays) == [
+        "main/constant_speed/target",
+        "main/constant_speed/u0",
+        "main/stage1/target",
+        "main/stage1/u0",
+        "short/constant_speed/target",
+        "short/constant_speed/u0",
+    ]
+    assert list(info) == ["main", "short"] and info["main"]["duration_s"] == pytest.approx(0.1)  # on the grid
+    assert arrays["short/constant_speed/u0"].shape == (21, 2) and info["short"]["samples"] == 21
+    assert lines[-1] == "short: T 0.0500 s, N 21, inits ['constant_speed']"
+    assert inits.search_metrics(info) == {
+        "main_a_max": info["main"]["a_max_m_s2"],
+        "main_stretch": info["main"]["stretch"],
+    }
+    with pytest.raises(ArgumentError, match=r"'durations_s'.*\['short'\]"):
+        inits.campaign_inits(LINE, None, {"main": 0.1}, needs, *args)

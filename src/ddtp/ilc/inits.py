@@ -10,7 +10,8 @@ For a duration T (N = T rate + 1 samples), each initialisation gives (Xi, u_0):
   up to 20 m/s^2 of input acceleration, which no iterate of (3.12) may use), its time law stretched
   by T / T_1 (<= 1 % after the search) so that it lasts exactly T; Xi = the surrogate target (2.9) on
   that time law (the projection of the optimal-time trajectory onto the path, Sec. 3.6) and u_0 =
-  stage 1's input resampled;
+  stage 1's input resampled (both as Chapter 2 hands them to stage 2,
+  :func:`ddtp.optim.two_stage.stage1_handover`);
 - ``stage2_<name>``: stage 2 (2.10) from there with the network pair ``<name>`` (NL1 or NL2), same Xi.
 """
 
@@ -28,11 +29,11 @@ from ddtp.config.schema import OptimConfig, PlantConfig
 from ddtp.errors import ArgumentError
 from ddtp.geometry.contour import Contour
 from ddtp.geometry.references import constant_speed
-from ddtp.ilc.settings import ILCSettings, samples_of
+from ddtp.ilc.settings import ILCSettings, grid_duration, samples_of
 from ddtp.model.ann import AxisANN
-from ddtp.optim.stage1 import Stage1Result, a_max_for_duration, solve_stage1, surrogate_target
+from ddtp.optim.stage1 import Stage1Result, a_max_for_duration, solve_stage1
 from ddtp.optim.stage2 import solve_stage2
-from ddtp.optim.two_stage import project_input, stage1_input, stage1_problem, stage2_problem
+from ddtp.optim.two_stage import project_input, stage1_handover, stage1_problem, stage2_problem
 from ddtp.sysid import LTIModel
 
 FloatArray = NDArray[np.float64]
@@ -157,11 +158,8 @@ def initial_inputs(
     a_max, res1, trace = search_a_max(
         lambda a: stage1_at(contour, lti, optim, plant, settings, a), duration_s, bracket, iterations, log
     )
-    res = res1.stretched(duration_s)
-    xi_bar = surrogate_target(contour, res, rate, samples=n)
-    assert len(xi_bar) == n, (len(xi_bar), n)
     oc = optim_for_ilc(optim, plant, settings, a_max)
-    r1 = stage1_input(res, n, oc, plant)
+    xi_bar, r1 = stage1_handover(contour, res1.stretched(duration_s), oc, plant, samples=n)
     info.update(
         {
             "a_max_m_s2": a_max,
@@ -186,6 +184,66 @@ def initial_inputs(
                 f"T {duration_s:.4f} s: stage 2 with {name}: {[a.status for a in res2.axes]}, {res2.stats['solve_s']:.1f} s"
             )
     return arrays, info
+
+
+def campaign_inits(
+    contour: Contour,
+    lti: LTIModel,
+    durations_s: Mapping[str, float],
+    needs: Mapping[str, Sequence[str]],
+    optim: OptimConfig,
+    plant: PlantConfig,
+    settings: ILCSettings,
+    bracket: Sequence[float],
+    iterations: int,
+    stage2_models: Mapping[str, tuple[AxisANN, AxisANN]],
+    log: Callable[[str], None] | None = None,
+) -> tuple[dict[str, FloatArray], dict[str, dict[str, Any]]]:
+    """:func:`initial_inputs` of every duration the campaigns use, each rounded to the sample grid
+    (:func:`ddtp.ilc.settings.grid_duration`).
+
+    Parameters
+    ----------
+    durations_s
+        Duration name -> T [s] (before rounding).
+    needs
+        Duration name -> its initialisations (:func:`needed_inits`), in the order they are made.
+
+    Returns
+    -------
+    (arrays, info): ``<duration>/<init>/target`` and ``/u0`` (N, 2) [m]; duration name -> the
+    :func:`initial_inputs` info of that duration.
+
+    Raises
+    ------
+    ArgumentError
+        A duration name of ``needs`` without its T in ``durations_s``, and as :func:`initial_inputs`.
+    """
+    missing = [d for d in needs if d not in durations_s]
+    if missing:
+        raise ArgumentError("durations_s", f"no duration for {missing} (it has {sorted(durations_s)})")
+    rate = float(plant.input_rate_hz)
+    arrays: dict[str, FloatArray] = {}
+    info: dict[str, dict[str, Any]] = {}
+    for name, inits in needs.items():
+        duration = grid_duration(durations_s[name], rate)
+        got, info[name] = initial_inputs(
+            contour, lti, duration, inits, optim, plant, settings, bracket, iterations, stage2_models, log
+        )
+        arrays.update({f"{name}/{k}": v for k, v in got.items()})
+        if log is not None:
+            log(f"{name}: T {duration:.4f} s, N {info[name]['samples']}, inits {list(inits)}")
+    return arrays, info
+
+
+def search_metrics(info: Mapping[str, Mapping[str, Any]]) -> dict[str, float]:
+    """``<duration>_a_max`` [m/s^2] and ``<duration>_stretch`` of each duration of ``info``
+    (:func:`campaign_inits`) that has an optimised initialisation: the numbers a run logs."""
+    out: dict[str, float] = {}
+    for name, i in info.items():
+        if "a_max_m_s2" in i:
+            out |= {f"{name}_a_max": i["a_max_m_s2"], f"{name}_stretch": i["stretch"]}
+    return out
 
 
 def stage2_networks(inits: Iterable[str]) -> list[str]:
