@@ -1,11 +1,15 @@
-"""ddtp.ilc.campaign: a campaign's plan, its noise streams and its jobs (seed-major, common random numbers)."""
+"""ddtp.ilc.campaign: a campaign's plan, its noise streams and its jobs (seed-major, common random numbers), its
+starts read from their file, a run's metrics."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from ddtp.ilc.campaign import ModelProcess, campaign_jobs, campaign_plan, noise_stream
+from ddtp.errors import DataError
+from ddtp.ilc.campaign import ModelProcess, TrialRun, campaign_jobs, campaign_plan, noise_stream, read_starts
 from ddtp.ilc.settings import ILCSettings
+from ddtp.io import write_npz
 
 
 def test_the_plan_nests_gradients_then_starts_then_rates():
@@ -50,3 +54,21 @@ def test_the_jobs_are_seed_major_and_share_each_seeds_noise():
     np.testing.assert_array_equal(w[2], w[3])
     assert not np.allclose(w[0], w[2])
     np.testing.assert_array_equal(w[2], noise_stream(11, 4).normal(0.0, 1e-6, size=(3, 2)))
+
+
+def test_a_trial_runs_metrics():
+    res = TrialRun(rms_um=[12.0, 5.0, 3.0])
+    assert res.metrics() == {"rms_before_um": 12.0, "rms_after_um": 3.0, "reduction": 4.0}
+
+
+def test_the_starts_of_a_campaign_from_its_file(tmp_path):
+    xi, u0 = np.ones((3, 2)), np.zeros((3, 2))
+    write_npz(tmp_path / "inits.npz", **{"main/stage1/target": xi, "main/stage1/u0": u0, "short/stage1/u0": u0})
+    starts = read_starts(tmp_path / "inits.npz", "main", ["stage1"], writer="ilc_inits")
+    assert list(starts) == ["stage1"]
+    np.testing.assert_array_equal(starts["stage1"][0], xi)
+    np.testing.assert_array_equal(starts["stage1"][1], u0)
+    with pytest.raises(DataError, match=r"holds no initial input main/constant_speed \(rerun ilc_inits"):
+        read_starts(tmp_path / "inits.npz", "main", ["stage1", "constant_speed"], writer="ilc_inits")
+    with pytest.raises(DataError, match=r"nope\.npz.*written by ilc_inits"):
+        read_starts(tmp_path / "nope.npz", "main", ["stage1"], writer="ilc_inits")

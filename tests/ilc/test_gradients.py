@@ -11,7 +11,7 @@ import pytest
 from conftest import known_system, smoke_config, toy_model
 from ddtp.errors import ArgumentError, ModelFileError
 from ddtp.ilc import ANNGradient, LiftedLinearGradient, SmoothedANNGradient
-from ddtp.ilc.gradients import from_spec
+from ddtp.ilc.gradients import from_spec, from_specs
 
 LM = {"_target_": "ddtp.ilc.gradients.LiftedLinearGradient.load", "path": "lti.json", "rtol": 1e-3, "name": "LM"}
 SMOOTH = {
@@ -65,3 +65,15 @@ def test_each_config_entry_is_a_spec(root):
     assert isinstance(built["lm"], LiftedLinearGradient) and built["lm"].rtol == cfg.ilc.gradients["lm"]["rtol"]
     assert type(built["nl1"]) is ANNGradient and built["nl1"].name == "NL1"
     assert built["nl1_smooth"].samples == cfg.ilc.gradients["nl1_smooth"]["samples"]
+
+
+def test_the_models_of_a_campaign_by_name_and_a_bad_one_named_with_its_field(root):
+    specs = {"lm": LM, "smooth": SMOOTH, "other": {"_target_": "ddtp.ilc.gradients.Nope", "path": "x"}}
+    built = from_specs(specs, ["smooth", "lm"], 400.0, root)
+    assert list(built) == ["smooth", "lm"] and isinstance(built["lm"], LiftedLinearGradient)
+    with pytest.raises(ArgumentError, match=r"'smooth\.sigma_m'.*sigma_m > 0"):
+        from_specs({"smooth": {**SMOOTH, "sigma_m": 0.0}}, ["smooth"], 400.0, root)
+    with pytest.raises(ArgumentError, match=r"'nl9'.*\['lm', 'other', 'smooth'\]"):
+        from_specs(specs, ["lm", "nl9"], 400.0, root)
+    with pytest.raises(ArgumentError, match=r"'other\._target_'"):
+        from_specs(specs, ["other"], 400.0, root)

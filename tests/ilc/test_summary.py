@@ -3,13 +3,24 @@
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from ddtp.errors import DataError
 from ddtp.ilc.campaign import TrialRun
 from ddtp.ilc.obilc import IterationRecord
-from ddtp.ilc.summary import SUMMARY_KEY, read_campaign, summarise_campaign, summarise_run, write_campaign
+from ddtp.ilc.summary import (
+    SUMMARY_KEY,
+    campaign_metrics,
+    read_campaign,
+    read_campaigns,
+    seed_runs,
+    summarise_campaign,
+    summarise_run,
+    write_campaign,
+)
 from ddtp.status import SolverStatus
 
 
@@ -48,17 +59,17 @@ def test_a_campaign_is_seed_major_and_round_trips(tmp_path):
     seeds = [0, 1]
     # results[k * len(plan) + j]: run j on seed k; rms 100 j + 10 k + (3, 1)
     results = [_trials([100.0 * j + 10 * k + 3, 100.0 * j + 10 * k + 1]) for k in range(2) for j in range(3)]
-    targets = [np.full((4, 2), j) for j in range(3)]
-    summary, arrays = summarise_campaign(
-        "sim", "nl2", "main", seeds, plan, {"lm": "LM", "nl1": "NL1"}, targets, results
-    )
+    starts = {"stage1": (np.full((4, 2), 1.0), None), "constant_speed": (np.full((4, 2), 2.0), None)}
+    models = {"lm": SimpleNamespace(name="LM"), "nl1": SimpleNamespace(name="NL1")}
+    summary, arrays = summarise_campaign("sim", "nl2", "main", seeds, plan, models, starts, results)
     assert list(summary["runs"]) == ["lm/stage1/c0.2", "lm/stage1/c0.5", "nl1/constant_speed/c0.5"]
     assert summary["samples"] == 4 and summary["seeds"] == seeds and summary["process"] == "nl2"
     np.testing.assert_array_equal(arrays["lm/stage1/c0.5/rms_um"], [[103.0, 101.0], [113.0, 111.0]])
     assert summary["runs"]["nl1/constant_speed/c0.5"]["gradient"] == "NL1"
     assert summary["runs"]["lm/stage1/c0.5"]["rms_um"] == [108.0, 106.0]
-    # one target per start, where its first run puts it (the runs of a start share it: the last one's is kept)
-    np.testing.assert_array_equal(arrays["stage1/target"], targets[1])
+    # one target per start, where its first run puts it
+    np.testing.assert_array_equal(arrays["stage1/target"], starts["stage1"][0])
+    np.testing.assert_array_equal(arrays["constant_speed/target"], starts["constant_speed"][0])
     np.testing.assert_array_equal(arrays["nl1/constant_speed/c0.5/u_last"], np.full((4, 2), 201.0))  # seed 0's
     assert list(arrays)[:6] == [
         "stage1/target",
@@ -74,3 +85,30 @@ def test_a_campaign_is_seed_major_and_round_trips(tmp_path):
     back, back_arrays = read_campaign(tmp_path / "sim.npz")
     assert back == json.loads(json.dumps(summary)) and list(back_arrays) == list(arrays)
     assert all(np.array_equal(back_arrays[k], v) for k, v in arrays.items())
+
+
+def test_each_seed_run_is_named_and_tagged_run_major():
+    """results are seed-major (run j on seed k at k * len(plan) + j); the seed runs come run-major."""
+    plan = [("lm", "stage1", 0.2), ("nl1", "constant_speed", 0.5)]
+    results = ["j0 k0", "j1 k0", "j0 k1", "j1 k1"]
+    runs = seed_runs(plan, [7, 8], results)
+    assert [(label, res) for label, _, res in runs] == [
+        ("lm/stage1/c0.2/seed7", "j0 k0"),
+        ("lm/stage1/c0.2/seed8", "j0 k1"),
+        ("nl1/constant_speed/c0.5/seed7", "j1 k0"),
+        ("nl1/constant_speed/c0.5/seed8", "j1 k1"),
+    ]
+    assert runs[3][1] == {"gradient": "nl1", "init": "constant_speed", "c": 0.5, "seed": 8}
+
+
+def test_a_campaigns_headline_numbers():
+    summary = {"runs": {"a": {"rms_after_um": 3.0}, "b": {"rms_after_um": 1.5}, "c": {"rms_after_um": 9.0}}}
+    assert campaign_metrics(summary) == {"runs": 3, "best_rms_after_um": 1.5, "worst_rms_after_um": 9.0}
+
+
+def test_campaigns_read_by_name_and_a_missing_one_names_its_writer(tmp_path):
+    write_campaign(tmp_path / "a.npz", {"campaign": "a"}, {"x": np.arange(3.0)})
+    data = read_campaigns(tmp_path, ["a"], writer="ilc_campaign")
+    assert list(data) == ["a"] and data["a"][0] == {"campaign": "a"} and list(data["a"][1]["x"]) == [0.0, 1.0, 2.0]
+    with pytest.raises(DataError, match=r"b\.npz.*expected campaign 'b' written by ilc_campaign"):
+        read_campaigns(tmp_path, ["a", "b"], writer="ilc_campaign")

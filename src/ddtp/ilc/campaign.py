@@ -8,13 +8,14 @@ fails ends the run with its status, the trials so far kept.
 
 A *campaign* (Sec. 3.5, 3.6) is a plan of runs, gradient model x initialisation x step-size rate c
 (:func:`campaign_plan`), each once per seed of the process noise (:func:`noise_stream`: seed s is the
-same stream for every run, so runs compare on the same draws): :func:`campaign_jobs`, run side by side
-by :func:`run_jobs`, summarised by :mod:`ddtp.ilc.summary`.
+same stream for every run, so runs compare on the same draws): :func:`campaign_jobs` from the starts of
+:func:`read_starts`, run side by side by :func:`run_jobs`, summarised by :mod:`ddtp.ilc.summary`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -22,8 +23,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from ddtp.errors import DataError
 from ddtp.ilc.obilc import OBILC, ILCSolveError, IterationRecord, rms_error_um
 from ddtp.ilc.settings import ILCSettings
+from ddtp.io import read_npz
 from ddtp.status import SolverStatus
 
 FloatArray = NDArray[np.float64]
@@ -46,6 +49,10 @@ class TrialRun:
     def reduction(self) -> float:
         """rms of trial 0 over rms of the last trial."""
         return self.rms_um[0] / self.rms_um[-1]
+
+    def metrics(self) -> dict[str, float]:
+        """rms of trial 0 and of the last trial [um] and their ratio, as a run logs them."""
+        return {"rms_before_um": self.rms_um[0], "rms_after_um": self.rms_um[-1], "reduction": self.reduction}
 
 
 def run_trials(
@@ -145,6 +152,26 @@ def noise_stream(seed: int, s: int) -> np.random.Generator:
     """Noise stream ``s`` of a process seeded ``seed``: the child ``s`` of its seed sequence, the same for
     every run of a campaign, so that its runs compare on the same draws (:mod:`ddtp.ilc.seeds`)."""
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(s,)))
+
+
+def read_starts(
+    path: str | os.PathLike[str], duration: str, inits: Sequence[str], writer: str = "the stage that writes it"
+) -> dict[str, tuple[FloatArray, FloatArray]]:
+    """Initialisation -> (target Xi, initial input u_0), (N, 2) each [m], of each of ``inits`` at the
+    duration named ``duration``, from a file of initial inputs (``<duration>/<init>/target`` and ``/u0``,
+    :func:`ddtp.ilc.inits.campaign_inits`).
+
+    Raises
+    ------
+    DataError
+        No such file, or one without an initialisation of ``inits``; ``writer`` (what writes the file) is
+        named in the message.
+    """
+    arrays = read_npz(path, f"missing (expected the initial inputs written by {writer})")
+    for i in inits:
+        if f"{duration}/{i}/u0" not in arrays:
+            raise DataError(path, f"holds no initial input {duration}/{i} (rerun {writer} for this campaign)")
+    return {i: (arrays[f"{duration}/{i}/target"], arrays[f"{duration}/{i}/u0"]) for i in inits}
 
 
 def campaign_jobs(

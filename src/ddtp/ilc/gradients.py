@@ -25,7 +25,7 @@ Second derivatives are zero for every model here (H = 0 in (3.9b), as in the the
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -250,3 +250,25 @@ def from_spec(spec: Mapping[str, Any], rate_hz: float, root: str | Path = ".") -
         if isinstance(exc.__cause__, DdtpError):
             raise exc.__cause__ from None
         raise ArgumentError("_target_", " ".join(str(exc).split())) from exc
+
+
+def from_specs(
+    specs: Mapping[str, Mapping[str, Any]], names: Sequence[str], rate_hz: float, root: str | Path = "."
+) -> dict[str, GradientModel]:
+    """The gradient models ``names`` (each once, in order) from ``specs`` (name -> spec): :func:`from_spec`
+    of each.
+
+    Raises
+    ------
+    ArgumentError
+        Naming ``<name>`` (no spec of that name) or ``<name>.<field>`` (:func:`from_spec`'s field).
+    """
+    out: dict[str, GradientModel] = {}
+    for name in names:
+        if name not in specs:
+            raise ArgumentError(name, f"no gradient model of that name (there are {sorted(specs)})")
+        try:
+            out[name] = from_spec(specs[name], rate_hz, root)
+        except ArgumentError as exc:
+            raise ArgumentError(f"{name}.{exc.argument}", exc.message) from exc
+    return out

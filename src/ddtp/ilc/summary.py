@@ -4,8 +4,9 @@ seeds, the first seed's first and last input and output.
 A campaign runs a *plan* of (gradient model, initialisation, step-size rate c) once per seed of the
 process noise (:mod:`ddtp.ilc.seeds`); :func:`summarise_campaign` turns its trial runs
 (:class:`ddtp.ilc.campaign.TrialRun`, seed-major) into the summary and the arrays that
-:func:`write_campaign` stores in one ``.npz`` and :func:`read_campaign` reads back (what the figures
-and the campaigns' table are drawn from, :mod:`ddtp.ilc.findings`).  Importing this module needs
+:func:`write_campaign` stores in one ``.npz`` and :func:`read_campaign` (:func:`read_campaigns`) reads
+back (what the figures and the campaigns' table are drawn from, :mod:`ddtp.ilc.findings`);
+:func:`seed_runs` and :func:`campaign_metrics` are what a campaign's run logs.  Importing this module needs
 neither OSQP nor torch.
 """
 
@@ -13,8 +14,9 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
-from typing import Any, Protocol
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,6 +36,10 @@ class _Record(Protocol):
     message: str
 
 
+class _Named(Protocol):
+    name: str
+
+
 class _Trials(Protocol):
     rms_um: list[float]
     records: Sequence[_Record]
@@ -45,6 +51,9 @@ class _Trials(Protocol):
 
     @property
     def reduction(self) -> float: ...
+
+
+T = TypeVar("T", bound=_Trials)
 
 
 def _median(values: list[float]) -> float | None:
@@ -100,8 +109,8 @@ def summarise_campaign(
     duration: str,
     seeds: Sequence[int],
     plan: Sequence[tuple[str, str, float]],
-    gradients: dict[str, str],
-    targets: Sequence[FloatArray],
+    models: Mapping[str, _Named],
+    starts: Mapping[str, tuple[FloatArray, Any]],
     results: Sequence[_Trials],
 ) -> tuple[dict[str, Any], dict[str, FloatArray]]:
     """A campaign's summary and arrays.
@@ -114,10 +123,10 @@ def summarise_campaign(
         The noise streams every run of the plan ran on.
     plan
         (gradient, initialisation, c) of each run.
-    gradients
-        Gradient key of the plan -> the model's name.
-    targets
-        Xi (N, 2) [m] of each run of the plan.
+    models
+        Gradient key of the plan -> the model (its ``name``, ``LM``, is what the summary records).
+    starts
+        Initialisation -> (target Xi (N, 2) [m], initial input), as the runs started.
     results
         The trial runs, seed-major: ``results[k * len(plan) + j]`` is run ``j`` on seed ``seeds[k]``.
 
@@ -131,9 +140,9 @@ def summarise_campaign(
     runs: dict[str, Any] = {}
     for j, (g, init, c) in enumerate(plan):
         label = ilc_run_label(g, init, c)
-        arrays[f"{init}/target"] = targets[j]
+        arrays[f"{init}/target"] = starts[init][0]
         mine = [results[k * len(plan) + j] for k in range(len(seeds))]
-        runs[label] = summarise_run(gradients[g], init, c, seeds, mine)
+        runs[label] = summarise_run(models[g].name, init, c, seeds, mine)
         arrays[f"{label}/rms_um"] = summarise([res.rms_um for res in mine]).rms
         first = mine[0]
         assert first.first is not None and first.last is not None
@@ -148,6 +157,37 @@ def summarise_campaign(
         "runs": runs,
     }
     return summary, arrays
+
+
+def seed_runs(
+    plan: Sequence[tuple[str, str, float]], seeds: Sequence[int], results: Sequence[T]
+) -> list[tuple[str, dict[str, Any], T]]:
+    """Each trial run of a campaign on its own, run-major (the plan's order, then the seeds'): its name
+    ``<label>/seed<s>`` (:func:`ddtp.names.ilc_run_label`), its tags ``gradient`` (the plan's key),
+    ``init``, ``c``, ``seed``, and the run; ``results`` seed-major, as :func:`summarise_campaign`'s."""
+    return [
+        (f"{ilc_run_label(g, i, c)}/seed{s}", {"gradient": g, "init": i, "c": c, "seed": s}, results[k * len(plan) + j])
+        for j, (g, i, c) in enumerate(plan)
+        for k, s in enumerate(seeds)
+    ]
+
+
+def campaign_metrics(summary: Mapping[str, Any]) -> dict[str, float]:
+    """A campaign's headline numbers from its summary: its ``runs``, the best and the worst rms after
+    (means over the seeds) [um]."""
+    after = [r["rms_after_um"] for r in summary["runs"].values()]
+    return {"runs": len(after), "best_rms_after_um": min(after), "worst_rms_after_um": max(after)}
+
+
+def read_campaigns(
+    folder: str | os.PathLike[str], names: Iterable[str], writer: str = "the stage that writes them"
+) -> dict[str, tuple[dict[str, Any], dict[str, FloatArray]]]:
+    """Campaign name -> (summary, arrays) (:func:`read_campaign`) of ``<folder>/<name>.npz``, for each of
+    ``names``; a missing file's :class:`~ddtp.errors.DataError` names ``writer``, what writes it."""
+    return {
+        n: read_campaign(Path(folder) / f"{n}.npz", f"missing (expected campaign {n!r} written by {writer})")
+        for n in names
+    }
 
 
 def write_campaign(path: str | os.PathLike[str], summary: dict[str, Any], arrays: dict[str, FloatArray]) -> None:
