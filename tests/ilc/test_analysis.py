@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from ddtp.errors import ArgumentError
 from ddtp.ilc import analysis
 
 
@@ -119,3 +120,48 @@ def test_table_3_1_pools_the_models_errors_and_counts_the_samples():
     assert [r["history_ms"] for r in table.rows] == [None, 200.0, 500.0]
     assert [r["mu_um"] for r in table.rows] == pytest.approx([1.0, 0.0, 1.0])
     assert [r["sigma_um"] for r in table.rows] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)
+
+
+class _Set:
+    def __init__(self, trajs):
+        self.trajs = trajs
+
+    def select(self, split):
+        return [t for t in self.trajs if t.split == split]
+
+
+def test_the_held_out_trajectories_within_the_limit_pooled_over_the_logs():
+    def traj(split, a):
+        t = _traj(np.zeros((1, 2)), np.zeros((1, 2)), a)
+        t.split = split
+        return t
+
+    a, b, c, d = traj("validation", 1.0), traj("training", 1.0), traj("validation", 5.0), traj("validation", 2.0)
+    assert analysis.held_out_within({"gen1": _Set([a, b, c]), "gen2": _Set([d])}, 3.0, 400.0) == [a, d]
+    with pytest.raises(ArgumentError, match=r"'max_acceleration_m_s2'.*\['gen1'\].*up to 0.5 m/s\^2"):
+        analysis.held_out_within({"gen1": _Set([a, b, c])}, 0.5, 400.0)
+
+
+def test_the_tables_metrics_logged_values_and_report_context():
+    rows = [
+        {"model": "LM", "history_ms": None, "sigma_um": 2.0, "thesis_sigma_um": 236.4, "description": "linear"},
+        {"model": "NL1", "history_ms": 200.0, "sigma_um": 1.5, "thesis_sigma_um": 16.5, "description": "ANN"},
+    ]
+    table = analysis.PredictionTable(rows, 3, 900, 4.5)
+    assert table.metrics() == {"rows": rows, "lm_truncated_sigma_um": 4.5, "trajectories": 3, "samples": 900}
+    logged = table.logged()
+    assert logged["sigma_LM_um"] == 2.0 and logged["sigma_NL1_um"] == 1.5
+    assert logged["table_3_1/NL1/sigma_um"] == 1.5 and logged["table_3_1/NL1/history_ms"] == 200.0
+    assert "table_3_1/LM/history_ms" not in logged and "table_3_1/LM/description" not in logged
+    ctx = table.context()
+    assert (ctx["trajectories"], ctx["samples"], ctx["sigma_truncated_um"]) == (3, 900, 4.5)
+    assert [r["history"] for r in ctx["rows"]] == ["—", "200 ms"]
+
+
+def test_the_staircases_metrics_and_report_context():
+    st = analysis.staircase_families(Quantiser(1e-6), 1.0, 1.25e-4, 5e-7, 50)
+    assert st.metrics() == {"staircase_steps": st.steps, "staircase_span_um": st.spans_um}
+    ctx = st.context()
+    assert (ctx["relative_range"], ctx["points"], ctx["families"]) == (5e-7, 50, st.cells())
+    # float32 at the thesis's ramp end, 80 x 1 m: 2^6 * 2^-23 m = 7.63 um apart
+    assert ctx["spacing_um"] == st.float32_spacing_um == pytest.approx(2.0**-17 * 1e6)

@@ -2,14 +2,19 @@
 staircase along a ramp family (Fig. 3.10).
 
 - :func:`prediction_errors`: e = gamma - gamma_hat of each predictor on each trajectory, pooled;
-  :func:`error_stats_um`: its sigma (both axes pooled, and per axis) and mu; :func:`table_3_1`.
+  :func:`error_stats_um`: its sigma (both axes pooled, and per axis) and mu; :func:`table_3_1` on
+  :func:`held_out_within`.  LM predicts through the lifted matrix G of
+  :class:`ddtp.ilc.LiftedLinearGradient` (y = u(0) + G (u - u(0))), so the table also checks the
+  lifted form the ILC uses against the twin.
 - :func:`staircase_families`: a network's x output along u = {l, 2l, ..., h l}, l in [l0, l0 (1 +
   relative)], minus its least-squares line (:func:`ddtp.model.sensitivity.staircase`), for three
   families: the thesis's (l0 = 1 m, features ~1e4 training standard deviations, where float32
   rounding of the features is what varies), the same with the absolute positions rounded to float32
   first (a staircase of the float32 spacing at 80 m, 7.6 um: what a single-precision network fed
   absolute positions sees), and the same shape at an l0 inside the training data; per family the
-  residual's span and its jumps (:func:`ddtp.model.sensitivity.count_steps`).
+  residual's span and its jumps (:func:`ddtp.model.sensitivity.count_steps`).  The thesis (l0 = 1 m)
+  reads its staircase as the piecewise-linear LeakyReLU network's kinks; which explanation holds for
+  the thesis's network we cannot tell.
 """
 
 from __future__ import annotations
@@ -21,8 +26,10 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from ddtp.errors import ArgumentError
 from ddtp.model.ann import AxisANN
 from ddtp.model.sensitivity import count_steps, staircase
+from ddtp.reports import table_metrics
 
 FloatArray = NDArray[np.float64]
 Predictor = Callable[[FloatArray], FloatArray]
@@ -41,6 +48,33 @@ def designed_within(
 ) -> list[_Trajectory]:
     """The trajectories whose input was designed with accelerations up to ``max_acceleration_m_s2``."""
     return [t for t in trajectories if t.designed_acceleration(rate_hz) <= max_acceleration_m_s2 + 1e-9]
+
+
+class _TrajectorySet(Protocol):
+    def select(self, **criteria: Any) -> Iterable[_Trajectory]: ...
+
+
+def held_out_within(
+    sets: Mapping[str, _TrajectorySet], max_acceleration_m_s2: float, rate_hz: float
+) -> list[_Trajectory]:
+    """Table 3.1's data: the validation trajectories (held out from every model's fit) of the logs
+    ``sets`` (name -> its trajectories), in order, whose input was designed with accelerations up to
+    ``max_acceleration_m_s2`` (:func:`designed_within`).
+
+    Raises
+    ------
+    ArgumentError
+        ``max_acceleration_m_s2``: no such trajectory.
+    """
+    held_out = [t for trajs in sets.values() for t in trajs.select(split="validation")]
+    out = designed_within(held_out, max_acceleration_m_s2, rate_hz)
+    if not out:
+        raise ArgumentError(
+            "max_acceleration_m_s2",
+            f"no validation trajectory of {list(sets)} was designed with accelerations up to "
+            f"{max_acceleration_m_s2} m/s^2",
+        )
+    return out
 
 
 def pair_predictor(models: Sequence[AxisANN]) -> Predictor:
@@ -96,6 +130,30 @@ class PredictionTable:
     samples: int
     truncated_sigma_um: float
 
+    def metrics(self) -> dict[str, Any]:
+        """For the metrics file: the rows, the truncated LM's sigma, the trajectories and samples."""
+        return {
+            "rows": self.rows,
+            "lm_truncated_sigma_um": self.truncated_sigma_um,
+            "trajectories": self.trajectories,
+            "samples": self.samples,
+        }
+
+    def logged(self) -> dict[str, float]:
+        """For the run: each model's ``sigma_<model>_um`` and every numeric cell as ``table_3_1/<model>/<column>``
+        (:func:`ddtp.reports.table_metrics`)."""
+        sigma = {f"sigma_{r['model']}_um": r["sigma_um"] for r in self.rows}
+        return sigma | table_metrics("table_3_1", self.rows, ["model"])
+
+    def context(self) -> dict[str, Any]:
+        """The table's part of ``table_3_1.md.j2``: the counts, the truncated LM's sigma, the rows as cells."""
+        return {
+            "trajectories": self.trajectories,
+            "samples": self.samples,
+            "sigma_truncated_um": self.truncated_sigma_um,
+            "rows": table_3_1_cells(self.rows),
+        }
+
 
 def table_3_1(
     trajectories: Sequence[_Trajectory],
@@ -135,10 +193,25 @@ class Staircase:
     curves: dict[str, FloatArray]
     steps: dict[str, int]
     spans_um: dict[str, float]
+    float32_spacing_um: float  # of float32 at the end of the thesis's ramp, h l0 (80 m)
 
     def cells(self) -> list[dict[str, Any]]:
         """One table row per family: ``family``, ``span_um`` (three significant digits), ``jumps``."""
         return [{"family": k, "span_um": f"{self.spans_um[k]:.3g}", "jumps": self.steps[k]} for k in self.curves]
+
+    def metrics(self) -> dict[str, Any]:
+        """For the metrics file: ``staircase_steps`` and ``staircase_span_um``, per family."""
+        return {"staircase_steps": self.steps, "staircase_span_um": self.spans_um}
+
+    def context(self) -> dict[str, Any]:
+        """The staircase's part of ``table_3_1.md.j2``: the range of l / l0 - 1, the points, the float32
+        spacing and the families as cells."""
+        return {
+            "relative_range": float(self.relative[-1]),
+            "points": len(self.relative),
+            "spacing_um": self.float32_spacing_um,
+            "families": self.cells(),
+        }
 
 
 def staircase_families(
@@ -156,4 +229,5 @@ def staircase_families(
         curves[label] = dev
         steps[label] = count_steps(dev, JUMP_M)
         spans[label] = float(np.ptp(dev) * 1e6)
-    return Staircase(relative_range * np.linspace(0.0, 1.0, points), curves, steps, spans)
+    spacing_um = float(np.spacing(np.float32(model.spec.history * l0_m)) * 1e6)
+    return Staircase(relative_range * np.linspace(0.0, 1.0, points), curves, steps, spans, spacing_um)
