@@ -141,3 +141,31 @@ def test_fig_3_9s_values_after_each_count():
     at = f.stepsize_after({"sim_stepsize": _campaign("nl2", *runs)})
     assert list(at) == [1] and at[1] == ([51.0, 51.0], [np.sqrt(2.0), np.sqrt(2.0)])
     assert f.stepsize_after({"sim_models": _campaign("nl2", *runs)}) == {}
+
+
+def test_the_campaigns_table_bundles_rows_findings_and_the_reports_context():
+    twin = _campaign("twin", _run("LM", "constant_speed", 0.5, [[300.0] + [20.0] * 12, [310.0] + [22.0] * 12]))
+    step = _campaign(
+        "nl2", *[_run("LM", "stage1", c, _curves(200, e, 3, [0.0, 0.1])) for c, e in ((0.2, 40), (0.5, 30))]
+    )
+    data = {"sim_stepsize": step, "twin_inits": twin}
+    table = f.campaigns_table(data, THESIS)
+    assert table.rows == f.campaign_rows(data, THESIS) and table.seed_counts == ["2"]
+    assert table.twin_reduction_after_9 == pytest.approx(305.0 / 21.0)
+    assert table.findings.rates_verdict == HOLDS and table.findings.models is None
+    m = table.metrics()
+    assert list(m) == ["rows", "findings", "twin_non_optimised_reduction_after_9"]
+    assert m["findings"]["best_c_in_range"]["range"] == list(THESIS["best_step_size_c"])
+    assert table.logged() == {"runs": 3, "twin_non_optimised_reduction_after_9": pytest.approx(305.0 / 21.0)}
+    text = render("ilc_campaigns.md.j2", profile="smoke", eta0=1.0, disturbance_um=2.0, **table.context())
+    assert text == _report(data, tuple(THESIS["best_step_size_c"]))
+    assert f.campaigns_table({"sim_stepsize": step}, THESIS).logged() == {"runs": 2}  # no twin: no reduction
+
+
+def test_the_figures_marks():
+    runs = [_run("LM", "stage1", c, [[100.0, 50.0, 40.0], [102.0, 52.0]]) for c in (0.2, 0.5)]
+    data = {"sim_stepsize": _campaign("nl2", *runs)}
+    marks = f.figure_marks(data, THESIS)
+    assert marks["init_labels"] is f.INIT_LABELS and marks["mark_iteration"] == f.AFTER == 9
+    assert marks["twin_marks"]["non-optimised"] == (305.6, 13.0)
+    assert marks["stepsize_after"] == f.stepsize_after(data)

@@ -2,7 +2,7 @@
 Sec. 3.6 tested on the seeds of the process noise (:mod:`ddtp.ilc.seeds`).
 
 A campaign's *summary* is the mapping a campaign writes beside its arrays
-(:func:`ddtp.ilc.campaign.campaign_summary`): ``process``, ``samples``, ``seeds`` and ``runs``, label ->
+(:func:`ddtp.ilc.summary.summarise_campaign`): ``process``, ``samples``, ``seeds`` and ``runs``, label ->
 run, each run with its ``gradient``, ``init``, ``c``, its means (``rms_um``, ``rms_sd_um``, before,
 after, ``reduction``), ``status``, the median timings and ``per_seed`` (each seed's own ``rms_um``).
 
@@ -11,7 +11,9 @@ after, ``reduction``), ``status``, the median timings and ``per_seed`` (each see
   every campaign where both ran ("faster" is not tested);
 - :func:`best_c_in_range`: "c between 0.3 and 0.6 is best" (Fig. 3.9), per gradient model and start of
   the step-size campaign, after each of Fig. 3.9's iteration counts (:func:`stepsize_counts`);
-- :func:`campaign_rows`: the campaigns' table, every run of every campaign beside the thesis's numbers.
+- :func:`campaign_rows`: the campaigns' table, every run of every campaign beside the thesis's numbers;
+  :func:`campaigns_table`: the table, both findings and what its report shows; :func:`figure_marks`:
+  what the campaigns' figures mark beside the runs.
 """
 
 from __future__ import annotations
@@ -281,3 +283,60 @@ def stepsize_after(
     runs = list(data[stepsize]["runs"].values())
     at = {k: [seeds_of(r).at(k) for r in runs] for k in stepsize_counts(runs)}
     return {k: ([float(v.mean()) for v in vals], [sample_sd(v) for v in vals]) for k, vals in at.items()}
+
+
+def figure_marks(data: Mapping[str, Summary], thesis: Mapping[str, Any]) -> dict[str, Any]:
+    """What the campaigns' figures mark beside the runs (the keyword arguments of
+    :func:`ddtp.plotting.chapter3.ilc_campaign_figures`): the starts' legend names, Fig. 3.11's thesis
+    markers (:func:`twin_marks`), Fig. 3.9's rms after (:func:`stepsize_after`) and the iteration the
+    thesis's experiments report (:data:`AFTER`)."""
+    return {
+        "init_labels": INIT_LABELS,
+        "twin_marks": twin_marks(thesis),
+        "stepsize_after": stepsize_after(data),
+        "mark_iteration": AFTER,
+    }
+
+
+@dataclass(frozen=True)
+class CampaignsTable:
+    """The campaigns' table (:func:`campaigns_table`): its rows (:func:`campaign_rows`), the findings
+    (:func:`assess_findings`), the campaigns' seed counts (:func:`seed_counts`) and the twin's
+    non-optimised reduction after nine iterations (:func:`twin_reduction_after_9`)."""
+
+    rows: list[dict[str, Any]]
+    findings: Findings
+    seed_counts: list[str]
+    twin_reduction_after_9: float | None
+
+    def metrics(self) -> dict[str, Any]:
+        """For the metrics file: ``rows``, ``findings`` (:meth:`Findings.metrics`) and the reduction."""
+        return {
+            "rows": self.rows,
+            "findings": self.findings.metrics(),
+            "twin_non_optimised_reduction_after_9": self.twin_reduction_after_9,
+        }
+
+    def logged(self) -> dict[str, float]:
+        """For the run: the number of ``runs`` and the twin's reduction (where it ran that far)."""
+        out: dict[str, float] = {"runs": len(self.rows)}
+        if self.twin_reduction_after_9:
+            out["twin_non_optimised_reduction_after_9"] = self.twin_reduction_after_9
+        return out
+
+    def context(self) -> dict[str, Any]:
+        """The table's part of ``ilc_campaigns.md.j2``: seed counts, findings, the start's label, the cells."""
+        return {
+            "seed_counts": self.seed_counts,
+            "findings": self.findings,
+            "label": init_label,
+            "rows": campaign_cells(self.rows),
+        }
+
+
+def campaigns_table(data: Mapping[str, Summary], thesis: Mapping[str, Any]) -> CampaignsTable:
+    """The campaigns ``data`` (name -> summary) against the thesis's Chapter 3 headlines ``thesis``:
+    every run beside its numbers, and both findings tested with its best range of c."""
+    rows = campaign_rows(data, thesis)
+    findings = assess_findings(data, thesis["best_step_size_c"])
+    return CampaignsTable(rows, findings, seed_counts(data), twin_reduction_after_9(rows))

@@ -14,80 +14,31 @@ from typing import Any
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
-from ddtp.ilc.findings import (
-    AFTER,
-    INIT_LABELS,
-    assess_findings,
-    campaign_cells,
-    campaign_rows,
-    init_label,
-    seed_counts,
-    stepsize_after,
-    twin_marks,
-    twin_reduction_after_9,
-)
+from ddtp.ilc.findings import campaigns_table, figure_marks
 from ddtp.ilc.settings import samples_of
-from ddtp.ilc.summary import read_campaign
-from ddtp.io import write_csv, write_json, write_text
+from ddtp.ilc.summary import read_campaigns
+from ddtp.io import write_csv, write_text
 from ddtp.plotting.chapter3 import ilc_campaign_figures
 from ddtp.reports import load_thesis_results, render
-from ddtp.tracking import stage_run
+from ddtp.tracking import publish
 
 
 def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     ic = cfg.ilc
     rate = float(cfg.plant.input_rate_hz)
     th = load_thesis_results(ctx.inp(cfg.paths.thesis_results))["chapter_3_headlines"]
-    folder = ctx.inp(cfg.paths.ilc_dir)
-    data = {
-        name: read_campaign(folder / f"{name}.npz", f"missing (expected campaign {name!r} written by ilc_campaign)")
-        for name in ic.campaigns
-    }
+    data = read_campaigns(ctx.inp(cfg.paths.ilc_dir), ic.campaigns, writer="ilc_campaign")
     summaries = {name: m for name, (m, _) in data.items()}
+    samples = {d: samples_of(ic.durations_s[d], rate) for d in ("main", "short")}
     figs = ctx.out(cfg.paths.figures_dir)
-    written = ilc_campaign_figures(
-        data,
-        th,
-        rate,
-        ic.settings.c,
-        {d: samples_of(ic.durations_s[d], rate) for d in ("main", "short")},
-        figs,
-        init_labels=INIT_LABELS,
-        twin_marks=twin_marks(th),
-        stepsize_after=stepsize_after(summaries),
-        mark_iteration=AFTER,
-    )
-    rows = campaign_rows(summaries, th)
-    findings = assess_findings(summaries, th["best_step_size_c"])
-    tables = ctx.out(cfg.paths.tables_dir)
-    write_csv(tables / "ilc_campaigns.csv", rows, float_format="%.3f")
-    text = render(
-        "ilc_campaigns.md.j2",
-        profile=cfg.profile_name,
-        eta0=ic.settings.eta0,
-        disturbance_um=ic.processes["nl2"].disturbance_um,
-        seed_counts=seed_counts(summaries),
-        findings=findings,
-        label=init_label,
-        rows=campaign_cells(rows),
-    )
-    write_text(tables / "ilc_campaigns.md", text)
-    reduction = twin_reduction_after_9(rows)
-    metrics = {
-        "figures": written,
-        "rows": rows,
-        "findings": findings.metrics(),
-        "twin_non_optimised_reduction_after_9": reduction,
-    }
-    mpath = ctx.out(cfg.paths.metrics_dir) / "ilc_figures.json"
-    write_json(mpath, metrics)
-    with stage_run(cfg, ctx) as log:
-        log.metrics({"figures": len(written), "runs": len(rows)})
-        if reduction:
-            log.metrics({"twin_non_optimised_reduction_after_9": reduction})
-        for name in written:
-            log.artifact(figs / name, "figures")
-        log.artifact(tables / "ilc_campaigns.md", "tables")
-        log.artifact(mpath)
-    print(f"ilc_figures: {len(written)} figures, {len(rows)} runs; twin non-optimised ÷ after 9: {reduction}")
+    written = ilc_campaign_figures(data, th, rate, ic.settings.c, samples, figs, **figure_marks(summaries, th))
+    table = campaigns_table(summaries, th)
+    md, csv = ctx.out(cfg.paths.tables_dir) / "ilc_campaigns.md", ctx.out(cfg.paths.tables_dir) / "ilc_campaigns.csv"
+    write_csv(csv, table.rows, float_format="%.3f")
+    context = {"eta0": ic.settings.eta0, "disturbance_um": ic.processes["nl2"].disturbance_um}
+    write_text(md, render("ilc_campaigns.md.j2", profile=cfg.profile_name, **context, **table.context()))
+    metrics = {"figures": written, **table.metrics()}
+    artifacts = {"figures": [figs / f for f in written], "tables": md}
+    publish(cfg, ctx, metrics, artifacts=artifacts, logged={"figures": len(written), **table.logged()})
+    print(f"ilc_figures: {len(written)} figures, {md.name}; twin ÷ after 9: {table.twin_reduction_after_9}")
     return metrics
