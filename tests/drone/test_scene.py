@@ -3,6 +3,7 @@ terrain and C_free stages report of them."""
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import replace
 from types import SimpleNamespace
 
@@ -11,8 +12,17 @@ import pytest
 
 from conftest import ROOT, smoke_config
 from ddtp.drone.localisation import FlightBox
-from ddtp.drone.planning import FreeSpace
-from ddtp.drone.scene import build_terrain, free_space_summary, lattice, panel_features, terrain_summary
+from ddtp.drone.planning import FreeSpace, free_space
+from ddtp.drone.scene import (
+    build_terrain,
+    free_space_summary,
+    lattice,
+    panel_features,
+    scene_free_space,
+    scene_terrain,
+    terrain_summary,
+)
+from ddtp.drone.survey import survey
 from ddtp.drone.terrain import Pile, Terrain
 from ddtp.errors import ArgumentError
 
@@ -90,3 +100,43 @@ def test_the_lattice_spans_the_terrain_and_the_summary_counts_c_free():
     assert s["lattice"] == [5, 3] and s["features"] == 12 and s["tau"] == 25.0
     assert s["fraction_free"] == pytest.approx(np.mean(q > 25.0))  # nodes: their own q_pos
     assert s["q_pos_percentiles"]["p50"] == pytest.approx(35.0) and s["unobservable_fraction"] == pytest.approx(9 / 15)
+
+
+def test_a_scenes_terrain_and_survey_and_its_errors_named_by_their_path_in_the_drone_settings():
+    dc = smoke_config().drone
+    t, exact, points, eps = scene_terrain(dc, ROOT)
+    np.testing.assert_array_equal(t.heights_m, build_terrain(dc.terrain, ROOT)[0].heights_m) and exact is None
+    again, eps_again = survey(t, dc.survey, zlib.crc32(b"dem"))  # one draw per scene name
+    np.testing.assert_array_equal(points, again) and eps == eps_again
+    assert not np.array_equal(scene_terrain(replace(dc, scene="other"), ROOT)[2], points)
+    small = replace(
+        dc.terrain, source="cone", cone=SimpleNamespace(radius_m=2.0, repose_deg=45.0, spacing_m=0.1, margin_m=0.5)
+    )
+    for bad, argument, words in (
+        (replace(dc, terrain=small), "localisation.box", r"leaves the terrain's domain x \[0, 5\] m"),
+        (replace(dc, terrain=replace(dc.terrain, source="file", file=None)), "terrain.file", "height grid file"),
+        (replace(dc, survey=replace(dc.survey, spacing_m=500.0)), "survey.spacing_m", "leaves no point"),
+    ):
+        with pytest.raises(ArgumentError, match=words) as exc:
+            scene_terrain(bad, ROOT)
+        assert exc.value.argument == argument
+
+
+def test_a_scenes_c_free_and_the_features_and_starts_it_refuses():
+    dc = smoke_config().drone
+    t = Terrain(np.zeros((33, 31)), 1.0, 1.0)  # x 0..30, y 0..32 m: the hall's floor
+    fs, feats = scene_free_space(dc, t)
+    lc = dc.localisation
+    xs, ys = lattice(t, lc.lattice_m)
+    ref = free_space(dc.camera, feats, xs, ys, lc.altitude_m, 0.0, lc.box, lc.no_fly, lc.tau, dc.flight.min_features)
+    np.testing.assert_array_equal(fs.q, ref.q) and np.testing.assert_array_equal(feats, panel_features(dc.features))
+    assert 0.0 < fs.fraction_free() < 1.0 and fs.free(np.array(dc.start_xy))[0]
+    behind = replace(dc.features, wall_x_m=-5.0)  # the features behind the camera: no pose anywhere
+    for bad, argument, words in (
+        (replace(dc, features=replace(dc.features, panels=[])), "features.panels", "no feature panel"),
+        (replace(dc, features=behind), "features", "no feasible start"),
+        (replace(dc, start_xy=[5.0, 30.0]), "start_xy", "outside C_free"),  # in the crane bay
+    ):
+        with pytest.raises(ArgumentError, match=words) as exc:
+            scene_free_space(bad, t)
+        assert exc.value.argument == argument

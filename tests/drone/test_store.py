@@ -12,14 +12,19 @@ from ddtp.drone.localisation import FlightBox
 from ddtp.drone.mission import MissionResult
 from ddtp.drone.planning import FreeSpace
 from ddtp.drone.store import (
+    FREE_FILE,
     PLANNERS,
+    SURVEY_FILE,
+    TERRAIN_FILE,
     final_map,
     flight_arrays,
     flight_file,
     free_arrays,
     free_from,
     load_npz,
+    load_scene,
     metrics_name,
+    metrics_stem,
     scene_dir,
     snapshots,
     summary,
@@ -87,3 +92,21 @@ def test_a_flight_file_holds_each_seeds_curves_the_first_seeds_maps_and_the_summ
     np.testing.assert_array_equal(snaps[10]["sd"], np.full((2, 3), -10.0))
     np.testing.assert_array_equal(final_map(flight), np.full((2, 3), 10.0))
     assert final_map({"summary_json": np.array(json.dumps({}))}) is None
+
+
+def test_a_scenes_files_load_together_and_a_missing_one_names_its_stage(tmp_path):
+    assert metrics_stem("drone_flight", "sand", "greedy") == "drone_flight_sand_greedy"
+    assert metrics_stem("drone_localisation", "dem") + ".json" == metrics_name("drone_localisation", "dem")
+    t = Terrain(np.ones((3, 4)), 0.5, 0.5)
+    write_npz(tmp_path / TERRAIN_FILE, **terrain_arrays(t, 1.5, 0.1))
+    write_npz(tmp_path / SURVEY_FILE, points=np.zeros((2, 3)), scale_error=0.01)
+    write_npz(tmp_path / FREE_FILE, features=np.ones((5, 3)))
+    write_npz(tmp_path / flight_file("greedy"), summary_json=np.array("{}"))
+    files = load_scene(tmp_path, "hall", ["greedy"])
+    assert files.name == "hall" and list(files.flights) == ["greedy"] and float(files.terrain["volume_m3"]) == 1.5
+    assert files.survey["points"].shape == (2, 3) and files.free["features"].shape == (5, 3)
+    with pytest.raises(DataError, match="run the drone_flight@hall-square_wave stage first"):
+        load_scene(tmp_path, "hall")  # every planner by default
+    (tmp_path / SURVEY_FILE).unlink()
+    with pytest.raises(DataError, match="survey.npz.*run the drone_terrain@hall stage first"):
+        load_scene(tmp_path, "hall", ["greedy"])

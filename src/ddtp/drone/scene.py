@@ -5,11 +5,16 @@ hall's wall, and what the terrain and C_free stages report of them.
 the thesis scaled its Alps segment by 1e-3), ``file`` (any height grid with its spacing), ``cone`` (a cone at
 the angle of repose, whose volume is known in closed form) or ``sand`` (a warehouse's piles,
 :class:`~ddtp.drone.terrain.SandHall`).  Errors name the argument (``file``, ``sand.<its argument>``,
-``panels``); the stage maps them to the config key.
+``panels``); the stage maps them to the config key.  :func:`scene_terrain` and :func:`scene_free_space`
+take the drone's whole settings group and name an argument by its path in it (``terrain.file``,
+``localisation.box``, ``features.panels``).
 """
 
 from __future__ import annotations
 
+import zlib
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -17,12 +22,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ddtp.drone.planning import FreeSpace
+from ddtp.drone.planning import FreeSpace, check_start, free_space
+from ddtp.drone.survey import survey
 from ddtp.drone.terrain import Terrain, cone, from_dem, from_file
 from ddtp.errors import ArgumentError
 
 if TYPE_CHECKING:
-    from ddtp.config.schema import DroneFeaturesConfig, DroneTerrainConfig
+    from ddtp.config.schema import DroneConfig, DroneFeaturesConfig, DroneTerrainConfig
 
 FloatArray = NDArray[np.float64]
 
@@ -46,6 +52,58 @@ def build_terrain(tc: DroneTerrainConfig, root: Path) -> tuple[Terrain, float | 
         return replace(t, heights_m=t.heights_m * tc.vertical_scale), None
     t, exact = cone(tc.cone.radius_m, tc.cone.repose_deg, tc.cone.spacing_m, tc.cone.margin_m)
     return Terrain(t.heights_m, t.dx_m, t.dy_m, 0.0, 0.0), exact  # the hall's corner at the origin, like the DEM's
+
+
+@contextmanager
+def _within(group: str) -> Iterator[None]:
+    """An argument error of a call given the settings ``group`` named by its path: ``<group>.<argument>``."""
+    try:
+        yield
+    except ArgumentError as exc:
+        raise ArgumentError(f"{group}.{exc.argument}", exc.message) from exc
+
+
+def scene_terrain(dc: DroneConfig, root: Path) -> tuple[Terrain, float | None, FloatArray, float]:
+    """The scene's terrain and its exact volume where known (:func:`build_terrain` of ``terrain``, files from
+    ``root``), and its independent survey: the points (M, 3) and the scale error drawn
+    (:func:`~ddtp.drone.survey.survey` of ``survey``, one draw per scene name ``scene``).  A terrain whose
+    domain does not hold the flight box is refused (``localisation.box``) before the survey is drawn."""
+    with _within("terrain"):
+        terrain, exact = build_terrain(dc.terrain, root)
+    x0, x1, y0, y1 = terrain.extent_m
+    b = dc.localisation.box
+    if not terrain.covers(tuple(b.x), tuple(b.y)):
+        raise ArgumentError(
+            "localisation.box",
+            f"the flight box x [{b.x[0]:g}, {b.x[1]:g}] m, y [{b.y[0]:g}, {b.y[1]:g}] m leaves the terrain's domain "
+            f"x [{x0:g}, {x1:g}] m, y [{y0:g}, {y1:g}] m ({terrain.shape[1]} x {terrain.shape[0]} cells, "
+            f"drone.terrain.source {dc.terrain.source}): give a height grid that spans the hall, or a box inside it",
+        )
+    with _within("survey"):
+        points, scale_error = survey(terrain, dc.survey, zlib.crc32(dc.scene.encode()))
+    return terrain, exact, points, scale_error
+
+
+def scene_free_space(dc: DroneConfig, terrain: Terrain) -> tuple[FreeSpace, FloatArray]:
+    """C_free (4.7) over ``terrain``'s hall on the lattice of ``localisation`` (:func:`lattice`), at its
+    altitude and yaw, from the wall's features (:func:`panel_features` of ``features``), and the features
+    (N, 3).  Refused: no panel (``features.panels``), features that leave no point of the hall in C_free
+    (``features``: no feasible start) and a start outside C_free (``start_xy``)."""
+    lc = dc.localisation
+    xs, ys = lattice(terrain, lc.lattice_m)
+    with _within("features"):
+        feats = panel_features(dc.features)
+    fs = free_space(
+        dc.camera, feats, xs, ys, lc.altitude_m, lc.yaw_rad, lc.box, lc.no_fly, lc.tau, dc.flight.min_features
+    )
+    if fs.fraction_free() == 0.0:
+        raise ArgumentError(
+            "features",
+            f"no point of the hall at z = {lc.altitude_m} m lies in C_free (q_pos > {lc.tau}, "
+            f"{dc.flight.min_features} features in view, inside the box): no feasible start",
+        )
+    check_start(fs, dc.start_xy)
+    return fs, feats
 
 
 def panel_features(fc: DroneFeaturesConfig) -> FloatArray:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -41,14 +42,41 @@ def scene_dir(drone_dir: str, scene: str) -> str:
     return f"{drone_dir}/{scene}"
 
 
+def metrics_stem(stage: str, scene: str, planner: str | None = None) -> str:
+    """``<stage>_<scene>[_<planner>]``: a scene's (and planner's) metrics file without its ``.json``."""
+    return f"{stage}_{scene}" + (f"_{planner}" if planner else "")
+
+
 def metrics_name(stage: str, scene: str, planner: str | None = None) -> str:
     """``<stage>_<scene>[_<planner>].json`` in the metrics folder."""
-    return f"{stage}_{scene}" + (f"_{planner}" if planner else "") + ".json"
+    return metrics_stem(stage, scene, planner) + ".json"
 
 
 def load_npz(path: Path, stage: str) -> dict[str, np.ndarray]:
     """The arrays of one of these files; a missing file names the stage that writes it."""
     return read_npz(path, f"missing (run the {stage} stage first)")
+
+
+@dataclass(frozen=True)
+class SceneFiles:
+    """One scene's files as its stages wrote them, as arrays: ``terrain.npz``, ``survey.npz``,
+    ``free_space.npz`` and each planner's ``flight_<planner>.npz`` (planner -> its arrays)."""
+
+    name: str
+    terrain: dict[str, np.ndarray]
+    survey: dict[str, np.ndarray]
+    free: dict[str, np.ndarray]
+    flights: dict[str, dict[str, np.ndarray]]
+
+
+def load_scene(folder: Path, scene: str, planners: Sequence[str] = PLANNERS) -> SceneFiles:
+    """Every file of the scene ``scene`` in ``folder`` (its :func:`scene_dir`), with the flights of
+    ``planners``; a missing file names the stage that writes it (``<stage>@<scene>``, as ``dvc.yaml`` does)."""
+    terrain = load_npz(folder / TERRAIN_FILE, f"drone_terrain@{scene}")
+    flights = {p: load_npz(folder / flight_file(p), f"drone_flight@{scene}-{p}") for p in planners}
+    free = load_npz(folder / FREE_FILE, f"drone_localisation@{scene}")
+    survey = load_npz(folder / SURVEY_FILE, f"drone_terrain@{scene}")
+    return SceneFiles(scene, terrain, survey, free, flights)
 
 
 def terrain_arrays(terrain: Terrain, volume_m3: float, sigma_t: float) -> dict[str, Any]:
