@@ -3,15 +3,19 @@ summary over its seeds, and the random halls of the calibration study."""
 
 from __future__ import annotations
 
+import operator
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from conftest import smoke_config
+from ddtp.drone import campaign
 from ddtp.drone.campaign import (
+    SETTINGS_PATHS,
     flight_tasks,
     flights_summary,
+    fly_seeds,
     make_planner,
     random_halls,
     seed_record,
@@ -132,3 +136,33 @@ def test_random_halls_are_drawn_from_their_seed_inside_the_hall():
     with pytest.raises(ArgumentError) as exc:
         random_halls(hall, replace(piles, margin_m=20.0), 1, 0)
     assert exc.value.argument == "margin_m"
+
+
+def test_every_argument_the_checks_name_has_its_field_in_the_drone_settings(dc):
+    for path in SETTINGS_PATHS.values():
+        operator.attrgetter(path)(dc)  # raises where the path names no field
+    assert SETTINGS_PATHS["rect"] == "planners.square_wave.rect" and SETTINGS_PATHS["free"] == "localisation.altitude_m"
+
+
+def test_fly_seeds_flies_each_seed_once_and_summarises_them_against_the_truth(dc, monkeypatch):
+    flown = []
+
+    def fake_flight(dc_, name, terrain, free, gp, sigma_t, feats, seed, snapshots):
+        flown.append((name, seed, snapshots))
+        v = 100.0 + seed
+        r = MissionResult(name, np.zeros((2, 2)), np.zeros((1, 2)), np.array([0.0, v]), np.ones(2), np.ones(2))
+        r.volume_sd_full_m3, r.timings_s = 1.0, {"fuse": 1.0, "fused": 10.0, "wall": 2.0}
+        return r
+
+    monkeypatch.setattr(campaign, "one_flight", fake_flight)
+    two = replace(dc, seeds=[2, 4], planner="square_wave")
+    results, s = fly_seeds(two, Terrain(np.zeros((33, 31)), 1.0, 1.0), open_hall(dc), 0.2, np.zeros((0, 3)), 100.0, 1)
+    snaps = tuple(k for k in dc.budget.snapshot_steps if 0 <= k <= dc.budget.steps)
+    assert flown == [("square_wave", 2, snaps), ("square_wave", 4, ())]  # the first seed keeps the maps
+    assert [r.volume_m3[-1] for r in results] == [102.0, 104.0] and [q["seed"] for q in s["per_seed"]] == [2, 4]
+    assert s["rel_error_pct_mean"] == pytest.approx(3.0) and s["true_volume_m3"] == 100.0 and s["stage_wall_s"] >= 0.0
+    with pytest.raises(ArgumentError) as exc:  # refused before any flight
+        fly_seeds(
+            replace(two, seeds=[]), Terrain(np.zeros((33, 31)), 1.0, 1.0), open_hall(dc), 0.2, np.zeros((0, 3)), 1.0
+        )
+    assert exc.value.argument == "seeds" and len(flown) == 2

@@ -9,7 +9,8 @@ estimates: the thesis's (4.13)-(4.15) and the calibrated one of :mod:`ddtp.drone
 
 The settings come as one object, the drone's settings group (``drone``: its ``camera``, ``flight``,
 ``lidar``, ``map``, ``volume``, ``planners``, ``budget``, ``start_xy``, ``seeds``, ``localisation.yaw_rad``):
-errors name the argument (:class:`~ddtp.errors.ArgumentError`), and the stage maps it to its key.
+errors name the argument (:class:`~ddtp.errors.ArgumentError`), :data:`SETTINGS_PATHS` the field of the
+settings it came from, and the stage maps it to its key.
 """
 
 from __future__ import annotations
@@ -36,6 +37,17 @@ if TYPE_CHECKING:
 
 FloatArray = NDArray[np.float64]
 Planner = SquareWave | Greedy | RecedingHorizon
+SETTINGS_PATHS = {  # the arguments flight_tasks' errors name -> the field of the drone's settings each came from
+    "planner": "planner",
+    "rect": "planners.square_wave.rect",
+    "legs": "planners.square_wave.legs",
+    "steps": "budget.steps",
+    "seeds": "seeds",
+    "start_xy": "start_xy",
+    "free": "localisation.altitude_m",  # the altitude within the LiDAR's d_min of the nominal surface
+    "horizon": "planners.receding_horizon.horizon",
+    "beam": "planners.receding_horizon.beam",
+}
 
 
 def square_wave(dc: DroneConfig) -> SquareWave:
@@ -164,6 +176,27 @@ def flights_summary(
         "stage_wall_s": stage_wall_s,
         "per_seed": per_seed,
     }
+
+
+def fly_seeds(
+    dc: DroneConfig,
+    terrain: Terrain,
+    free: FreeSpace,
+    sigma_t: float,
+    feats: FloatArray,
+    true_volume_m3: float,
+    workers: int = 0,
+) -> tuple[list[MissionResult], dict[str, Any]]:
+    """Planner ``dc.planner``'s flights over ``terrain`` (:func:`flight_tasks`: refused before any flight
+    where they cannot be flown), side by side over ``workers`` processes (0: one per core), and their
+    :func:`flights_summary` against the true volume ``true_volume_m3`` (each seed's :func:`seed_record` in
+    its ``per_seed``; ``stage_wall_s``: the flights' wall time)."""
+    tasks = flight_tasks(dc, terrain, free, sigma_t, feats)
+    t0 = time.perf_counter()
+    results: list[MissionResult] = process_map(call, tasks, workers)
+    wall = time.perf_counter() - t0
+    per_seed = [seed_record(s, r, true_volume_m3) for s, r in zip(dc.seeds, results)]
+    return results, flights_summary(dc, per_seed, true_volume_m3, wall)
 
 
 def random_halls(hall: SandHall, piles: RandomPiles, halls: int, seed: int) -> list[SandHall]:
