@@ -3,26 +3,36 @@ from their numbers."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
+from conftest import smoke_config
 from ddtp.drone.evaluation import (
     calibration_note,
     calibration_rows,
+    calibration_table,
     calibration_verdict,
     calibration_z,
+    camera_view,
     free_map,
     planner_verdict,
     report_metrics,
     scene_facts,
+    scene_flights,
     scene_rows,
     sigma_numbers,
+    start_view,
     value_range,
     volume_rows,
+    volume_tables,
     z_scores,
 )
 from ddtp.drone.localisation import FlightBox
 from ddtp.drone.planning import FreeSpace
+from ddtp.drone.scene import panel_features
+from ddtp.drone.store import SceneFiles, free_arrays, terrain_arrays
 from ddtp.drone.terrain import Terrain
 
 
@@ -198,3 +208,99 @@ def test_a_scenes_facts_come_from_its_files():
         "survey_points": 7,
         "scale_error": -0.001,
     }
+
+
+def test_the_calibration_table_holds_the_rows_every_flights_volume_and_both_verdicts():
+    flights = [
+        hall_flight("square_wave", 104.0, 101.0),
+        hall_flight("greedy", 90.0, 103.0),
+        hall_flight("square_wave", 98.0, 98.0) | {"true_volume_m3": 99.0},
+        hall_flight("greedy", 101.0, 99.0) | {"true_volume_m3": 99.0},
+    ]
+    t = calibration_table(flights, ["square_wave", "greedy"])
+    assert t["rows"] == calibration_rows(flights, ["square_wave", "greedy"]) and t["volumes"] == [
+        100.0,
+        100.0,
+        99.0,
+        99.0,
+    ]
+    assert t["verdict"] == calibration_verdict(t["rows"]) and "paired differences" in t["planner_verdict"]
+
+
+def full_summary(errs, cal_errs) -> dict:
+    """:func:`summary` with every per-seed key the flight rows and the verdict read, and the budget."""
+    s = summary(errs, [1.0, 0.5], cal_errs, [1.0, 0.5], samples=(1000, 3000)[: len(errs)])
+    for q, ce in zip(s["per_seed"], cal_errs):
+        q |= dict.fromkeys(("sigma_full_over_mu_pct", "cal_pose_sigma_m3", "cal_gp_sigma_m3", "cal_unseen_cells"), 1.0)
+        q |= dict.fromkeys(("cal_unseen_sigma_m3", "cal_unseen_error_m3", "cells_seen", "path_length_m"), 1.0)
+        q |= {"cal_seen_error_m3": 1.0, "cal_seen_sigma_m3": 1.0, "flight_s": 1.0, "timings_s": {"plan": 0.5}}
+        q |= {"within_2sigma_full": True, "cal_rel_error_pct": ce, "cal_sigma_over_mu_pct": 0.5}
+    return s | {"steps": 6, "step_m": 10.0, "seeds": [3, 5]}
+
+
+def scene_files(name: str, planners=("square_wave", "greedy")) -> SceneFiles:
+    """A flat hall 1 m high (x 0..10, y 0..4 m), surveyed exactly; each planner's final map 0.8 m."""
+    xx, yy = np.meshgrid(np.arange(0.0, 10.01, 0.5), np.arange(0.0, 4.01, 0.5))
+    t = Terrain(np.ones_like(xx), 0.5, 0.5)
+    pts = np.column_stack([xx.ravel(), yy.ravel(), np.ones(xx.size)])
+    xs, ys = np.arange(0.0, 11.0), np.arange(0.0, 5.0)
+    q = np.full((5, 11), 20.0)
+    q[:, 0] = 0.0
+    fs = FreeSpace(xs, ys, q, np.zeros((5, 11, 6, 6)), 10.0, FlightBox((0, 10), (0, 4), (0, 9)), [], 7.0, 0.25)
+    flights = {
+        p: {
+            "summary_json": np.array(json.dumps(full_summary([1.0, -2.0], [0.5, 0.5]))),
+            "snapshot3/mean": np.full((4, 10), 0.8),
+            "snapshot3/sd": np.full((4, 10), 0.1),
+        }
+        for p in planners
+    }
+    survey = {"points": pts, "scale_error": np.array(0.0)}
+    return SceneFiles(name, terrain_arrays(t, 10.0, 0.01), survey, free_arrays(fs, np.ones((4, 3))), flights)
+
+
+def test_a_scenes_flights_come_from_its_files_and_its_maps_meet_the_survey():
+    box = FlightBox((1, 10), (0, 4), (0, 9))
+    s = scene_flights(scene_files("hall"), box, (1.0, 3.0))
+    assert s.name == "hall" and s.volume_m3 == 10.0 and s.terrain.extent_m == (0.0, 10.0, 0.0, 4.0)
+    assert s.seeds == {"square_wave": 3, "greedy": 3} and s.summaries["greedy"]["steps"] == 6
+    assert s.free.box is box and s.free.yaw == 0.25 and not s.free_map[:, 0].any() and s.free_map[:, 1:].all()
+    np.testing.assert_array_equal(s.finals["greedy"], np.full((4, 10), 0.8))
+    d = s.diffs["square_wave"]
+    # the survey's points with 1 <= y <= 3 m among the map's cell centres (x 0.5..9.5 m), 0.2 m above the map
+    assert d.size == 19 * 5 and np.allclose(d, -0.2)
+
+
+def test_the_volume_tables_put_the_thesis_beside_the_first_scene_only():
+    box = FlightBox((0, 10), (0, 4), (0, 9))
+    scenes = [scene_flights(scene_files(n), box, (1.0, 3.0)) for n in ("dem", "sand")]
+    thesis = {"square_wave": {"relative_error_pct": 1.5, "sigma_over_mu_pct": 0.4}}
+    t = volume_tables(scenes, thesis)
+    assert [(r["scene"], r["planner"], r["estimator"]) for r in t["rows"][:3]] == [
+        ("dem", "square wave", "thesis"),
+        ("dem", "square wave", "calibrated"),
+        ("dem", "greedy", "thesis"),
+    ]
+    assert len(t["rows"]) == 8 and [r["thesis_rel_error_pct"] for r in t["rows"][::2]] == ["1.50", "–", "–", "–"]
+    assert [f["scene"] for f in t["flight_rows"]] == ["dem", "dem", "sand", "sand"]
+    assert t["flight_rows"][0]["survey_median_cm"] == "-20.0"
+    assert [f["name"] for f in t["scenes"]] == ["dem", "sand"] and t["scenes"][1]["seeds"] == [3, 5]
+    assert [v["scene"] for v in t["verdicts"]] == ["dem", "sand"] and "Square wave and greedy" in t["verdicts"][0][
+        "text"
+    ]
+    every = ["dem square wave", "dem greedy", "sand square wave", "sand greedy"]
+    assert t["note"]["spans"]["abs_err"] == "1.50–1.50" and t["note"]["overconfident"] == every  # |error| / sigma 2.5
+    assert t["note"]["calibrated"] == every  # the calibrated one's 0.75, coverage 2/2, |error| 0.5 % < 1.5 %
+
+
+def test_the_cameras_view_at_the_start_is_the_hovering_poses():
+    dc = smoke_config().drone
+    files = scene_files("hall")
+    feats = panel_features(dc.features)
+    files.free["features"] = feats
+    s = scene_flights(files, dc.localisation.box, (1.0, 3.0))
+    v = camera_view(dc.camera, s, [2.0, 3.0], 7.0, dc.flight.min_features)
+    uv, vis, q = start_view(dc.camera, feats, np.array([2.0, 3.0, 7.0]), 0.25, dc.flight.min_features)
+    np.testing.assert_array_equal(v.start_xyz, [2.0, 3.0, 7.0]) and np.testing.assert_array_equal(v.uv, uv)
+    assert (v.detected == vis).all() and v.q_pos == q and v.image_px == (dc.camera.width_px, dc.camera.height_px)
+    assert 0 < vis.sum() < len(feats) or vis.all()

@@ -11,14 +11,17 @@ A flight's record is :func:`ddtp.drone.mission.score` with its checks against th
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ddtp.drone.localisation import Camera, pose_covariance, q_pos
+from ddtp.drone.localisation import Camera, FlightBox, pose_covariance, q_pos
 from ddtp.drone.mission import compare
 from ddtp.drone.planning import FreeSpace
+from ddtp.drone.store import SceneFiles, final_map, free_from, summary, terrain_from
+from ddtp.drone.survey import survey_differences
 from ddtp.drone.terrain import Terrain
 from ddtp.reports import fmt
 
@@ -75,6 +78,91 @@ def planner_verdict(flights: dict[str, list[dict[str, Any]]], pre: str = "cal_",
 
 
 # ------------------------------------------------------------------------ over a scene's seeds ----
+@dataclass(frozen=True)
+class SceneFlights:
+    """What ``volume.md`` and the scene's figures show of one scene's files (:func:`scene_flights`).
+
+    Attributes
+    ----------
+    files
+        The scene's files (:func:`ddtp.drone.store.load_scene`).
+    terrain
+        The true terrain (``terrain.npz``).
+    free
+        C_free (4.7) inside the flight box (``free_space.npz``).
+    free_map
+        C_free on its lattice, (ny, nx) (:func:`free_map`).
+    summaries
+        planner -> its flights' summary over the seeds (:func:`ddtp.drone.campaign.flights_summary`).
+    seeds
+        planner -> its first seed, the flight whose GP maps the file kept.
+    finals
+        planner -> its last GP mean map, heights (ny, nx) m, where the file kept one.
+    diffs
+        planner -> its final surface minus the survey in the band (:func:`~ddtp.drone.survey.survey_differences`), m.
+    """
+
+    files: SceneFiles
+    terrain: Terrain
+    free: FreeSpace
+    free_map: NDArray[np.bool_]
+    summaries: dict[str, dict[str, Any]]
+    seeds: dict[str, int]
+    finals: dict[str, FloatArray]
+    diffs: dict[str, FloatArray]
+
+    @property
+    def name(self) -> str:
+        return self.files.name
+
+    @property
+    def volume_m3(self) -> float:
+        """The true volume V (4.1)."""
+        return float(self.files.terrain["volume_m3"])
+
+
+def scene_flights(files: SceneFiles, box: FlightBox, y_band: tuple[float, float]) -> SceneFlights:
+    """One scene's :class:`SceneFlights` from its files, C_free inside the flight ``box``, the survey
+    compared in ``y_band`` (y0, y1) m."""
+    terrain = terrain_from(files.terrain)
+    sums = {p: summary(a) for p, a in files.flights.items()}
+    finals = {p: m for p, f in files.flights.items() if (m := final_map(f)) is not None}
+    free = free_from(files.free, box)
+    return SceneFlights(
+        files,
+        terrain,
+        free,
+        free_map(free),
+        sums,
+        {p: s["seeds"][0] for p, s in sums.items()},
+        finals,
+        survey_differences(terrain.extent_m, finals, files.survey["points"], y_band),
+    )
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """Fig. 4.2: the camera hovering at ``start_xyz`` (x, y, z) m at C_free's yaw: the features' image
+    coordinates ``uv`` (N, 2) px, which are ``detected``, the pose's ``q_pos`` (4.7) 1/m and the image's
+    size ``image_px`` (width, height)."""
+
+    start_xyz: FloatArray
+    uv: FloatArray
+    detected: NDArray[np.bool_]
+    q_pos: float
+    image_px: tuple[int, int]
+
+
+def camera_view(
+    camera: Camera, scene: SceneFlights, start_xy: Sequence[float], altitude_m: float, min_features: int
+) -> CameraView:
+    """The :class:`CameraView` of ``camera`` at ``start_xy`` (x, y) m and ``altitude_m`` over ``scene``, seeing
+    its features (``free_space.npz``) at its C_free's yaw, with ``min_features`` for a pose (:func:`start_view`)."""
+    start = np.array([*start_xy, altitude_m])
+    uv, vis, q = start_view(camera, scene.files.free["features"], start, scene.free.yaw, min_features)
+    return CameraView(start, uv, vis, q, (camera.width_px, camera.height_px))
+
+
 def scene_facts(
     scene: str,
     terrain: Terrain,
@@ -257,6 +345,28 @@ def report_metrics(summaries: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> 
     return {scene: {p: {k: s[k] for k in REPORT_KEYS} for p, s in sums.items()} for scene, sums in summaries.items()}
 
 
+def volume_tables(
+    scenes: Sequence[SceneFlights], thesis: Mapping[str, Mapping[str, float]]
+) -> dict[str, list | dict[str, Any]]:
+    """``volume.md``'s content over ``scenes``, scene by scene: ``rows`` (:func:`volume_rows`, ``thesis``:
+    planner -> its thesis numbers, beside the first scene's), ``flight_rows`` (:func:`flight_row`), ``scenes``
+    (:func:`scene_facts`), ``verdicts`` (scene -> :func:`planner_verdict` ``text``) and ``note``
+    (:func:`calibration_note` over every scene's planners)."""
+    rows, flight_rows, sigmas, facts, verdicts = [], [], {}, [], []
+    for index, s in enumerate(scenes):
+        r, f, sg = scene_rows(s.name, s.terrain.extent_m, s.summaries, s.finals, s.diffs, thesis if index == 0 else {})
+        rows, flight_rows, sigmas = rows + r, flight_rows + f, sigmas | sg
+        facts.append(scene_facts(s.name, s.terrain, s.files.terrain, s.summaries["square_wave"], s.files.survey))
+        verdicts.append({"scene": s.name, "text": planner_verdict({p: q["per_seed"] for p, q in s.summaries.items()})})
+    return {
+        "scenes": facts,
+        "rows": rows,
+        "flight_rows": flight_rows,
+        "verdicts": verdicts,
+        "note": calibration_note(sigmas),
+    }
+
+
 # ------------------------------------------------------------------------- over random halls ----
 def z_scores(flights: Sequence[Mapping[str, Any]], planner: str, pre: str) -> FloatArray:
     """z = (mu^V - V) / sigma^V of every flight of ``planner`` with the estimator ``pre``, in order."""
@@ -317,3 +427,18 @@ def calibration_verdict(rows: list[dict[str, Any]]) -> str:
         f"estimator's) over the random halls for: {', '.join(ok) if ok else 'none'}"
         + (f"; not for: {', '.join(miss)}." if miss else ".")
     )
+
+
+def calibration_table(flights: list[dict[str, Any]], planners: list[str]) -> dict[str, Any]:
+    """``volume_calibration.md``'s content over the random halls (``flights``: every planner of ``planners``
+    once over each hall, in hall order, :func:`ddtp.drone.campaign.fly_halls`): ``rows``
+    (:func:`calibration_rows`), every flight's true ``volumes`` (m^3), the ``verdict``
+    (:func:`calibration_verdict`) and the ``planner_verdict`` (:func:`planner_verdict`, paired by hall)."""
+    rows = calibration_rows(flights, planners)
+    by_planner = {p: [f for f in flights if f["planner"] == p] for p in planners}  # in hall order: paired
+    return {
+        "rows": rows,
+        "volumes": [f["true_volume_m3"] for f in flights],
+        "verdict": calibration_verdict(rows),
+        "planner_verdict": planner_verdict(by_planner, paired=True),
+    }

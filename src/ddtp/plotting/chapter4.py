@@ -3,8 +3,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -19,6 +20,9 @@ from ddtp.drone.store import snapshots  # noqa: E402
 from ddtp.drone.survey import cell_centres, survey_surfaces  # noqa: E402
 from ddtp.drone.terrain import Terrain  # noqa: E402
 from ddtp.plotting.chapter3 import save  # noqa: E402
+
+if TYPE_CHECKING:
+    from ddtp.drone.evaluation import CameraView, SceneFlights
 
 FloatArray = NDArray[np.float64]
 PLANNER_STYLE = {"square_wave": ("tab:blue", "-"), "greedy": ("tab:red", "--"), "receding_horizon": ("tab:green", "-.")}
@@ -268,11 +272,11 @@ def simulation_figures(
     flights: Mapping[str, Mapping[str, FloatArray]],
     seeds: Mapping[str, int],
     v_true: float,
-) -> None:
+) -> list[Path]:
     """Figs 4.1, 4.2, 4.5 and 4.8 of the first scene into ``folder``: the scene, the camera's image at the
     start (``view``: image coordinates, detected, q_pos; ``camera_px``: width, height), the truth and q_pos
     with C_free (``free_map``) and each planner's waypoints, and mu^V ± sigma^V along each planner's flight
-    (``flights``: planner -> its flight file's arrays; ``seeds``: planner -> the seed drawn)."""
+    (``flights``: planner -> its flight file's arrays; ``seeds``: planner -> the seed drawn).  Returns the files."""
     fig_scene(terrain.x_m, terrain.y_m, terrain.heights_m, features_g, start_xyz, folder / "fig_4_1_scene.png")
     uv, vis, q = view
     fig_camera_view(
@@ -306,6 +310,7 @@ def simulation_figures(
         v_true,
         folder / "fig_4_8_volume.png",
     )
+    return [folder / f"fig_4_{n}.png" for n in ("1_scene", "2_camera_view", "5_truth_qpos", "8_volume")]
 
 
 def scene_figures(
@@ -318,12 +323,12 @@ def scene_figures(
     survey_points: FloatArray,
     y_band: tuple[float, float],
     differences: Mapping[str, FloatArray],
-) -> None:
+) -> list[Path]:
     """Every scene's maps and survey figures into ``folder``: each planner's uncertainty and reconstruction
     at its snapshot steps (:func:`maps_figure`), Fig. 4.11 (the survey's surface beside the truth on the
     map's cells) and Fig. 4.12 (``differences``: the square wave's and greedy's surfaces minus the survey,
-    :func:`ddtp.drone.evaluation.survey_differences`)."""
-    shape = None
+    :func:`ddtp.drone.survey.survey_differences`).  Returns the files drawn."""
+    shape, drawn = None, []
     for p, f in flights.items():
         snaps = snapshots(f)
         if not snaps:
@@ -331,9 +336,10 @@ def scene_figures(
         shape = snaps[max(snaps)]["mean"].shape
         _, _, gx, gy = cell_centres(terrain.extent_m, shape)
         title = f"{scene}: {p.replace('_', ' ')} (seed {seeds[p]})"
-        fig_maps(gx, gy, snaps, f[f"seed{seeds[p]}/waypoints"], title, folder / maps_figure(index, scene, p))
+        drawn.append(folder / maps_figure(index, scene, p))
+        fig_maps(gx, gy, snaps, f[f"seed{seeds[p]}/waypoints"], title, drawn[-1])
     if shape is None:
-        return
+        return drawn
     ex, ey, surveyed, truth = survey_surfaces(terrain, shape, survey_points)
     fig_survey(
         ex,
@@ -350,3 +356,31 @@ def scene_figures(
         f"Fig 4.12: {scene}, LiDAR surfaces against the survey",
         folder / f"fig_4_12_survey_heights_{scene}.png",
     )
+    return [*drawn, folder / f"fig_4_11_survey_{scene}.png", folder / f"fig_4_12_survey_heights_{scene}.png"]
+
+
+def volume_figures(
+    folder: Path, scenes: Sequence[SceneFlights], view: CameraView, y_band: tuple[float, float]
+) -> list[Path]:
+    """``drone_report``'s figures into ``folder``: :func:`simulation_figures` of the first scene (the
+    camera's ``view`` at the start, :func:`ddtp.drone.evaluation.camera_view`), then every scene's
+    :func:`scene_figures` (the survey compared in ``y_band``, m), from the scenes' files
+    (:func:`ddtp.drone.evaluation.scene_flights`).  Returns the files drawn, in that order."""
+    first = scenes[0]
+    drawn = simulation_figures(
+        folder,
+        first.terrain,
+        first.files.free["features"],
+        view.start_xyz,
+        (view.uv, view.detected, view.q_pos),
+        view.image_px,
+        first.free,
+        first.free_map,
+        first.files.flights,
+        first.seeds,
+        first.volume_m3,
+    )
+    for index, s in enumerate(scenes):
+        points = s.files.survey["points"]
+        drawn += scene_figures(folder, index, s.name, s.terrain, s.files.flights, s.seeds, points, y_band, s.diffs)
+    return drawn
