@@ -1,5 +1,5 @@
 # The DAG: each stage is a Hydra app (stages/<name>.py) run on the profile of params.yaml, whose sizes are in
-# conf/profile/<profile>.yaml.  params: the conf files or keys a stage reads (conf/config.yaml changes no result).
+# conf/profile/<profile>.yaml.  params: the conf files ({file: null}: all of it) or keys a stage reads.
 # deps: every ddtp module a stage imports but the shared plumbing (tests/test_dvc_deps.py checks it), so that
 # a log message retrains nothing.  meta timed: the stage measures a speed, and `python -m ddtp.repro` runs it alone.
 vars:
@@ -14,9 +14,7 @@ stages:
     cmd: python stages/geometry.py profile=${profile}
     deps: [stages/geometry.py, src/ddtp/pipeline/geometry.py, src/ddtp/geometry, src/ddtp/experiments,
       src/ddtp/plotting/chapter2.py, "${paths.airfoil_dat}"]
-    params:
-      - conf/geometry/default.yaml:
-      - conf/plant/stage_twin.yaml: [workspace]
+    params: [{conf/geometry/default.yaml: null}, {conf/plant/stage_twin.yaml: [workspace]}]
     outs: ["${paths.geometry}"]
     plots: [{"${paths.figures_dir}/fig_2_2_test_cases.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/geometry.json": {cache: false}}]
@@ -25,10 +23,8 @@ stages:
     cmd: python stages/excitation.py profile=${profile}
     deps: [stages/excitation.py, src/ddtp/pipeline/excitation.py, src/ddtp/excitation, src/ddtp/experiments,
       src/ddtp/geometry, src/ddtp/plant, "${paths.geometry}"]
-    params:
-      - conf/excitation/default.yaml:
-      - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
-      - conf/profile/${profile}.yaml: [excitation]
+    params: [{conf/excitation/default.yaml: null}, {conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]},
+      {"conf/profile/${profile}.yaml": [excitation]}]
     outs: ["${paths.inputs_dir}/gen1.parquet"]
     metrics: [{"${paths.metrics_dir}/excitation.json": {cache: false}}]
 
@@ -41,11 +37,11 @@ stages:
       deps: [stages/experiments.py, src/ddtp/pipeline/experiments.py, src/ddtp/plant, src/ddtp/experiments,
         src/ddtp/machine.py, src/ddtp/geometry, src/ddtp/plotting/chapter2.py, "${paths.inputs_dir}/${item}.parquet",
         "${paths.machine_dir}"]
-      params:
-        - conf/experiments/default.yaml: [source, machine, seed, batch_size, validation_fraction, sample_figure_count]
-        # &twin: the plant keys the twin reads (all but its calibration targets)
-        - conf/plant/stage_twin.yaml: &twin [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
-            velocity_filter_hz, workspace, limits, noise, x, y]
+      # &twin: the plant keys the twin reads (all but its calibration targets)
+      params: [{conf/experiments/default.yaml: [source, machine, seed, batch_size, validation_fraction,
+        sample_figure_count]},
+        {conf/plant/stage_twin.yaml: &twin [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
+        velocity_filter_hz, workspace, limits, noise, x, y]}]
       outs: ["${paths.logs_dir}/${item}.parquet"]
       plots: [{"${paths.figures_dir}/fig_2_5_training_data_${item}.png": {cache: false}}]
       metrics: [{"${paths.metrics_dir}/experiments_${item}.json": {cache: false}}]
@@ -54,13 +50,12 @@ stages:
   twin_calibration:
     cmd: python stages/twin_calibration.py profile=${profile}
     deps: [stages/twin_calibration.py, src/ddtp/pipeline/twin_calibration.py, src/ddtp/plant, src/ddtp/geometry,
-      src/ddtp/experiments, src/ddtp/optim, src/ddtp/sysid, src/ddtp/model, src/ddtp/ilc, src/ddtp/plotting/chapter2.py,
-      src/ddtp/reports.py, src/ddtp/templates/twin_calibration.md.j2, "${paths.thesis_results}", "${paths.geometry}",
-      "${paths.linear_model}"]
-    params:
-      - conf/plant/stage_twin.yaml:
-      - conf/optim/default.yaml: [tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, tradeoff]
-      - conf/profile/${profile}.yaml: [plant, optim]
+      src/ddtp/experiments, src/ddtp/optim, src/ddtp/sysid, src/ddtp/model, src/ddtp/ilc,
+      src/ddtp/plotting/chapter2.py, src/ddtp/reports.py, src/ddtp/templates/twin_calibration.md.j2,
+      "${paths.thesis_results}", "${paths.geometry}", "${paths.linear_model}"]
+    params: [{conf/plant/stage_twin.yaml: null},
+      {conf/optim/default.yaml: [tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, tradeoff]},
+      {"conf/profile/${profile}.yaml": [plant, optim]}]
     outs: [{"${paths.reports_dir}/twin_calibration.md": {cache: false}}]
     plots: [{"${paths.figures_dir}/twin_calibration.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/twin_calibration.json": {cache: false}}]
@@ -71,10 +66,8 @@ stages:
     deps: [stages/sysid.py, src/ddtp/pipeline/sysid.py, src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry,
       src/ddtp/model/accuracy.py, src/ddtp/plotting/chapter2.py, src/ddtp/reports.py, src/ddtp/templates/sysid.md.j2,
       "${paths.logs_dir}/gen1.parquet"]
-    params:
-      - conf/sysid/n4sid.yaml:
-      - conf/plant/stage_twin.yaml: [log_rate_hz]
-      - conf/profile/${profile}.yaml: [sysid]
+    params: [{conf/sysid/n4sid.yaml: null}, {conf/plant/stage_twin.yaml: [log_rate_hz]},
+      {"conf/profile/${profile}.yaml": [sysid]}]
     outs: ["${paths.linear_model}", {"${paths.reports_dir}/sysid.md": {cache: false}}]
     plots: [{"${paths.figures_dir}/sysid_singular_values.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/sysid.json": {cache: false}}]
@@ -84,10 +77,7 @@ stages:
     cmd: python stages/train.py profile=${profile}
     deps: [stages/train.py, src/ddtp/pipeline/train.py, src/ddtp/model, src/ddtp/experiments,
       "${paths.logs_dir}/gen1.parquet"]
-    params:
-      - conf/model/nl2.yaml:
-      - conf/train/default.yaml:
-      - conf/profile/${profile}.yaml: [train]
+    params: [{conf/model/nl2.yaml: null}, {conf/train/default.yaml: null}, {"conf/profile/${profile}.yaml": [train]}]
     outs: ["${paths.ann_dir}/nl2_gen1"]
     metrics: [{"${paths.metrics_dir}/train_nl2_gen1.json": {cache: false}}]
 
@@ -101,13 +91,11 @@ stages:
       deps: [stages/retrain_inputs.py, src/ddtp/pipeline/retrain_inputs.py, src/ddtp/optim, src/ddtp/model,
         src/ddtp/sysid, src/ddtp/geometry, src/ddtp/experiments, "${paths.geometry}", "${paths.linear_model}",
         "${paths.ann_dir}/nl2_${item.prev}"]
-      params:
-        - conf/retrain/default.yaml:
-        # &two_stage: the problems (2.8) and (2.10) and their solvers' settings
-        - conf/optim/default.yaml: &two_stage [tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
-        - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
-        - conf/model/nl2.yaml: [history]
-        - conf/profile/${profile}.yaml: [retrain, optim]
+      # &two_stage: the problems (2.8) and (2.10) and their solvers' settings
+      params: [{conf/retrain/default.yaml: null},
+        {conf/optim/default.yaml: &two_stage [tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]},
+        {conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]}, {conf/model/nl2.yaml: [history]},
+        {"conf/profile/${profile}.yaml": [retrain, optim]}]
       outs: ["${paths.inputs_dir}/${key}.parquet"]
       metrics: [{"${paths.metrics_dir}/retrain_inputs_${key}.json": {cache: false}}]
 
@@ -121,10 +109,8 @@ stages:
       deps: [stages/train.py, src/ddtp/pipeline/train.py, src/ddtp/model, src/ddtp/experiments,
         "${paths.logs_dir}/gen1.parquet", "${paths.logs_dir}/gen2.parquet", "${paths.logs_dir}/${key}.parquet",
         "${paths.ann_dir}/nl2_${item.prev}"]
-      params:
-        - conf/model/nl2.yaml:
-        - conf/train/default.yaml:
-        - conf/profile/${profile}.yaml: [train]
+      params: [{conf/model/nl2.yaml: null}, {conf/train/default.yaml: null},
+        {"conf/profile/${profile}.yaml": [train]}]
       outs: ["${paths.ann_dir}/nl2_${key}"]
       metrics: [{"${paths.metrics_dir}/train_nl2_${key}.json": {cache: false}}]
 
@@ -132,22 +118,17 @@ stages:
   model_accuracy:
     cmd: python stages/model_accuracy.py profile=${profile}
     deps: [stages/model_accuracy.py, src/ddtp/pipeline/model_accuracy.py, src/ddtp/pipeline/train.py, src/ddtp/model,
-      src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry, src/ddtp/plant,
-      src/ddtp/reports.py, src/ddtp/report/table_2_1.py, src/ddtp/templates/table_2_1.md.j2,
-      src/ddtp/plotting/chapter2.py, "${paths.thesis_results}", "${paths.logs_dir}/gen1.parquet",
-      "${paths.linear_model}", "${paths.ann_dir}/nl2_gen1", "${paths.metrics_dir}/train_nl2_gen1.json",
-      "${paths.ann_dir}/nl2_gen3", "${paths.results_dir}/a_max_1.npz", "${paths.results_dir}/a_max_3.npz"]
-    params:
-      - conf/optim/default.yaml: [results.table_a_max]
-      - conf/optim/links.yaml: [results.ann]
-      - conf/plant/stage_twin.yaml: [log_rate_hz, input_rate_hz, calibration.lti_over_ann_min,
-          calibration.ann_sigma_max_um, calibration.models_fail_on_miss]
-      - conf/sysid/n4sid.yaml: [dataset]
-      - conf/profile/${profile}.yaml: [sysid, plant]
-      - conf/model/nl2.yaml: [name, history, rate_hz]
-      - conf/train/default.yaml: [generation]
-    outs: [{"${paths.tables_dir}/table_2_1.md": {cache: false}},
-      {"${paths.tables_dir}/table_2_1.csv": {cache: false}}]
+      src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry, src/ddtp/plant, src/ddtp/reports.py,
+      src/ddtp/report/table_2_1.py, src/ddtp/templates/table_2_1.md.j2, src/ddtp/plotting/chapter2.py,
+      "${paths.thesis_results}", "${paths.logs_dir}/gen1.parquet", "${paths.linear_model}",
+      "${paths.ann_dir}/nl2_gen1", "${paths.metrics_dir}/train_nl2_gen1.json", "${paths.ann_dir}/nl2_gen3",
+      "${paths.results_dir}/a_max_1.npz", "${paths.results_dir}/a_max_3.npz"]
+    params: [{conf/optim/default.yaml: [results.table_a_max]}, {conf/optim/links.yaml: [results.ann]},
+      {conf/plant/stage_twin.yaml: [log_rate_hz, input_rate_hz, calibration.lti_over_ann_min,
+      calibration.ann_sigma_max_um, calibration.models_fail_on_miss]}, {conf/sysid/n4sid.yaml: [dataset]},
+      {"conf/profile/${profile}.yaml": [sysid, plant]}, {conf/model/nl2.yaml: [name, history, rate_hz]},
+      {conf/train/default.yaml: [generation]}]
+    outs: [{"${paths.tables_dir}/table_2_1.md": {cache: false}}, {"${paths.tables_dir}/table_2_1.csv": {cache: false}}]
     plots: [{"${paths.figures_dir}/train_nl2_gen1.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/model_accuracy.json": {cache: false}}]
 
@@ -158,25 +139,20 @@ stages:
     deps: [stages/benchmarks.py, src/ddtp/pipeline/benchmarks.py, src/ddtp/pipeline/train.py, src/ddtp/plant,
       src/ddtp/experiments, src/ddtp/optim, src/ddtp/geometry, src/ddtp/sysid, src/ddtp/model, src/ddtp/drone,
       src/ddtp/reports.py, src/ddtp/timing.py, src/ddtp/benchmarks.py, src/ddtp/templates/benchmarks.md.j2,
-      "${paths.geometry}", "${paths.linear_model}",
-      "${paths.inputs_dir}/gen1.parquet", "${paths.metrics_dir}/experiments_gen1.json",
-      "${paths.metrics_dir}/sysid.json", "${paths.metrics_dir}/train_nl2_gen1.json",
-      "${paths.metrics_dir}/ch2_results_a_max_1.json", "${paths.metrics_dir}/ch2_results_a_max_3.json",
-      "${paths.metrics_dir}/benchmarks_stage2.json", "${paths.metrics_dir}/ilc_sim_models.json",
-      "${paths.metrics_dir}/ilc_sim_inits.json", "${paths.metrics_dir}/ilc_sim_stepsize.json",
-      "${paths.metrics_dir}/ilc_twin_inits.json", "${paths.metrics_dir}/drone_flight_dem_square_wave.json",
-      "${paths.metrics_dir}/drone_flight_dem_greedy.json", "${paths.metrics_dir}/drone_flight_dem_receding_horizon.json",
+      "${paths.geometry}", "${paths.linear_model}", "${paths.inputs_dir}/gen1.parquet",
+      "${paths.metrics_dir}/experiments_gen1.json", "${paths.metrics_dir}/sysid.json",
+      "${paths.metrics_dir}/train_nl2_gen1.json", "${paths.metrics_dir}/ch2_results_a_max_1.json",
+      "${paths.metrics_dir}/ch2_results_a_max_3.json", "${paths.metrics_dir}/benchmarks_stage2.json",
+      "${paths.metrics_dir}/ilc_sim_models.json", "${paths.metrics_dir}/ilc_sim_inits.json",
+      "${paths.metrics_dir}/ilc_sim_stepsize.json", "${paths.metrics_dir}/ilc_twin_inits.json",
+      "${paths.metrics_dir}/drone_flight_dem_square_wave.json", "${paths.metrics_dir}/drone_flight_dem_greedy.json",
+      "${paths.metrics_dir}/drone_flight_dem_receding_horizon.json",
       "${paths.metrics_dir}/drone_flight_sand_square_wave.json", "${paths.metrics_dir}/drone_flight_sand_greedy.json",
       "${paths.metrics_dir}/drone_flight_sand_receding_horizon.json"]
-    params:
-      - conf/optim/default.yaml: [tolerance_m, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1, stage2, results]
-      - conf/optim/links.yaml:
-      - conf/benchmarks/default.yaml:
-      - conf/ilc/default.yaml: [settings]
-      - conf/ilc/links.yaml: [settings]
-      - conf/plant/stage_twin.yaml: *twin
-      - conf/drone/default.yaml:     # the scenes whose flights it tabulates and the map it times
-      - conf/profile/${profile}.yaml: [drone, optim, benchmarks]
+    params: [{conf/optim/default.yaml: [tolerance_m, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1,
+      stage2, results]}, {conf/optim/links.yaml: null}, {conf/benchmarks/default.yaml: null},
+      {conf/ilc/default.yaml: [settings]}, {conf/ilc/links.yaml: [settings]}, {conf/plant/stage_twin.yaml: *twin},
+      {conf/drone/default.yaml: null}, {"conf/profile/${profile}.yaml": [drone, optim, benchmarks]}]
     outs: [{"${paths.reports_dir}/benchmarks.md": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/benchmarks.json": {cache: false}}]
 
@@ -187,12 +163,9 @@ stages:
     deps: [stages/bench_stage2.py, src/ddtp/pipeline/bench_stage2.py, src/ddtp/optim, src/ddtp/model, src/ddtp/sysid,
       src/ddtp/geometry, src/ddtp/reports.py, src/ddtp/templates/benchmarks_stage2.md.j2, "${paths.geometry}",
       "${paths.linear_model}", "${paths.ann_dir}/nl2_gen3"]
-    params:
-      - conf/optim/default.yaml: [a_max_m_s2, tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
-      - conf/optim/links.yaml: [results.ann]
-      - conf/profile/${profile}.yaml: [benchmarks, optim]
-      - conf/benchmarks/default.yaml: [stage2]
-      - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
+    params: [{conf/optim/default.yaml: [a_max_m_s2, tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1,
+      stage2]}, {conf/optim/links.yaml: [results.ann]}, {"conf/profile/${profile}.yaml": [benchmarks, optim]},
+      {conf/benchmarks/default.yaml: [stage2]}, {conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]}]
     outs: [{"${paths.reports_dir}/benchmarks_stage2.md": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/benchmarks_stage2.json": {cache: false}}]
 
@@ -204,12 +177,9 @@ stages:
       cmd: python stages/ch2_results.py profile=${profile} optim.a_max_m_s2=${item}
       deps: [stages/ch2_results.py, src/ddtp/pipeline/ch2_results.py, src/ddtp/optim, src/ddtp/model, src/ddtp/sysid,
         src/ddtp/geometry, src/ddtp/plant, "${paths.geometry}", "${paths.linear_model}", "${paths.ann_dir}/nl2_gen3"]
-      params:
-        - conf/optim/default.yaml: [results, tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
-        - conf/optim/links.yaml: [results]
-        - conf/plant/stage_twin.yaml: *twin
-        - conf/model/nl2.yaml: [history]
-        - conf/profile/${profile}.yaml: [optim]
+      params: [{conf/optim/default.yaml: [results, tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1,
+        stage2]}, {conf/optim/links.yaml: [results]}, {conf/plant/stage_twin.yaml: *twin},
+        {conf/model/nl2.yaml: [history]}, {"conf/profile/${profile}.yaml": [optim]}]
       outs: ["${paths.results_dir}/a_max_${item}.npz"]
       metrics: [{"${paths.metrics_dir}/ch2_results_a_max_${item}.json": {cache: false}}]
 
@@ -222,18 +192,17 @@ stages:
       "${paths.geometry}", "${paths.results_dir}", "${paths.ann_dir}/nl2_gen3",
       "${paths.metrics_dir}/ch2_results_a_max_1.json", "${paths.metrics_dir}/ch2_results_a_max_3.json",
       "${paths.metrics_dir}/train_nl2_gen2.json", "${paths.metrics_dir}/train_nl2_gen3.json"]
-    params:
-      - conf/optim/default.yaml: [tradeoff, results, tolerance_m, settle_s, v_max_m_s, input_limit_margin]
-      - conf/optim/links.yaml: [results.ann]
-      - conf/plant/stage_twin.yaml: *twin
-      - conf/model/nl2.yaml: [history]
-      - conf/profile/${profile}.yaml: [optim]
-    outs: [{"${paths.tables_dir}/table_2_2.md": {cache: false}}, {"${paths.tables_dir}/ch2_tradeoff.md": {cache: false}}]
+    params: [{conf/optim/default.yaml: [tradeoff, results, tolerance_m, settle_s, v_max_m_s, input_limit_margin]},
+      {conf/optim/links.yaml: [results.ann]}, {conf/plant/stage_twin.yaml: *twin}, {conf/model/nl2.yaml: [history]},
+      {"conf/profile/${profile}.yaml": [optim]}]
+    outs: [{"${paths.tables_dir}/table_2_2.md": {cache: false}},
+      {"${paths.tables_dir}/ch2_tradeoff.md": {cache: false}}]
     plots: [{"${paths.figures_dir}/fig_2_6_ann_sigma.png": {cache: false}},
       {"${paths.figures_dir}/fig_2_8_letter_r.png": {cache: false}},
       {"${paths.figures_dir}/fig_2_10a_letter_r.png": {cache: false}},
       {"${paths.figures_dir}/fig_2_11_tradeoff.png": {cache: false}}]
-    metrics: [{"${paths.metrics_dir}/table_2_2.json": {cache: false}}, {"${paths.metrics_dir}/ch2_tradeoff.json": {cache: false}}]
+    metrics: [{"${paths.metrics_dir}/table_2_2.json": {cache: false}},
+      {"${paths.metrics_dir}/ch2_tradeoff.json": {cache: false}}]
 
   # each departure from (2.8) and (2.10) switched back alone (conf/optim/default.yaml ablation)
   ablation:
@@ -241,12 +210,9 @@ stages:
     deps: [stages/ablation.py, src/ddtp/pipeline/ablation.py, src/ddtp/optim, src/ddtp/model, src/ddtp/sysid,
       src/ddtp/geometry, src/ddtp/plant, src/ddtp/reports.py, src/ddtp/templates/ablation.md.j2, "${paths.geometry}",
       "${paths.linear_model}", "${paths.ann_dir}/nl2_gen3"]
-    params:
-      - conf/optim/default.yaml: [ablation, results, tolerance_m, v_max_m_s, input_limit_margin, settle_s, stage1, stage2]
-      - conf/optim/links.yaml: [results]
-      - conf/plant/stage_twin.yaml: *twin
-      - conf/model/nl2.yaml: [history]
-      - conf/profile/${profile}.yaml: [optim]
+    params: [{conf/optim/default.yaml: [ablation, results, tolerance_m, v_max_m_s, input_limit_margin, settle_s,
+      stage1, stage2]}, {conf/optim/links.yaml: [results]}, {conf/plant/stage_twin.yaml: *twin},
+      {conf/model/nl2.yaml: [history]}, {"conf/profile/${profile}.yaml": [optim]}]
     outs: [{"${paths.tables_dir}/ablation.md": {cache: false}}, {"${paths.tables_dir}/ablation.csv": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/ablation.json": {cache: false}}]
 
@@ -256,11 +222,8 @@ stages:
     deps: [stages/horizon_study.py, src/ddtp/pipeline/horizon_study.py, src/ddtp/optim, src/ddtp/sysid,
       src/ddtp/geometry, src/ddtp/model, src/ddtp/experiments, src/ddtp/plotting/chapter2.py, "${paths.geometry}",
       "${paths.linear_model}"]
-    params:
-      - conf/optim/default.yaml: [horizon_study, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1,
-          results.shapes]
-      - conf/plant/stage_twin.yaml: [workspace, limits]
-      - conf/profile/${profile}.yaml: [optim]
+    params: [{conf/optim/default.yaml: [horizon_study, a_max_m_s2, v_max_m_s, input_limit_margin, settle_s, stage1,
+      results.shapes]}, {conf/plant/stage_twin.yaml: [workspace, limits]}, {"conf/profile/${profile}.yaml": [optim]}]
     plots: [{"${paths.figures_dir}/fig_2_12_horizon.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/horizon_study.json": {cache: false}}]
 
@@ -270,10 +233,7 @@ stages:
       +train.repeat.gen2=25 +train.repeat.gen3=25
     deps: [stages/train.py, src/ddtp/pipeline/train.py, src/ddtp/model, src/ddtp/experiments,
       "${paths.logs_dir}/gen1.parquet", "${paths.logs_dir}/gen2.parquet", "${paths.logs_dir}/gen3.parquet"]
-    params:
-      - conf/model/nl1.yaml:
-      - conf/train/default.yaml:
-      - conf/profile/${profile}.yaml: [train]
+    params: [{conf/model/nl1.yaml: null}, {conf/train/default.yaml: null}, {"conf/profile/${profile}.yaml": [train]}]
     outs: ["${paths.ann_dir}/nl1_gen3"]
     metrics: [{"${paths.metrics_dir}/train_nl1_gen3.json": {cache: false}}]
 
@@ -286,10 +246,9 @@ stages:
       src/ddtp/templates/table_3_1.md.j2, "${paths.thesis_results}", "${paths.logs_dir}/gen1.parquet",
       "${paths.logs_dir}/gen2.parquet", "${paths.logs_dir}/gen3.parquet", "${paths.linear_model}",
       "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
-    params:
-      - conf/ilc/default.yaml: [table_3_1, staircase, gradients.nl1, gradients.lm]
-      - conf/ilc/links.yaml: [processes.nl2.model, gradients.nl1, gradients.lm]
-      - conf/plant/stage_twin.yaml: [input_rate_hz]
+    params: [{conf/ilc/default.yaml: [table_3_1, staircase, gradients.nl1, gradients.lm]},
+      {conf/ilc/links.yaml: [processes.nl2.model, gradients.nl1, gradients.lm]},
+      {conf/plant/stage_twin.yaml: [input_rate_hz]}]
     outs: [{"${paths.tables_dir}/table_3_1.md": {cache: false}}, {"${paths.tables_dir}/table_3_1.csv": {cache: false}}]
     plots: [{"${paths.figures_dir}/fig_3_10_nl1_staircase.png": {cache: false}}]
     metrics: [{"${paths.metrics_dir}/ilc_models.json": {cache: false}}]
@@ -300,12 +259,11 @@ stages:
     deps: [stages/ilc_inits.py, src/ddtp/pipeline/ilc_inits.py, src/ddtp/ilc/inits.py, src/ddtp/ilc/settings.py,
       src/ddtp/optim, src/ddtp/model, src/ddtp/sysid, src/ddtp/geometry, "${paths.geometry}", "${paths.linear_model}",
       "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
-    params:
-      - conf/ilc/default.yaml: [shape, durations_s, inits, campaigns, settings]
-      - conf/ilc/links.yaml: [inits, settings]
-      - conf/optim/default.yaml: [tolerance_m, v_max_m_s, settle_s, stage1, stage2]
-      - conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]
-      - conf/profile/${profile}.yaml: [optim, ilc]
+    params: [{conf/ilc/default.yaml: [shape, durations_s, inits, campaigns, settings]},
+      {conf/ilc/links.yaml: [inits, settings]},
+      {conf/optim/default.yaml: [tolerance_m, v_max_m_s, settle_s, stage1, stage2]},
+      {conf/plant/stage_twin.yaml: [input_rate_hz, workspace, limits]},
+      {"conf/profile/${profile}.yaml": [optim, ilc]}]
     outs: ["${paths.ilc_dir}/inits.npz"]
     metrics: [{"${paths.metrics_dir}/ilc_inits.json": {cache: false}}]
 
@@ -315,15 +273,13 @@ stages:
     do:
       meta: {timed: true}
       cmd: python stages/ilc_campaign.py profile=${profile} ilc.campaign=${key}
-      deps: [stages/ilc_campaign.py, src/ddtp/pipeline/ilc_campaign.py, src/ddtp/ilc/campaign.py, src/ddtp/ilc/gradients.py,
-        src/ddtp/ilc/obilc.py, src/ddtp/ilc/seeds.py, src/ddtp/ilc/settings.py, src/ddtp/ilc/summary.py, src/ddtp/model,
-        src/ddtp/sysid, src/ddtp/plant, "${paths.ilc_dir}/inits.npz",
+      deps: [stages/ilc_campaign.py, src/ddtp/pipeline/ilc_campaign.py, src/ddtp/ilc/campaign.py,
+        src/ddtp/ilc/gradients.py, src/ddtp/ilc/obilc.py, src/ddtp/ilc/seeds.py, src/ddtp/ilc/settings.py,
+        src/ddtp/ilc/summary.py, src/ddtp/model, src/ddtp/sysid, src/ddtp/plant, "${paths.ilc_dir}/inits.npz",
         "${paths.linear_model}", "${paths.ann_dir}/nl1_gen3", "${paths.ann_dir}/nl2_gen3"]
-      params:
-        - conf/ilc/default.yaml: [settings, seeds, gradients, "campaigns.${key}", "processes.${item.process}"]
-        - conf/ilc/links.yaml: [settings, gradients, "processes.${item.process}"]
-        - conf/plant/stage_twin.yaml: *twin
-        - conf/profile/${profile}.yaml: [ilc]
+      params: [{conf/ilc/default.yaml: [settings, seeds, gradients, "campaigns.${key}", "processes.${item.process}"]},
+        {conf/ilc/links.yaml: [settings, gradients, "processes.${item.process}"]},
+        {conf/plant/stage_twin.yaml: *twin}, {"conf/profile/${profile}.yaml": [ilc]}]
       outs: ["${paths.ilc_dir}/${key}.npz"]
       metrics: [{"${paths.metrics_dir}/ilc_${key}.json": {cache: false}}]
 
@@ -333,11 +289,10 @@ stages:
     deps: [stages/ilc_figures.py, src/ddtp/pipeline/ilc_figures.py, src/ddtp/ilc/findings.py, src/ddtp/ilc/seeds.py,
       src/ddtp/ilc/settings.py, src/ddtp/ilc/summary.py, src/ddtp/plotting/chapter3.py, src/ddtp/reports.py,
       src/ddtp/templates/ilc_campaigns.md.j2, "${paths.thesis_results}", "${paths.ilc_dir}"]
-    params:
-      - conf/ilc/default.yaml: [durations_s, settings, processes.nl2.disturbance_um, campaigns]
-      - conf/ilc/links.yaml: [settings]
-      - conf/plant/stage_twin.yaml: [input_rate_hz]
-    outs: [{"${paths.tables_dir}/ilc_campaigns.md": {cache: false}}, {"${paths.tables_dir}/ilc_campaigns.csv": {cache: false}}]
+    params: [{conf/ilc/default.yaml: [durations_s, settings, processes.nl2.disturbance_um, campaigns]},
+      {conf/ilc/links.yaml: [settings]}, {conf/plant/stage_twin.yaml: [input_rate_hz]}]
+    outs: [{"${paths.tables_dir}/ilc_campaigns.md": {cache: false}},
+      {"${paths.tables_dir}/ilc_campaigns.csv": {cache: false}}]
     plots: [{"${paths.figures_dir}/fig_3_3_sim_models.png": {cache: false}},
       {"${paths.figures_dir}/fig_3_4_sim_inits.png": {cache: false}},
       {"${paths.figures_dir}/fig_3_5_sim_error_lm.png": {cache: false}},
@@ -357,10 +312,8 @@ stages:
       cmd: python stages/drone_terrain.py profile=${profile} drone/scene=${item}
       deps: [stages/drone_terrain.py, src/ddtp/pipeline/drone_terrain.py, src/ddtp/drone,
         src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py]
-      params:
-        - conf/drone/default.yaml:     # terrain and survey (a survey setting may be left to its default)
-        - conf/drone/scene/${item}.yaml:
-        - conf/profile/${profile}.yaml: [drone]
+      params: [{conf/drone/default.yaml: null}, {"conf/drone/scene/${item}.yaml": null},
+        {"conf/profile/${profile}.yaml": [drone]}]
       outs: ["${paths.drone_dir}/${item}/terrain.npz", "${paths.drone_dir}/${item}/survey.npz"]
       plots: [{"${paths.figures_dir}/fig_4_4_slopes_${item}.png": {cache: false}}]
       metrics: [{"${paths.metrics_dir}/drone_terrain_${item}.json": {cache: false}}]
@@ -372,10 +325,8 @@ stages:
       cmd: python stages/drone_localisation.py profile=${profile} drone/scene=${item}
       deps: [stages/drone_localisation.py, src/ddtp/pipeline/drone_localisation.py, src/ddtp/drone,
         "${paths.drone_dir}/${item}/terrain.npz"]
-      params:
-        - conf/drone/default.yaml:     # the whole group: camera and flight settings set here count too
-        - conf/drone/scene/${item}.yaml:
-        - conf/profile/${profile}.yaml: [drone]
+      params: [{conf/drone/default.yaml: null}, {"conf/drone/scene/${item}.yaml": null},
+        {"conf/profile/${profile}.yaml": [drone]}]
       outs: ["${paths.drone_dir}/${item}/free_space.npz"]
       metrics: [{"${paths.metrics_dir}/drone_localisation_${item}.json": {cache: false}}]
 
@@ -388,22 +339,18 @@ stages:
     cmd: python stages/drone_flight.py profile=${profile} drone/scene=${item.scene} drone.planner=${item.planner}
     deps: [stages/drone_flight.py, src/ddtp/pipeline/drone_flight.py, src/ddtp/drone,
       "${paths.drone_dir}/${item.scene}/terrain.npz", "${paths.drone_dir}/${item.scene}/free_space.npz"]
-    params:
-      - conf/drone/default.yaml:
-      - conf/drone/scene/${item.scene}.yaml:
-      - conf/profile/${profile}.yaml: [drone]
+    params: [{conf/drone/default.yaml: null}, {"conf/drone/scene/${item.scene}.yaml": null},
+      {"conf/profile/${profile}.yaml": [drone]}]
     outs: ["${paths.drone_dir}/${item.scene}/flight_${item.planner}.npz"]
     metrics: [{"${paths.metrics_dir}/drone_flight_${item.scene}_${item.planner}.json": {cache: false}}]
 
-  # Figs 4.1, 4.2, 4.5-4.12 and the volume table beside the thesis, from every scene's terrain, survey, C_free and flights
+  # Figs 4.1, 4.2, 4.5-4.12 and the volume table beside the thesis, from each scene's terrain, survey, C_free, flights
   drone_report:
     cmd: python stages/drone_report.py profile=${profile}
     deps: [stages/drone_report.py, src/ddtp/pipeline/drone_report.py, src/ddtp/drone, src/ddtp/plotting/chapter3.py,
       src/ddtp/plotting/chapter4.py, src/ddtp/reports.py, src/ddtp/templates/volume.md.j2, "${paths.thesis_results}",
       "${paths.drone_dir}"]
-    params:
-      - conf/drone/default.yaml:
-      - conf/profile/${profile}.yaml: [drone]
+    params: [{conf/drone/default.yaml: null}, {"conf/profile/${profile}.yaml": [drone]}]
     outs: [{"${paths.tables_dir}/volume.md": {cache: false}}, {"${paths.tables_dir}/volume.csv": {cache: false}},
       {"${paths.tables_dir}/volume_flights.csv": {cache: false}}]
     plots: [{"${paths.figures_dir}/fig_4_1_scene.png": {cache: false}},
@@ -428,10 +375,8 @@ stages:
     deps: [stages/drone_calibration.py, src/ddtp/pipeline/drone_calibration.py, src/ddtp/drone,
       src/ddtp/plotting/chapter3.py, src/ddtp/plotting/chapter4.py, src/ddtp/reports.py,
       src/ddtp/templates/volume_calibration.md.j2, "${paths.drone_dir}/sand/free_space.npz"]
-    params:
-      - conf/drone/default.yaml:
-      - conf/drone/scene/sand.yaml:
-      - conf/profile/${profile}.yaml: [drone]
+    params: [{conf/drone/default.yaml: null}, {conf/drone/scene/sand.yaml: null},
+      {"conf/profile/${profile}.yaml": [drone]}]
     outs: [{"${paths.tables_dir}/volume_calibration.md": {cache: false}},
       {"${paths.tables_dir}/volume_calibration.csv": {cache: false}}]
     plots: [{"${paths.figures_dir}/fig_volume_calibration.png": {cache: false}}]
@@ -451,7 +396,6 @@ stages:
     deps: [stages/report.py, src/ddtp/pipeline/report.py, src/ddtp/report, src/ddtp/reports.py,
       "${paths.thesis_results}", "${paths.thesis_figures}", "${paths.tables_dir}", "${paths.figures_dir}",
       "${paths.metrics_dir}", "${paths.reports_dir}/twin_calibration.md", "${paths.reports_dir}/sysid.md"]
-    params:
-      - conf/report/default.yaml:
+    params: [{conf/report/default.yaml: null}]
     outs: [{"${paths.report_md}": {cache: false}}, "${paths.report_html}"]  # the html (4 MB, its figures inside) in DVC, not git
     metrics: [{"${paths.report_json}": {cache: false}}]
