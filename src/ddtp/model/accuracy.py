@@ -13,13 +13,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ddtp.experiments.dataset import TrajectorySet
+from ddtp.names import AXES
 
 if TYPE_CHECKING:  # duck-typed: only their predict is called, so the linear model's users need no torch
     from ddtp.model.ann import AxisANN
     from ddtp.sysid import LTIModel
 
 FloatArray = NDArray[np.float64]
-AXES = ("x", "y")
 
 
 def linear_errors(model: LTIModel, logs: TrajectorySet, dt_s: float) -> FloatArray:

@@ -18,7 +18,7 @@ from ddtp.errors import DataError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.geometry.store import load_contours
 from ddtp.io import read_json, write_text
-from ddtp.pipeline.train import checkpoint_dir
+from ddtp.names import checkpoint_name
 from ddtp.reports import render
 from ddtp.sysid import LTIModel
 from ddtp.tracking import publish
@@ -28,7 +28,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     mdir = ctx.inp(cfg.paths.metrics_dir)
     exp = read_json(mdir / f"experiments_{cfg.experiments.set}.json")
     sysid = read_json(mdir / "sysid.json")
-    name = checkpoint_dir(cfg).rsplit("/", 1)[-1]
+    name = checkpoint_name(cfg.model.name, cfg.train.generation)
     train = read_json(mdir / f"train_{name}.json")
     inputs = TrajectorySet.read(ctx.inp(cfg.paths.inputs_dir) / f"{cfg.experiments.set}.parquet")
     pool = [t.r for t in inputs.select(source="random")]

@@ -41,8 +41,6 @@ from ddtp.plant.limits import InputGuard
 
 FloatArray = NDArray[np.float64]
 
-AXES = ("x", "y")
-
 
 @dataclass(frozen=True)
 class AxisParameters:

@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from ddtp.model.accuracy import AXES
+from ddtp.names import AXES
 
 MODELS = ("linear", "nonlinear")
 A_MAX_COLUMNS = (1, 3)  # Table 2.2's a_max, m/s²: the letters-after-optimisation columns

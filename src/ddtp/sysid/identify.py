@@ -23,10 +23,9 @@ from numpy.typing import NDArray
 from ddtp.errors import ArgumentError
 from ddtp.experiments.dataset import TrajectorySet
 from ddtp.model.accuracy import fit_percent, linear_errors
+from ddtp.names import AXES
 from ddtp.sysid.lti import LTIModel
 from ddtp.sysid.n4sid import N4SID
-
-AXES = ("x", "y")
 
 
 @dataclass
