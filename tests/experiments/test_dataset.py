@@ -72,3 +72,42 @@ def test_designed_acceleration_is_the_recorded_limit_else_the_input_peak():
     assert Trajectory(r, {"a_max_m_s2": 3.0}).designed_acceleration(400.0) == 3.0
     for meta in ({"a_max_m_s2": np.nan}, {}):
         assert Trajectory(r, meta).designed_acceleration(400.0) == pytest.approx(1.0)
+
+
+def _logged(folder, name, n=5, rate=400.0):
+    """A logged set ``<name>.parquet`` of ``n`` trajectories, every second one in the validation split."""
+    s = make_set(n)
+    for k, t in enumerate(s):
+        t.meta["rate_hz"], t.meta["split"], t.meta["shape"] = rate, "validation" if k % 2 else "train", f"{name}_{k}"
+    s.write(folder / f"{name}.parquet")
+    return s
+
+
+def test_log_sets_are_read_in_order_and_a_set_at_another_rate_is_refused(tmp_path):
+    from ddtp.experiments.dataset import read_log_sets
+
+    _logged(tmp_path, "gen1", 3)
+    _logged(tmp_path, "gen2", 2)
+    logs = read_log_sets(tmp_path, ["gen2", "gen1"], 400)
+    assert [t.meta["shape"] for t in logs] == ["gen2_0", "gen2_1", "gen1_0", "gen1_1", "gen1_2"]
+    _logged(tmp_path, "fast", 2, rate=1000.0)
+    with pytest.raises(DataError, match=r"fast\.parquet.*logged at \[1000\.0\] Hz, the model's rate_hz is 400"):
+        read_log_sets(tmp_path, ["gen1", "fast"], 400)
+
+
+def test_training_splits_repeat_a_sets_train_trajectories(tmp_path):
+    from ddtp.errors import ArgumentError
+    from ddtp.experiments.dataset import training_splits
+
+    _logged(tmp_path, "gen1", 4)  # train 0, 2; validation 1, 3
+    _logged(tmp_path, "gen2", 3)  # train 0, 2; validation 1
+    train, val = training_splits(tmp_path, ["gen1", "gen2"], 400, {"gen2": 3})
+    assert [t.meta["shape"] for t in train] == ["gen1_0", "gen1_2", "gen2_0", "gen2_2"] + ["gen2_0", "gen2_2"] * 2
+    assert [t.meta["shape"] for t in val] == ["gen1_1", "gen1_3", "gen2_1"]
+    once, _ = training_splits(tmp_path, ["gen1", "gen2"], 400, {"gen2": 0})
+    assert len(once) == 4
+    with pytest.raises(ArgumentError, match=r"repeat.*\['gen3'\]"):
+        training_splits(tmp_path, ["gen1"], 400, {"gen3": 2})
+    _logged(tmp_path, "tiny", 1)  # one trajectory: no validation split
+    with pytest.raises(DataError, match="both the train and validation splits"):
+        training_splits(tmp_path, ["tiny"], 400)

@@ -51,3 +51,10 @@ def test_sigma_ratios(cfg):
         }
     }
     assert table_2_1.thesis_ratio(thesis) == [48.0 / 3.2, 26.0]
+
+
+def test_run_metrics_name_every_part_scored_and_the_ratio():
+    m = table_2_1.run_metrics(OURS, [10.0, 12.0])
+    assert m["linear_amax1_sigma_um_y"] == 8 and m["nonlinear_validation_sigma_um_y"] == 5
+    assert m["linear_train_mu_um_x"] == 1 and (m["sigma_ratio_x"], m["sigma_ratio_y"]) == (10.0, 12.0)
+    assert len(m) == (3 + 2) * 2 * 2 + 2  # parts x (mu, sigma) x axes, and the two ratios

@@ -19,7 +19,7 @@ split : str          ``train`` or ``validation`` (80/20 by trajectory, assigned 
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from ddtp.errors import DataError
+from ddtp.errors import ArgumentError, DataError
 from ddtp.io import read_parquet, write_parquet
 
 INPUT_COLUMNS = ("r_x_m", "r_y_m")
@@ -187,3 +187,43 @@ class TrajectorySet:
         if len(broken):
             raise DataError(path, f"trajectory {int(broken.index[0])} has missing or repeated samples")
         return cls.from_frame(frame)
+
+
+def read_log_sets(folder: str | Path, names: Sequence[str], rate_hz: float) -> TrajectorySet:
+    """The logged sets ``<folder>/<name>.parquet`` of ``names``, outputs required, one after the other.
+
+    Every trajectory must be logged at ``rate_hz`` (the rate a model of them samples at): another
+    rate in a file is a :class:`DataError` naming it.
+    """
+    logs = TrajectorySet([])
+    for name in names:
+        path = Path(folder) / f"{name}.parquet"
+        part = TrajectorySet.read(path, require_outputs=True)
+        rates = {float(t.meta["rate_hz"]) for t in part}
+        if rates != {float(rate_hz)}:
+            raise DataError(path, f"logged at {sorted(rates)} Hz, the model's rate_hz is {rate_hz}")
+        logs = logs.concat(part)
+    return logs
+
+
+def training_splits(
+    folder: str | Path, names: Sequence[str], rate_hz: float, repeat: Mapping[str, int] | None = None
+) -> tuple[TrajectorySet, TrajectorySet]:
+    """The train and validation splits of the log sets ``names`` (:func:`read_log_sets`).
+
+    ``repeat[name] = n`` makes each train trajectory of that set count ``n`` times (appended after
+    the others, in ``repeat``'s order; n <= 1: once).  Both splits must hold a trajectory.
+    """
+    repeat = dict(repeat or {})
+    unknown = sorted(set(repeat) - set(names))
+    if unknown:
+        raise ArgumentError("repeat", f"names log sets not among those read ({list(names)}): {unknown}")
+    logs = read_log_sets(folder, names, rate_hz)
+    train, val = logs.select(split="train"), logs.select(split="validation")
+    for name, times in repeat.items():
+        extra = read_log_sets(folder, [name], rate_hz).select(split="train")
+        for _ in range(max(times, 1) - 1):
+            train = train.concat(extra)
+    if len(train) == 0 or len(val) == 0:
+        raise DataError(folder, "the training data need trajectories in both the train and validation splits")
+    return train, val

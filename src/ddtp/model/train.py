@@ -8,10 +8,12 @@ retraining cycle (generation k -> k+1) needs.
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -19,9 +21,13 @@ from numpy.typing import NDArray
 from tqdm.auto import tqdm
 
 from ddtp.config.schema import TrainConfig
-from ddtp.model.ann import AxisANN, ModelSpec, Scaling, WindowSource, build_windows
+from ddtp.model.ann import AxisANN, ModelSpec, Scaling, WindowSource, build_windows, count_weights
 from ddtp.model.mixed_precision import mixed_forward
+from ddtp.names import AXES
 from ddtp.parallel import process_map
+
+if TYPE_CHECKING:
+    from ddtp.experiments.dataset import TrajectorySet
 
 EpochCallback = Callable[[int, dict[str, float]], None]
 
@@ -274,6 +280,38 @@ class AxisJob:
     init: AxisANN | None = None
 
 
+def axis_jobs(
+    spec: ModelSpec,
+    train: TrajectorySet,
+    val: TrajectorySet,
+    init: Sequence[AxisANN] | None = None,
+) -> list[AxisJob]:
+    """One :class:`AxisJob` per axis of :data:`ddtp.names.AXES` (``spec`` with that axis): axis ``k``
+    learns column ``k`` of r and gamma of the ``train`` trajectories, is validated on ``val``'s, and
+    continues from ``init[k]`` where ``init`` is given."""
+    return [
+        AxisJob(
+            dataclasses.replace(spec, axis=ax),
+            [t.r[:, k] for t in train],
+            [t.gamma[:, k] for t in train],  # type: ignore[index]
+            [t.r[:, k] for t in val],
+            [t.gamma[:, k] for t in val],  # type: ignore[index]
+            init=None if init is None else init[k],
+        )
+        for k, ax in enumerate(AXES)
+    ]
+
+
+def epoch_metrics(log_metrics: Callable[..., None]) -> Callable[[str, int, dict[str, float]], None]:
+    """An ``on_epoch`` for :func:`train_axes` that passes each epoch's metrics of an axis to
+    ``log_metrics(values, step=epoch)`` as ``<axis>_<name>`` (``x_val_sigma_um`` at step 2)."""
+
+    def on_epoch(axis: str, epoch: int, values: dict[str, float]) -> None:
+        log_metrics({f"{axis}_{key}": v for key, v in values.items()}, step=epoch)
+
+    return on_epoch
+
+
 def train_axes(
     jobs: Sequence[AxisJob],
     cfg: TrainConfig,
@@ -348,3 +386,26 @@ def describe(result: TrainResult) -> dict[str, Any]:
         "final_train_loss": last.get("train_loss"),
         "best_val_sigma_um": min((e["val_sigma_um"] for e in result.epochs), default=None),
     }
+
+
+def training_summary(result: TrainResult) -> dict[str, Any]:
+    """:func:`describe`, the network's weight count and the validation sigma of every epoch (µm)."""
+    return {
+        **describe(result),
+        "weights": count_weights(result.model.net),
+        "val_sigma_um_per_epoch": [e["val_sigma_um"] for e in result.epochs],
+    }
+
+
+def save_checkpoints(
+    models: Mapping[str, AxisANN], summaries: Mapping[str, dict[str, Any]], folder: Path
+) -> list[Path]:
+    """Each axis's network to ``<folder>/<axis>.pt`` (moved to the CPU first), with its summary as
+    ``extra["training"]``, less the clock's entries (:data:`CLOCK_KEYS`): a rerun writes the same
+    bytes, so the stages below it are skipped (``ddtp.repro``, ``dvc repro``).  Returns the files."""
+    files = []
+    for ax, model in models.items():
+        training = {k: v for k, v in summaries[ax].items() if k not in CLOCK_KEYS}
+        files.append(Path(folder) / f"{ax}.pt")
+        model.to(torch.device("cpu")).save(files[-1], extra={"training": training})
+    return files

@@ -69,3 +69,16 @@ def thesis_ratio(thesis: Mapping[str, Any]) -> list[float]:
     """The thesis's linear sigma (training set) over its ANN sigma (validation set), per axis."""
     ref = {(r["model"], r["axis"]): r["train_val_sigma"] for r in thesis["table_2_1"]["rows"]}
     return [ref[("linear", ax)] / ref[("nonlinear", ax)] for ax in AXES]
+
+
+def run_metrics(ours: Mapping[str, Mapping[str, Mapping[str, list[float]]]], ratio: list[float]) -> dict[str, float]:
+    """MLflow metrics of the table: ``<model>_<part>_<mu_um|sigma_um>_<axis>`` for every part
+    scored and ``sigma_ratio_<axis>`` (:func:`sigma_ratio`)."""
+    out = {
+        f"{m}_{part}_{s}_{ax}": ours[m][part][s][k]
+        for m in ours
+        for part in ours[m]
+        for s in ("mu_um", "sigma_um")
+        for k, ax in enumerate(AXES)
+    }
+    return out | {f"sigma_ratio_{ax}": ratio[k] for k, ax in enumerate(AXES)}
