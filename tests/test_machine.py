@@ -12,7 +12,7 @@ import pytest
 from conftest import smoke_config
 from ddtp.errors import DataError, PlantLimitError
 from ddtp.experiments.dataset import Trajectory, TrajectorySet
-from ddtp.machine import MachineLogs, export_inputs, log_frame, read_logs
+from ddtp.machine import MachineLogs, export_inputs, find_log, log_frame, read_logs
 from ddtp.plant.limits import InputGuard
 
 RATE = 400.0
@@ -207,3 +207,13 @@ def test_the_tolerances_are_settings(tmp_path):
         read_logs(tmp_path / "log.csv", RATE, inputs=s)
     logs = read_logs(tmp_path / "log.csv", RATE, MachineLogs(reference_tolerance_m=5e-6), inputs=s)
     assert len(logs) == 3
+
+
+def test_the_log_of_a_set_is_its_csv_or_its_parquet_never_both(tmp_path):
+    with pytest.raises(DataError, match=r"gen2\.csv.*missing.*experiments\.set=gen2 writes exports/gen2\.csv"):
+        find_log(tmp_path, "gen2", "exports")
+    (tmp_path / "gen2.parquet").write_bytes(b"")
+    assert find_log(tmp_path, "gen2", "exports") == tmp_path / "gen2.parquet"
+    (tmp_path / "gen2.csv").write_text("")
+    with pytest.raises(DataError, match=r"gen2\.parquet.*gen2\.csv is there too"):
+        find_log(tmp_path, "gen2", "exports")
