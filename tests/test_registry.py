@@ -11,7 +11,7 @@ import torch
 from conftest import known_system, smoke_config, toy_model
 from ddtp.cli import StageContext
 from ddtp.errors import ModelFileError
-from ddtp.registry import StageModel, checkpoint_folders, linear_poles, stage_model
+from ddtp.registry import StageModel, checkpoint_folders, linear_poles, pole_metrics, stage_model
 from ddtp.tracking import stage_run
 
 
@@ -69,6 +69,10 @@ def test_linear_poles_of_a_known_system():
     poles = linear_poles(np.linalg.eigvals(known_system().A))
     assert [round(p["hz"], 6) for p in poles] == [6.0, 6.0, 9.0, 9.0]
     assert all(p["damping"] == pytest.approx(0.7) for p in poles)
+    m = pole_metrics(poles)
+    assert (
+        len(m) == 8 and m["linear_pole_3_hz"] == pytest.approx(9.0) and m["linear_pole_0_damping"] == pytest.approx(0.7)
+    )
 
 
 def test_registered_and_loaded_back_from_mlflow(tmp_path, monkeypatch):

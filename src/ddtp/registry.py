@@ -76,3 +76,10 @@ def linear_poles(poles: np.ndarray) -> list[dict[str, Any]]:
             {"real": float(s.real), "imag": float(s.imag), "hz": float(w / (2 * np.pi)), "damping": float(-s.real / w)}
         )
     return out
+
+
+def pole_metrics(poles: list[dict[str, Any]]) -> dict[str, float]:
+    """:func:`linear_poles`' frequencies and dampings as MLflow metrics ``linear_pole_<k>_hz``,
+    ``linear_pole_<k>_damping`` (k in its order, slowest first)."""
+    out = {f"linear_pole_{k}_hz": p["hz"] for k, p in enumerate(poles)}
+    return out | {f"linear_pole_{k}_damping": p["damping"] for k, p in enumerate(poles)}

@@ -9,7 +9,7 @@ import pytest
 
 from conftest import ROOT
 from ddtp.errors import ArgumentError, GeometryError
-from ddtp.geometry.build import build_geometries, check_inside, check_times
+from ddtp.geometry.build import build_geometries, check_inside, check_times, geometry_summary
 from ddtp.geometry.shapes import circle
 
 
@@ -42,3 +42,12 @@ def test_a_margin_that_leaves_no_room_is_refused(cfg):
     with pytest.raises(ArgumentError) as err:
         build_geometries(g, cfg.plant, str(ROOT / cfg.paths.airfoil_dat))
     assert err.value.argument == "training.margin_m"
+
+
+def test_geometry_summary_lists_the_test_cases_and_counts_the_training_shapes():
+    square = circle(0.01, n=4)  # a square of side 0.01 sqrt(2), inscribed in the circle
+    contours = [(circle(0.01, n=4, name="letter_u"), "letter"), (square, "training"), (square, "training")]
+    s = geometry_summary(contours, {"letter_u": 0.9}, 2.0)
+    assert s["kinematic_time_s"] == {"letter_u": 0.9} and s["training_shapes"] == 2 and s["a_max_m_s2"] == 2.0
+    assert list(s["path_length_m"]) == ["letter_u"]
+    assert s["path_length_m"]["letter_u"] == pytest.approx(4 * 0.01 * 2**0.5)

@@ -7,7 +7,7 @@ import pytest
 
 from conftest import ROOT
 from ddtp.errors import CalibrationMiss
-from ddtp.plant.calibration import enforce, model_checks, twin_checks
+from ddtp.plant.calibration import enforce, model_checks, twin_checks, twin_metrics
 from ddtp.reports import load_thesis_results
 
 
@@ -74,3 +74,11 @@ def test_a_miss_fails_the_stage_unless_switched_off(cfg, thesis, capsys):
     enforce("twin_calibration", checks, fail_on_miss=False)
     assert "missed" in capsys.readouterr().out
     enforce("twin_calibration", twin_checks(values(), cfg.plant.calibration, thesis), fail_on_miss=True)
+
+
+def test_twin_metrics_name_each_measurement_and_leave_out_a_curve_that_never_reaches_the_deviation():
+    m = twin_metrics(values())
+    assert m["nominal_time_rms_um"] == 305.6 and m["letters_T_at_deviation_s"] == 8.1
+    assert (m["repeatability_y_um"], m["coupling_x_to_y_um"], m["stage1_time_ratio"]) == (2.1, 0.1, 0.625)
+    assert len(m) == 4 + 1 + 2 + 2 + 1
+    assert "letters_T_at_deviation_s" not in twin_metrics(values(letters__T_at_deviation_s=None))

@@ -10,7 +10,7 @@ import scipy.signal
 from conftest import known_system
 from ddtp.errors import ArgumentError
 from ddtp.experiments.dataset import Trajectory, TrajectorySet
-from ddtp.sysid.identify import direct_term_rows, fit_rows, identify, singular_value_rows
+from ddtp.sysid.identify import direct_term_rows, fit_rows, identify, run_metrics, singular_value_rows
 
 RATE_HZ = 400.0
 
@@ -65,3 +65,26 @@ def test_report_rows(found):
 def test_an_empty_split_is_refused():
     with pytest.raises(ArgumentError, match="validation"):
         identify(logs(1, 500, 0), TrajectorySet([]), 4, 15, "simulation", RATE_HZ, False, 8)
+
+
+def test_run_metrics_are_the_fits_scalars_and_its_per_axis_numbers():
+    metrics = {
+        "n4sid_s": 1.5,
+        "training_points": 8000,
+        "stable": True,
+        "train_sigma_um": [1.0, 2.0],
+        "val_sigma_um": [3.0, 4.0],
+        "val_fit_percent": [99.0, 98.0],
+        "direct_term": [],
+    }
+    assert run_metrics(metrics) == {
+        "n4sid_s": 1.5,
+        "training_points": 8000.0,
+        "stable": 1.0,
+        "train_sigma_um_x": 1.0,
+        "train_sigma_um_y": 2.0,
+        "val_sigma_um_x": 3.0,
+        "val_sigma_um_y": 4.0,
+        "val_fit_percent_x": 99.0,
+        "val_fit_percent_y": 98.0,
+    }

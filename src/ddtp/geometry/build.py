@@ -8,6 +8,8 @@ an error names the field of it that is wrong (``letters.font_size_m``): the stag
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ddtp.config.schema import GeometryConfig, PlantConfig
@@ -89,3 +91,14 @@ def check_times(times: dict[str, float], kinds: dict[str, str], cfg: GeometryCon
                 f"'{name}' takes {t:.3f} s at a_max = {k.a_max_m_s2} m/s^2, outside [{lo}, {hi}] s; rescale it "
                 f"(time grows with the square root of the size)",
             )
+
+
+def geometry_summary(contours: list[tuple[Contour, str]], times: dict[str, float], a_max_m_s2: float) -> dict[str, Any]:
+    """The test cases' kinematic times [s] (:func:`kinematic_times`, at ``a_max_m_s2``) and path
+    lengths [m], and how many training shapes there are."""
+    return {
+        "kinematic_time_s": times,
+        "path_length_m": {c.name: c.length for c, kind in contours if kind in ("letter", "airfoil")},
+        "training_shapes": sum(1 for _, kind in contours if kind == "training"),
+        "a_max_m_s2": a_max_m_s2,
+    }

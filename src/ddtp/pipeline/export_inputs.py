@@ -23,14 +23,10 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     path = ctx.inp(cfg.paths.inputs_dir) / f"{name}.parquet"
     inputs = TrajectorySet.read(path)
     out = ctx.out(cfg.paths.exports_dir) / f"{name}.csv"
+    guard = InputGuard(cfg.plant.workspace, cfg.plant.limits)
     try:
-        summary = export_inputs(
-            inputs, out, InputGuard(cfg.plant.workspace, cfg.plant.limits), cfg.plant.input_rate_hz, name
-        )
+        summary = export_inputs(inputs, out, guard, cfg.plant.input_rate_hz, name)
     except PlantLimitError as exc:
         raise DataError(path, str(exc)) from exc
-    print(
-        f"export_inputs[{name}]: {summary['trajectories']} trajectories, {summary['duration_s']:.0f} s at "
-        f"{summary['rate_hz']:g} Hz, peak {summary['a_peak_m_s2']:.2f} m/s^2 -> {out} (limits: {out.with_suffix('.json')})"
-    )
+    print(f"export_inputs[{name}]: {summary['trajectories']} trajectories -> {out} (and its limits, .json)")
     return summary

@@ -11,7 +11,8 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import DataError
 from ddtp.io import write_json
-from ddtp.registry import checkpoint_folders, linear_poles, stage_model
+from ddtp.names import checkpoint_name
+from ddtp.registry import checkpoint_folders, linear_poles, pole_metrics, stage_model
 from ddtp.sysid import LTIModel
 from ddtp.tracking import stage_run
 
@@ -23,21 +24,19 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     lti_file = ctx.inp(cfg.paths.linear_model)
     poles = linear_poles(LTIModel.load(lti_file).poles())
     models = [(name, gen, folder, stage_model(folder)) for name, gen, folder in folders]
-    summary = {
-        "models": [{"name": n, "generation": g, "folder": str(f.relative_to(ctx.root))} for n, g, f, _ in models],
-        "linear_poles": poles,
-    }
+    listed = [{"name": n, "generation": g, "folder": str(f.relative_to(ctx.root))} for n, g, f in folders]
+    summary = {"models": listed, "linear_poles": poles}
     with stage_run(cfg, ctx) as log:
         for name, gen, folder, module in models:
-            with log.child(f"{name}_gen{gen}", {"folder": folder.relative_to(ctx.root), **module.spec["x"]}) as child:
+            tags = {"folder": folder.relative_to(ctx.root), **module.spec["x"]}
+            with log.child(checkpoint_name(name, gen), tags) as child:
                 child.model(module, registered=name, alias=f"gen{gen}", tags={"generation": str(gen)})
                 child.artifact(folder / "x.pt", "checkpoint")
                 child.artifact(folder / "y.pt", "checkpoint")
         log.artifact(lti_file, "linear_model")
-        log.metrics({f"linear_pole_{k}_hz": p["hz"] for k, p in enumerate(poles)})
-        log.metrics({f"linear_pole_{k}_damping": p["damping"] for k, p in enumerate(poles)})
+        log.metrics(pole_metrics(poles))
         path = ctx.out(cfg.paths.metrics_dir) / "register_models.json"
         write_json(path, summary)
         log.artifact(path)
-    print(f"register_models: {', '.join(f'{n} gen{g}' for n, g, *_ in models)}; linear model: {len(poles)} poles")
+    print(f"register_models: {len(folders)} network folders and the linear model ({len(poles)} poles)")
     return summary

@@ -1,11 +1,11 @@
 """Stage ``twin_calibration``: the twin against the thesis's machine (:mod:`ddtp.plant.calibration`).
 
-Measures the calibration letter at constant speed (time-indexed rms, Fig. 3.11), the letters'
-non-optimised curve (the T at which their pooled L2 reaches the thesis's 26 µm, Sec. 2.5), the axes'
-tracking errors, repeatability and coupling (:func:`ddtp.plant.measurements.measure`), and stage 1
-(2.8) on the letter at two a_max with the identified linear model
-(:func:`ddtp.plant.measurements.stage1_times`); writes ``reports/twin_calibration.md`` beside the
-thesis and fails when a target is missed (``plant.calibration.fail_on_miss``).
+Measures the calibration letter at constant speed (Fig. 3.11), the letters' non-optimised curve
+(Sec. 2.5), the axes' tracking errors, repeatability and coupling
+(:func:`ddtp.plant.measurements.measure`), and stage 1 (2.8) on the letter at two a_max with the
+identified linear model (:func:`ddtp.plant.measurements.stage1_times`); writes
+``reports/twin_calibration.md`` beside the thesis, its figure and ``twin_calibration.json``, and
+fails when a target is missed (``plant.calibration.fail_on_miss``).
 """
 
 from __future__ import annotations
@@ -16,13 +16,13 @@ from ddtp.cli import StageContext
 from ddtp.config.schema import Config
 from ddtp.errors import DataError
 from ddtp.geometry.store import load_contours
-from ddtp.io import write_json, write_text
-from ddtp.plant.calibration import enforce, twin_checks
+from ddtp.io import write_text
+from ddtp.plant.calibration import enforce, twin_checks, twin_metrics
 from ddtp.plant.measurements import measure, stage1_times
 from ddtp.plotting.chapter2 import fig_calibration
 from ddtp.reports import load_thesis_results, render
 from ddtp.sysid import LTIModel
-from ddtp.tracking import stage_run
+from ddtp.tracking import publish
 
 FIGURE = "twin_calibration.png"
 
@@ -52,22 +52,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         figure=FIGURE,
     )
     write_text(md, text)
-    metrics_file = ctx.out(cfg.paths.metrics_dir) / "twin_calibration.json"
-    write_json(metrics_file, values)
-    with stage_run(cfg, ctx) as log:
-        log.metrics({f"nominal_{m}": v for m, v in values["nominal"].items()})
-        if values["letters"]["T_at_deviation_s"] is not None:
-            log.metrics({"letters_T_at_deviation_s": values["letters"]["T_at_deviation_s"]})
-        log.metrics({f"repeatability_{k}_um": v for k, v in values["repeatability_um"].items()})
-        log.metrics({f"coupling_{k}_um": v for k, v in values["coupling_um"].items()})
-        log.metrics({"stage1_time_ratio": values["stage1"]["ratio"]})
-        log.artifact(md)
-        log.artifact(fig, "figures")
-        log.artifact(metrics_file)
-    held = sum(c.holds for c in checks)
-    print(
-        f"twin_calibration: {held} of {len(checks)} targets hold; "
-        + "; ".join(f"{c.name}: {c.measured}" for c in checks)
-    )
+    publish(cfg, ctx, values, artifacts={None: md, "figures": fig}, logged=twin_metrics(values))
+    print(f"twin_calibration: {sum(c.holds for c in checks)} of {len(checks)} targets hold")
     enforce("twin_calibration", checks, cal.fail_on_miss)
     return values

@@ -105,6 +105,18 @@ def twin_checks(values: Mapping[str, Any], cal: Any, thesis: Mapping[str, Any]) 
     ]
 
 
+def twin_metrics(values: Mapping[str, Any]) -> dict[str, float]:
+    """The MLflow metrics of :func:`twin_checks`' ``values``: ``nominal_<m>``, the letters'
+    ``letters_T_at_deviation_s`` (where the curve reaches it), ``repeatability_<axis>_um``,
+    ``coupling_<pair>_um`` and ``stage1_time_ratio``."""
+    out = {f"nominal_{m}": v for m, v in values["nominal"].items()}
+    if values["letters"]["T_at_deviation_s"] is not None:
+        out["letters_T_at_deviation_s"] = values["letters"]["T_at_deviation_s"]
+    out |= {f"repeatability_{k}_um": v for k, v in values["repeatability_um"].items()}
+    out |= {f"coupling_{k}_um": v for k, v in values["coupling_um"].items()}
+    return out | {"stage1_time_ratio": values["stage1"]["ratio"]}
+
+
 def model_checks(linear_sigma_um: Sequence[float], ann_sigma_um: Sequence[float], cal: Any) -> list[Check]:
     """The models' targets: linear sigma / ANN sigma >= ``lti_over_ann_min`` and ANN sigma <=
     ``ann_sigma_max_um`` on each axis (validation data, micrometres)."""

@@ -116,6 +116,16 @@ def identify(
     return Identification(est, model, metrics)
 
 
+def run_metrics(metrics: dict[str, Any]) -> dict[str, float]:
+    """The MLflow metrics of :func:`identify`'s ``metrics``: ``n4sid_s``, ``training_points``,
+    ``stable`` (1 or 0) and, per axis, ``train_sigma_um_<axis>``, ``val_sigma_um_<axis>``,
+    ``val_fit_percent_<axis>``."""
+    out = {k: float(metrics[k]) for k in ("n4sid_s", "training_points", "stable")}
+    for key in ("train_sigma_um", "val_sigma_um", "val_fit_percent"):
+        out |= {f"{key}_{ax}": metrics[key][k] for k, ax in enumerate(AXES)}
+    return out
+
+
 def singular_value_rows(singular_values: NDArray[np.float64]) -> list[dict[str, Any]]:
     """k, sigma_k and sigma_k / sigma_1 of the singular values given (the order choice)."""
     sv = singular_values
