@@ -1,7 +1,6 @@
-# The DAG: each stage is a Hydra app (stages/<name>.py) run on the profile of params.yaml, whose sizes are in
-# conf/profile/<profile>.yaml.  params: the conf files ({file: null}: all of it) or keys a stage reads.
-# deps: every ddtp module a stage imports but the shared plumbing (tests/test_dvc_deps.py checks it), so that
-# a log message retrains nothing.  meta timed: the stage measures a speed, and `python -m ddtp.repro` runs it alone.
+# The DAG: each stage is a Hydra app (stages/<name>.py) on the profile of params.yaml (sizes: conf/profile/).  params:
+# the conf files ({file: null}: all of it) or keys a stage reads; deps: every ddtp module it imports but the shared
+# plumbing (tests/test_dvc_deps.py checks it).  meta timed: it measures a speed; `python -m ddtp.repro` runs it alone.
 vars:
   - conf/paths.yaml
   - conf/optim/default.yaml:tradeoff   # tradeoff.a_max: the a_max sweep ch2_results fans out over
@@ -39,9 +38,8 @@ stages:
         "${paths.machine_dir}"]
       # &twin: the plant keys the twin reads (all but its calibration targets)
       params: [{conf/experiments/default.yaml: [source, machine, seed, batch_size, validation_fraction,
-        sample_figure_count]},
-        {conf/plant/stage_twin.yaml: &twin [control_rate_hz, input_rate_hz, log_rate_hz, encoder_resolution_m,
-        velocity_filter_hz, workspace, limits, noise, x, y]}]
+          sample_figure_count]}, {conf/plant/stage_twin.yaml: &twin [control_rate_hz, input_rate_hz, log_rate_hz,
+          encoder_resolution_m, velocity_filter_hz, workspace, limits, noise, x, y]}]
       outs: ["${paths.logs_dir}/${item}.parquet"]
       plots: [{"${paths.figures_dir}/fig_2_5_training_data_${item}.png": {cache: false}}]
       metrics: [{"${paths.metrics_dir}/experiments_${item}.json": {cache: false}}]
@@ -117,12 +115,12 @@ stages:
   # Table 2.1 and Fig. 2.6's training curve
   model_accuracy:
     cmd: python stages/model_accuracy.py profile=${profile}
-    deps: [stages/model_accuracy.py, src/ddtp/pipeline/model_accuracy.py, src/ddtp/pipeline/train.py, src/ddtp/model,
-      src/ddtp/sysid, src/ddtp/experiments, src/ddtp/geometry, src/ddtp/plant, src/ddtp/reports.py,
-      src/ddtp/report/table_2_1.py, src/ddtp/templates/table_2_1.md.j2, src/ddtp/plotting/chapter2.py,
-      "${paths.thesis_results}", "${paths.logs_dir}/gen1.parquet", "${paths.linear_model}",
-      "${paths.ann_dir}/nl2_gen1", "${paths.metrics_dir}/train_nl2_gen1.json", "${paths.ann_dir}/nl2_gen3",
-      "${paths.results_dir}/a_max_1.npz", "${paths.results_dir}/a_max_3.npz"]
+    deps: [stages/model_accuracy.py, src/ddtp/pipeline/model_accuracy.py, src/ddtp/model, src/ddtp/sysid,
+      src/ddtp/experiments, src/ddtp/geometry, src/ddtp/plant, src/ddtp/reports.py, src/ddtp/report/table_2_1.py,
+      src/ddtp/templates/table_2_1.md.j2, src/ddtp/plotting/chapter2.py, "${paths.thesis_results}",
+      "${paths.logs_dir}/gen1.parquet", "${paths.linear_model}", "${paths.ann_dir}/nl2_gen1",
+      "${paths.metrics_dir}/train_nl2_gen1.json", "${paths.ann_dir}/nl2_gen3", "${paths.results_dir}/a_max_1.npz",
+      "${paths.results_dir}/a_max_3.npz"]
     params: [{conf/optim/default.yaml: [results.table_a_max]}, {conf/optim/links.yaml: [results.ann]},
       {conf/plant/stage_twin.yaml: [log_rate_hz, input_rate_hz, calibration.lti_over_ann_min,
       calibration.ann_sigma_max_um, calibration.models_fail_on_miss]}, {conf/sysid/n4sid.yaml: [dataset]},
@@ -136,16 +134,16 @@ stages:
   benchmarks:
     meta: {timed: true}
     cmd: python stages/benchmarks.py profile=${profile}
-    deps: [stages/benchmarks.py, src/ddtp/pipeline/benchmarks.py, src/ddtp/pipeline/train.py, src/ddtp/plant,
-      src/ddtp/experiments, src/ddtp/optim, src/ddtp/geometry, src/ddtp/sysid, src/ddtp/model, src/ddtp/drone,
-      src/ddtp/reports.py, src/ddtp/timing.py, src/ddtp/benchmarks.py, src/ddtp/templates/benchmarks.md.j2,
-      "${paths.geometry}", "${paths.linear_model}", "${paths.inputs_dir}/gen1.parquet",
-      "${paths.metrics_dir}/experiments_gen1.json", "${paths.metrics_dir}/sysid.json",
-      "${paths.metrics_dir}/train_nl2_gen1.json", "${paths.metrics_dir}/ch2_results_a_max_1.json",
-      "${paths.metrics_dir}/ch2_results_a_max_3.json", "${paths.metrics_dir}/benchmarks_stage2.json",
-      "${paths.metrics_dir}/ilc_sim_models.json", "${paths.metrics_dir}/ilc_sim_inits.json",
-      "${paths.metrics_dir}/ilc_sim_stepsize.json", "${paths.metrics_dir}/ilc_twin_inits.json",
-      "${paths.metrics_dir}/drone_flight_dem_square_wave.json", "${paths.metrics_dir}/drone_flight_dem_greedy.json",
+    deps: [stages/benchmarks.py, src/ddtp/pipeline/benchmarks.py, src/ddtp/plant, src/ddtp/experiments,
+      src/ddtp/optim, src/ddtp/geometry, src/ddtp/sysid, src/ddtp/model, src/ddtp/drone, src/ddtp/reports.py,
+      src/ddtp/timing.py, src/ddtp/benchmarks.py, src/ddtp/templates/benchmarks.md.j2, "${paths.geometry}",
+      "${paths.linear_model}", "${paths.inputs_dir}/gen1.parquet", "${paths.metrics_dir}/experiments_gen1.json",
+      "${paths.metrics_dir}/sysid.json", "${paths.metrics_dir}/train_nl2_gen1.json",
+      "${paths.metrics_dir}/ch2_results_a_max_1.json", "${paths.metrics_dir}/ch2_results_a_max_3.json",
+      "${paths.metrics_dir}/benchmarks_stage2.json", "${paths.metrics_dir}/ilc_sim_models.json",
+      "${paths.metrics_dir}/ilc_sim_inits.json", "${paths.metrics_dir}/ilc_sim_stepsize.json",
+      "${paths.metrics_dir}/ilc_twin_inits.json", "${paths.metrics_dir}/drone_flight_dem_square_wave.json",
+      "${paths.metrics_dir}/drone_flight_dem_greedy.json",
       "${paths.metrics_dir}/drone_flight_dem_receding_horizon.json",
       "${paths.metrics_dir}/drone_flight_sand_square_wave.json", "${paths.metrics_dir}/drone_flight_sand_greedy.json",
       "${paths.metrics_dir}/drone_flight_sand_receding_horizon.json"]
