@@ -30,6 +30,7 @@ from ddtp.drone.terrain import RandomPiles, SandHall
 from ddtp.drone.volume import VolumeSettings
 from ddtp.ilc.settings import ILCSettings
 from ddtp.machine import MachineLogs
+from ddtp.model.architecture import Architecture
 from ddtp.optim.settings import Stage1Settings, Stage2Settings
 from ddtp.report.settings import ReportSettings
 
@@ -224,15 +225,6 @@ class SysidConfig:
 
 
 # ---------------------------------------------------------------------------------- model ----
-@dataclass
-class ModelConfig:
-    name: str = _f()
-    history: int = _f(ge=1)
-    hidden: list[int] = _f(ge=1)
-    negative_slope: float = _f(ge=0.0)
-    rate_hz: int = _f(**POS)
-
-
 @dataclass
 class TrainConfig:
     generation: int = _f(ge=1)
@@ -568,7 +560,9 @@ class Config:
     excitation: ExcitationConfig = field(default_factory=ExcitationConfig)
     experiments: ExperimentsConfig = field(default_factory=ExperimentsConfig)
     sysid: SysidConfig = field(default_factory=SysidConfig)
-    model: ModelConfig = field(default_factory=ModelConfig)
+    model: Architecture = (
+        MISSING  # the library's type (ddtp.model.architecture), no defaults: conf/model/<name>.yaml sets each
+    )
     train: TrainConfig = field(default_factory=TrainConfig)
     optim: OptimConfig = field(default_factory=OptimConfig)
     retrain: RetrainConfig = field(default_factory=RetrainConfig)

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from torch import nn
 
 from ddtp.errors import ModelFileError
+from ddtp.model.architecture import ModelSpec
 
 
 def select_device(name: str = "auto") -> torch.device:
@@ -73,19 +74,6 @@ class Scaling:
     input_scale_m: list[float]
     output_mean_m: float
     output_scale_m: float
-
-
-@dataclass
-class ModelSpec:
-    """What a checkpoint must match to be used: axis, history, rate, architecture."""
-
-    name: str
-    axis: str
-    history: int
-    hidden: list[int]
-    negative_slope: float
-    rate_hz: float
-    generation: int
 
 
 class AxisANN:

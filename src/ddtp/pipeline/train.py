@@ -19,7 +19,7 @@ from ddtp.config.schema import Config
 from ddtp.experiments.dataset import read_log_sets, training_splits
 from ddtp.io import write_json
 from ddtp.model.accuracy import retraining_sigmas
-from ddtp.model.ann import ModelSpec, load_pair, select_device
+from ddtp.model.ann import load_pair, select_device
 from ddtp.model.train import axis_jobs, epoch_metrics, save_checkpoints, train_axes, training_summary
 from ddtp.names import AXES, checkpoint_name
 from ddtp.tracking import numeric_leaves, stage_run
@@ -33,7 +33,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     if t.init_from:
         start = load_pair(ctx.inp(t.init_from), history=m.history, rate_hz=float(m.rate_hz), hidden=list(m.hidden))
         t = dataclasses.replace(t, epochs=t.continue_epochs, learning_rate=t.continue_learning_rate)
-    spec = ModelSpec(m.name, "x", m.history, list(m.hidden), m.negative_slope, float(m.rate_hz), t.generation)
+    spec = m.spec("x", t.generation)
     device = select_device(t.device)
     name = checkpoint_name(m.name, t.generation)
     summary: dict[str, Any] = {"device": str(device), "train_trajectories": len(train), "val_trajectories": len(val)}
