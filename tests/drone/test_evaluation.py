@@ -301,6 +301,7 @@ def test_the_cameras_view_at_the_start_is_the_hovering_poses():
     s = scene_flights(files, dc.localisation.box, (1.0, 3.0))
     v = camera_view(dc.camera, s, [2.0, 3.0], 7.0, dc.flight.min_features)
     uv, vis, q = start_view(dc.camera, feats, np.array([2.0, 3.0, 7.0]), 0.25, dc.flight.min_features)
-    np.testing.assert_array_equal(v.start_xyz, [2.0, 3.0, 7.0]) and np.testing.assert_array_equal(v.uv, uv)
+    np.testing.assert_array_equal(v.start_xyz, [2.0, 3.0, 7.0])
+    np.testing.assert_array_equal(v.uv, uv)
     assert (v.detected == vis).all() and v.q_pos == q and v.image_px == (dc.camera.width_px, dc.camera.height_px)
     assert 0 < vis.sum() < len(feats) or vis.all()

@@ -92,7 +92,8 @@ def test_the_terrain_summary_of_a_plane_and_its_exact_survey():
 def test_the_lattice_spans_the_terrain_and_the_summary_counts_c_free():
     t = Terrain(np.zeros((5, 9)), 0.5, 0.5, 1.0, 2.0)  # x 1..5, y 2..4
     xs, ys = lattice(t, 1.0)
-    np.testing.assert_allclose(xs, [1, 2, 3, 4, 5]) and np.testing.assert_allclose(ys, [2, 3, 4])
+    np.testing.assert_allclose(xs, [1, 2, 3, 4, 5])
+    np.testing.assert_allclose(ys, [2, 3, 4])
     q = np.zeros((3, 5))
     q[1:, 1:4] = [[10.0, 20.0, 30.0], [40.0, 50.0, 60.0]]
     fs = FreeSpace(xs, ys, q, np.zeros((3, 5, 6, 6)), 25.0, FlightBox((0, 9), (0, 9), (0, 9)), [], 1.0, 0.0)
@@ -105,9 +106,11 @@ def test_the_lattice_spans_the_terrain_and_the_summary_counts_c_free():
 def test_a_scenes_terrain_and_survey_and_its_errors_named_by_their_path_in_the_drone_settings():
     dc = smoke_config().drone
     t, exact, points, eps = scene_terrain(dc, ROOT)
-    np.testing.assert_array_equal(t.heights_m, build_terrain(dc.terrain, ROOT)[0].heights_m) and exact is None
+    np.testing.assert_array_equal(t.heights_m, build_terrain(dc.terrain, ROOT)[0].heights_m)
+    assert exact is None
     again, eps_again = survey(t, dc.survey, zlib.crc32(b"dem"))  # one draw per scene name
-    np.testing.assert_array_equal(points, again) and eps == eps_again
+    np.testing.assert_array_equal(points, again)
+    assert eps == eps_again
     assert not np.array_equal(scene_terrain(replace(dc, scene="other"), ROOT)[2], points)
     small = replace(
         dc.terrain, source="cone", cone=SimpleNamespace(radius_m=2.0, repose_deg=45.0, spacing_m=0.1, margin_m=0.5)
@@ -129,7 +132,8 @@ def test_a_scenes_c_free_and_the_features_and_starts_it_refuses():
     lc = dc.localisation
     xs, ys = lattice(t, lc.lattice_m)
     ref = free_space(dc.camera, feats, xs, ys, lc.altitude_m, 0.0, lc.box, lc.no_fly, lc.tau, dc.flight.min_features)
-    np.testing.assert_array_equal(fs.q, ref.q) and np.testing.assert_array_equal(feats, panel_features(dc.features))
+    np.testing.assert_array_equal(fs.q, ref.q)
+    np.testing.assert_array_equal(feats, panel_features(dc.features))
     assert 0.0 < fs.fraction_free() < 1.0 and fs.free(np.array(dc.start_xy))[0]
     behind = replace(dc.features, wall_x_m=-5.0)  # the features behind the camera: no pose anywhere
     for bad, argument, words in (

@@ -74,16 +74,16 @@ def test_a_spacing_wider_than_the_domain_is_refused():
 
 def test_a_maps_cells_and_the_survey_against_a_map_of_the_truth():
     ex, ey, gx, gy = cell_centres((0.0, 20.0, 0.0, 16.0), (8, 10))  # (ny, nx) cells of 2 m
-    np.testing.assert_allclose(ex, np.arange(0.0, 20.1, 2.0)) and np.testing.assert_allclose(
-        gy, np.arange(1.0, 16, 2.0)
-    )
+    np.testing.assert_allclose(ex, np.arange(0.0, 20.1, 2.0))
+    np.testing.assert_allclose(gy, np.arange(1.0, 16, 2.0))
     assert len(gx) == 10 and len(ey) == 9
     t = plane()
     pts, _ = survey(t, SurveySettings(spacing_m=0.2, height_sigma_m=0.0, scale_sigma=0.0))
     xx, yy = np.meshgrid(gx, gy)
     exact = 1.0 + 0.1 * xx - 0.05 * yy  # the plane at the cells' centres: no difference left but the offset
     d = survey_differences(t.extent_m, {"a": exact, "b": exact - 0.2}, pts, (4.0, 12.0))
-    np.testing.assert_allclose(d["a"], 0.0, atol=1e-9) and np.testing.assert_allclose(d["b"], -0.2, atol=1e-9)
+    np.testing.assert_allclose(d["a"], 0.0, atol=1e-9)
+    np.testing.assert_allclose(d["b"], -0.2, atol=1e-9)
     ex, ey, surveyed, truth = survey_surfaces(t, (8, 10), pts)
     assert surveyed.shape == truth.shape == (8, 10)
     # a plane's nodes in a cell (edges [a, b): their mean half a node spacing off its centre) average to the

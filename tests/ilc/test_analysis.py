@@ -165,3 +165,4 @@ def test_the_staircases_metrics_and_report_context():
     assert (ctx["relative_range"], ctx["points"], ctx["families"]) == (5e-7, 50, st.cells())
     # float32 at the thesis's ramp end, 80 x 1 m: 2^6 * 2^-23 m = 7.63 um apart
     assert ctx["spacing_um"] == st.float32_spacing_um == pytest.approx(2.0**-17 * 1e6)
+    assert (ctx["history"], ctx["ramp_end_m"]) == (80, 80.0)  # the template's u = {l, ..., 80 l}, "at 80 m"

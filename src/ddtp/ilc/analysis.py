@@ -193,7 +193,9 @@ class Staircase:
     curves: dict[str, FloatArray]
     steps: dict[str, int]
     spans_um: dict[str, float]
-    float32_spacing_um: float  # of float32 at the end of the thesis's ramp, h l0 (80 m)
+    float32_spacing_um: float  # of float32 at the end of the thesis's ramp, u_h = h l0
+    history: int  # h: the ramp u = {l, ..., h l} the network sees
+    ramp_end_m: float  # h l0
 
     def cells(self) -> list[dict[str, Any]]:
         """One table row per family: ``family``, ``span_um`` (three significant digits), ``jumps``."""
@@ -210,6 +212,8 @@ class Staircase:
             "relative_range": float(self.relative[-1]),
             "points": len(self.relative),
             "spacing_um": self.float32_spacing_um,
+            "history": self.history,
+            "ramp_end_m": self.ramp_end_m,
             "families": self.cells(),
         }
 
@@ -229,5 +233,7 @@ def staircase_families(
         curves[label] = dev
         steps[label] = count_steps(dev, JUMP_M)
         spans[label] = float(np.ptp(dev) * 1e6)
-    spacing_um = float(np.spacing(np.float32(model.spec.history * l0_m)) * 1e6)
-    return Staircase(relative_range * np.linspace(0.0, 1.0, points), curves, steps, spans, spacing_um)
+    end_m = model.spec.history * l0_m
+    spacing_um = float(np.spacing(np.float32(end_m)) * 1e6)
+    relative = relative_range * np.linspace(0.0, 1.0, points)
+    return Staircase(relative, curves, steps, spans, spacing_um, model.spec.history, end_m)
