@@ -210,10 +210,10 @@ def test_the_tolerances_are_settings(tmp_path):
 
 
 def test_the_log_of_a_set_is_its_csv_or_its_parquet_never_both(tmp_path):
-    with pytest.raises(DataError, match=r"gen2\.csv.*missing.*experiments\.set=gen2 writes exports/gen2\.csv"):
-        find_log(tmp_path, "gen2", "exports")
+    with pytest.raises(DataError, match=r"gen2\.csv.*missing: the machine's log of the input set 'gen2'\. Log it\.$"):
+        find_log(tmp_path, "gen2", "Log it.")
     (tmp_path / "gen2.parquet").write_bytes(b"")
-    assert find_log(tmp_path, "gen2", "exports") == tmp_path / "gen2.parquet"
+    assert find_log(tmp_path, "gen2") == tmp_path / "gen2.parquet"
     (tmp_path / "gen2.csv").write_text("")
     with pytest.raises(DataError, match=r"gen2\.parquet.*gen2\.csv is there too"):
-        find_log(tmp_path, "gen2", "exports")
+        find_log(tmp_path, "gen2")

@@ -31,7 +31,7 @@ from ddtp.config.schema import OptimConfig, PlantConfig
 from ddtp.errors import ArgumentError
 from ddtp.geometry.contour import Contour
 from ddtp.io import read_json
-from ddtp.names import AXES, a_max_tag
+from ddtp.names import AXES
 from ddtp.optim.stage1 import solve_stage1
 from ddtp.optim.two_stage import stage1_problem
 from ddtp.plant import StageTwin
@@ -300,9 +300,10 @@ def tabulated(
     OB-ILC iteration of the :data:`ILC_TIMED` campaigns, the flights of ``scenes`` with each planner,
     and the whole DAG's timing sections; a campaign, flight or timing file not written is left out."""
     from ddtp.drone.store import PLANNERS, metrics_name
+    from ddtp.optim.scores import load_metrics
 
     mdir = Path(metrics_dir)
-    results = {a: read_json(mdir / f"ch2_results_{a_max_tag(a)}.json") for a in table_a_max}
+    results = load_metrics(mdir, table_a_max)
     stage2 = read_json(mdir / f"{stage2_report}.json")
     campaigns = {n: read_json(mdir / f"ilc_{n}.json") for n in ILC_TIMED if (mdir / f"ilc_{n}.json").is_file()}
     ilc = ilc_rows(campaigns)

@@ -204,21 +204,16 @@ def _signal_columns(path: Path, frame: pd.DataFrame) -> tuple[list[str], float]:
     return [f"{s}_{unit}" for s in SIGNALS], UNITS[unit]
 
 
-def find_log(folder: str | Path, name: str, exports_dir: str) -> Path:
+def find_log(folder: str | Path, name: str, how: str = "") -> Path:
     """``<folder>/<name>.csv`` or ``.parquet``, whichever is there: the machine's log of the input set
-    ``name``.  Both there, or neither, is a :class:`DataError`; the missing one's says how to make it
-    (the set exported to ``<exports_dir>/<name>.csv``, played and logged)."""
+    ``name``.  Both there, or neither, is a :class:`DataError`; the missing one's ends with ``how``
+    (the caller's words on how to make the log)."""
     folder = Path(folder)
     found = [folder / f"{name}{suffix}" for suffix in (".csv", ".parquet") if (folder / f"{name}{suffix}").is_file()]
     if len(found) > 1:
         raise DataError(found[1], f"{found[0].name} is there too: keep one log of the set '{name}'")
     if not found:
-        raise DataError(
-            folder / f"{name}.csv",
-            f"missing: experiments.source is machine, so the set's log comes from your machine. Export the set "
-            f"(python stages/export_inputs.py experiments.set={name} writes {exports_dir}/{name}.csv), "
-            "play it and log it here as .csv or .parquet (README 'Your own machine')",
-        )
+        raise DataError(folder / f"{name}.csv", f"missing: the machine's log of the input set '{name}'. {how}".strip())
     return found[0]
 
 

@@ -11,6 +11,7 @@ import pytest
 from ddtp.errors import DataError
 from ddtp.optim.scores import (
     ann_sigma_curves,
+    load_metrics,
     load_results,
     pooled_prediction_sigma_um,
     prediction_sigma_um,
@@ -109,5 +110,14 @@ def test_results_are_read_by_a_max_once_each_and_a_missing_run_is_named(tmp_path
     np.savez(tmp_path / "a_max_0.3.npz", x=np.array(0.3))
     results = load_results(tmp_path, [1.0, 0.3, 1.0])
     assert list(results) == [1.0, 0.3] and float(results[0.3]["x"]) == 0.3
-    with pytest.raises(DataError, match=r"a_max_2\.npz.*optim\.a_max_m_s2=2 first"):
+    with pytest.raises(DataError, match=r"a_max_2\.npz.*ch2_results stage at a_max 2 m/s\^2 first"):
         load_results(tmp_path, [1.0, 2.0])
+
+
+def test_metrics_are_read_by_a_max_once_each_and_a_missing_run_is_named(tmp_path):
+    (tmp_path / "ch2_results_a_max_3.json").write_text('{"model": "nl2_gen3", "a_max": 3.0}')
+    (tmp_path / "ch2_results_a_max_1.json").write_text('{"model": "nl2_gen3", "a_max": 1.0}')
+    metrics = load_metrics(tmp_path, [3.0, 1.0, 3.0])
+    assert list(metrics) == [3.0, 1.0] and metrics[1.0]["a_max"] == 1.0
+    with pytest.raises(DataError, match=r"ch2_results_a_max_0\.1\.json.*at a_max 0\.1 m/s\^2 first"):
+        load_metrics(tmp_path, [1.0, 0.1])

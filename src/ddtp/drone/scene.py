@@ -77,7 +77,7 @@ def scene_terrain(dc: DroneConfig, root: Path) -> tuple[Terrain, float | None, F
             "localisation.box",
             f"the flight box x [{b.x[0]:g}, {b.x[1]:g}] m, y [{b.y[0]:g}, {b.y[1]:g}] m leaves the terrain's domain "
             f"x [{x0:g}, {x1:g}] m, y [{y0:g}, {y1:g}] m ({terrain.shape[1]} x {terrain.shape[0]} cells, "
-            f"drone.terrain.source {dc.terrain.source}): give a height grid that spans the hall, or a box inside it",
+            f"terrain.source {dc.terrain.source}): give a height grid that spans the hall, or a box inside it",
         )
     with _within("survey"):
         points, scale_error = survey(terrain, dc.survey, zlib.crc32(dc.scene.encode()))

@@ -14,20 +14,34 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ddtp.io import read_npz
+from ddtp.errors import DataError
+from ddtp.io import read_json, read_npz
 from ddtp.names import a_max_tag
 
 if TYPE_CHECKING:
     from ddtp.model.ann import AxisANN
 
 FloatArray = NDArray[np.float64]
-MISSING = "missing: run ch2_results at optim.a_max_m_s2={:g} first (optim.tradeoff.a_max)"
+MISSING = "missing: run the ch2_results stage at a_max {:g} m/s^2 first"
 
 
 def load_results(folder: str | Path, a_max: Iterable[float]) -> dict[float, dict[str, NDArray[Any]]]:
     """The arrays the ``ch2_results`` runs wrote in ``folder`` (``a_max_<a>.npz``), by a_max in the
     order given (each once); a missing run raises :class:`~ddtp.errors.DataError` naming its file."""
     return {a: read_npz(Path(folder) / f"{a_max_tag(a)}.npz", MISSING.format(a)) for a in dict.fromkeys(a_max)}
+
+
+def load_metrics(folder: str | Path, a_max: Iterable[float]) -> dict[float, dict[str, Any]]:
+    """The metrics the ``ch2_results`` runs wrote in ``folder`` (``ch2_results_a_max_<a>.json``), by
+    a_max in the order given (each once); a missing run raises :class:`~ddtp.errors.DataError` naming
+    its file."""
+    out = {}
+    for a in dict.fromkeys(a_max):
+        path = Path(folder) / f"ch2_results_{a_max_tag(a)}.json"
+        if not path.is_file():
+            raise DataError(path, MISSING.format(a))
+        out[a] = read_json(path)
+    return out
 
 
 def prediction_sigma_um(models: Sequence[AxisANN], r_m: FloatArray, gamma_m: FloatArray) -> dict[str, float]:

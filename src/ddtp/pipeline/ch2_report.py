@@ -21,13 +21,12 @@ import numpy as np
 
 from ddtp.cli import StageContext
 from ddtp.config.schema import Config
-from ddtp.errors import DataError
 from ddtp.geometry.store import load_contours
 from ddtp.io import read_json, write_json, write_text
 from ddtp.model.ann import load_pair
-from ddtp.names import CH2_GROUPS, a_max_tag, checkpoint_name
+from ddtp.names import CH2_GROUPS, checkpoint_name
 from ddtp.optim.evaluation import tradeoff_on_twin
-from ddtp.optim.scores import ann_sigma_curves, load_results, retraining_sigma_rows, table_2_2_rows
+from ddtp.optim.scores import ann_sigma_curves, load_metrics, load_results, retraining_sigma_rows, table_2_2_rows
 from ddtp.optim.tradeoff import baseline_grid, gain_metrics, headline_ranges
 from ddtp.plant import StageTwin
 from ddtp.plotting.chapter2 import fig_ann_sigma, fig_tradeoff, figs_on_the_twin
@@ -48,12 +47,7 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
     data = load_results(ctx.inp(cfg.paths.results_dir), figure_a_max + sweep)
 
     # Table 2.2, from the ch2_results metrics at the table's a_max
-    results = {}
-    for a in oc.results.table_a_max:
-        path = ctx.inp(cfg.paths.metrics_dir) / f"ch2_results_{a_max_tag(a)}.json"
-        if not path.is_file():
-            raise DataError(path, f"missing: run the ch2_results stage at optim.a_max_m_s2={a:g} first")
-        results[a] = read_json(path)
+    results = load_metrics(ctx.inp(cfg.paths.metrics_dir), oc.results.table_a_max)
     rows, all_improve = table_2_2_rows(results, thesis["table_2_2"]["rows"])
     files = {k: ctx.inp(cfg.paths.metrics_dir) / f"train_{checkpoint_name(cfg.model.name, k)}.json" for k in (2, 3)}
     sigma_rows = retraining_sigma_rows({k: read_json(p) for k, p in files.items() if p.is_file()}, results)

@@ -35,7 +35,12 @@ def run(cfg: Config, ctx: StageContext) -> dict[str, Any]:
         )
     tags = {"input_set": name, "source": e.source}
     if e.source == "machine":
-        src = find_log(ctx.inp(cfg.paths.machine_dir), name, cfg.paths.exports_dir)
+        how = (
+            f"experiments.source is machine, so it comes from your machine: export the set (python "
+            f"stages/export_inputs.py experiments.set={name} writes {cfg.paths.exports_dir}/{name}.csv), play it "
+            "and log it here as .csv or .parquet (README 'Your own machine')"
+        )
+        src = find_log(ctx.inp(cfg.paths.machine_dir), name, how)
         logs = read_logs(src, rate, e.machine, TrajectorySet.read(path)).assign_split(e.validation_fraction, e.seed)
         metrics: dict[str, Any] = {"trajectories": len(logs), "logged_s": logs.total_samples / rate}
         tags["machine_log"] = os.path.relpath(src, ctx.root)
