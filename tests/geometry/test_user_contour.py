@@ -159,14 +159,17 @@ def test_too_big_contour_is_refused_and_a_fitting_one_is_centred():
 
 def test_load_user_contour_reads_validates_and_places(tmp_path):
     c = load_user_contour(
-        _write(tmp_path, "bracket.csv", "# closed: true\n" + SQUARE_MM), WORKSPACE, centre_m=(0.03, 0.07)
+        _write(tmp_path, "bracket.csv", "# closed: true\n" + SQUARE_MM),
+        WORKSPACE,
+        centre_m=(0.03, 0.07),
+        margin_m=0.005,
     )
     assert c.name == "bracket" and c.closed
     x0, x1, y0, y1 = c.bounds
     assert ((x0 + x1) / 2, (y0 + y1) / 2) == pytest.approx((0.03, 0.07))
     bow = _write(tmp_path, "bow.csv", "x_mm,y_mm\n0,0\n10,10\n10,0\n0,10\n0,0\n")
     with pytest.raises(GeometryError, match="intersects itself"):
-        load_user_contour(bow, WORKSPACE)
+        load_user_contour(bow, WORKSPACE, margin_m=0.005)
 
 
 # ------------------------------------------------------------------------------------------
@@ -312,13 +315,13 @@ def test_svg_rounded_rect_rotated_ellipse_polygon_and_polyline(tmp_path):
 
 def test_a_part_is_told_apart_from_where_it_is_placed(tmp_path):
     part = _write(tmp_path, "bracket.csv", "# closed: true\n" + SQUARE_MM)
-    centred = load_part(part, WORKSPACE)
+    centred = load_part(part, WORKSPACE, margin_m=0.005)
     assert np.mean(centred.bounds[:2]) == pytest.approx(0.05) and np.mean(centred.bounds[2:]) == pytest.approx(0.05)
-    placed = load_part(part, WORKSPACE, centre_m=[0.02, 0.03])
+    placed = load_part(part, WORKSPACE, margin_m=0.005, centre_m=[0.02, 0.03])
     assert np.mean(placed.bounds[:2]) == pytest.approx(0.02) and np.mean(placed.bounds[2:]) == pytest.approx(0.03)
     with pytest.raises(ArgumentError, match="centre_m.*leaves the workspace"):  # a good part, placed off
-        load_part(part, WORKSPACE, centre_m=[0.099, 0.05])
+        load_part(part, WORKSPACE, margin_m=0.005, centre_m=[0.099, 0.05])
     big = _write(tmp_path, "big.csv", "# closed: true\nx_mm,y_mm\n0,0\n150,0\n150,20\n0,20\n")
     with pytest.raises(DataError, match="big.csv.*150.000 x 20.000 mm") as err:  # the part itself: its file
-        load_part(big, WORKSPACE, centre_m=[0.05, 0.05])
+        load_part(big, WORKSPACE, margin_m=0.005, centre_m=[0.05, 0.05])
     assert str(err.value).count("big.csv") == 1  # named once, not twice

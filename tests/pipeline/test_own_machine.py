@@ -153,7 +153,7 @@ def test_a_part_and_ilc_on_the_strangers_machine(chain, tmp_path, monkeypatch):
         res = optimise_contour.run(pcfg, StageContext("optimise_contour", ROOT, tmp_path))
         ref = pd.read_csv(tmp_path / str(bool(ann)) / "bracket" / "reference.csv", comment="#")
         out[bool(ann)] = (res, ref[["r_x_m", "r_y_m"]].to_numpy())
-    contour = load_part(part, workspace_of(pcfg.plant))
+    contour = load_part(part, workspace_of(pcfg.plant), margin_m=pcfg.contour.margin_m)  # as the stage places it
     guard = InputGuard(cfg.plant.workspace, cfg.plant.limits)
     res, u = out[True]
     assert out[False][0]["duration_s"] == res["duration_s"]  # stage 2 keeps stage 1's T

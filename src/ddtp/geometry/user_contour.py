@@ -223,7 +223,7 @@ def load_user_contour(
     name: str | None = None,
     centre_m: ArrayLike | None = None,
     origin_m: ArrayLike | None = None,
-    margin_m: float = 0.005,
+    margin_m: float,
     curve_tolerance_m: float = 2e-6,
 ) -> Contour:
     """Read, validate and place a user's contour: :func:`read_contour`, :func:`validate_contour`,
@@ -245,7 +245,7 @@ def load_part(
     *,
     units: str | None = None,
     closed: bool | None = None,
-    margin_m: float = 0.005,
+    margin_m: float,
     centre_m: ArrayLike | None = None,
 ) -> Contour:
     """A user's part (:func:`load_user_contour`), first checked centred in the workspace, so that what
