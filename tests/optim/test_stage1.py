@@ -10,7 +10,14 @@ import scipy.linalg
 
 from conftest import known_system, stage1_problem
 from ddtp.optim import solve_stage1, surrogate_target
-from ddtp.optim.stage1 import DurationUnreachable, Stage1Result, a_max_for_duration, discrete_acceleration
+from ddtp.optim.stage1 import (
+    DurationUnreachable,
+    Stage1Result,
+    a_max_for_duration,
+    discrete_acceleration,
+    second_difference_gram,
+    toeplitz_gram,
+)
 from ddtp.status import SolverStatus
 
 
@@ -299,3 +306,20 @@ def test_the_coarse_start_takes_settings_merged_by_omegaconf():
     p.settings = OmegaConf.merge(OmegaConf.structured(p.settings), {"coarse_points": 30})
     res = solve_stage1(p)
     assert res.success and res.stats["coarse_points"] == 30
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 8, 61])
+def test_toeplitz_gram_is_the_product_of_the_lifted_model(n):
+    """T^T T by lag sums equals the n^3 product for a random impulse response, and D2^T D2's bands
+    equal the dense second difference's product exactly."""
+    h = np.random.default_rng(n).normal(size=n)
+    t = scipy.linalg.toeplitz(h, np.zeros(n))
+    np.testing.assert_allclose(toeplitz_gram(h), t.T @ t, rtol=1e-12, atol=1e-12)
+    if n >= 3:
+        d2 = np.diff(np.eye(n), 2, axis=0)
+        np.testing.assert_array_equal(second_difference_gram(n), d2.T @ d2)
+
+
+def test_toeplitz_gram_of_a_known_response():
+    """h = (1, 1): T = [[1, 0], [1, 1]], T^T T = [[2, 1], [1, 1]]."""
+    np.testing.assert_array_equal(toeplitz_gram(np.array([1.0, 1.0])), [[2.0, 1.0], [1.0, 1.0]])

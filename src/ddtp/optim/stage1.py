@@ -39,6 +39,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import scipy.linalg
+import scipy.sparse
 from numpy.typing import NDArray
 
 from ddtp.errors import DdtpError
@@ -306,12 +307,36 @@ def max_step(p: Stage1Problem) -> float:
     return float(min(rk4, path))
 
 
+def toeplitz_gram(h: FloatArray) -> FloatArray:
+    """T^T T of the lower-triangular Toeplitz matrix T = toeplitz(h, 0) (n x n), in O(n^2).
+
+    (T^T T)_ij = sum_(k >= max(i, j)) h_(k-i) h_(k-j) = c_l(n - 1 - max(i, j)) with the lag l = |i - j|
+    and c_l(L) = sum_(m <= L) h_m h_(m+l): one cumulative sum per lag, where the product T.T @ T costs
+    n^3 (27 GFLOP at the 3,000 samples of a slow letter, seconds of every stage-1 start)."""
+    h = np.asarray(h, dtype=float)
+    n = len(h)
+    gram = np.empty((n, n))
+    rows = np.arange(n)
+    for lag in range(n):
+        c = np.cumsum(h[: n - lag] * h[lag:])[::-1]  # c_l(n - 1 - j) for j = lag .. n - 1
+        gram[rows[: n - lag], rows[lag:]] = c
+        gram[rows[lag:], rows[: n - lag]] = c
+    return gram
+
+
+def second_difference_gram(n: int) -> FloatArray:
+    """D2^T D2 (n x n, dense) of the second difference D2 ((n - 2) x n): its five bands, exact."""
+    d2 = scipy.sparse.diags([np.ones(n - 2), -2.0 * np.ones(n - 2), np.ones(n - 2)], [0, 1, 2], shape=(n - 2, n))
+    return np.asarray((d2.T @ d2).toarray())
+
+
 def _inverse_input(model: LTIModel, target: FloatArray, dt: float, smoothing: float) -> FloatArray:
     """Input r whose model output follows ``target`` (n, 2) sampled at ``dt``, from rest at its start.
 
     Regularised least squares on the lifted (Toeplitz) model, axis by axis (the identified
     cross-coupling is below 1e-5 and is left to the NLP):
-    min ||G (r - r_0) - (target - r_0)||^2 + smoothing ||D2 r||^2."""
+    min ||G (r - r_0) - (target - r_0)||^2 + smoothing ||D2 r||^2, with G = T[:, 1:] (r_0 is pinned)
+    and its normal equations' G^T G from :func:`toeplitz_gram` (O(n^2), not the n^3 product)."""
     d = model.discretize(dt)
     n = len(target)
     r = np.empty_like(target)
@@ -321,15 +346,15 @@ def _inverse_input(model: LTIModel, target: FloatArray, dt: float, smoothing: fl
     for k in range(1, n):
         markov[k] = d.C @ ad_pow @ d.Bd
         ad_pow = d.Ad @ ad_pow
-    d2 = np.diff(np.eye(n), 2, axis=0)[:, 1:]
+    smooth = smoothing * second_difference_gram(n)[1:, 1:]
     for j in range(2):
         h = markov[:, j, j]
         # r_0 = target_0 is pinned (the stage rests there), the later inputs are free
-        g = scipy.linalg.toeplitz(h, np.zeros(n))[:, 1:]
         y = target[:, j] - target[0, j]
-        lhs = g.T @ g + smoothing * d2.T @ d2
+        lhs = toeplitz_gram(h)[1:, 1:] + smooth
+        rhs = np.correlate(y, h, mode="full")[n - 1 :][1:]  # G^T y: (T^T y)_i = sum_m h_m y_(i+m)
         r[0, j] = target[0, j]
-        r[1:, j] = target[0, j] + scipy.linalg.solve(lhs, g.T @ y, assume_a="pos")
+        r[1:, j] = target[0, j] + scipy.linalg.solve(lhs, rhs, assume_a="pos")
     return r
 
 
