@@ -7,8 +7,8 @@ excitation:
 sysid:
   max_points: 2000000
 train:
-  continue_epochs: 10        # generations 2 and 3 continue from the previous one
-  epochs: 30                # runs from the FIR warm start (gen1, NL1)
+  continue_epochs: 4         # generations 2 and 3 continue from the previous one (at 10 epochs both came within 1.1 % of their best by the 4th)
+  epochs: 20                # runs from the FIR warm start (gen1, NL1); the 30-epoch runs' 20th epoch: gen1 +1.2/+1.9 %, NL1 +1.6/+0.2 % sigma (x/y) of their 30th
   lr_decay: 0.93
   max_windows: 2000000
   eval_windows: 200000
