@@ -210,3 +210,50 @@ def chromium():
         return Chromium()
     except FileNotFoundError as exc:
         pytest.skip(str(exc))
+
+
+class WarmPython:
+    """``python <script.py> [args]`` forked from a warm interpreter (:class:`ddtp.stage_server.StageServer`,
+    one thread per child): what the stages of ``make repro`` run as, without the ~4 s of imports a cold
+    start pays (the bad-input cases, the stages' refusals).  :meth:`run` answers as :func:`subprocess.run`
+    with ``capture_output=True, text=True`` does; a child still running after ``timeout`` s is killed."""
+
+    def __init__(self, scratch: Path) -> None:
+        from ddtp.stage_server import StageServer
+
+        self.scratch = scratch
+        self.server = StageServer(1, scratch / "server")
+        self._n = 0
+
+    def run(self, argv, cwd: Path, env=None, timeout: float = 300.0):
+        import signal
+        import subprocess
+        import threading
+
+        self._n += 1
+        err = self.scratch / f"stderr-{self._n}.log"
+        timers = []
+
+        def on_start(pid: int) -> None:
+            timers.append(threading.Timer(timeout, lambda: os.killpg(pid, signal.SIGKILL)))
+            timers[0].start()
+
+        res = self.server.run(list(argv), sorted(os.sched_getaffinity(0)), cwd, dict(env or {}), on_start, stderr=err)
+        for t in timers:
+            t.cancel()
+        assert res is not None, "the warm interpreter could not start the script"
+        rc, out, _ = res
+        stderr = err.read_text(errors="replace") if err.exists() else ""
+        err.unlink(missing_ok=True)
+        return subprocess.CompletedProcess(["python", *argv], rc, out, stderr)
+
+    def close(self) -> None:
+        self.server.close()
+
+
+@pytest.fixture(scope="session")
+def warm_python(tmp_path_factory):
+    """A :class:`WarmPython` for the whole session (one per pytest worker)."""
+    warm = WarmPython(tmp_path_factory.mktemp("warm_python"))
+    yield warm
+    warm.close()

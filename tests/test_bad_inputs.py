@@ -154,17 +154,43 @@ CASES = [
 ]  # fmt: skip
 
 
-@pytest.mark.parametrize("case, command, names", CASES, ids=[c[0] for c in CASES])
-def test_bad_input_is_refused_in_one_line_and_nothing_is_written(project, case, command, names):
-    before = {p for p in project.rglob("*") if p.is_file()}
-    res = subprocess.run([sys.executable, *command], cwd=project, capture_output=True, text=True, timeout=300)
+def refused(case: str, res, names: str) -> str:
+    """The one line a refused command printed on stderr (asserted: non-zero exit, one line, naming ``names``)."""
     assert res.returncode != 0, f"{case}: accepted\n{res.stdout[-2000:]}"
     lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
     assert len(lines) == 1, f"{case}: {res.stderr[-3000:]}"
     assert lines[0].startswith("error: ") and names in lines[0], f"{case}: {lines[0]}"
-    after = {p for p in project.rglob("*") if p.is_file() and "__pycache__" not in p.parts}
-    written = sorted(str(p.relative_to(project)) for p in after - before if ".ddtp-cache" not in p.parts)
+    return lines[0]
+
+
+def files_of(project) -> set:
+    return {p for p in project.rglob("*") if p.is_file() and "__pycache__" not in p.parts}
+
+
+@pytest.mark.parametrize("case, command, names", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_is_refused_in_one_line_and_nothing_is_written(project, warm_python, case, command, names):
+    """Each case as ``make repro`` runs a stage: forked from a warm interpreter (conftest.WarmPython; the
+    next test checks that a cold ``python`` prints the same line)."""
+    before = files_of(project)
+    refused(case, warm_python.run(command, project), names)
+    written = sorted(str(p.relative_to(project)) for p in files_of(project) - before if ".ddtp-cache" not in p.parts)
     assert written == [], f"{case}: wrote {written}"
+
+
+COLD = ("unknown key", "NaN in the part", "ANN checkpoint junk", "heightmap junk", "calibration without halls")
+
+
+@pytest.mark.parametrize("case", COLD)
+def test_a_cold_python_refuses_with_the_same_line(project, warm_python, case):
+    """One case of each kind (config, part, model, data file, a Chapter 4 stage) from a cold ``python``
+    as a user types it: the same exit code and the same line as from the warm interpreter."""
+    _, command, names = next(c for c in CASES if c[0] == case)
+    before = files_of(project)
+    cold = subprocess.run([sys.executable, *command], cwd=project, capture_output=True, text=True, timeout=300)
+    warm = warm_python.run(command, project)
+    assert refused(case, cold, names) == refused(case, warm, names)
+    assert cold.returncode == warm.returncode
+    assert not [p for p in files_of(project) - before if ".ddtp-cache" not in p.parts]
 
 
 def test_the_suite_has_thirty_distinct_cases():

@@ -8,7 +8,7 @@ as a cold start would read them); for each command ``python <script.py> [args]``
 that does what ``python`` does with it:
 
 - a process group of its own (``start_new_session``), the given cores, folder and environment;
-- stdout and stderr to one file, stdin from ``/dev/null``;
+- stdout and stderr to one file (or stderr to a second one, ``"err"``), stdin from ``/dev/null``;
 - ``sys.argv = [script, *args]``, the script's folder first on ``sys.path``, the script run as
   ``__main__``; its exit code is the interpreter's (0, ``sys.exit``'s, 1 after a traceback), and
   it ends as an interpreter ends (non-daemon threads joined, atexit handlers, streams flushed) but
@@ -36,8 +36,15 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
-# what every stage imports; loaded once by the server (ddtp.cli pulls in Hydra and the config schema)
-PRELOAD = ("numpy", "pandas", "scipy.linalg", "torch", "mlflow", "casadi", "hydra", "omegaconf", "ddtp.cli")
+# what every stage imports; loaded once by the server (ddtp.cli pulls in Hydra and the config schema), then
+# what most stages import beside it: the figures (matplotlib, Agg), the GP kernels (sklearn), SciPy's
+# solvers and OSQP (0.3-1.5 s a stage after the first group, measured here; 0.01-0.06 s with these loaded)
+PRELOAD = (
+    *("numpy", "pandas", "scipy.linalg", "torch", "mlflow", "casadi", "hydra", "omegaconf", "ddtp.cli"),
+    *("ddtp.plotting.chapter2", "ddtp.plotting.chapter3", "ddtp.plotting.chapter4"),
+    *("sklearn.gaussian_process.kernels", "scipy.stats", "scipy.interpolate", "scipy.optimize", "scipy.spatial"),
+    "osqp",
+)
 
 
 def python_script(cmd: str, cwd: Path) -> list[str] | None:
@@ -69,12 +76,13 @@ def _child(req: Mapping[str, Any]) -> None:
     os.chdir(req["cwd"])
     os.environ.update(req.get("env") or {})
     out = os.open(req["out"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    err = os.open(req["err"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644) if req.get("err") else out
     null = os.open(os.devnull, os.O_RDONLY)
     os.dup2(null, 0)
     os.dup2(out, 1)
-    os.dup2(out, 2)
-    os.close(out)
-    os.close(null)
+    os.dup2(err, 2)
+    for fd in {out, err, null}:
+        os.close(fd)
     sys.stdin = open(0, encoding="utf-8", closefd=False)  # noqa: SIM115
     sys.stdout = open(1, "w", buffering=1, encoding="utf-8", errors="backslashreplace", closefd=False)  # noqa: SIM115
     sys.stderr = open(2, "w", buffering=1, encoding="utf-8", errors="backslashreplace", closefd=False)  # noqa: SIM115
@@ -113,7 +121,8 @@ def _exit_code(code: object) -> int:
 
 def serve(stdin: IO[str], stdout: IO[str]) -> None:
     """The server's loop: a request per line of ``stdin`` (``{"id", "argv", "cwd", "env", "cpus",
-    "out"}``), answers on ``stdout``; returns when ``stdin`` closes and every child has ended."""
+    "out"}``, optionally ``"err"``), answers on ``stdout``; returns when ``stdin`` closes and every
+    child has ended."""
     for name in PRELOAD:
         __import__(name)
     state = threading.Lock()
@@ -204,10 +213,13 @@ class StageServer:
         env: Mapping[str, str],
         on_start: Callable[[int], None] | None = None,
         on_end: Callable[[int], None] | None = None,
+        stderr: Path | None = None,
     ) -> tuple[int, str, float] | None:
         """``argv`` (``[script, *args]``) run as ``python`` would in a child of the server: (exit code,
         output, CPU s), or None if the server could not start it.  ``on_start(pid)`` and
-        ``on_end(pid)`` are called around the child (the caller's list of running process groups)."""
+        ``on_end(pid)`` are called around the child (the caller's list of running process groups).
+        With ``stderr``, the child's stderr goes to that file (the caller reads it) and the output is
+        its stdout alone."""
         if self.proc.poll() is not None or self.proc.stdin is None:
             return None
         started, ended, box = threading.Event(), threading.Event(), {}
@@ -217,6 +229,8 @@ class StageServer:
             self._waiting[rid] = (started, ended, box)
         out = self.scratch / f"stage-{rid}.log"
         req = {"id": rid, "argv": list(argv), "cwd": str(cwd), "env": dict(env), "cpus": list(cpus), "out": str(out)}
+        if stderr is not None:
+            req["err"] = str(stderr)
         try:
             with self._lock:
                 self.proc.stdin.write(json.dumps(req) + "\n")
