@@ -26,7 +26,8 @@ GENERATED = ("data/processed/", "data/raw/experiments/", "models/", "multirun/",
 
 def copy_checkout(dst: Path) -> Path:
     """The checkout's files as git sees them (tracked and untracked, not ignored), without what the
-    pipeline generates: a project to run stages in without touching this one."""
+    pipeline generates: a project to run stages in without touching this one (its compiled caches
+    shared with it: :func:`share_caches`)."""
     import shutil
     import subprocess
 
@@ -42,25 +43,30 @@ def copy_checkout(dst: Path) -> Path:
         if src.is_file() and not rel.startswith(GENERATED):
             (dst / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dst / rel)
-    copy_numba_cache(ROOT, dst)
+    share_caches(ROOT, dst)
     return dst
 
 
-def copy_numba_cache(src_root: Path, dst_root: Path) -> int:
-    """Copy the compiled numba functions of ``src_root/src`` (``cache=True``: ``__pycache__/*.nbi``, ``*.nbc``)
-    into the same places under ``dst_root``, so that a copied project does not compile them again (a
-    minute of the smoke DAG).  numba takes a cache entry only while its source file's mtime and size are
+def share_caches(src_root: Path, dst_root: Path) -> int:
+    """Make each ``__pycache__`` of ``dst_root/src`` a link to the same folder of ``src_root/src`` (made if
+    missing): the compiled numba functions (``cache=True``: ``*.nbi``, ``*.nbc``) and Python's bytecode are
+    then one cache for the checkout and every copy of it, so what one of them compiles the others load
+    (numba compiles the stage twin's loop in 25 s here, the drone's functions in 30 s: a minute of every
+    project that compiled them anew).  Both take an entry only while its source file's mtime and size are
     the ones it was compiled from, which :func:`copy_checkout` keeps (``copy2``); an edited file compiles
-    afresh.  Returns the number of files copied."""
-    import shutil
-
+    afresh, and both write their entries by atomic renames, so processes of several copies may share it.
+    Returns the number of links made."""
     n = 0
-    for f in (src_root / "src").rglob("__pycache__/*.nb[ci]"):
-        target = dst_root / f.relative_to(src_root)
-        if target.parent.parent.is_dir() and not target.exists():
-            target.parent.mkdir(exist_ok=True)
-            shutil.copy2(f, target)
-            n += 1
+    for pkg in sorted({f.parent for f in (dst_root / "src").rglob("*.py")}):
+        link = pkg / "__pycache__"
+        if link.exists() or link.is_symlink():
+            continue
+        target = src_root / pkg.relative_to(dst_root) / "__pycache__"
+        if not target.parent.is_dir():
+            continue
+        target.mkdir(exist_ok=True)
+        link.symlink_to(target.resolve(), target_is_directory=True)
+        n += 1
     return n
 
 
@@ -216,13 +222,14 @@ class WarmPython:
     """``python <script.py> [args]`` forked from a warm interpreter (:class:`ddtp.stage_server.StageServer`,
     one thread per child): what the stages of ``make repro`` run as, without the ~4 s of imports a cold
     start pays (the bad-input cases, the stages' refusals).  :meth:`run` answers as :func:`subprocess.run`
-    with ``capture_output=True, text=True`` does; a child still running after ``timeout`` s is killed."""
+    with ``capture_output=True, text=True`` does; a child still running after ``timeout`` s is killed.
+    ``env``: the server's variables beside this process's (``PYTHONPATH``: a copy's own library)."""
 
-    def __init__(self, scratch: Path) -> None:
+    def __init__(self, scratch: Path, env=None) -> None:
         from ddtp.stage_server import StageServer
 
         self.scratch = scratch
-        self.server = StageServer(1, scratch / "server")
+        self.server = StageServer(1, scratch / "server", env)
         self._n = 0
 
     def run(self, argv, cwd: Path, env=None, timeout: float = 300.0):

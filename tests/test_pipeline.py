@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from conftest import copy_checkout, copy_numba_cache
+from conftest import WarmPython, copy_checkout
 
 pytestmark = pytest.mark.slow
 
@@ -130,7 +130,6 @@ def project(tmp_path_factory):
     from ddtp.tracking import flush
 
     flush(dst)  # the stages' runs, spooled for the detached writer: all in MLflow from here on
-    copy_numba_cache(dst, again)  # what the first run compiled: the second need not compile it again
     first_metrics = tmp_path_factory.mktemp("first_metrics")  # as the first run left them (tests rerun stages)
     shutil.copytree(dst / "reports/metrics", first_metrics, dirs_exist_ok=True)
     # the same DAG again from clean, with plain `dvc repro` (one stage at a time), while this module's
@@ -145,6 +144,16 @@ def project(tmp_path_factory):
     if proc.poll() is None:  # the comparison was not selected
         proc.kill()
         proc.wait()
+
+
+@pytest.fixture(scope="module")
+def stage_python(project, tmp_path_factory):
+    """The copy's stages forked from a warm interpreter of its own library (conftest.WarmPython), as
+    ``make repro`` runs them: for the refusals below, each a second or two instead of four cold."""
+    root, _ = project
+    warm = WarmPython(tmp_path_factory.mktemp("stage_python"), {"PYTHONPATH": str(root / "src")})
+    yield warm
+    warm.close()
 
 
 def test_repro_runs_every_stage_and_writes_the_reports(project):
@@ -500,17 +509,17 @@ def test_changed_value_reruns_only_its_readers(project):
     assert ran(res.stdout) == {"twin_calibration", "report"}
 
 
-def test_missing_model_stops_before_writing(project):
+def test_missing_model_stops_before_writing(project, stage_python):
     root, _ = project
     table = root / "reports/tables/table_2_1.md"
     before = table.stat().st_mtime_ns
-    res = sh([sys.executable, "stages/model_accuracy.py", "paths.ann_dir=models/none"], root, check=False)
+    res = stage_python.run(["stages/model_accuracy.py", "paths.ann_dir=models/none"], root)
     line = one_line_error(res)
     assert "models/none/nl2_gen1/x.pt" in line and "missing" in line
     assert table.stat().st_mtime_ns == before
 
 
-def test_nan_in_a_log_stops_sysid_before_writing(project):
+def test_nan_in_a_log_stops_sysid_before_writing(project, stage_python):
     import pandas as pd
 
     root, _ = project
@@ -519,13 +528,13 @@ def test_nan_in_a_log_stops_sysid_before_writing(project):
     frame.to_parquet(root / "data/raw/experiments/broken.parquet")
     model = root / "models/linear/lti.json"
     before = model.stat().st_mtime_ns
-    res = sh([sys.executable, "stages/sysid.py", "sysid.dataset=broken"], root, check=False)
+    res = stage_python.run(["stages/sysid.py", "sysid.dataset=broken"], root)
     line = one_line_error(res)
     assert "broken.parquet" in line and "gamma_x_m" in line
     assert model.stat().st_mtime_ns == before
 
 
-def test_refused_input_stops_experiments_before_writing(project):
+def test_refused_input_stops_experiments_before_writing(project, stage_python):
     import pandas as pd
 
     root, _ = project
@@ -533,7 +542,7 @@ def test_refused_input_stops_experiments_before_writing(project):
     frame = frame[frame["traj_id"] < 3].copy()
     frame.loc[frame["traj_id"] == 1, "r_x_m"] += 0.5  # pushes trajectory 1 out of the workspace
     frame.to_parquet(root / "data/processed/inputs/outside.parquet")
-    res = sh([sys.executable, "stages/experiments.py", "experiments.set=outside"], root, check=False)
+    res = stage_python.run(["stages/experiments.py", "experiments.set=outside"], root)
     line = one_line_error(res)
     assert "outside.parquet" in line and "workspace" in line
     assert not (root / "data/raw/experiments/outside.parquet").exists()
@@ -631,11 +640,11 @@ def test_chapter_4_reports(project):
         ("drone.features.wall_x_m=-5.0", "drone.features"),  # features behind the camera: no feasible start
     ],
 )
-def test_drone_localisation_refuses_before_writing(project, override, key):
+def test_drone_localisation_refuses_before_writing(project, stage_python, override, key):
     root, _ = project
     out = root / "data/processed/drone/dem/free_space.npz"
     before = out.stat().st_mtime_ns
-    res = sh([sys.executable, "stages/drone_localisation.py", override], root, check=False)
+    res = stage_python.run(["stages/drone_localisation.py", override], root)
     line = one_line_error(res)
     assert key in line
     assert out.stat().st_mtime_ns == before
@@ -653,17 +662,17 @@ def test_drone_localisation_refuses_before_writing(project, override, key):
         ),
     ],
 )
-def test_drone_flight_refuses_a_bad_plan_before_writing(project, planner, override, expect):
+def test_drone_flight_refuses_a_bad_plan_before_writing(project, stage_python, planner, override, expect):
     root, _ = project
     out = root / f"data/processed/drone/dem/flight_{planner}.npz"
     before = out.stat().st_mtime_ns
-    res = sh([sys.executable, "stages/drone_flight.py", f"drone.planner={planner}", override], root, check=False)
+    res = stage_python.run(["stages/drone_flight.py", f"drone.planner={planner}", override], root)
     line = one_line_error(res)
     assert all(e in line for e in expect), line
     assert out.stat().st_mtime_ns == before
 
 
-def test_drone_terrain_refuses_a_nan_heightmap(project):
+def test_drone_terrain_refuses_a_nan_heightmap(project, stage_python):
     import numpy as np
 
     root, _ = project
@@ -672,15 +681,13 @@ def test_drone_terrain_refuses_a_nan_heightmap(project):
     np.save(root / "data/raw/pile_nan.npy", h)
     out = root / "data/processed/drone/dem/terrain.npz"
     before = out.stat().st_mtime_ns
-    res = sh(
+    res = stage_python.run(
         [
-            sys.executable,
             "stages/drone_terrain.py",
             "drone.terrain.source=file",
             "drone.terrain.file=data/raw/pile_nan.npy",
         ],
         root,
-        check=False,
     )
     line = one_line_error(res)
     assert "pile_nan.npy" in line and "row 4, column 7" in line
@@ -688,12 +695,11 @@ def test_drone_terrain_refuses_a_nan_heightmap(project):
     # a heightmap far smaller than the hall (2 x 3 cells, 0.1 x 0.15 m under a 30 m flight box) is refused
     np.save(root / "data/raw/pile_tiny.npy", np.ones((3, 2)))
     cmd = [
-        sys.executable,
         "stages/drone_terrain.py",
         "drone.terrain.source=file",
         "drone.terrain.file=data/raw/pile_tiny.npy",
     ]
-    line = one_line_error(sh([*cmd, "drone.terrain.file_spacing_m=0.05"], root, check=False))
+    line = one_line_error(stage_python.run([*cmd, "drone.terrain.file_spacing_m=0.05"], root))
     assert "drone.localisation.box" in line and "leaves the terrain's domain" in line
     assert out.stat().st_mtime_ns == before
 

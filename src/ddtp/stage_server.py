@@ -167,14 +167,16 @@ def serve(stdin: IO[str], stdout: IO[str]) -> None:
 
 class StageServer:
     """One warm server (module docstring) with ``threads`` in the thread variables, started on first
-    use; :meth:`run` is safe to call from several threads at once (one child each)."""
+    use; :meth:`run` is safe to call from several threads at once (one child each).  ``env``: variables
+    set in the server's environment beside this process's (``PYTHONPATH`` to preload another copy's
+    library)."""
 
-    def __init__(self, threads: int, scratch: Path) -> None:
+    def __init__(self, threads: int, scratch: Path, env: Mapping[str, str] | None = None) -> None:
         import subprocess
 
         from ddtp.parallel import THREAD_VARIABLES
 
-        env = {**os.environ, **{v: str(threads) for v in THREAD_VARIABLES}}
+        env = {**os.environ, **(env or {}), **{v: str(threads) for v in THREAD_VARIABLES}}
         self.scratch = scratch
         scratch.mkdir(parents=True, exist_ok=True)
         self.proc = subprocess.Popen(
