@@ -23,3 +23,44 @@ def test_config_keys_leaves_other_arguments_and_errors_alone():
     with pytest.raises(KeyError):
         with config_keys(rect="x"):
             raise KeyError("rect")
+
+
+STAGE = """
+import atexit, sys, threading, time
+from ddtp.cli import stage_main
+
+def run(cfg, ctx):
+    with open(ctx.out("out.txt"), "w") as f:
+        f.write(f"threads {cfg.threads}")
+    print("to stdout", flush=False)
+    atexit.register(lambda: print("atexit ran"))
+    threading.Thread(target=lambda: (time.sleep(0.3), print("thread joined"))).start()
+
+if __name__ == "__main__":
+    stage_main(run, "toy", __file__)
+    print("never reached")
+"""
+
+
+def test_a_stage_that_succeeds_ends_as_python_ends_without_the_teardown(tmp_path):
+    """exit code 0, its files written, its threads joined, atexit handlers run and stdout flushed; the code
+    after stage_main does not run (os._exit: the modules are not torn down)."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    (tmp_path / "stages").mkdir()
+    (tmp_path / "conf").symlink_to(ROOT / "conf")
+    (tmp_path / "params.yaml").symlink_to(ROOT / "params.yaml")
+    (tmp_path / "stages" / "toy.py").write_text(STAGE)
+    res = subprocess.run(
+        [sys.executable, "stages/toy.py", "profile=smoke", "threads=1"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "out.txt").read_text() == "threads 1"
+    assert res.stdout.splitlines() == ["to stdout", "thread joined", "atexit ran"]

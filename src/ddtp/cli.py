@@ -13,7 +13,9 @@ whose task only validates the config and calls one typed function ``run(cfg, ctx
 - threads: torch and BLAS run on ``threads`` threads (``conf/config.yaml``; :func:`ddtp.parallel.set_threads`:
   why the count is fixed);
 - outputs: in a sweep each job writes under its own ``multirun/...`` folder and logs an MLflow
-  child run under the sweep's parent run.
+  child run under the sweep's parent run;
+- the end: a stage that succeeded exits without the interpreter's teardown of the modules it loaded
+  (:func:`ddtp.stage_server.exit_without_teardown`: about a second of CPU per stage started cold).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from ddtp.config.load import conf_dir, register_schema
 from ddtp.config.schema import Config
 from ddtp.errors import ArgumentError, ConfigError, DdtpError
 from ddtp.parallel import set_threads
+from ddtp.stage_server import exit_without_teardown
 
 
 @dataclass(frozen=True)
@@ -133,7 +136,7 @@ def stage_main(run: StageFn, stage: str, script_file: str) -> None:
             run(cfg, StageContext(stage, root, root, started_s=started))
         except DdtpError as exc:
             fail(exc)
-        return
+        exit_without_teardown(0)
 
     register_schema()
 
@@ -152,3 +155,4 @@ def stage_main(run: StageFn, stage: str, script_file: str) -> None:
             fail(exc)
 
     _task()
+    exit_without_teardown(0)

@@ -34,7 +34,7 @@ import threading
 import traceback
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, NoReturn
 
 # what every stage imports; loaded once by the server (ddtp.cli pulls in Hydra and the config schema), then
 # what most stages import beside it: the figures (matplotlib, Agg), the GP kernels (sklearn), SciPy's
@@ -97,9 +97,16 @@ def _child(req: Mapping[str, Any]) -> None:
     except BaseException:  # noqa: BLE001 - reported as python reports an uncaught exception
         traceback.print_exc()
         code = 1
-    # the interpreter's exit up to its teardown: non-daemon threads joined, atexit handlers (weakref
-    # finalizers among them), the streams flushed; the teardown of the preloaded modules (1.6 s of CPU
-    # here, measured on an empty script) is skipped, as multiprocessing's forked children skip it
+    exit_without_teardown(code)
+
+
+def exit_without_teardown(code: int) -> NoReturn:
+    """End the process as the interpreter's exit does up to its teardown: non-daemon threads joined,
+    atexit handlers (weakref finalizers among them), the standard streams flushed, then ``os._exit``.
+    The teardown of the loaded modules (torch, MLflow, CasADi: 0.7-1.6 s of CPU here, measured on a
+    script that only imports them) is skipped, as multiprocessing's forked children skip it; a file
+    left open unclosed is flushed only if it was closed by then.  A stage's child of the server ends
+    so, and a stage started cold too (:func:`ddtp.cli.stage_main`)."""
     threading._shutdown()  # type: ignore[attr-defined]
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
