@@ -151,3 +151,12 @@ def test_a_python_of_another_environment_runs_cold(tmp_path, monkeypatch):
         assert not warm._servers  # nothing started
     finally:
         warm.close()
+
+
+def test_stderr_apart_from_stdout_when_asked(server, tmp_path):
+    (tmp_path / "two.py").write_text("import sys\nprint('out line')\nprint('err line', file=sys.stderr)\nsys.exit(2)\n")
+    err = tmp_path / "err.log"
+    rc, out, _ = server.run(["two.py"], [0], tmp_path, {}, stderr=err)
+    assert rc == 2 and out.splitlines() == ["out line"] and err.read_text().splitlines() == ["err line"]
+    rc, out, _ = server.run(["two.py"], [0], tmp_path, {})  # without: both in the output
+    assert rc == 2 and sorted(out.splitlines()) == ["err line", "out line"]
