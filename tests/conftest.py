@@ -222,8 +222,11 @@ class WarmPython:
     """``python <script.py> [args]`` forked from a warm interpreter (:class:`ddtp.stage_server.StageServer`,
     one thread per child): what the stages of ``make repro`` run as, without the ~4 s of imports a cold
     start pays (the bad-input cases, the stages' refusals).  :meth:`run` answers as :func:`subprocess.run`
-    with ``capture_output=True, text=True`` does; a child still running after ``timeout`` s is killed.
-    ``env``: the server's variables beside this process's (``PYTHONPATH``: a copy's own library)."""
+    with ``capture_output=True, text=True, timeout=...`` does: a child still running after ``timeout`` s
+    is killed and :class:`subprocess.TimeoutExpired` raised.  ``env``: the server's variables beside this
+    process's (``PYTHONPATH``: a copy's own library; None removes one).  What the preloaded modules print
+    while the server starts is the server's, not a child's: the cold cases check that a cold start
+    prints no more."""
 
     def __init__(self, scratch: Path, env=None) -> None:
         from ddtp.stage_server import StageServer
@@ -239,10 +242,17 @@ class WarmPython:
 
         self._n += 1
         err = self.scratch / f"stderr-{self._n}.log"
-        timers = []
+        timers, expired = [], threading.Event()
+
+        def kill(pid: int) -> None:
+            expired.set()
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except ProcessLookupError:  # it ended meanwhile
+                pass
 
         def on_start(pid: int) -> None:
-            timers.append(threading.Timer(timeout, lambda: os.killpg(pid, signal.SIGKILL)))
+            timers.append(threading.Timer(timeout, kill, (pid,)))
             timers[0].start()
 
         res = self.server.run(list(argv), sorted(os.sched_getaffinity(0)), cwd, dict(env or {}), on_start, stderr=err)
@@ -252,6 +262,8 @@ class WarmPython:
         rc, out, _ = res
         stderr = err.read_text(errors="replace") if err.exists() else ""
         err.unlink(missing_ok=True)
+        if expired.is_set():
+            raise subprocess.TimeoutExpired(["python", *argv], timeout, out, stderr)
         return subprocess.CompletedProcess(["python", *argv], rc, out, stderr)
 
     def close(self) -> None:

@@ -177,13 +177,24 @@ def test_bad_input_is_refused_in_one_line_and_nothing_is_written(project, warm_p
     assert written == [], f"{case}: wrote {written}"
 
 
-COLD = ("unknown key", "NaN in the part", "ANN checkpoint junk", "heightmap junk", "calibration without halls")
+# a case of each kind (config, part, model, data file) and of each stage script: from a cold python too
+COLD = (
+    *("unknown key", "NaN in the part", "ANN checkpoint junk", "heightmap junk", "calibration without halls"),
+    *("negative epochs", "unknown log source", "input rate not dividing the loop", "not a choice"),
+    *("export of a set never made", "step size above 1", "report claim direction"),
+)
+
+
+def test_the_cold_cases_cover_every_stage_script():
+    scripts = {c[1][0] for c in CASES}
+    assert {c[1][0] for c in CASES if c[0] in COLD} == scripts and set(COLD) <= {c[0] for c in CASES}
 
 
 @pytest.mark.parametrize("case", COLD)
 def test_a_cold_python_refuses_with_the_same_line(project, warm_python, case):
-    """One case of each kind (config, part, model, data file, a Chapter 4 stage) from a cold ``python``
-    as a user types it: the same exit code and the same line as from the warm interpreter."""
+    """A case of each kind (config, part, model, data file) and of each stage script from a cold
+    ``python`` as a user types it: the same exit code and the same one line as from the warm
+    interpreter (whose server's start-up output a child does not see)."""
     _, command, names = next(c for c in CASES if c[0] == case)
     before = files_of(project)
     cold = subprocess.run([sys.executable, *command], cwd=project, capture_output=True, text=True, timeout=300)

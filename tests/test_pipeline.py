@@ -151,7 +151,8 @@ def stage_python(project, tmp_path_factory):
     """The copy's stages forked from a warm interpreter of its own library (conftest.WarmPython), as
     ``make repro`` runs them: for the refusals below, each a second or two instead of four cold."""
     root, _ = project
-    warm = WarmPython(tmp_path_factory.mktemp("stage_python"), {"PYTHONPATH": str(root / "src")})
+    path = os.pathsep.join([str(root / "src"), *filter(None, [os.environ.get("PYTHONPATH")])])  # as sh() sets it
+    warm = WarmPython(tmp_path_factory.mktemp("stage_python"), {"PYTHONPATH": path, "MLFLOW_TRACKING_URI": None})
     yield warm
     warm.close()
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -160,3 +161,29 @@ def test_stderr_apart_from_stdout_when_asked(server, tmp_path):
     assert rc == 2 and out.splitlines() == ["out line"] and err.read_text().splitlines() == ["err line"]
     rc, out, _ = server.run(["two.py"], [0], tmp_path, {})  # without: both in the output
     assert rc == 2 and sorted(out.splitlines()) == ["err line", "out line"]
+
+
+def test_a_warm_script_past_its_timeout_raises_as_subprocess_run_does(warm_python, tmp_path):
+    import subprocess
+
+    (tmp_path / "hang.py").write_text(
+        "import sys, time\nprint('started', file=sys.stderr, flush=True)\ntime.sleep(60)\n"
+    )
+    t0 = time.perf_counter()
+    with pytest.raises(subprocess.TimeoutExpired):
+        warm_python.run(["hang.py"], tmp_path, timeout=1.0)
+    assert time.perf_counter() - t0 < 30
+
+
+def test_exiting_without_the_teardown_flushes_what_c_printed(tmp_path):
+    """C's stdio buffer (IPOPT's and CasADi's prints) reaches the file before ``os._exit``."""
+    import subprocess
+
+    code = (
+        "import ctypes\nfrom ddtp.stage_server import exit_without_teardown\n"
+        "ctypes.CDLL(None).printf(b'from C\\n')\nprint('from Python')\nexit_without_teardown(3)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}  # which unbuffers C's stdout too
+    with open(tmp_path / "out.txt", "w") as out:
+        rc = subprocess.run([sys.executable, "-c", code], stdout=out, env=env, timeout=60).returncode
+    assert rc == 3 and sorted((tmp_path / "out.txt").read_text().splitlines()) == ["from C", "from Python"]

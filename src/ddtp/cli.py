@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from ddtp.config import load, read_profile, validate
 from ddtp.config.load import conf_dir, register_schema
@@ -99,7 +99,7 @@ def fail(exc: BaseException) -> None:
     sys.exit(getattr(exc, "exit_code", 2))
 
 
-def stage_main(run: StageFn, stage: str, script_file: str) -> None:
+def stage_main(run: StageFn, stage: str, script_file: str) -> NoReturn:
     """Run ``run`` as the Hydra app of a stage script.
 
     Parameters

@@ -69,20 +69,24 @@ def python_script(cmd: str, cwd: Path) -> list[str] | None:
 
 def _child(req: Mapping[str, Any]) -> None:
     """In the forked child: become ``python <script> [args]`` (module docstring). Never returns to the
-    server's loop: it ends with SystemExit, or an exception the interpreter reports, as python would."""
-    os.setsid()
-    if req.get("cpus") and hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, set(req["cpus"]))
-    os.chdir(req["cwd"])
-    os.environ.update(req.get("env") or {})
-    out = os.open(req["out"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-    err = os.open(req["err"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644) if req.get("err") else out
-    null = os.open(os.devnull, os.O_RDONLY)
-    os.dup2(null, 0)
-    os.dup2(out, 1)
-    os.dup2(err, 2)
-    for fd in {out, err, null}:
-        os.close(fd)
+    server's loop: it ends with SystemExit, or an exception the interpreter reports, as python would;
+    a child that cannot set itself up (its folder or its log files) ends with 127 at once."""
+    try:
+        os.setsid()
+        if req.get("cpus") and hasattr(os, "sched_setaffinity"):
+            os.sched_setaffinity(0, set(req["cpus"]))
+        os.chdir(req["cwd"])
+        os.environ.update(req.get("env") or {})
+        out = os.open(req["out"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        err = os.open(req["err"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644) if req.get("err") else out
+        null = os.open(os.devnull, os.O_RDONLY)
+        os.dup2(null, 0)
+        os.dup2(out, 1)
+        os.dup2(err, 2)
+        for fd in {out, err, null}:
+            os.close(fd)
+    except BaseException:  # noqa: BLE001 - never back into the server's loop
+        os._exit(127)
     sys.stdin = open(0, encoding="utf-8", closefd=False)  # noqa: SIM115
     sys.stdout = open(1, "w", buffering=1, encoding="utf-8", errors="backslashreplace", closefd=False)  # noqa: SIM115
     sys.stderr = open(2, "w", buffering=1, encoding="utf-8", errors="backslashreplace", closefd=False)  # noqa: SIM115
@@ -104,9 +108,12 @@ def exit_without_teardown(code: int) -> NoReturn:
     """End the process as the interpreter's exit does up to its teardown: non-daemon threads joined,
     atexit handlers (weakref finalizers among them), the standard streams flushed, then ``os._exit``.
     The teardown of the loaded modules (torch, MLflow, CasADi: 0.7-1.6 s of CPU here, measured on a
-    script that only imports them) is skipped, as multiprocessing's forked children skip it; a file
-    left open unclosed is flushed only if it was closed by then.  A stage's child of the server ends
-    so, and a stage started cold too (:func:`ddtp.cli.stage_main`)."""
+    script that only imports them) is skipped, as multiprocessing's forked children skip it; C's stdio
+    buffers are flushed too (what IPOPT or CasADi printed), but a buffered Python file still open is
+    not.  A stage's child of the server ends so, and a stage started cold too
+    (:func:`ddtp.cli.stage_main`)."""
+    import ctypes
+
     threading._shutdown()  # type: ignore[attr-defined]
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
@@ -114,6 +121,10 @@ def exit_without_teardown(code: int) -> NoReturn:
             stream.flush()
         except (OSError, ValueError):
             pass
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
     os._exit(code)
 
 
@@ -176,14 +187,15 @@ class StageServer:
     """One warm server (module docstring) with ``threads`` in the thread variables, started on first
     use; :meth:`run` is safe to call from several threads at once (one child each).  ``env``: variables
     set in the server's environment beside this process's (``PYTHONPATH`` to preload another copy's
-    library)."""
+    library), a value of None removing one."""
 
-    def __init__(self, threads: int, scratch: Path, env: Mapping[str, str] | None = None) -> None:
+    def __init__(self, threads: int, scratch: Path, env: Mapping[str, str | None] | None = None) -> None:
         import subprocess
 
         from ddtp.parallel import THREAD_VARIABLES
 
         env = {**os.environ, **(env or {}), **{v: str(threads) for v in THREAD_VARIABLES}}
+        env = {k: v for k, v in env.items() if v is not None}
         self.scratch = scratch
         scratch.mkdir(parents=True, exist_ok=True)
         self.proc = subprocess.Popen(
