@@ -260,3 +260,46 @@ def test_a_toy_dvc_project_runs_side_by_side_and_then_is_up_to_date(tmp_path):
     (tmp_path / "dvc.yaml").write_text("stages:\n  a: {cmd: [\n")
     bad = sh("-m", "ddtp.repro")
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "dvc.yaml" in bad.stderr
+
+
+def test_the_lock_writer_writes_the_bytes_dvc_writes_and_rereads_a_file_changed_under_it(tmp_path, monkeypatch):
+    import subprocess
+
+    from dvc.repo import Repo
+
+    from ddtp.repro import LockWriter
+
+    assert subprocess.run([sys.executable, "-m", "dvc", "init", "--no-scm", "-q"], cwd=tmp_path).returncode == 0
+    (tmp_path / "params.yaml").write_text(
+        "a: {tol: 1.0e-05, sizes: [1, 2.5, 3], name: 'x: y', on: true}\nb: {seed: 0, note: null}\n"
+    )
+    (tmp_path / "mk.py").write_text("import sys\nfor f in sys.argv[1:]:\n    open(f, 'w').write('{}')\n")
+    (tmp_path / "dvc.yaml").write_text(
+        "stages:\n"
+        "  a: {cmd: python mk.py a.txt, deps: [mk.py], params: [a], outs: [a.txt]}\n"
+        "  b: {cmd: python mk.py b.txt, deps: [mk.py, a.txt], params: [b.seed, a.sizes], outs: [b.txt]}\n"
+        "  c: {cmd: python mk.py c.txt m.json, deps: [b.txt], outs: [c.txt], metrics: [{m.json: {cache: false}}]}\n"
+    )
+    done = subprocess.run([sys.executable, "-m", "dvc", "repro"], cwd=tmp_path, capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
+    lock = tmp_path / "dvc.lock"
+    dvc_bytes = lock.read_bytes()
+    lock.unlink()
+    writer = LockWriter()
+    monkeypatch.chdir(tmp_path)  # as ddtp.repro runs, in the project's root
+    repo = Repo(str(tmp_path))
+    try:
+        stages = {st.name: st for st in repo.index.stages}
+        assert set(stages) == {"a", "b", "c"}, list(stages)
+        for name in ("a", "b"):  # one write per stage, as dvc repro writes them, from the document kept
+            stages[name].save()
+            writer.dump(stages[name].dvcfile, [stages[name]])
+        # someone else writes the file meanwhile: the next write starts from what they wrote
+        text = lock.read_text()
+        lock.write_text(text.replace("schema: '2.0'", "schema: '2.0'\n# theirs"))
+        stages["c"].save()
+        writer.dump(stages["c"].dvcfile, [stages["c"]])
+    finally:
+        repo.close()
+    assert "# theirs" in lock.read_text()
+    assert lock.read_bytes().replace(b"\n# theirs", b"") == dvc_bytes

@@ -396,6 +396,56 @@ def timing_hints(root: Path) -> tuple[dict[str, float], set[str]]:
         return {}, set()
 
 
+class LockWriter:
+    """``dvc.lock`` written as DVC's ``Lockfile.dump_stages`` writes it (the stages' entries of
+    ``dvc.stage.serialize.to_lockfile`` into its ruamel round-trip document, dumped by DVC's
+    ``dump_yaml``), keeping that document between writes: DVC parses the whole file again at every
+    write (ruamel's pure-Python round trip, about 60 % of a write's 2-3 s at 8,000 lines), though
+    nothing but this run changes it.  A file that changed since the last write (its size or mtime)
+    is parsed again."""
+
+    def __init__(self) -> None:
+        self._docs: dict[str, tuple[tuple[int, int] | None, Any]] = {}  # lock path -> (its stat when written, document)
+
+    @staticmethod
+    def _signature(path: str) -> tuple[int, int] | None:
+        try:
+            st = os.stat(path)
+        except FileNotFoundError:
+            return None
+        return st.st_mtime_ns, st.st_size
+
+    def dump(self, dvcfile: Any, stages: list[Any]) -> None:
+        """Write the entries of ``stages`` (of the ``dvc.yaml`` ``dvcfile``) into its lock file."""
+        from dvc.stage import serialize
+        from dvc.utils.serialize import dump_yaml, parse_yaml_for_update
+
+        if not stages:
+            return
+        lock = dvcfile._lockfile  # noqa: SLF001 - DVC's own Lockfile of this dvc.yaml: its path and repository
+        sig = self._signature(lock.path)
+        kept = self._docs.get(lock.path)
+        if kept is not None and kept[0] == sig:
+            doc = kept[1]
+        elif sig is None:
+            doc = {}
+        else:
+            with open(lock.path, encoding="utf-8") as fh:
+                doc = parse_yaml_for_update(fh.read(), lock.path)
+        if not doc:
+            doc.update({"schema": "2.0"})
+        doc["stages"] = doc.get("stages", {})
+        modified = False
+        for stage in stages:
+            entry = serialize.to_lockfile(stage)
+            modified |= doc["stages"].get(stage.name, {}) != entry.get(stage.name, {})
+            doc["stages"].update(entry)
+        dump_yaml(lock.path, doc)
+        self._docs[lock.path] = (self._signature(lock.path), doc)
+        if modified:
+            lock.repo.scm_context.track_file(lock.relpath)
+
+
 class DvcProject:
     """The DVC side of a run, done in this process on one open repository: before a stage, what
     ``dvc repro`` does before its command (the stage as ``dvc.yaml`` resolves it, its outputs
@@ -408,9 +458,10 @@ class DvcProject:
     Here the DAG is read once, and the entries of the stages committed meanwhile go into ``dvc.lock``
     together, at most every ``write_every_s`` and at the end of the run (:meth:`close`); a run
     killed in between loses the entries of up to that many seconds of stages, which the next run
-    then reruns."""
+    then reruns.  Each write is DVC's (:class:`LockWriter`: the same entries, the same bytes) without
+    parsing the file again: the document parsed at the first write is kept and updated."""
 
-    def __init__(self, root: Path, write_every_s: float = 20.0) -> None:
+    def __init__(self, root: Path, write_every_s: float = 60.0) -> None:
         from dvc.repo import Repo
 
         self.root = Path(root)
@@ -419,6 +470,7 @@ class DvcProject:
         self._lock = threading.Lock()  # the open repository, one user at a time
         self._unwritten: list[Any] = []  # committed stages whose dvc.lock entries are not written yet
         self._written_at = time.monotonic()
+        self._writer = LockWriter()
 
     def _stage(self, name: str) -> Any:
         found = [st for st in self._repo.index.stages if st.addressing == name]
@@ -472,7 +524,7 @@ class DvcProject:
                 by_file.setdefault(stage.dvcfile, []).append(stage)
             with self._repo.lock:
                 for dvcfile, stages in by_file.items():
-                    dvcfile.dump_stages(stages, update_pipeline=False)
+                    self._writer.dump(dvcfile, stages)
         finally:
             log.setLevel(level)
         self._unwritten = []
