@@ -608,7 +608,14 @@ def solve_stage1(
     opti.set_initial(z, z_init * MM)
     # the adaptive barrier update: the same optima at the default sizes in 10-40 % fewer iterations, and
     # at N = 1000 (letter r) a better one (T 0.572 against 0.743 s with the monotone update); no bound
-    # relaxation (IPOPT's default 1e-8 lets (2.8i, j) and the input limits be exceeded by 1e-11 m)
+    # relaxation (IPOPT's default 1e-8 lets (2.8i, j) and the input limits be exceeded by 1e-11 m); the
+    # inertia correction's first Hessian perturbation 0.1 instead of 1e-4: where the Hessian of (2.8) (the
+    # products of Delta tau with states and outputs in (2.5), (2.8i, j)) is indefinite, the perturbation it
+    # needs is of order 0.01-10 (lg(rg) -2.4 .. 0.9 at N = 1000), which IPOPT reached from 1e-4 in several
+    # factorisations per iteration.  Measured over the geometry's contours (their default N): the same optima
+    # (objectives within 1e-8), at a_max 0.1 in 347 s against 398 s (35 contours), at a_max 1 in 201 s against
+    # 214 s (33), spiral2_r30mm at a_max 1 in 28 s where from 1e-4 it ran past 6 min; at a_max 3 no iteration
+    # needs a perturbation (the same iterates); letter r at N = 1000 in 40 + 36 iterations, not 92 + 60
     opts = {
         "ipopt.print_level": 0,
         "print_time": False,
@@ -618,6 +625,7 @@ def solve_stage1(
         "ipopt.linear_solver": "mumps",
         "ipopt.mu_strategy": "adaptive",
         "ipopt.bound_relax_factor": 0.0,
+        "ipopt.first_hessian_perturbation": 0.1,
     }
     opts.update(ipopt_options or {})
     opti.solver("ipopt", opts)
