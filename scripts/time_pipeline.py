@@ -98,8 +98,10 @@ def main(argv: list[str] | None = None) -> int:
     if bench.is_file():
         write_text(bench, replace_section(bench.read_text(), timing_section(data)))
         subprocess.run(["dvc", "commit", "--force", "benchmarks"], cwd=ROOT, check=True)
-    # the results page reads the timing just written (it says how long the DAG took): a few seconds
-    subprocess.run(["dvc", "repro", "report"], cwd=ROOT, check=True)
+    # the results page reads the timing just written (it says how long the DAG took): a few seconds, that
+    # stage alone (its inputs are committed files; after --profile smoke, this tree's upstream outputs may be
+    # missing, and a plain `dvc repro report` would rerun them, the trainings included)
+    subprocess.run(["dvc", "repro", "--single-item", "report"], cwd=ROOT, check=True)
     minutes, seconds = divmod(report.total_s, 60.0)
     if beside:
         print(f"time_pipeline: profile {profile} in a fresh clone of {commit[:7]}", file=sys.stderr)
